@@ -69,9 +69,7 @@ def _parse_general(name: str, x: Any, n: int) -> list[float] | np.ndarray:
     return arr
 
 
-def parse_states(
-    n: int, **arguments: Any
-) -> tuple[bool, list[list[float]] | list[np.ndarray], tuple[int, ...]]:
+def parse_states(n: int, **arguments: Any) -> tuple[bool, list[Any], tuple[int, ...]]:
     """Validate several state arguments together (keyword name -> value).
 
     Returns ``(single, values, lead)``. When every argument is a single state,
@@ -80,7 +78,7 @@ def parse_states(
     """
     parsed = [parse_state(name, value, n) for name, value in arguments.items()]
     if all(type(v) is list for v in parsed):
-        return True, parsed, ()  # type: ignore[return-value]
+        return True, parsed, ()
     counts = {len(v) for v in parsed if type(v) is not list}
     if len(counts) > 1:
         shapes = ", ".join(

@@ -20,7 +20,7 @@ from app.physics import _generated_2dof as _gen
 from app.physics.params import ArmParams
 from app.physics.states import parse_states
 
-__all__ = ["TERM_NAMES", "TorqueTerms", "torque_terms"]
+__all__ = ["TERM_NAMES", "TorqueTerms", "kernel_constants", "torque_terms"]
 
 TERM_NAMES: tuple[str, ...] = ("inertial", "coupling", "centripetal", "coriolis", "gravity")
 """The five groups in display order; they add up to ``total``."""
@@ -63,10 +63,20 @@ def _check_params(params: Any) -> ArmParams:
     return params
 
 
+def kernel_constants(p: ArmParams) -> dict[str, tuple[float, ...]]:
+    """The generated kernels' parameter-only constants, computed once per ArmParams."""
+    k = p.__dict__.get("_kernel_constants")
+    if k is None:
+        k = _gen.prepare(*p.as_tuple())
+        object.__setattr__(p, "_kernel_constants", k)
+    return k
+
+
 def _single(p: ArmParams, q: list[float], qd: list[float], qdd: list[float]) -> TorqueTerms:
     """One state on plain floats: one small buffer, read-only views into it."""
+    k = p.__dict__.get("_kernel_constants") or kernel_constants(p)
     (i1, i2, k1, k2, e1, e2, o1, o2, g1, g2, h11, h12, h21, h22) = _gen.terms_scalar(
-        p.m1, p.m2, p.l1, p.l2, p.lc1, p.lc2, p.I1, p.I2, p.g, *q, *qd, *qdd
+        k["terms_scalar"], *q, *qd, *qdd
     )
     buf = np.array(
         (
@@ -108,15 +118,7 @@ def _single(p: ArmParams, q: list[float], qd: list[float], qdd: list[float]) -> 
 def _batch(p: ArmParams, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> TorqueTerms:
     """N states at once: the same generated kernel evaluated on columns, no loop over N."""
     out = _gen.terms_array(
-        p.m1,
-        p.m2,
-        p.l1,
-        p.l2,
-        p.lc1,
-        p.lc2,
-        p.I1,
-        p.I2,
-        p.g,
+        kernel_constants(p)["terms_array"],
         q[:, 0],
         q[:, 1],
         qd[:, 0],
