@@ -1,0 +1,492 @@
+"""Exercises for one student: per-student numbers, answer checking and plain-words feedback.
+
+- Numeric: the answer is compared with ``torque_terms`` at the student's state,
+  within ``max(tolerance_abs, tolerance_rel * |expected|)``.
+- Symbolic: the answer is read by ``app.lessons.expr`` (never eval), compared with
+  the closed form from the core at random points with plain floats, and an answer
+  that agrees there is confirmed equivalent by sympy (``simplify`` of the
+  difference). Call ``check_answer`` off the GUI thread for symbolic answers.
+- Choice: the right option is the one the core says is zero (non-zero, largest,
+  smallest) at the step's state.
+
+Randomised numbers come from a generator seeded by the student id, the lesson and
+the step, so a reload shows the same arm and the same question.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import html
+import math
+import random
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Literal
+
+from app.lessons import quantities as _q
+from app.lessons.expr import Expr, ExpressionError, parse_expression
+from app.lessons.model import (
+    ChoiceExercise,
+    Exercise,
+    NumericExercise,
+    Preset,
+    Randomize,
+    SymbolicExercise,
+)
+from app.lessons.render import math_html
+from app.physics import torque_terms
+
+__all__ = [
+    "ExerciseInstance",
+    "Feedback",
+    "check_answer",
+    "decide_choice",
+    "instantiate",
+    "parse_number",
+    "randomized_preset",
+    "solution_html",
+]
+
+DEG = math.pi / 180.0
+ZERO_RTOL = 1e-9
+"""A choice value counts as zero when |v| <= ZERO_RTOL * (largest |v| among options, or 1)."""
+
+
+def _seed(*parts: str) -> int:
+    digest = hashlib.sha256("\x1f".join(parts).encode("utf-8")).digest()
+    return int.from_bytes(digest[:8], "big")
+
+
+def _draw(rng: random.Random, lo: float, hi: float, step: float) -> float:
+    """A value on the grid lo, lo + step, ... <= hi (lo itself when the range is narrow)."""
+    count = math.floor((hi - lo) / step + 1e-9)
+    value = lo + step * rng.randint(0, count)
+    return round(value, 10)
+
+
+def randomized_preset(preset: Preset, spec: Randomize, student_id: str) -> Preset:
+    """The preset with the ranged values drawn for ``student_id`` (deterministic)."""
+    rng = random.Random(_seed("randomize", student_id))
+
+    def joints(
+        ranges: tuple[tuple[float, float] | None, tuple[float, float] | None] | None,
+        current: tuple[float, float],
+        step: float,
+        to_si: float,
+    ) -> tuple[float, float]:
+        if ranges is None:
+            return current
+        out = []
+        for rng_j, value in zip(ranges, current, strict=True):
+            if rng_j is None:
+                out.append(value)
+            else:
+                out.append(_draw(rng, rng_j[0], rng_j[1], step) * to_si)
+        return out[0], out[1]
+
+    q = joints(spec.q_deg, preset.q, spec.angle_step, DEG)
+    qd = joints(spec.qd_rad_s, preset.qd, spec.rate_step, 1.0)
+    qdd = joints(spec.qdd_rad_s2, preset.qdd, spec.rate_step, 1.0)
+    changes = {name: _draw(rng, lo, hi, spec.param_step) for name, (lo, hi) in spec.params}
+    params = preset.params.replace(**changes) if changes else preset.params
+    return preset.replace(q=q, qd=qd, qdd=qdd, params=params)
+
+
+def decide_choice(ask: str, values: Sequence[float]) -> int:
+    """Index of the one option that satisfies ``ask``; ValueError if none or several do."""
+    scale = max([abs(v) for v in values] + [1.0])
+    zero = [abs(v) <= ZERO_RTOL * scale for v in values]
+    if ask in ("zero", "nonzero"):
+        hits = [i for i, z in enumerate(zero) if z == (ask == "zero")]
+        if len(hits) != 1:
+            raise ValueError(f"{len(hits)} options are {ask.replace('non', 'non-')}, not exactly 1")
+        return hits[0]
+    if ask in ("largest", "smallest"):
+        mags = [abs(v) for v in values]
+        target = max(mags) if ask == "largest" else min(mags)
+        hits = [i for i, m in enumerate(mags) if abs(m - target) <= 1e-6 * scale]
+        if len(hits) != 1:
+            raise ValueError(f"{len(hits)} options share the {ask} magnitude, not exactly 1")
+        return hits[0]
+    raise ValueError(f"unknown ask {ask!r}")
+
+
+@dataclass(frozen=True)
+class ExerciseInstance:
+    """An exercise as one student sees it: the state, the expected value and the givens."""
+
+    lesson_id: str
+    step_index: int
+    exercise: Exercise
+    preset: Preset
+    expected: float | None
+    """Numeric: the core's value at ``preset``. None for the other kinds."""
+    givens_html: str
+    """The numbers a numeric exercise needs, as HTML (empty for the other kinds)."""
+
+
+def instantiate(
+    exercise: Exercise, preset: Preset, lesson_id: str, step_index: int, student_id: str
+) -> ExerciseInstance:
+    """The student's version of an exercise (randomised numbers where the lesson asks)."""
+    if isinstance(exercise, NumericExercise):
+        if exercise.randomize is not None:
+            preset = randomized_preset(
+                preset, exercise.randomize, f"{student_id}|{lesson_id}|{step_index}"
+            )
+        value = _q.evaluate_quantities(preset, (exercise.quantity,))[exercise.quantity]
+        return ExerciseInstance(
+            lesson_id, step_index, exercise, preset, value, givens_html(preset, exercise)
+        )
+    return ExerciseInstance(lesson_id, step_index, exercise, preset, None, "")
+
+
+# --------------------------------------------------------------------------- givens
+
+
+def _fmt(value: float, digits: int = 4) -> str:
+    if value == 0.0:
+        return "0"
+    text = f"{value:.{digits}g}"
+    if "e" in text:
+        mantissa, exponent = text.split("e")
+        return rf"{mantissa} \times 10^{{{int(exponent)}}}"
+    return text
+
+
+_PARAM_LATEX: dict[str, tuple[str, str]] = {
+    "m1": ("m_{1}", r"\mathrm{kg}"),
+    "m2": ("m_{2}", r"\mathrm{kg}"),
+    "l1": ("l_{1}", r"\mathrm{m}"),
+    "l2": ("l_{2}", r"\mathrm{m}"),
+    "lc1": ("l_{c1}", r"\mathrm{m}"),
+    "lc2": ("l_{c2}", r"\mathrm{m}"),
+    "I1": ("I_{1}", r"\mathrm{kg\,m^{2}}"),
+    "I2": ("I_{2}", r"\mathrm{kg\,m^{2}}"),
+    "g": ("g", r"\mathrm{m/s^{2}}"),
+}
+
+
+def givens_html(preset: Preset, exercise: NumericExercise) -> str:
+    """A compact table of the state (degrees and radians) and the arm's parameters."""
+    rows: list[str] = []
+    cells = []
+    for j, value in enumerate(preset.q, start=1):
+        latex = rf"\theta_{{{j}}} = {_fmt(value / DEG)}^{{\circ}} = {_fmt(value)}\,\mathrm{{rad}}"
+        cells.append(f"<td>{math_html(latex)}</td>")
+    rows.append("<tr>" + "".join(cells) + "</tr>")
+    for sym, values, unit in (
+        (r"\dot{\theta}", preset.qd, r"\,\mathrm{rad/s}"),
+        (r"\ddot{\theta}", preset.qdd, r"\,\mathrm{rad/s^{2}}"),
+    ):
+        cells = []
+        for j, value in enumerate(values, start=1):
+            cells.append(f"<td>{math_html(rf'{sym}_{{{j}}} = {_fmt(value)}{unit}')}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    params = preset.params.as_dict()
+    names = list(params)
+    for k in range(0, len(names), 2):
+        cells = []
+        for name in names[k : k + 2]:
+            sym, unit = _PARAM_LATEX[name]
+            latex = sym + " = " + _fmt(params[name]) + r"\," + unit
+            cells.append(f"<td>{math_html(latex)}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    return (
+        '<table data-testid="exercise-givens" style="border-collapse:collapse;'
+        'font-size:0.92em;margin:0.3em 0;">' + "".join(rows) + "</table>"
+    )
+
+
+# --------------------------------------------------------------------------- feedback
+
+
+@dataclass(frozen=True)
+class Feedback:
+    """The verdict on one answer: ``status`` and a message in plain words (HTML, escaped)."""
+
+    status: Literal["correct", "wrong", "invalid"]
+    html: str
+
+    @property
+    def correct(self) -> bool:
+        return self.status == "correct"
+
+
+def _say(status: Literal["correct", "wrong", "invalid"], *parts: str) -> Feedback:
+    return Feedback(status, "".join(parts))
+
+
+_UNIT_SUFFIX = re.compile(r"\s*(n\s*[·*.]?\s*m|nm|kg\s*[·*.]?\s*m\^?2|kg\s*m²)\s*$", re.IGNORECASE)
+_NUMBER = re.compile(r"^[+-]?(\d+(\.\d*)?|\.\d+)([eE][+-]?\d+)?$")
+
+
+def parse_number(text: str) -> float:
+    """A typed number (``-4.5``, ``4,5``, ``1.2e3``, an optional ``N·m`` unit); ValueError else."""
+    if not isinstance(text, str):
+        raise ValueError("Type a number.")
+    cleaned = text.strip().replace("−", "-").replace(" ", "")
+    cleaned = _UNIT_SUFFIX.sub("", cleaned)
+    if cleaned.count(",") == 1 and "." not in cleaned:
+        cleaned = cleaned.replace(",", ".")
+    if not cleaned:
+        raise ValueError("Type a number first.")
+    if len(cleaned) > 40 or not _NUMBER.match(cleaned):
+        raise ValueError(
+            f"“{text.strip()[:40]}” is not a number. Type digits with a decimal point, "
+            "for example -3.25."
+        )
+    value = float(cleaned)
+    if not math.isfinite(value):
+        raise ValueError("That number is too large.")
+    return value
+
+
+def check_answer(instance: ExerciseInstance, answer: str | int) -> Feedback:
+    """Check one answer. Symbolic answers may run sympy: call this off the GUI thread."""
+    exercise = instance.exercise
+    if isinstance(exercise, NumericExercise):
+        return _check_numeric(instance, exercise, str(answer))
+    if isinstance(exercise, SymbolicExercise):
+        return _check_symbolic(exercise, str(answer))
+    return _check_choice(exercise, answer)
+
+
+def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str) -> Feedback:
+    quantity = _q.QUANTITIES[ex.quantity]
+    try:
+        value = parse_number(answer)
+    except ValueError as exc:
+        return _say("invalid", html.escape(str(exc)))
+    expected = instance.expected
+    assert expected is not None
+    tolerance = max(ex.tolerance_abs, ex.tolerance_rel * abs(expected))
+    name = math_html(quantity.latex)
+    unit = html.escape(quantity.unit)
+    if abs(value - expected) <= tolerance:
+        return _say("correct", f"Right: {name} = {_plain(expected)} {unit}.")
+    if abs(expected) > tolerance and abs(value + expected) <= tolerance:
+        return _say(
+            "wrong",
+            "The size is right but the sign is not. Positive means counter-clockwise: "
+            "which way must the motor turn the link?",
+        )
+    if abs(expected) > tolerance and abs(value) > tolerance:
+        ratio = value / expected
+        if abs(ratio - 180.0 / math.pi) < 0.02 * ratio or abs(ratio - math.pi / 180.0) < 0.0005:
+            return _say(
+                "wrong",
+                "It looks like degrees and radians got mixed up: the formulas need rad and rad/s.",
+            )
+    direction = "too large" if value > expected else "too small"
+    return _say(
+        "wrong",
+        f"Not yet: {html.escape(_plain(value))} {unit} is {direction}. "
+        "Add up the terms one at a time; the hint can help.",
+    )
+
+
+def _plain(value: float) -> str:
+    return f"{value:.4g}".replace("-", "−")
+
+
+def _check_choice(ex: ChoiceExercise, answer: str | int) -> Feedback:
+    try:
+        index = int(answer)
+    except (TypeError, ValueError):
+        return _say("invalid", "Pick one of the options.")
+    if not 0 <= index < len(ex.options):
+        return _say("invalid", "Pick one of the options.")
+    if index == ex.correct_index:
+        return _say("correct", "Right.")
+    value = ex.values[index]
+    if ex.ask == "zero":
+        why = f"that one is not zero here: it is {_plain(value)} at this state."
+    elif ex.ask == "nonzero":
+        why = "that one is zero at this state."
+    else:
+        why = f"its size here is {_plain(abs(value))}, which is not the {ex.ask}."
+    return _say("wrong", "Not this one: " + html.escape(why))
+
+
+# --------------------------------------------------------------------------- symbolic
+
+# Ranges for the random test points: positive masses, lengths and inertias, any angle.
+_SAMPLE_RANGES: dict[str, tuple[float, float]] = {
+    "m1": (0.5, 3.0),
+    "m2": (0.5, 3.0),
+    "l1": (0.4, 1.6),
+    "l2": (0.4, 1.6),
+    "lc1": (0.1, 0.4),
+    "lc2": (0.1, 0.4),
+    "I1": (0.01, 0.3),
+    "I2": (0.01, 0.3),
+    "g": (3.0, 12.0),
+    "theta1": (-3.0, 3.0),
+    "theta2": (-3.0, 3.0),
+    "dtheta1": (-2.0, 2.0),
+    "dtheta2": (-2.0, 2.0),
+    "ddtheta1": (-2.0, 2.0),
+    "ddtheta2": (-2.0, 2.0),
+}
+_N_POINTS = 8
+
+
+def _points(symbols: tuple[str, ...]) -> list[dict[str, float]]:
+    rng = random.Random(20240601)
+    return [
+        {name: rng.uniform(*_SAMPLE_RANGES[name]) for name in symbols} for _ in range(_N_POINTS)
+    ]
+
+
+def _safe_eval(node: Expr, env: dict[str, float]) -> float | None:
+    try:
+        value = node.evaluate(env)
+    except (ArithmeticError, ValueError, TypeError):
+        return None
+    if isinstance(value, complex) or not math.isfinite(value):
+        return None
+    return float(value)
+
+
+def _pretty_names(names: Sequence[str]) -> str:
+    return ", ".join(math_html(_LATEX_SYMBOL.get(n, n)) for n in sorted(names))
+
+
+_LATEX_SYMBOL: dict[str, str] = {
+    "m1": "m_{1}",
+    "m2": "m_{2}",
+    "l1": "l_{1}",
+    "l2": "l_{2}",
+    "lc1": "l_{c1}",
+    "lc2": "l_{c2}",
+    "I1": "I_{1}",
+    "I2": "I_{2}",
+    "g": "g",
+    "theta1": r"\theta_{1}",
+    "theta2": r"\theta_{2}",
+    "dtheta1": r"\dot{\theta}_{1}",
+    "dtheta2": r"\dot{\theta}_{2}",
+    "ddtheta1": r"\ddot{\theta}_{1}",
+    "ddtheta2": r"\ddot{\theta}_{2}",
+}
+
+
+def _check_symbolic(ex: SymbolicExercise, answer: str) -> Feedback:
+    try:
+        tree = parse_expression(answer, ex.symbols)
+    except ExpressionError as exc:
+        return _say("invalid", html.escape(str(exc)))
+    read_as = "We read your answer as " + math_html(tree.to_latex()) + ". "
+    target = math_html(_q.target_latex(ex.target))
+    used = tree.names()
+    extra = sorted(used - ex.expected_names)
+    if extra:
+        return _say(
+            "wrong",
+            read_as,
+            f"It uses {_pretty_names(extra)}, but {target} does not depend on "
+            f"{'it' if len(extra) == 1 else 'them'}.",
+        )
+    missing = sorted(ex.expected_names - used)
+    if missing:
+        return _say(
+            "wrong",
+            read_as,
+            f"{target} depends on {_pretty_names(missing)}, but your formula does not.",
+        )
+    points = _points(ex.symbols)
+    ratios: list[float] = []
+    agree = True
+    for env in points:
+        want = float(ex.expected_fn(*(env[s] for s in ex.symbols)))
+        got = _safe_eval(tree, env)
+        if got is None:
+            return _say(
+                "wrong",
+                read_as,
+                "It cannot be evaluated for some valid arms (a division by zero or the "
+                "square root of a negative number).",
+            )
+        if not math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-12):
+            agree = False
+        if want != 0.0:
+            ratios.append(got / want)
+    if not agree:
+        if ratios and all(math.isclose(r, -1.0, rel_tol=1e-9) for r in ratios):
+            return _say("wrong", read_as, "It is the right expression with the wrong sign.")
+        if ratios and all(math.isclose(r, ratios[0], rel_tol=1e-9) for r in ratios):
+            factor = _plain(ratios[0])
+            return _say(
+                "wrong", read_as, f"It is {html.escape(factor)} times {target}: check the factors."
+            )
+        return _say(
+            "wrong",
+            read_as,
+            f"It uses the right symbols but is not equal to {target}. Try the hint.",
+        )
+    if not _sympy_equivalent(tree, ex):
+        return _say(
+            "wrong",
+            read_as,
+            f"It matches {target} at every test point but could not be shown equal to it; "
+            "write it more simply and try again.",
+        )
+    return _say("correct", read_as, f"Right: that is {target}.")
+
+
+def _sympy_equivalent(tree: Expr, ex: SymbolicExercise) -> bool:
+    """sympy's verdict that the answer equals the expected expression."""
+    import sympy
+
+    from app.lessons.loader import _symbols
+
+    answer = tree.to_sympy(_symbols())
+    difference = sympy.expand(sympy.expand_trig(answer - ex.expected))
+    if difference == 0:
+        return True
+    return bool(sympy.simplify(difference) == 0)
+
+
+# --------------------------------------------------------------------------- solutions
+
+
+def solution_html(instance: ExerciseInstance) -> str:
+    """The lesson's worked solution plus the answer from the core, for "Show solution"."""
+    ex = instance.exercise
+    parts = [ex.solution_html]
+    if isinstance(ex, NumericExercise):
+        assert instance.expected is not None
+        quantity = _q.QUANTITIES[ex.quantity]
+        p = instance.preset
+        terms = torque_terms(p.params, p.q, p.qd, p.qdd)
+        parts.append(
+            "<p>"
+            + math_html(
+                rf"{quantity.latex} = {_fmt(instance.expected)}\,\mathrm{{{_unit(quantity.unit)}}}"
+            )
+            + "</p>"
+        )
+        if ex.quantity.startswith("tau"):
+            j = int(ex.quantity[-1]) - 1
+            pieces = " + ".join(
+                rf"\underbrace{{{_fmt(float(getattr(terms, t)[j]))}}}_{{\text{{{t}}}}}"
+                for t in _q.TERM_KEYS
+            )
+            parts.append("<p>" + math_html(rf"\tau_{{{j + 1}}} = {pieces}", display=True) + "</p>")
+    elif isinstance(ex, SymbolicExercise):
+        parts.append(math_html(ex.expected_latex, display=True))
+    else:
+        option = ex.options[ex.correct_index]
+        parts.append(f"<p>The answer is: {option.label_html}</p>")
+        rows = "".join(
+            f"<li>{o.label_html}: {html.escape(_plain(v))}</li>"
+            for o, v in zip(ex.options, ex.values, strict=True)
+        )
+        parts.append(f"<p>The values at this state, from the core:</p><ul>{rows}</ul>")
+    return "".join(parts)
+
+
+def _unit(unit: str) -> str:
+    return {"N·m": r"N\,m", "kg·m²": r"kg\,m^{2}"}.get(unit, unit)
