@@ -282,24 +282,24 @@ def _inertia_h11(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _Bu
     vectors = (
         _pos("r_0_c1", "r_0,c1", g.r_0_c1),
         _pos("r_0_c2", "L = r_0,c2", g.r_0_c2),
-        InterpVector("m1_a_c1", "m_1 v̇_c1", "force", f1, g.r_0_c1, "inertial"),
-        InterpVector("m2_a_c2", "m_2 v̇_c2", "force", f2, g.r_0_c2, "inertial"),
-        InterpVector("tau_h11", "H_11 θ̈_1", "moment", (0.0, 0.0, h11 * a1), _O, "inertial"),
+        InterpVector("m1_a_c1", "m₁v̇_c1", "force", f1, g.r_0_c1, "inertial"),
+        InterpVector("m2_a_c2", "m₂v̇_c2", "force", f2, g.r_0_c2, "inertial"),
+        InterpVector("tau_h11", "H₁₁θ̈₁", "moment", (0.0, 0.0, h11 * a1), _O, "inertial"),
     )
     quantities = (
         ("l_c1 = |r_0,c1|", lc1, "m"),
-        ("m_1 l_c1² + I_1 (link 1 about joint 1)", j1, "kg m²"),
+        ("m₁l_c1² + I₁ (link 1 about joint 1)", j1, "kg m²"),
         ("L = |r_0,c2|", big_l, "m"),
-        ("m_2 L² + I_2 (link 2 about joint 1)", j2, "kg m²"),
-        ("H_11 = sum of both", h11, "kg m²"),
-        ("θ̈_1", a1, "rad/s²"),
+        ("m₂L² + I₂ (link 2 about joint 1)", j2, "kg m²"),
+        ("H₁₁ = sum of both", h11, "kg m²"),
+        ("θ̈₁", a1, "rad/s²"),
     )
     checks = (
         (
             1,
             "inertial",
-            "H_11 θ̈_1",
-            "(m_1 l_c1² + I_1 + m_2 L² + I_2) θ̈_1, lengths taken from r_0,c1 and r_0,c2",
+            "H₁₁θ̈₁",
+            "(m₁l_c1² + I₁ + m₂L² + I₂) θ̈₁, with l_c1 = |r_0,c1| and L = |r_0,c2|",
             h11 * a1,
         ),
     )
@@ -317,26 +317,26 @@ def _coupling_h12(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _B
     tau_int = -n_p[2] + _cross(g.r_0_1, minus_f)[2]
     vectors = (
         _pos("r_0_1", "r_0,1", g.r_0_1),
-        InterpVector("f_p_12", "f′_1,2 = m_2 v̇_c2", "force", f_p, g.r_0_1, "coupling"),
-        InterpVector("minus_f_p_12", "−f′_1,2 (on link 1)", "force", minus_f, g.r_0_1, "coupling"),
-        InterpVector("n_p_12", "N′_1,2", "moment", n_p, g.r_0_1, "coupling"),
+        InterpVector("f_p_12", "f′₁,₂ = m₂v̇_c2", "force", f_p, g.r_0_1, "coupling"),
+        InterpVector("minus_f_p_12", "−f′₁,₂ (on link 1)", "force", minus_f, g.r_0_1, "coupling"),
+        InterpVector("n_p_12", "N′₁,₂", "moment", n_p, g.r_0_1, "coupling"),
         InterpVector(
-            "minus_n_p_12", "−N′_1,2 (on link 1)", "moment", _scale(-1.0, n_p), g.r_0_1, "coupling"
+            "minus_n_p_12", "−N′₁,₂ (on link 1)", "moment", _scale(-1.0, n_p), g.r_0_1, "coupling"
         ),
-        InterpVector("tau_int", "τ_int = −H_12 θ̈_2", "moment", (0.0, 0.0, tau_int), _O, "coupling"),
+        InterpVector("tau_int", "τ_int = −H₁₂θ̈₂", "moment", (0.0, 0.0, tau_int), _O, "coupling"),
     )
     quantities = (
-        ("|f′_1,2| = m_2 l_c2 |θ̈_2|", _norm(f_p), "N"),
-        ("N′_1,2 = (I_2 + m_2 l_c2²) θ̈_2", n_p[2], "N m"),
-        ("τ_int = −N′_1,2 + (r_0,1 × (−f′_1,2))_z", tau_int, "N m"),
-        ("θ̈_2", a2, "rad/s²"),
+        ("|f′₁,₂| = m₂l_c2 |θ̈₂|", _norm(f_p), "N"),
+        ("N′₁,₂ = (I₂ + m₂l_c2²) θ̈₂", n_p[2], "N m"),
+        ("τ_int = −N′₁,₂ + (r_0,1 × (−f′₁,₂))_z", tau_int, "N m"),
+        ("θ̈₂", a2, "rad/s²"),
     )
     checks = (
         (
             1,
             "coupling",
-            "H_12 θ̈_2",
-            "−τ_int: the reaction on link 1 is τ_int = −H_12 θ̈_2, so the motor supplies +H_12 θ̈_2",
+            "H₁₂θ̈₂",
+            "−τ_int: the reaction on link 1 is τ_int = −H₁₂θ̈₂, so motor 1 supplies +H₁₂θ̈₂",
             -tau_int,
         ),
     )
@@ -356,15 +356,15 @@ def _centripetal_j2(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> 
         InterpVector("tau_cent", "τ_cent", "moment", (0.0, 0.0, tau_cent), g.r_0_1, "centripetal"),
     )
     quantities = (
-        ("|f_cent| = m_2 θ̇_1² |r_0,c2|", _norm(f_cent), "N"),
+        ("|f_cent| = m₂θ̇₁² |r_0,c2|", _norm(f_cent), "N"),
         ("τ_cent = (r_1,c2 × f_cent)_z", tau_cent, "N m"),
-        ("θ̇_1", w1, "rad/s"),
+        ("θ̇₁", w1, "rad/s"),
     )
     checks = (
         (
             2,
             "centripetal",
-            "h θ̇_1²",
+            "hθ̇₁²",
             "τ_cent = (r_1,c2 × f_cent)_z: joint 2 supplies the moment of the centripetal force",
             tau_cent,
         ),
@@ -385,15 +385,15 @@ def _centripetal_j1(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> 
         InterpVector("tau_p_cent", "τ′_cent", "moment", (0.0, 0.0, tau_cent), _O, "centripetal"),
     )
     quantities = (
-        ("|f′_cent| = m_2 l_c2 θ̇_2²", _norm(f_cent), "N"),
+        ("|f′_cent| = m₂l_c2 θ̇₂²", _norm(f_cent), "N"),
         ("τ′_cent = (r_0,c2 × f′_cent)_z", tau_cent, "N m"),
-        ("θ̇_2", w2, "rad/s"),
+        ("θ̇₂", w2, "rad/s"),
     )
     checks = (
         (
             1,
             "centripetal",
-            "−h θ̇_2²",
+            "−hθ̇₂²",
             "τ′_cent = (r_0,c2 × f′_cent)_z: joint 1 supplies the moment of the centripetal force",
             tau_cent,
         ),
@@ -414,23 +414,23 @@ def _coriolis_j1(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _Bu
         _pos("r_0_c2", "r_0,c2", g.r_0_c2),
         InterpVector("omega_b", "ω (frame b)", "angular_velocity", omega, g.r_0_1, None),
         InterpVector("v_b", "v_b", "velocity", v_b, g.r_0_c2, None),
-        InterpVector("f_cor", "f_Cor = 2m_2(ω × v_b)", "force", f_cor, g.r_0_c2, "coriolis"),
+        InterpVector("f_cor", "f_Cor = 2m₂(ω × v_b)", "force", f_cor, g.r_0_c2, "coriolis"),
         InterpVector("tau_cor", "τ_Cor", "moment", (0.0, 0.0, tau_cor), _O, "coriolis"),
     )
     quantities = (
-        ("|v_b| = l_c2 |θ̇_2|", _norm(v_b), "m/s"),
-        ("|f_Cor| = 2 m_2 l_c2 |θ̇_1 θ̇_2|", _norm(f_cor), "N"),
-        ("τ_Cor = (r_0,c2 × f_Cor)_z = −2 m_2 l_1 l_c2 θ̇_1θ̇_2 sin θ_2", tau_cor, "N m"),
+        ("|v_b| = l_c2 |θ̇₂|", _norm(v_b), "m/s"),
+        ("|f_Cor| = 2m₂l_c2 |θ̇₁θ̇₂|", _norm(f_cor), "N"),
+        ("τ_Cor = (r_0,c2 × f_Cor)_z = −2m₂l₁l_c2 θ̇₁θ̇₂ sin θ₂", tau_cor, "N m"),
         ("moment of f_Cor about joint 2, (r_1,c2 × f_Cor)_z", tau_cor_j2, "N m"),
-        ("θ̇_1", w1, "rad/s"),
-        ("θ̇_2", w2, "rad/s"),
+        ("θ̇₁", w1, "rad/s"),
+        ("θ̇₂", w2, "rad/s"),
     )
     checks = (
         (
             1,
             "coriolis",
-            "−2h θ̇_1θ̇_2",
-            "τ_Cor = (r_0,c2 × f_Cor)_z; this has the factor l_1 that eq. (19) drops",
+            "−2hθ̇₁θ̇₂",
+            "τ_Cor = (r_0,c2 × f_Cor)_z; it has the factor l₁ that the printed eq. (19) lacks",
             tau_cor,
         ),
         (
@@ -455,13 +455,11 @@ def _gravity(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _Built:
         _pos("r_0_c1", "r_0,c1", g.r_0_c1),
         _pos("r_0_c2", "r_0,c2", g.r_0_c2),
         _pos("r_1_c2", "r_1,c2", g.r_1_c2, g.r_0_1),
-        InterpVector("weight1", "m_1 g", "force", w1, g.r_0_c1, "gravity"),
-        InterpVector("weight2", "m_2 g", "force", w2, g.r_0_c2, "gravity"),
+        InterpVector("weight1", "m₁g", "force", w1, g.r_0_c1, "gravity"),
+        InterpVector("weight2", "m₂g", "force", w2, g.r_0_c2, "gravity"),
+        InterpVector("moment_j1", "Σr×mg = −G₁", "moment", (0.0, 0.0, m_j1), _O, "gravity"),
         InterpVector(
-            "moment_j1", "Σ r × m g about joint 1 = −G_1", "moment", (0.0, 0.0, m_j1), _O, "gravity"
-        ),
-        InterpVector(
-            "moment_j2", "r_1,c2 × m_2 g = −G_2", "moment", (0.0, 0.0, m_j2), g.r_0_1, "gravity"
+            "moment_j2", "r_1,c2×m₂g = −G₂", "moment", (0.0, 0.0, m_j2), g.r_0_1, "gravity"
         ),
     )
     quantities = (
@@ -473,11 +471,11 @@ def _gravity(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _Built:
         (
             1,
             "gravity",
-            "G_1",
-            "−(r_0,c1 × m_1 g + r_0,c2 × m_2 g)_z: the motor holds the weights' moment",
+            "G₁",
+            "−(r_0,c1 × m₁g + r_0,c2 × m₂g)_z: motor 1 holds the weights' moment",
             -m_j1,
         ),
-        (2, "gravity", "G_2", "−(r_1,c2 × m_2 g)_z: the motor holds the weight's moment", -m_j2),
+        (2, "gravity", "G₂", "−(r_1,c2 × m₂g)_z: motor 2 holds the weight's moment", -m_j2),
     )
     return vectors, quantities, checks
 

@@ -169,13 +169,13 @@ def simulate(
         bad = int(np.argmax(~np.all(np.isfinite(data), axis=1)))
         raise ValueError(f"the motion or the torque became non-finite near t = {bad * h:.6g} s")
     times = np.arange(n) * h
+    _readonly(data, times)  # before slicing, so the views are read-only too
     q = data[:, 0:2]
     qd = data[:, 2:4]
     qdd = data[:, 4:6]
     tau = data[:, 6:8]
     terms = torque_terms(params, q, qd, qdd)
     kinetic, potential = energy(params, q, qd)
-    _readonly(data, times)
     return SimulationResult(times, q, qd, qdd, tau, terms, kinetic, potential)
 
 
