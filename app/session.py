@@ -1,0 +1,244 @@
+"""One browser's session: its own GUI, scene, state and views.
+
+A Session is created for every client in ``server.on_client_connect`` and uses only
+``client.gui`` and ``client.scene`` (never the shared ``server.gui``), so no browser
+can see or change another's state.
+
+Data flow (docs/architecture.md):
+
+    widget callback -> Session.apply(change) -> ArmState -> recompute() -> Derived
+                    -> every registered View.update(...) inside one client.atomic()
+                    -> client.flush()
+
+Extension points for features (free-body arrows, lessons, simulation, lecture mode):
+
+- ``session.add_view(view)``: redraw ``view`` on every change (see app.views.View).
+- ``session.add_tab(label, icon, where="controls" | "readouts")``: a new tab in the
+  controls tab group (right) or the readouts panel (left); use it as a context
+  manager and add widgets with ``session.gui``.
+- ``session.state`` / ``session.derived``: read the current values.
+- ``session.apply(fn)`` / ``session.set_state(state)`` / ``session.reset()``: change it.
+- ``session.batch()``: group widget updates made outside a redraw into one message.
+- ``session.on_close(fn)``: run ``fn()`` when the browser goes away.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import threading
+from collections.abc import Callable, Iterator
+from typing import TYPE_CHECKING, Any, Literal
+
+from app.config import AppConfig
+from app.state import ArmState, Derived, recompute
+from app.views import View
+
+if TYPE_CHECKING:
+    import viser
+
+__all__ = ["READOUT_WIDTH", "Session", "TabPlace"]
+
+log = logging.getLogger(__name__)
+
+TabPlace = Literal["controls", "readouts"]
+READOUT_WIDTH = 440  # px, the left panel with the torque ledger and matrices
+
+
+class Session:
+    """State and views of one connected browser. Thread-safe: all changes take ``lock``."""
+
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        *,
+        config: AppConfig | None = None,
+        app: Any = None,
+        state: ArmState | None = None,
+        build_ui: bool = True,
+    ) -> None:
+        self.client = client
+        self.gui = client.gui
+        self.scene = client.scene
+        self.config = config if config is not None else AppConfig()
+        self.app = app
+        self.lock = threading.RLock()
+        self.closed = False
+        self._state = state if state is not None else ArmState.default()
+        self._derived = recompute(self._state)
+        self._drawn: ArmState | None = None
+        self._views: list[View] = []
+        self._close_callbacks: list[Callable[[], None]] = []
+        self._tab_groups: dict[str, Any] = {}
+        self.controls: Any = None
+        if build_ui:
+            self._build_ui()
+
+    # ------------------------------------------------------------------ reading
+
+    @property
+    def state(self) -> ArmState:
+        """The current inputs (immutable)."""
+        return self._state
+
+    @property
+    def derived(self) -> Derived:
+        """The values computed from ``state`` by the last recompute."""
+        return self._derived
+
+    @property
+    def views(self) -> tuple[View, ...]:
+        """The registered views, in drawing order."""
+        return tuple(self._views)
+
+    # ------------------------------------------------------------------ changing
+
+    def set_state(self, state: ArmState, *, full: bool = False) -> bool:
+        """Make ``state`` current: one recompute, then one atomic redraw of every view.
+
+        Returns False (and draws nothing) when ``state`` equals the current state,
+        unless ``full`` asks for a complete redraw.
+        """
+        if not isinstance(state, ArmState):
+            raise TypeError(f"state must be an ArmState (got {type(state).__name__})")
+        with self.lock:
+            if self.closed:
+                return False
+            if state == self._state and not full:
+                return False
+            derived = recompute(state)
+            self._state, self._derived = state, derived
+            self._draw(previous=None if full else self._drawn)
+            return True
+
+    def apply(self, change: Callable[[ArmState], ArmState]) -> bool:
+        """Replace the state by ``change(state)`` atomically (read-modify-write under the lock)."""
+        with self.lock:
+            return self.set_state(change(self._state))
+
+    def update(self, **changes: Any) -> bool:
+        """Shorthand: ``update(q=(0.1, 0.2))`` is ``apply(lambda s: s.replace(q=...))``."""
+        return self.apply(lambda s: s.replace(**changes))
+
+    def reset(self) -> None:
+        """Every input back to its default, every view redrawn."""
+        with self.lock, self.batch():
+            for view in self._views:
+                hook = getattr(view, "reset", None)
+                if callable(hook):
+                    self._guard(view, hook)
+            self.set_state(ArmState.default(), full=True)
+
+    def redraw(self) -> None:
+        """Draw every view from scratch with the current state."""
+        with self.lock:
+            self._draw(previous=None)
+
+    @contextlib.contextmanager
+    def batch(self) -> Iterator[None]:
+        """Group GUI/scene updates into one atomic message, flushed at the end."""
+        with self.lock:
+            with self.client.atomic():
+                yield
+            self.client.flush()
+
+    def _guard(self, view: object, fn: Callable[[], Any]) -> None:
+        try:
+            fn()
+        except Exception:  # a broken feature view must not take the others down
+            log.exception("view %r failed", view)
+
+    def _draw(self, previous: ArmState | None) -> None:
+        state, derived = self._state, self._derived
+        with self.client.atomic():
+            for view in self._views:
+                self._guard(view, lambda v=view: v.update(state, derived, previous))  # type: ignore[misc]
+        self._drawn = state
+        self.client.flush()
+
+    # ------------------------------------------------------------------ extending
+
+    def add_view(self, view: View, *, draw: bool = True) -> View:
+        """Register ``view``; it is drawn now (unless ``draw`` is False) and on every change."""
+        if not callable(getattr(view, "update", None)):
+            raise TypeError(f"{view!r} has no update(state, derived, previous) method")
+        with self.lock:
+            self._views.append(view)
+            if draw and not self.closed:
+                with self.client.atomic():
+                    self._guard(view, lambda: view.update(self._state, self._derived, None))
+                self.client.flush()
+        return view
+
+    def remove_view(self, view: View) -> None:
+        """Stop redrawing ``view`` (its handles are left as they are)."""
+        with self.lock:
+            if view in self._views:
+                self._views.remove(view)
+
+    def add_tab(self, label: str, icon: Any = None, *, where: TabPlace = "controls") -> Any:
+        """A new tab (a viser GuiTabHandle; use ``with`` to fill it) in the given place."""
+        group = self._tab_groups.get(where)
+        if group is None:
+            raise ValueError(f"where must be one of {sorted(self._tab_groups)} (got {where!r})")
+        return group.add_tab(label, icon)
+
+    def on_close(self, callback: Callable[[], None]) -> None:
+        """Run ``callback()`` once when the browser disconnects."""
+        self._close_callbacks.append(callback)
+
+    def close(self) -> None:
+        """Called on disconnect: stop redrawing, run close hooks."""
+        with self.lock:
+            if self.closed:
+                return
+            self.closed = True
+            hooks = [getattr(v, "close", None) for v in self._views]
+        for hook in hooks:
+            if callable(hook):
+                self._guard(hook, hook)
+        for callback in self._close_callbacks:
+            self._guard(callback, callback)
+
+    # ------------------------------------------------------------------ the default UI
+
+    def _build_ui(self) -> None:
+        # Imported here: the scene pulls in trimesh, which must stay off the start-up path.
+        from app.views.controls import ControlsView
+        from app.views.panels import PANEL_CSS, MatrixPanelView, StateView, TorquePanelView
+        from app.views.scene import ArmSceneView
+
+        gui = self.gui
+        state = self._state
+        gui.configure_theme(control_width="medium", show_share_button=False, show_logo=False)
+        gui.set_panel_label("Robot Dynamics Lab")
+        gui.main_panel.dock_right()
+        gui.add_html(PANEL_CSS)
+
+        controls = ControlsView(self)
+        self.controls = controls
+        with gui.add_folder("Joint state  q, q̇, q̈"):
+            controls.build_joint_controls(state)
+        tabs = gui.add_tab_group()
+        self._tab_groups["controls"] = tabs
+        with tabs.add_tab("Arm"):
+            controls.build_param_controls(state)
+        with tabs.add_tab("Show"):
+            controls.build_term_toggles(state)
+        state_view = StateView(gui)
+
+        readouts = gui.add_panel()
+        self._tab_groups["readouts"] = readouts
+        self.readouts = readouts
+        with readouts.add_tab("Torques"):
+            torques = TorquePanelView(gui)
+        with readouts.add_tab("Matrices"):
+            matrices = MatrixPanelView(gui)
+        readouts.dock_left()
+        readouts.set_width(READOUT_WIDTH)
+
+        self.scene_view = ArmSceneView(self.scene, state)
+        for view in (self.scene_view, controls, torques, matrices, state_view):
+            self._views.append(view)
+        self.torque_panel, self.matrix_panel, self.state_view = torques, matrices, state_view
+        self.redraw()

@@ -1,0 +1,365 @@
+"""One browser's state and its single recompute.
+
+Data flows one way (see docs/architecture.md):
+
+    control -> ArmState (immutable inputs) -> recompute() -> Derived -> views (read only)
+
+``ArmState`` holds what the user sets: the joint state q, q̇, q̈ (SI: rad, rad/s,
+rad/s²), the arm parameters, and the view options (which torque terms are shown,
+the scene mode, and free-form options that features add). ``recompute`` calls the
+physics core once per change and returns every derived quantity the views draw.
+Degrees exist only at the GUI edge (``JointInput.to_si``).
+
+Nothing here imports viser, so the state logic is testable without a server.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Hashable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from app.physics import (
+    TERM_NAMES,
+    ArmParams,
+    LinkWrench,
+    TorqueTerms,
+    link_wrenches,
+    torque_terms,
+)
+
+__all__ = [
+    "DEFAULT_QD",
+    "DEFAULT_QDD",
+    "DEFAULT_Q_DEG",
+    "JOINT_INPUTS",
+    "PARAM_INPUTS",
+    "TERMS",
+    "TERM_COLOURS",
+    "TERM_TITLES",
+    "ArmState",
+    "Derived",
+    "JointInput",
+    "ParamInput",
+    "ViewOptions",
+    "joint_input",
+    "param_input",
+    "recompute",
+    "validate_joint",
+    "validate_param",
+]
+
+TERMS: tuple[str, ...] = tuple(TERM_NAMES)
+"""The five term groups, in display order (inertial, coupling, centripetal, coriolis, gravity)."""
+
+TERM_COLOURS: dict[str, str] = {
+    "inertial": "#0072B2",
+    "coupling": "#CC79A7",
+    "centripetal": "#E69F00",
+    "coriolis": "#D55E00",
+    "gravity": "#009E73",
+    "total": "#000000",
+}
+"""Okabe-Ito colours, one per term, used by every view."""
+
+TERM_TITLES: dict[str, str] = {
+    "inertial": "inertial",
+    "coupling": "coupling",
+    "centripetal": "centripetal",
+    "coriolis": "Coriolis",
+    "gravity": "gravity",
+    "total": "total",
+}
+"""The name shown on screen for each term key."""
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+@dataclass(frozen=True)
+class JointInput:
+    """One joint-state slider: which entry of q, qd or qdd it sets, and its GUI range.
+
+    ``minimum``/``maximum``/``step`` are in display units (degrees for q); ``to_si``
+    multiplies a display value into SI.
+    """
+
+    key: str  # "q1", "qd2", ...
+    group: str  # "q", "qd" or "qdd"
+    index: int  # 0 or 1
+    symbol: str  # "θ1", "θ̇1", "θ̈1" as printed
+    unit: str  # display unit
+    minimum: float
+    maximum: float
+    step: float
+    to_si: float
+
+    @property
+    def label(self) -> str:
+        """The slider's label: symbol first, then the unit, e.g. ``θ1 (deg)``."""
+        return f"{self.symbol} ({self.unit})"
+
+    def display(self, value_si: float) -> float:
+        """An SI value in display units."""
+        return value_si / self.to_si
+
+
+_DEG = math.pi / 180.0
+JOINT_INPUTS: tuple[JointInput, ...] = (
+    JointInput("q1", "q", 0, "θ1", "deg", -180.0, 180.0, 1.0, _DEG),
+    JointInput("q2", "q", 1, "θ2", "deg", -180.0, 180.0, 1.0, _DEG),
+    JointInput("qd1", "qd", 0, "θ\u03071", "rad/s", -10.0, 10.0, 0.1, 1.0),
+    JointInput("qd2", "qd", 1, "θ\u03072", "rad/s", -10.0, 10.0, 0.1, 1.0),
+    JointInput("qdd1", "qdd", 0, "θ\u03081", "rad/s²", -20.0, 20.0, 0.1, 1.0),
+    JointInput("qdd2", "qdd", 1, "θ\u03082", "rad/s²", -20.0, 20.0, 0.1, 1.0),
+)
+"""The six sliders, in GUI order. Labels begin exactly θ1, θ2, θ̇1, θ̇2, θ̈1, θ̈2."""
+
+
+@dataclass(frozen=True)
+class ParamInput:
+    """One arm-parameter number box. The range is the GUI's; ArmParams checks the physics."""
+
+    name: str  # an ArmParams field
+    unit: str
+    description: str
+    minimum: float
+    maximum: float
+    step: float
+    strictly_positive: bool
+
+    @property
+    def label(self) -> str:
+        """The box's label, e.g. ``m1 (kg)``."""
+        return f"{self.name} ({self.unit})"
+
+
+PARAM_INPUTS: tuple[ParamInput, ...] = (
+    ParamInput("m1", "kg", "mass of link 1", 0.0, 50.0, 0.1, True),
+    ParamInput("m2", "kg", "mass of link 2", 0.0, 50.0, 0.1, True),
+    ParamInput("l1", "m", "length of link 1 (joint 1 to joint 2)", 0.0, 2.0, 0.05, True),
+    ParamInput("l2", "m", "length of link 2 (joint 2 to the tip)", 0.0, 2.0, 0.05, True),
+    ParamInput("lc1", "m", "joint 1 to centroid C1, 0 ≤ lc1 ≤ l1", 0.0, 2.0, 0.01, False),
+    ParamInput("lc2", "m", "joint 2 to centroid C2, 0 ≤ lc2 ≤ l2", 0.0, 2.0, 0.01, False),
+    ParamInput("I1", "kg·m²", "moment of inertia of link 1 about C1 (z)", 0.0, 10.0, 0.001, False),
+    ParamInput("I2", "kg·m²", "moment of inertia of link 2 about C2 (z)", 0.0, 10.0, 0.001, False),
+    ParamInput("g", "m/s²", "gravitational acceleration (0 = no gravity)", 0.0, 30.0, 0.01, False),
+)
+"""The nine number boxes, in ArmParams field order."""
+
+_JOINTS_BY_KEY = {j.key: j for j in JOINT_INPUTS}
+_PARAMS_BY_NAME = {p.name: p for p in PARAM_INPUTS}
+
+
+def joint_input(key: str) -> JointInput:
+    """The JointInput for ``key`` ("q1" ... "qdd2")."""
+    return _JOINTS_BY_KEY[key]
+
+
+def param_input(name: str) -> ParamInput:
+    """The ParamInput for an ArmParams field name."""
+    return _PARAMS_BY_NAME[name]
+
+
+def _show(value: Any) -> str:
+    try:
+        return repr(float(value))
+    except (TypeError, ValueError, OverflowError):
+        return repr(value)
+
+
+def _finite(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ValueError(f"{name} must be a number (got {value!r})")
+    out = float(value)
+    if not math.isfinite(out):
+        raise ValueError(f"{name} must be a finite number (got {_show(value)})")
+    return out
+
+
+def validate_joint(key: str, value: Any) -> float:
+    """Check a slider value in display units; return it in SI.
+
+    Raises ValueError whose message begins with the symbol (θ1, θ̇2, ...) for a
+    non-number, NaN, inf, or a value outside the slider's range.
+    """
+    spec = _JOINTS_BY_KEY[key]
+    x = _finite(spec.symbol, value)
+    if not spec.minimum <= x <= spec.maximum:
+        raise ValueError(
+            f"{spec.symbol} must be between {spec.minimum:g} and {spec.maximum:g} {spec.unit} "
+            f"(got {_show(value)})"
+        )
+    return x * spec.to_si
+
+
+def validate_param(params: ArmParams, name: str, value: Any) -> ArmParams:
+    """``params`` with field ``name`` set to ``value``, or ValueError naming the field.
+
+    The GUI's range is checked first (finite, within [minimum, maximum]); the physics
+    (m > 0, l > 0, 0 ≤ lc ≤ l, I ≥ 0, g ≥ 0) is checked by ArmParams itself.
+    """
+    spec = _PARAMS_BY_NAME[name]
+    x = _finite(name, value)
+    if spec.strictly_positive and not x > 0.0:
+        raise ValueError(f"{name} must be > 0 {spec.unit} (got {_show(value)})")
+    if not spec.minimum <= x <= spec.maximum:
+        raise ValueError(
+            f"{name} must be between {spec.minimum:g} and {spec.maximum:g} {spec.unit} "
+            f"(got {_show(value)})"
+        )
+    return params.replace(**{name: x})
+
+
+# --------------------------------------------------------------------------- state
+
+
+@dataclass(frozen=True)
+class ViewOptions:
+    """What the views show; part of the state so that presets and reset cover it.
+
+    - ``visible_terms``: term keys shown in every view (the total is always shown).
+    - ``mode``: the scene mode; "arm" is the assembled arm. Features define others
+      (e.g. a free-body or interpretation view) and read it in their views.
+    - ``extra``: feature options as sorted (key, value) pairs; use ``option`` and
+      ``with_option`` rather than touching it directly. Values must be hashable.
+    """
+
+    visible_terms: frozenset[str] = frozenset(TERMS)
+    mode: str = "arm"
+    extra: tuple[tuple[str, Hashable], ...] = ()
+
+    def __post_init__(self) -> None:
+        unknown = sorted(set(self.visible_terms) - set(TERMS))
+        if unknown:
+            raise ValueError(f"visible_terms: unknown term {unknown[0]!r} (known: {TERMS})")
+        object.__setattr__(self, "visible_terms", frozenset(self.visible_terms))
+
+    def shows(self, term: str) -> bool:
+        """True when ``term`` is visible ("total" always is)."""
+        return term == "total" or term in self.visible_terms
+
+    def with_terms(self, terms: Iterable[str]) -> ViewOptions:
+        """A copy showing exactly ``terms``."""
+        return dataclasses.replace(self, visible_terms=frozenset(terms))
+
+    def with_term(self, term: str, visible: bool) -> ViewOptions:
+        """A copy with one term shown or hidden."""
+        terms = set(self.visible_terms)
+        (terms.add if visible else terms.discard)(term)
+        return self.with_terms(terms)
+
+    def option(self, key: str, default: Any = None) -> Any:
+        """A feature option, or ``default`` when it was never set."""
+        for k, v in self.extra:
+            if k == key:
+                return v
+        return default
+
+    def with_option(self, key: str, value: Hashable) -> ViewOptions:
+        """A copy with one feature option set."""
+        items = dict(self.extra)
+        items[key] = value
+        return dataclasses.replace(self, extra=tuple(sorted(items.items())))
+
+
+DEFAULT_Q_DEG: tuple[float, float] = (30.0, 45.0)
+DEFAULT_QD: tuple[float, float] = (1.0, 0.5)
+DEFAULT_QDD: tuple[float, float] = (0.5, 1.0)
+
+
+def _pair(name: str, value: Any) -> tuple[float, float]:
+    try:
+        a, b = value
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a pair of numbers (got {value!r})") from None
+    return (_finite(f"{name}[0]", a), _finite(f"{name}[1]", b))
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """The inputs of one browser, immutable. Change it with ``replace``/``with_joint``.
+
+    ``q`` (rad), ``qd`` (rad/s) and ``qdd`` (rad/s²) are pairs of finite floats;
+    ``params`` a validated ArmParams; ``view`` the ViewOptions. The default state
+    moves both joints so that all five terms are visible from the first frame.
+    """
+
+    q: tuple[float, float] = (DEFAULT_Q_DEG[0] * _DEG, DEFAULT_Q_DEG[1] * _DEG)
+    qd: tuple[float, float] = DEFAULT_QD
+    qdd: tuple[float, float] = DEFAULT_QDD
+    params: ArmParams = field(default_factory=ArmParams.default)
+    view: ViewOptions = field(default_factory=ViewOptions)
+
+    def __post_init__(self) -> None:
+        for name in ("q", "qd", "qdd"):
+            object.__setattr__(self, name, _pair(name, getattr(self, name)))
+        if not isinstance(self.params, ArmParams):
+            raise TypeError(f"params must be an ArmParams (got {type(self.params).__name__})")
+        if not isinstance(self.view, ViewOptions):
+            raise TypeError(f"view must be a ViewOptions (got {type(self.view).__name__})")
+
+    @classmethod
+    def default(cls) -> ArmState:
+        """The state that Reset restores."""
+        return cls()
+
+    def replace(self, **changes: Any) -> ArmState:
+        """A copy with fields replaced (validated again)."""
+        return dataclasses.replace(self, **changes)
+
+    def with_joint(self, key: str, value_si: float) -> ArmState:
+        """A copy with one joint entry set, e.g. ``with_joint("qd1", 2.0)`` (SI)."""
+        spec = _JOINTS_BY_KEY[key]
+        pair = list(getattr(self, spec.group))
+        pair[spec.index] = float(value_si)
+        return self.replace(**{spec.group: (pair[0], pair[1])})
+
+    def joint(self, key: str) -> float:
+        """One joint entry in SI, e.g. ``joint("q2")``."""
+        spec = _JOINTS_BY_KEY[key]
+        return float(getattr(self, spec.group)[spec.index])
+
+
+# --------------------------------------------------------------------------- derived
+
+
+@dataclass(frozen=True)
+class Derived:
+    """Everything the views draw, computed once per change by ``recompute``.
+
+    - ``terms``: the five-term split, H, C, G and τ (``app.physics.torque_terms``).
+    - ``links``: the free-body diagrams of links 1 and 2 (``app.physics.link_wrenches``);
+      they also carry the positions p_joint, p_end, p_com in the world frame.
+    - ``phi``: absolute link angles (θ1, θ1 + θ2) in rad, from the world x axis.
+    - ``h``: the coefficient h = m2 l1 lc2 sin θ2 of eqs. (11)-(12), in kg·m², read
+      from the core as the centripetal torque at joint 2 for θ̇ = (1, 0) rad/s, q̈ = 0.
+    """
+
+    terms: TorqueTerms
+    links: tuple[LinkWrench, LinkWrench]
+    phi: tuple[float, float]
+    h: float
+
+    def term(self, joint: int, name: str) -> float:
+        """Term ``name`` (a TERMS key or "total") at joint 1 or 2, in N·m."""
+        return float(getattr(self.terms, name)[joint - 1])
+
+
+def recompute(state: ArmState) -> Derived:
+    """The one recompute: torque split (lecture eqs. 11-13) and free-body diagrams (eqs. 1-10)."""
+    terms = torque_terms(state.params, state.q, state.qd, state.qdd)
+    links = link_wrenches(state.params, state.q, state.qd, state.qdd)
+    probe = torque_terms(state.params, state.q, _UNIT_QD1, _ZERO)
+    return Derived(
+        terms=terms,
+        links=links,
+        phi=(state.q[0], state.q[0] + state.q[1]),
+        h=float(probe.centripetal[1]),
+    )
+
+
+_UNIT_QD1 = (1.0, 0.0)
+_ZERO = (0.0, 0.0)

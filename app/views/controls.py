@@ -1,0 +1,254 @@
+"""The controls of one browser: joint sliders, parameter boxes, term toggles and Reset.
+
+Controls write the state; they are also a view, because the state can change from
+elsewhere (Reset, a lesson preset, a presenter) and the widgets must then follow.
+
+Rules kept here:
+- Every value from the browser is validated on the server (NaN, inf, out of range,
+  m <= 0, lc > l, ...). An invalid value shows a message under its field naming the
+  field; the state keeps its last valid value and nothing else changes. The message
+  goes away once the field holds a valid value again.
+- A listener never sets what it listens to: while the view writes widget values
+  (``_writing``), the widgets' own callbacks ignore the echo.
+- Callbacks run on viser's thread pool and may arrive out of order, so each one
+  reads the widget's current value under the session lock rather than trusting
+  the event's order.
+"""
+
+from __future__ import annotations
+
+import html
+from typing import TYPE_CHECKING, Any
+
+from app.state import (
+    JOINT_INPUTS,
+    PARAM_INPUTS,
+    TERM_COLOURS,
+    TERM_TITLES,
+    TERMS,
+    ArmState,
+    Derived,
+    joint_input,
+    validate_joint,
+    validate_param,
+)
+
+if TYPE_CHECKING:
+    from app.session import Session
+
+__all__ = ["ControlsView", "error_html", "readable_error"]
+
+_ERROR_STYLE = (
+    "color:#b3261e;background:#fdecea;border-left:3px solid #b3261e;font-size:12.5px;"
+    "line-height:1.3;padding:3px 6px;margin:0 0 6px 0;border-radius:2px"
+)
+
+_TERM_HINTS = {
+    "inertial": "H_ii q̈_i: the joint's own acceleration",
+    "coupling": "H_ij q̈_j: the other joint's acceleration",
+    "centripetal": "h_ijj q̇_j²: squares of joint rates",
+    "coriolis": "h_ijk q̇_j q̇_k (j ≠ k): products of joint rates",
+    "gravity": "G_i: the moments of the weights",
+}
+
+
+def readable_error(message: str) -> str:
+    """Tidy a validation message for the screen (≤, ², ·)."""
+    return (
+        message.replace("<=", "≤")
+        .replace(">=", "≥")
+        .replace("kg m^2", "kg·m²")
+        .replace("m/s^2", "m/s²")
+    )
+
+
+def error_html(message: str) -> str:
+    """The message box under a field; ``message`` is escaped."""
+    text = html.escape(readable_error(message))
+    return f'<div role="alert" style="{_ERROR_STYLE}">⚠ {text}</div>'
+
+
+def _close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * (1.0 + abs(b))
+
+
+class ControlsView:
+    """Builds the widgets into the current GUI container and keeps them in sync."""
+
+    def __init__(self, session: Session) -> None:
+        self._session = session
+        self._gui = session.gui
+        self._writing = False
+        self.sliders: dict[str, Any] = {}
+        self.numbers: dict[str, Any] = {}
+        self.toggles: dict[str, Any] = {}
+        self.errors: dict[str, Any] = {}
+        self._pending: set[str] = set()
+        self.reset_button: Any = None
+
+    # ------------------------------------------------------------------ building
+
+    def _error_slot(self, key: str) -> None:
+        self.errors[key] = self._gui.add_html("", visible=False)
+
+    def build_joint_controls(self, state: ArmState) -> None:
+        """The six joint sliders (degrees for θ, SI for rates) and the Reset button."""
+        gui = self._gui
+        for spec in JOINT_INPUTS:
+            handle = gui.add_slider(
+                spec.label,
+                min=spec.minimum,
+                max=spec.maximum,
+                step=spec.step,
+                initial_value=round(spec.display(state.joint(spec.key)), 9),
+            )
+            handle.on_update(self._slider_callback(spec.key))
+            self.sliders[spec.key] = handle
+            self._error_slot(spec.key)
+        self.reset_button = gui.add_button("Reset everything", hint="All inputs back to defaults")
+        self.reset_button.on_click(lambda _event: self._session.reset())
+
+    def build_param_controls(self, state: ArmState) -> None:
+        """Number boxes for m1, m2, l1, l2, lc1, lc2, I1, I2 and g (SI, unit in the label)."""
+        gui = self._gui
+        values = state.params.as_dict()
+        for spec in PARAM_INPUTS:
+            handle = gui.add_number(
+                spec.label, float(values[spec.name]), step=spec.step, hint=spec.description
+            )
+            handle.on_update(self._number_callback(spec.name))
+            self.numbers[spec.name] = handle
+            self._error_slot(spec.name)
+
+    def build_term_toggles(self, state: ArmState) -> None:
+        """One checkbox per term; a hidden term disappears from every view."""
+        gui = self._gui
+        swatches = "".join(
+            f'<span style="display:inline-flex;align-items:center;margin:0 10px 2px 0">'
+            f'<span style="width:11px;height:11px;border-radius:2px;background:{TERM_COLOURS[t]};'
+            f'margin-right:4px"></span>{TERM_TITLES[t]}</span>'
+            for t in TERMS
+        )
+        gui.add_html(
+            '<div style="font-size:12.5px;padding:2px 8px 6px 8px;color:#333">'
+            f"<div style='margin-bottom:4px'>Terms shown in every view:</div>{swatches}</div>"
+        )
+        for term in TERMS:
+            handle = gui.add_checkbox(
+                TERM_TITLES[term], state.view.shows(term), hint=_TERM_HINTS[term]
+            )
+            handle.on_update(self._toggle_callback(term))
+            self.toggles[term] = handle
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _show_error(self, key: str, message: str) -> None:
+        slot = self.errors[key]
+        slot.content = error_html(message)
+        slot.visible = True
+
+    def _clear_error(self, key: str) -> None:
+        slot = self.errors[key]
+        if slot.visible:
+            slot.visible = False
+            slot.content = ""
+
+    def _slider_callback(self, key: str) -> Any:
+        def callback(_event: Any) -> None:
+            session = self._session
+            with session.lock:
+                if self._writing or session.closed:
+                    return
+                raw = self.sliders[key].value
+                try:
+                    value_si = validate_joint(key, raw)
+                except ValueError as exc:
+                    with session.batch():
+                        self._show_error(key, str(exc))
+                    return
+                with session.batch():
+                    self._clear_error(key)
+                    session.apply(lambda s: s.with_joint(key, value_si))
+
+        return callback
+
+    def _number_callback(self, name: str) -> Any:
+        def callback(_event: Any) -> None:
+            session = self._session
+            with session.lock:
+                if self._writing or session.closed:
+                    return
+                raw = self.numbers[name].value
+                current = session.state.params
+                try:
+                    params = validate_param(current, name, raw)
+                except ValueError as exc:
+                    message = str(exc)
+                    if not message.startswith(name):
+                        message = f"{name} = {raw!r} was not accepted: {message}"
+                    with session.batch():
+                        self._show_error(name, message)
+                    self._pending.add(name)
+                    return
+                with session.batch():
+                    self._clear_error(name)
+                    self._pending.discard(name)
+                    # A field left invalid earlier may have become valid (e.g. lc1
+                    # after l1 grew): apply it now so box and state agree.
+                    for other in sorted(self._pending):
+                        try:
+                            params = validate_param(params, other, self.numbers[other].value)
+                        except ValueError:
+                            continue
+                        self._clear_error(other)
+                        self._pending.discard(other)
+                    session.apply(lambda s: s.replace(params=params))
+
+        return callback
+
+    def _toggle_callback(self, term: str) -> Any:
+        def callback(_event: Any) -> None:
+            session = self._session
+            with session.lock:
+                if self._writing or session.closed:
+                    return
+                visible = bool(self.toggles[term].value)
+                session.apply(lambda s: s.replace(view=s.view.with_term(term, visible)))
+
+        return callback
+
+    # ------------------------------------------------------------------ view
+
+    def reset(self) -> None:
+        """Forget invalid entries; the following full redraw rewrites every widget."""
+        self._pending.clear()
+        for key in list(self.errors):
+            self._clear_error(key)
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
+        """Make the widgets show ``state`` where it changed (all if ``previous`` is None)."""
+        self._writing = True
+        try:
+            for key, handle in self.sliders.items():
+                value = state.joint(key)
+                if previous is not None and previous.joint(key) == value:
+                    continue
+                shown = joint_input(key).display(value)
+                if not _close(float(handle.value), shown):
+                    handle.value = round(shown, 9)
+                self._clear_error(key)
+            params = state.params.as_dict()
+            before = previous.params.as_dict() if previous is not None else None
+            for name, handle in self.numbers.items():
+                if before is not None and before[name] == params[name]:
+                    continue
+                if float(handle.value) != params[name]:
+                    handle.value = params[name]
+                self._clear_error(name)
+                self._pending.discard(name)
+            for term, handle in self.toggles.items():
+                shown_term = state.view.shows(term)
+                if bool(handle.value) != shown_term:
+                    handle.value = shown_term
+        finally:
+            self._writing = False

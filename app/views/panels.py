@@ -1,0 +1,548 @@
+"""Read-only HTML panels: the five-term torque ledger, the matrix form, the state element.
+
+Each panel is one ``gui.add_html`` handle whose content is rebuilt from
+(state, derived) on every change. Symbolic parts are cached MathML strings (see
+``app.views.mathml``); only numbers are formatted per update.
+
+Test hooks (kept exactly):
+- ``data-testid="tau{i}-{term}"`` with ``data-value`` = repr of the SI value (N·m),
+  one element per joint i in 1, 2 and term in TERMS + ("total",);
+- ``data-testid="state"`` with ``data-q``, ``data-qd``, ``data-qdd`` (JSON arrays,
+  SI, radians) and ``data-params`` (JSON object m1 ... g).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from functools import cache
+from typing import TYPE_CHECKING, Any
+
+from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
+from app.views.mathml import (
+    DDOT,
+    DOT,
+    MINUS,
+    coeff,
+    fmt,
+    math_block,
+    math_inline,
+    mi,
+    mn,
+    mo,
+    num,
+    row,
+    sym,
+    theta,
+)
+
+if TYPE_CHECKING:
+    import viser
+
+__all__ = [
+    "PANEL_CSS",
+    "MatrixPanelView",
+    "StateView",
+    "TorquePanelView",
+    "bar_scale",
+    "render_matrices",
+    "render_state",
+    "render_torques",
+]
+
+PANEL_CSS = """
+<style>
+.rdl{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"Helvetica Neue",Arial,sans-serif;
+ font-size:14px;line-height:1.35;color:#1d1d22;padding:4px 12px 10px 12px}
+.rdl math{font-family:"STIX Two Math","Cambria Math","Latin Modern Math","DejaVu Math TeX Gyre",
+ math;font-size:1.12em}
+.rdl-joint{margin:2px 0 14px 0}
+.rdl-head{display:flex;justify-content:space-between;align-items:baseline;
+ border-bottom:1px solid #d5d5db;padding-bottom:2px;margin-bottom:4px}
+.rdl-head b{font-size:15px}
+.rdl-head span{font-size:12px;color:#666}
+.rdl-formula{margin:6px 0 8px 0;overflow-x:auto;overflow-y:hidden}
+.rdl-formula math{font-size:1.2em}
+.rdl-t{border-bottom:3px solid var(--c);padding:0 1px}
+.rdl-ledger{width:100%;border-collapse:collapse;table-layout:fixed}
+.rdl-ledger td{padding:2px 2px 0 2px;vertical-align:middle;white-space:nowrap;overflow:hidden}
+.rdl-name{width:100px;font-size:13.5px}
+.rdl-sw{display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:6px;
+ background:var(--c);vertical-align:-1px}
+.rdl-sub td{padding:0 2px 5px 19px;font-size:13px;color:#333}
+.rdl-val{width:76px;text-align:right;font-variant-numeric:tabular-nums;font-weight:600;
+ font-size:14.5px}
+.rdl-track{position:relative;height:12px;background:#eeeef2;border-radius:2px;margin:0 4px}
+.rdl-zero{position:absolute;left:50%;top:-3px;bottom:-3px;width:1px;background:#777}
+.rdl-fill{position:absolute;top:0;bottom:0;background:var(--c);border-radius:1px}
+.rdl-total td{border-top:1px solid #b9b9c2;font-weight:700;padding-top:4px}
+.rdl-dim{opacity:.18}
+.rdl-note{font-size:12px;color:#555;margin:4px 0 0 0}
+.rdl-mat{margin:6px 0 10px 0;overflow-x:auto;overflow-y:hidden}
+.rdl-mat math{font-size:1.08em}
+.rdl-defs{font-size:13px;margin:4px 0}
+.rdl-defs div{margin:3px 0}
+.rdl-h3{font-weight:600;font-size:13px;margin:10px 0 2px 0;color:#333}
+</style>
+"""
+"""Shared styles, sent once per browser in its own (never updated) HTML element."""
+
+_UNIT_TORQUE = "N·m"
+
+
+# ------------------------------------------------------------------ small helpers
+
+
+def _short(value: float) -> str:
+    """A joint rate for a substitution: at most 3 decimals, no trailing zeros."""
+    text = f"{value:.3f}".rstrip("0").rstrip(".")
+    if text in ("-0", ""):
+        text = "0"
+    return text.replace("-", MINUS)
+
+
+def _rate(value: float, power: int = 1) -> str:
+    """A joint rate as MathML, bracketed when negative or squared-negative."""
+    text = _short(value)
+    if text.startswith(MINUS) or (power > 1 and text.startswith(MINUS)):
+        base = row(mo("("), mo(MINUS), mn(text[1:]), mo(")"))
+    else:
+        base = mn(text)
+    if power == 1:
+        return base
+    return f"<msup>{base}{mn(str(power))}</msup>"
+
+
+def _times() -> str:
+    return mo("×")
+
+
+def _chip(term: str, content: str, dim: bool) -> str:
+    """A term of the symbolic formula, underlined in its colour (dimmed when hidden)."""
+    cls = "rdl-t rdl-dim" if dim else "rdl-t"
+    return f'<mrow class="{cls}" style="--c:{TERM_COLOURS[term]}">{content}</mrow>'
+
+
+def bar_scale(values: list[float]) -> float:
+    """A round number (1, 2 or 5 × 10^k N·m) at least as large as every |value|."""
+    peak = max((abs(v) for v in values if math.isfinite(v)), default=0.0)
+    if peak <= 1e-12:
+        return 1.0
+    exponent = math.floor(math.log10(peak))
+    for mantissa in (1.0, 2.0, 5.0, 10.0):
+        candidate = mantissa * 10.0**exponent
+        if candidate >= peak * (1.0 - 1e-12):
+            return candidate
+    return 10.0 ** (exponent + 1)
+
+
+# ------------------------------------------------------------------ torque panel
+
+# The symbolic term of each joint (lecture eqs. 11-12), as cached MathML. The sign
+# that belongs to a term stays inside its chip; "+" between chips is added later.
+_TERM_SYMBOLS: dict[tuple[int, str], tuple[str, str]] = {
+    # (joint, term): (sign, MathML of the term without its sign)
+    (1, "inertial"): ("+", row(sym("H", "11"), theta(1, 2))),
+    (1, "coupling"): ("+", row(sym("H", "12"), theta(2, 2))),
+    (1, "centripetal"): (MINUS, row(mi("h"), theta(2, 1, 2))),
+    (1, "coriolis"): (MINUS, row(mn("2"), mi("h"), theta(1, 1), theta(2, 1))),
+    (1, "gravity"): ("+", sym("G", "1")),
+    (2, "inertial"): ("+", row(sym("H", "22"), theta(2, 2))),
+    (2, "coupling"): ("+", row(sym("H", "21"), theta(1, 2))),
+    (2, "centripetal"): ("+", row(mi("h"), theta(1, 1, 2))),
+    (2, "coriolis"): ("+", mn("0")),
+    (2, "gravity"): ("+", sym("G", "2")),
+}
+
+
+@cache
+def _formula(joint: int, hidden: frozenset[str]) -> str:
+    """τ_i = (the terms of eq. 11 or 12, each underlined in its colour), cached per hidden set."""
+    parts = [sym("τ", str(joint)), mo("=")]
+    for k, term in enumerate(t for t in TERMS if (joint, t) != (2, "coriolis")):
+        # joint 2 has no θ̇1θ̇2 product (h_212 = h_221 = 0), so eq. (12) has four terms
+        sign, body = _TERM_SYMBOLS[(joint, term)]
+        if k > 0 or sign == MINUS:
+            parts.append(mo(sign))
+        parts.append(_chip(term, body, term in hidden))
+    return math_block(*parts)
+
+
+@cache
+def _term_label(joint: int, term: str) -> str:
+    """The symbolic term alone, e.g. −h θ̇2², for the ledger rows."""
+    sign, body = _TERM_SYMBOLS[(joint, term)]
+    return (mo(MINUS) if sign == MINUS else "") + body
+
+
+def _substitution(joint: int, term: str, state: ArmState, derived: Derived) -> str:
+    """The term with today's numbers, e.g. H11 θ̈1 = 2.118 × 0.5."""
+    H = derived.terms.H
+    h = derived.h
+    qd1, qd2 = state.qd
+    qdd1, qdd2 = state.qdd
+    if joint == 1:
+        if term == "inertial":
+            rhs = row(coeff(H[0, 0]), _times(), _rate(qdd1))
+        elif term == "coupling":
+            rhs = row(coeff(H[0, 1]), _times(), _rate(qdd2))
+        elif term == "centripetal":
+            rhs = row(mo(MINUS), coeff(h), _times(), _rate(qd2, 2))
+        elif term == "coriolis":
+            rhs = row(mo(MINUS), mn("2"), _times(), coeff(h), _times(), _rate(qd1), _times())
+            rhs = row(rhs, _rate(qd2))
+        else:
+            rhs = num(derived.terms.G[0])
+    else:
+        if term == "inertial":
+            rhs = row(coeff(H[1, 1]), _times(), _rate(qdd2))
+        elif term == "coupling":
+            rhs = row(coeff(H[1, 0]), _times(), _rate(qdd1))
+        elif term == "centripetal":
+            rhs = row(coeff(h), _times(), _rate(qd1, 2))
+        elif term == "coriolis":
+            return math_inline(mn("0")) + " (no θ̇<sub>1</sub>θ̇<sub>2</sub> product at joint 2)"
+        else:
+            rhs = num(derived.terms.G[1])
+    return math_inline(_term_label(joint, term), mo("="), rhs)
+
+
+def _bar(value: float, scale: float) -> str:
+    width = min(50.0, 50.0 * abs(value) / scale)
+    left = 50.0 if value >= 0 else 50.0 - width
+    return (
+        '<div class="rdl-track"><div class="rdl-zero"></div>'
+        f'<div class="rdl-fill" style="left:{left:.2f}%;width:{width:.2f}%"></div></div>'
+    )
+
+
+def _value_cell(joint: int, term: str, value: float) -> str:
+    return (
+        f'<td class="rdl-val" data-testid="tau{joint}-{term}" data-value="{value!r}">'
+        f"{fmt(value, 3, sign=True)}</td>"
+    )
+
+
+def render_torques(state: ArmState, derived: Derived) -> str:
+    """The torque panel: per joint, the formula, then a ledger row per term and the total."""
+    hidden = frozenset(t for t in TERMS if not state.view.shows(t))
+    values = {(j, t): derived.term(j, t) for j in (1, 2) for t in (*TERMS, "total")}
+    scale = bar_scale([v for (j, t), v in values.items() if t == "total" or t not in hidden])
+    out = ['<div class="rdl">']
+    for joint in (1, 2):
+        out.append('<div class="rdl-joint">')
+        out.append(
+            f'<div class="rdl-head"><b>Joint {joint}</b>'
+            f"<span>torque of motor {joint} on link {joint}, {_UNIT_TORQUE}</span></div>"
+        )
+        out.append(f'<div class="rdl-formula">{_formula(joint, hidden)}</div>')
+        out.append('<table class="rdl-ledger">')
+        for term in TERMS:
+            value = values[(joint, term)]
+            style = f"--c:{TERM_COLOURS[term]}" + (";display:none" if term in hidden else "")
+            out.append(
+                f'<tbody style="{style}"><tr><td class="rdl-name"><span class="rdl-sw"></span>'
+                f"{TERM_TITLES[term]}</td><td>{_bar(value, scale)}</td>"
+                f"{_value_cell(joint, term, value)}</tr>"
+                f'<tr class="rdl-sub"><td colspan="3">'
+                f"{_substitution(joint, term, state, derived)}</td></tr></tbody>"
+            )
+        total = values[(joint, "total")]
+        out.append(
+            '<tbody class="rdl-total" style="--c:#000000"><tr><td class="rdl-name">'
+            f'<span class="rdl-sw"></span>total {math_inline(sym("τ", str(joint)))}</td>'
+            f"<td>{_bar(total, scale)}</td>{_value_cell(joint, 'total', total)}"
+            "</tr></tbody></table></div>"
+        )
+    notes = [f"Bars: half width = {scale:g} {_UNIT_TORQUE}."]
+    if hidden:
+        names = ", ".join(TERM_TITLES[t] for t in TERMS if t in hidden)
+        notes.append(f"Hidden: {names} (still counted in τ).")
+    notes.append(
+        "Velocity terms split with the symmetric Christoffel symbols h<sub>ijk</sub> "
+        "(lecture eq. 13); see Matrices."
+    )
+    out.append('<div class="rdl-note">' + " ".join(notes) + "</div></div>")
+    return "".join(out)
+
+
+# ------------------------------------------------------------------ matrix panel
+
+
+def _column(entries: list[str]) -> str:
+    rows = "".join(f"<mtr><mtd>{e}</mtd></mtr>" for e in entries)
+    return row(mo("["), f"<mtable>{rows}</mtable>", mo("]"))
+
+
+def _matrix(entries: list[list[str]]) -> str:
+    rows = "".join("<mtr>" + "".join(f"<mtd>{e}</mtd>" for e in r) + "</mtr>" for r in entries)
+    return row(mo("["), f'<mtable columnspacing="0.8em">{rows}</mtable>', mo("]"))
+
+
+def _tint(term: str, content: str, hidden: frozenset[str]) -> str:
+    colour = TERM_COLOURS[term]
+    cls = ' class="rdl-dim"' if term in hidden else ""
+    return f'<mrow{cls} style="color:{colour}">{content}</mrow>'
+
+
+def _sq(letter: str, sub: str) -> str:
+    """A squared subscripted symbol, e.g. l_c1²."""
+    index = mn(sub) if sub.isdigit() else mi(sub, normal=True)
+    return f"<msubsup>{mi(letter)}{index}{mn('2')}</msubsup>"
+
+
+_SPACE = '<mspace width="0.17em"></mspace>'
+
+
+def _fn(name: str, *arg: str) -> str:
+    """cos θ2, sin θ2, cos(θ1 + θ2): an upright function name and a thin space."""
+    return row(mi(name, normal=True), _SPACE, *arg)
+
+
+_QDD = f'<mover accent="true">{mi("q")}{mo(DDOT)}</mover>'
+_QD = f'<mover accent="true">{mi("q")}{mo(DOT)}</mover>'
+_Q12 = row(mo("("), sym("θ", "1"), mo("+"), sym("θ", "2"), mo(")"))
+
+_MATRIX_SYMBOLIC = math_block(
+    mi("τ"),
+    mo("="),
+    row(mi("H"), mo("("), mi("q"), mo(")")),
+    _QDD,
+    mo("+"),
+    row(mi("C"), mo("("), mi("q"), mo(","), _QD, mo(")")),
+    mo("+"),
+    row(mi("G"), mo("("), mi("q"), mo(")")),
+)
+
+_DEFINITIONS: tuple[tuple[str, str], ...] = (
+    (
+        sym("H", "11"),
+        row(
+            sym("m", "1"),
+            _sq("l", "c1"),
+            mo("+"),
+            sym("I", "1"),
+            mo("+"),
+            sym("m", "2"),
+            mo("("),
+            _sq("l", "1"),
+            mo("+"),
+            _sq("l", "c2"),
+            mo("+"),
+            mn("2"),
+            sym("l", "1"),
+            sym("l", "c2"),
+            _fn("cos", sym("θ", "2")),
+            mo(")"),
+            mo("+"),
+            sym("I", "2"),
+        ),
+    ),
+    (
+        row(sym("H", "12"), mo("="), sym("H", "21")),
+        row(
+            sym("m", "2"),
+            mo("("),
+            _sq("l", "c2"),
+            mo("+"),
+            sym("l", "1"),
+            sym("l", "c2"),
+            _fn("cos", sym("θ", "2")),
+            mo(")"),
+            mo("+"),
+            sym("I", "2"),
+        ),
+    ),
+    (sym("H", "22"), row(sym("m", "2"), _sq("l", "c2"), mo("+"), sym("I", "2"))),
+    (mi("h"), row(sym("m", "2"), sym("l", "1"), sym("l", "c2"), _fn("sin", sym("θ", "2")))),
+    (
+        sym("G", "1"),
+        row(
+            sym("m", "1"),
+            sym("l", "c1"),
+            mi("g"),
+            _fn("cos", sym("θ", "1")),
+            mo("+"),
+            sym("m", "2"),
+            mi("g"),
+            mo("("),
+            sym("l", "c2"),
+            _fn("cos", _Q12),
+            mo("+"),
+            sym("l", "1"),
+            _fn("cos", sym("θ", "1")),
+            mo(")"),
+        ),
+    ),
+    (sym("G", "2"), row(sym("m", "2"), mi("g"), sym("l", "c2"), _fn("cos", _Q12))),
+)
+
+
+def _partial(num_sym: str, den_sym: str) -> str:
+    return f"<mfrac><mrow><mo>∂</mo>{num_sym}</mrow><mrow><mo>∂</mo>{den_sym}</mrow></mfrac>"
+
+
+_CHRISTOFFEL = math_inline(
+    sym("h", "ijk"),
+    mo("="),
+    "<mfrac><mn>1</mn><mn>2</mn></mfrac>",
+    mo("("),
+    _partial(sym("H", "ij"), sym("q", "k")),
+    mo("+"),
+    _partial(sym("H", "ik"), sym("q", "j")),
+    mo(MINUS),
+    _partial(sym("H", "jk"), sym("q", "i")),
+    mo(")"),
+)
+
+_STATIC_MATRIX_NOTES = (
+    '<div class="rdl-h3">How C is split into centripetal and Coriolis</div><div class="rdl-defs">'
+    "<div>C<sub>i</sub> = Σ<sub>j,k</sub> h<sub>ijk</sub> q̇<sub>j</sub> q̇<sub>k</sub>, "
+    "with the symmetric Christoffel symbols of the first kind (lecture eq. 13):</div>"
+    f"<div>{_CHRISTOFFEL}</div>"
+    "<div>centripetal = Σ<sub>j</sub> h<sub>ijj</sub> q̇<sub>j</sub>², "
+    "Coriolis = Σ<sub>j≠k</sub> h<sub>ijk</sub> q̇<sub>j</sub> q̇<sub>k</sub>. "
+    "For this arm h<sub>112</sub> = h<sub>121</sub> = −h, so joint 1 gets −2h θ̇<sub>1</sub>"
+    "θ̇<sub>2</sub> (the corrected eq. 19); h<sub>212</sub> = h<sub>221</sub> = 0, so joint 2 "
+    "has no Coriolis term. Other splits of C give the same sums.</div></div>"
+)
+
+
+def render_matrices(state: ArmState, derived: Derived) -> str:
+    """τ = H q̈ + C + G with numbers, H q̈ and C split by term, and the entries of eqs. 11-12."""
+    t = derived.terms
+    hidden = frozenset(x for x in TERMS if not state.view.shows(x))
+    H = t.H
+
+    def vec(term: str | None, values: Any) -> str:
+        a, b = float(values[0]), float(values[1])
+        column = _column([num(float(a), 3), num(float(b), 3)])
+        return column if term is None else _tint(term, column, hidden)
+
+    def entry(term: str, r: int, c: int) -> str:
+        return _tint(term, num(float(H[r, c]), 3), hidden)
+
+    h_matrix = _matrix(
+        [
+            [entry("inertial", 0, 0), entry("coupling", 0, 1)],
+            [entry("coupling", 1, 0), entry("inertial", 1, 1)],
+        ]
+    )
+    hq = (t.inertial[0] + t.coupling[0], t.inertial[1] + t.coupling[1])
+    line1 = math_block(
+        vec(None, t.total),
+        mo("="),
+        vec(None, hq),
+        mo("+"),
+        vec(None, t.C),
+        mo("+"),
+        vec("gravity", t.G),
+    )
+    line2 = math_block(
+        mi("H"), _QDD, mo("="), h_matrix, vec(None, state.qdd), mo("="), vec(None, hq)
+    )
+    line3 = math_block(
+        mi("H"),
+        _QDD,
+        mo("="),
+        vec("inertial", t.inertial),
+        mo("+"),
+        vec("coupling", t.coupling),
+    )
+    line4 = math_block(
+        mi("C"),
+        mo("="),
+        vec("centripetal", t.centripetal),
+        mo("+"),
+        vec("coriolis", t.coriolis),
+    )
+    p = state.params
+    q1, q2 = state.q
+    values = (
+        f"{H[0, 0]:.4f} kg·m²",
+        f"{H[0, 1]:.4f} kg·m²",
+        f"{H[1, 1]:.4f} kg·m²",
+        f"{derived.h:.4f} kg·m²",
+        f"{t.G[0]:.3f} N·m",
+        f"{t.G[1]:.3f} N·m",
+    )
+    defs = "".join(
+        f"<div>{math_inline(lhs, mo('='), rhs)} = {html.escape(v.replace('-', MINUS))}</div>"
+        for (lhs, rhs), v in zip(_DEFINITIONS, values, strict=True)
+    )
+    return (
+        '<div class="rdl">'
+        '<div class="rdl-h3">Matrix form</div>'
+        f'<div class="rdl-mat">{_MATRIX_SYMBOLIC}</div>'
+        '<div class="rdl-note">With the numbers (gravity in green):</div>'
+        f'<div class="rdl-mat">{line1}</div>'
+        f'<div class="rdl-mat">{line2}</div>'
+        f'<div class="rdl-mat">{line3}</div>'
+        f'<div class="rdl-mat">{line4}</div>'
+        '<div class="rdl-note">Diagonal of H: inertial (blue); off-diagonal: coupling (pink). '
+        "τ, C, G in N·m; H in kg·m²; q̈ in rad/s². "
+        f"Now θ1 = {math.degrees(q1):.1f}°, θ2 = {math.degrees(q2):.1f}°, "
+        f"g = {p.g:g} m/s².</div>"
+        f'<div class="rdl-h3">Entries (eqs. 11–12)</div><div class="rdl-defs">{defs}</div>'
+        f"{_STATIC_MATRIX_NOTES}</div>"
+    )
+
+
+# ------------------------------------------------------------------ state element
+
+
+def render_state(state: ArmState) -> str:
+    """The hidden test/automation element: the browser's state in SI."""
+
+    def attr(value: object) -> str:
+        return html.escape(json.dumps(value), quote=True)
+
+    return (
+        '<div data-testid="state" style="display:none"'
+        f' data-q="{attr(list(state.q))}" data-qd="{attr(list(state.qd))}"'
+        f' data-qdd="{attr(list(state.qdd))}" data-params="{attr(state.params.as_dict())}"'
+        f' data-mode="{attr(state.view.mode)}"'
+        f' data-terms="{attr(sorted(state.view.visible_terms))}"></div>'
+    )
+
+
+# ------------------------------------------------------------------ the views
+
+
+class _HtmlView:
+    """A view that owns one HTML handle and re-renders it when its content changes."""
+
+    def __init__(self, gui: viser.GuiApi) -> None:
+        self._last = ""
+        self.handle = gui.add_html("")
+
+    def _render(self, state: ArmState, derived: Derived) -> str:
+        raise NotImplementedError
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
+        content = self._render(state, derived)
+        if content != self._last:
+            self.handle.content = content
+            self._last = content
+
+
+class TorquePanelView(_HtmlView):
+    """Per joint: the symbolic τ_i, each term with numbers substituted, and a signed bar."""
+
+    def _render(self, state: ArmState, derived: Derived) -> str:
+        return render_torques(state, derived)
+
+
+class MatrixPanelView(_HtmlView):
+    """τ = H(q) q̈ + C(q, q̇) + G(q) as numbers, with the entries and the split of C."""
+
+    def _render(self, state: ArmState, derived: Derived) -> str:
+        return render_matrices(state, derived)
+
+
+class StateView(_HtmlView):
+    """The ``data-testid="state"`` element."""
+
+    def _render(self, state: ArmState, derived: Derived) -> str:
+        return render_state(state)
