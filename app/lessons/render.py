@@ -204,6 +204,7 @@ def _inline(text: str) -> str:
 
 _DISPLAY = re.compile(r"\$\$(.+?)\$\$", re.DOTALL)
 _DIRECTIVE = re.compile(r"\{\{\s*([a-z_]+)\s*:\s*([^{}\s]+)\s*\}\}")
+_DIRECTIVE_START = re.compile(r"\{\{\s*[a-z_]+\s*:")
 _BULLET = re.compile(r"^\s*[-*]\s+(.*)$")
 _NUMBERED = re.compile(r"^\s*\d+[.)]\s+(.*)$")
 _HEADING = re.compile(r"^(#{1,3})\s+(.*)$")
@@ -258,7 +259,7 @@ def render_markdown(text: str, resolve: DirectiveResolver | None = None) -> str:
     # split() gives [text, kind, arg, text, kind, arg, ..., text]
     for index in range(0, len(pieces), 3):
         segment = pieces[index]
-        if "{{" in segment or "}}" in segment:
+        if _DIRECTIVE_START.search(segment):
             raise RenderError("a '{{...}}' directive is malformed (write {{kind:argument}})")
         _render_segment(segment, parts)
         if index + 2 < len(pieces):
