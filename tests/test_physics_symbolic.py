@@ -168,3 +168,13 @@ def test_generated_chain_kernels_equal_a_fresh_build_numerically() -> None:
         new = fresh["COEFFICIENTS"][n](k_new[f"coefficients_{n}"], *state[:n])
         np.testing.assert_allclose(np.array(old, dtype=float), np.array(new, dtype=float),
                                    rtol=1e-12, atol=1e-12)  # fmt: skip
+
+
+def test_derivation_steps_need_no_sympy_and_match() -> None:
+    from app.physics import derivation_steps
+
+    steps = derivation_steps()
+    assert [(s.label, s.caption) for s in steps] == [
+        (s.label, s.caption) for s in newton_euler_steps()
+    ]
+    assert any("l1" in s.caption and s.label == "(19)" for s in steps)

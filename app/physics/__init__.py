@@ -21,6 +21,7 @@ from app.physics.inertia import (
 )
 from app.physics.params import ArmParams
 from app.physics.simulate import SimulationResult, energy, simulate
+from app.physics.steps import DerivationStep, derivation_steps
 from app.physics.terms import TERM_NAMES, TorqueTerms, torque_terms
 from app.physics.wrenches import LinkWrench, link_wrenches
 
@@ -28,6 +29,7 @@ __all__ = [
     "TERM_NAMES",
     "ArmParams",
     "ChainCoefficients",
+    "DerivationStep",
     "LinkWrench",
     "SimulationResult",
     "TorqueTerms",
@@ -36,6 +38,7 @@ __all__ = [
     "box_inertia_from_mesh",
     "chain_coefficients",
     "chain_terms",
+    "derivation_steps",
     "energy",
     "inertia_from_mesh",
     "link_wrenches",

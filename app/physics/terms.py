@@ -12,6 +12,8 @@ Coriolis torque is -2 h qd1 qd2 (the corrected eq. 19).
 
 from __future__ import annotations
 
+import math
+import struct
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -72,47 +74,36 @@ def kernel_constants(p: ArmParams) -> dict[str, tuple[float, ...]]:
     return k
 
 
+_terms_scalar = _gen.terms_scalar
+_frombuffer = np.frombuffer
+_pack18 = struct.Struct("18d").pack
+_new_tuple = tuple.__new__
+
+
 def _single(p: ArmParams, q: list[float], qd: list[float], qdd: list[float]) -> TorqueTerms:
     """One state on plain floats: one small buffer, read-only views into it."""
     k = p.__dict__.get("_kernel_constants") or kernel_constants(p)
-    (i1, i2, k1, k2, e1, e2, o1, o2, g1, g2, h11, h12, h21, h22) = _gen.terms_scalar(
-        k["terms_scalar"], *q, *qd, *qdd
+    (i1, i2, k1, k2, e1, e2, o1, o2, g1, g2, h11, h12, h21, h22) = _terms_scalar(
+        k["terms_scalar"], q[0], q[1], qd[0], qd[1], qdd[0], qdd[1]
     )
-    buf = np.array(
-        (
-            i1,
-            i2,
-            k1,
-            k2,
-            e1,
-            e2,
-            o1,
-            o2,
-            g1,
-            g2,
-            i1 + k1 + e1 + o1 + g1,
-            i2 + k2 + e2 + o2 + g2,
-            h11,
-            h12,
-            h21,
-            h22,
-            e1 + o1,
-            e2 + o2,
+    # Packing into bytes and viewing them is the cheapest way to an array here, and the
+    # buffer is immutable, so every view below is read-only.
+    buf = _frombuffer(
+        _pack18(
+            i1, i2, k1, k2, e1, e2, o1, o2, g1, g2,
+            i1 + k1 + e1 + o1 + g1, i2 + k2 + e2 + o2 + g2,
+            h11, h12, h21, h22, e1 + o1, e2 + o2,
         )
-    )
-    buf.flags.writeable = False
+    )  # fmt: skip
     gravity = buf[8:10]
-    return TorqueTerms(
-        buf[0:2],
-        buf[2:4],
-        buf[4:6],
-        buf[6:8],
-        gravity,
-        buf[10:12],
-        buf[12:16].reshape(2, 2),
-        buf[16:18],
-        gravity,
-    )
+    # tuple.__new__ skips the NamedTuple's Python-level constructor (same object)
+    return _new_tuple(
+        TorqueTerms,
+        (
+            buf[0:2], buf[2:4], buf[4:6], buf[6:8], gravity, buf[10:12],
+            buf[12:16].reshape(2, 2), buf[16:18], gravity,
+        ),
+    )  # fmt: skip
 
 
 def _batch(p: ArmParams, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> TorqueTerms:
@@ -144,6 +135,26 @@ def _batch(p: ArmParams, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> Torq
     return TorqueTerms(inertial, coupling, centripetal, coriolis, gravity, total, H, C, gravity)
 
 
+_NDARRAY = np.ndarray
+_FLOAT64 = np.dtype(np.float64)
+_PAIR = (2,)
+_isfinite = math.isfinite
+
+
+def _as_pair(x: Any) -> list[float] | None:
+    """A (2,) float64 array or a 2-list/tuple of floats as a list; None for anything else."""
+    tx = type(x)
+    if tx is _NDARRAY:
+        if x.shape == _PAIR and x.dtype == _FLOAT64:
+            return x.tolist()
+        return None
+    if (tx is list or tx is tuple) and len(x) == 2:
+        a, b = x
+        if type(a) is float and type(b) is float:
+            return [a, b]
+    return None
+
+
 def torque_terms(params: ArmParams, q: Any, qd: Any, qdd: Any) -> TorqueTerms:
     """Inverse dynamics tau = H(q) qdd + C(q, qd) + G(q) of the 2-DOF arm, in five groups.
 
@@ -151,8 +162,18 @@ def torque_terms(params: ArmParams, q: Any, qd: Any, qdd: Any) -> TorqueTerms:
     argument is broadcast against (N, 2) ones. Raises ValueError naming the argument
     for a wrong shape or a non-finite value. Lecture eqs. (11)-(12), split as in (13).
     """
-    p = _check_params(params)
+    if type(params) is not ArmParams:
+        _check_params(params)
+    # Fast path for one state: plain floats, one finiteness check on their sum (a NaN
+    # or an infinity anywhere makes the sum non-finite; the slow path then names it).
+    a = _as_pair(q)
+    if a is not None:
+        b = _as_pair(qd)
+        if b is not None:
+            c = _as_pair(qdd)
+            if c is not None and _isfinite(a[0] + a[1] + b[0] + b[1] + c[0] + c[1]):
+                return _single(params, a, b, c)
     single, values, _lead = parse_states(2, q=q, qd=qd, qdd=qdd)
     if single:
-        return _single(p, *values)
-    return _batch(p, *values)
+        return _single(params, *values)
+    return _batch(params, *values)
