@@ -137,9 +137,9 @@ def test_h11_parallel_axis_parts(p, q, a1):
     big_l = values["L = |r_0,c2|"]
     # Law of cosines: L^2 = l1^2 + lc2^2 + 2 l1 lc2 cos(theta2)
     assert close(big_l**2, p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * math.cos(q[1]), p.l1**2)
-    assert close(values["m_1 l_c1² + I_1 (link 1 about joint 1)"], p.m1 * p.lc1**2 + p.I1, 1.0)
+    assert close(values["m₁l_c1² + I₁ (link 1 about joint 1)"], p.m1 * p.lc1**2 + p.I1, 1.0)
     link2 = p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * math.cos(q[1])) + p.I2
-    assert close(values["m_2 L² + I_2 (link 2 about joint 1)"], link2, link2)
+    assert close(values["m₂L² + I₂ (link 2 about joint 1)"], link2, link2)
     # The drawn forces m_i v_dot_ci are the centroid accelerations of the Newton-Euler
     # recursion in this state (joint 2 locked, at rest), times the masses.
     w1, w2 = link_wrenches(p, q, (0.0, 0.0), (a1, 0.0))
@@ -274,5 +274,6 @@ def test_result_is_immutable_and_labelled():
     with pytest.raises(AttributeError):
         it.preset = "gravity"  # type: ignore[misc]
     labels = [v.label for v in it.vectors]
-    assert "f′_1,2 = m_2 v̇_c2" in labels and "τ_int = −H_12 θ̈_2" in labels
+    assert "f′₁,₂" in labels and "τ_int" in labels
+    assert it.vector("tau_int").description.startswith("= −H₁₂θ̈₂")
     assert {v.unit for v in it.vectors} == {"m", "N", "N m"}

@@ -89,9 +89,10 @@ class InterpVector:
     """One vector of an interpretation, world frame, SI units.
 
     ``key`` is a stable identifier (also the scene-node name), ``label`` the
-    lecture's name, ``point`` where the vector acts (its tail; for a moment the
-    axis it turns about passes through it, along z). ``term`` names the torque
-    term the vector belongs to (for its colour), or None for geometry.
+    lecture's short name, ``description`` what it is, ``point`` where the vector
+    acts (its tail; for a moment the axis it turns about passes through it, along
+    z). ``term`` names the torque term the vector belongs to (for its colour), or
+    None for geometry.
     """
 
     key: str
@@ -100,6 +101,7 @@ class InterpVector:
     vector: Vec
     point: Vec
     term: str | None
+    description: str = ""
 
     @property
     def unit(self) -> str:
@@ -208,8 +210,8 @@ def _geometry(p: ArmParams, q: tuple[float, float]) -> _Geometry:
     )
 
 
-def _pos(key: str, label: str, vector: Vec, point: Vec = _O) -> InterpVector:
-    return InterpVector(key, label, "position", vector, point, None)
+def _pos(key: str, label: str, vector: Vec, point: Vec = _O, description: str = "") -> InterpVector:
+    return InterpVector(key, label, "position", vector, point, None, description)
 
 
 # ---------------------------------------------------------------- special cases
@@ -281,10 +283,22 @@ def _inertia_h11(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _Bu
     f2 = _scale(p.m2 * a1, _cross(_Z, g.r_0_c2))
     vectors = (
         _pos("r_0_c1", "r_0,c1", g.r_0_c1),
-        _pos("r_0_c2", "L = r_0,c2", g.r_0_c2),
-        InterpVector("m1_a_c1", "m₁v̇_c1", "force", f1, g.r_0_c1, "inertial"),
-        InterpVector("m2_a_c2", "m₂v̇_c2", "force", f2, g.r_0_c2, "inertial"),
-        InterpVector("tau_h11", "H₁₁θ̈₁", "moment", (0.0, 0.0, h11 * a1), _O, "inertial"),
+        _pos("r_0_c2", "r_0,c2", g.r_0_c2, _O, "joint 1 to C₂; its length is L"),
+        InterpVector(
+            "m1_a_c1", "m₁v̇_c1", "force", f1, g.r_0_c1, "inertial", "accelerates C₁ about joint 1"
+        ),
+        InterpVector(
+            "m2_a_c2", "m₂v̇_c2", "force", f2, g.r_0_c2, "inertial", "accelerates C₂ about joint 1"
+        ),
+        InterpVector(
+            "tau_h11",
+            "H₁₁θ̈₁",
+            "moment",
+            (0.0, 0.0, h11 * a1),
+            _O,
+            "inertial",
+            "torque of motor 1 with joint 2 locked",
+        ),
     )
     quantities = (
         ("l_c1 = |r_0,c1|", lc1, "m"),
@@ -317,13 +331,51 @@ def _coupling_h12(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _B
     tau_int = -n_p[2] + _cross(g.r_0_1, minus_f)[2]
     vectors = (
         _pos("r_0_1", "r_0,1", g.r_0_1),
-        InterpVector("f_p_12", "f′₁,₂ = m₂v̇_c2", "force", f_p, g.r_0_1, "coupling"),
-        InterpVector("minus_f_p_12", "−f′₁,₂ (on link 1)", "force", minus_f, g.r_0_1, "coupling"),
-        InterpVector("n_p_12", "N′₁,₂", "moment", n_p, g.r_0_1, "coupling"),
         InterpVector(
-            "minus_n_p_12", "−N′₁,₂ (on link 1)", "moment", _scale(-1.0, n_p), g.r_0_1, "coupling"
+            "f_p_12",
+            "f′₁,₂",
+            "force",
+            f_p,
+            g.r_0_1,
+            "coupling",
+            "= m₂v̇_c2: link 1 on link 2, at joint 2",
         ),
-        InterpVector("tau_int", "τ_int = −H₁₂θ̈₂", "moment", (0.0, 0.0, tau_int), _O, "coupling"),
+        InterpVector(
+            "minus_f_p_12",
+            "−f′₁,₂",
+            "force",
+            minus_f,
+            g.r_0_1,
+            "coupling",
+            "its reaction on link 1",
+        ),
+        InterpVector(
+            "n_p_12",
+            "N′₁,₂",
+            "moment",
+            n_p,
+            g.r_0_1,
+            "coupling",
+            "= (I₂ + m₂l_c2²)θ̈₂: link 1 on link 2",
+        ),
+        InterpVector(
+            "minus_n_p_12",
+            "−N′₁,₂",
+            "moment",
+            _scale(-1.0, n_p),
+            g.r_0_1,
+            "coupling",
+            "its reaction on link 1",
+        ),
+        InterpVector(
+            "tau_int",
+            "τ_int",
+            "moment",
+            (0.0, 0.0, tau_int),
+            _O,
+            "coupling",
+            "= −H₁₂θ̈₂: the reactions' moment on link 1 about joint 1 (eq. 15)",
+        ),
     )
     quantities = (
         ("|f′₁,₂| = m₂l_c2 |θ̈₂|", _norm(f_p), "N"),
@@ -352,8 +404,24 @@ def _centripetal_j2(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> 
     vectors = (
         _pos("r_0_c2", "r_0,c2", g.r_0_c2),
         _pos("r_1_c2", "r_1,c2", g.r_1_c2, g.r_0_1),
-        InterpVector("f_cent", "f_cent", "force", f_cent, g.r_0_c2, "centripetal"),
-        InterpVector("tau_cent", "τ_cent", "moment", (0.0, 0.0, tau_cent), g.r_0_1, "centripetal"),
+        InterpVector(
+            "f_cent",
+            "f_cent",
+            "force",
+            f_cent,
+            g.r_0_c2,
+            "centripetal",
+            "= −m₂θ̇₁² r_0,c2: keeps C₂ on its circle about joint 1 (eq. 16)",
+        ),
+        InterpVector(
+            "tau_cent",
+            "τ_cent",
+            "moment",
+            (0.0, 0.0, tau_cent),
+            g.r_0_1,
+            "centripetal",
+            "= r_1,c2 × f_cent, supplied at joint 2 (eq. 17a)",
+        ),
     )
     quantities = (
         ("|f_cent| = m₂θ̇₁² |r_0,c2|", _norm(f_cent), "N"),
@@ -381,8 +449,24 @@ def _centripetal_j1(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> 
     vectors = (
         _pos("r_0_c2", "r_0,c2", g.r_0_c2),
         _pos("r_1_c2", "r_1,c2", g.r_1_c2, g.r_0_1),
-        InterpVector("f_p_cent", "f′_cent", "force", f_cent, g.r_0_c2, "centripetal"),
-        InterpVector("tau_p_cent", "τ′_cent", "moment", (0.0, 0.0, tau_cent), _O, "centripetal"),
+        InterpVector(
+            "f_p_cent",
+            "f′_cent",
+            "force",
+            f_cent,
+            g.r_0_c2,
+            "centripetal",
+            "= −m₂l_c2θ̇₂²(c₁₂, s₁₂): keeps C₂ on its circle about joint 2",
+        ),
+        InterpVector(
+            "tau_p_cent",
+            "τ′_cent",
+            "moment",
+            (0.0, 0.0, tau_cent),
+            _O,
+            "centripetal",
+            "= r_0,c2 × f′_cent, supplied at joint 1 (eq. 17b)",
+        ),
     )
     quantities = (
         ("|f′_cent| = m₂l_c2 θ̇₂²", _norm(f_cent), "N"),
@@ -412,10 +496,42 @@ def _coriolis_j1(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _Bu
     tau_cor_j2 = _cross(g.r_1_c2, f_cor)[2]  # zero: f_Cor is along link 2 (the remark)
     vectors = (
         _pos("r_0_c2", "r_0,c2", g.r_0_c2),
-        InterpVector("omega_b", "ω (frame b)", "angular_velocity", omega, g.r_0_1, None),
-        InterpVector("v_b", "v_b", "velocity", v_b, g.r_0_c2, None),
-        InterpVector("f_cor", "f_Cor = 2m₂(ω × v_b)", "force", f_cor, g.r_0_c2, "coriolis"),
-        InterpVector("tau_cor", "τ_Cor", "moment", (0.0, 0.0, tau_cor), _O, "coriolis"),
+        InterpVector(
+            "omega_b",
+            "ω",
+            "angular_velocity",
+            omega,
+            g.r_0_1,
+            None,
+            "= θ̇₁: how fast frame b at joint 2 turns",
+        ),
+        InterpVector(
+            "v_b",
+            "v_b",
+            "velocity",
+            v_b,
+            g.r_0_c2,
+            None,
+            "= l_c2θ̇₂(−s₁₂, c₁₂): C₂ seen from frame b",
+        ),
+        InterpVector(
+            "f_cor",
+            "f_Cor",
+            "force",
+            f_cor,
+            g.r_0_c2,
+            "coriolis",
+            "= 2m₂(ω × v_b), on link 2 (eq. 18)",
+        ),
+        InterpVector(
+            "tau_cor",
+            "τ_Cor",
+            "moment",
+            (0.0, 0.0, tau_cor),
+            _O,
+            "coriolis",
+            "= r_0,c2 × f_Cor, supplied at joint 1 (eq. 19 with the factor l₁)",
+        ),
     )
     quantities = (
         ("|v_b| = l_c2 |θ̇₂|", _norm(v_b), "m/s"),
@@ -457,9 +573,23 @@ def _gravity(p: ArmParams, q: tuple[float, float], qd: Any, qdd: Any) -> _Built:
         _pos("r_1_c2", "r_1,c2", g.r_1_c2, g.r_0_1),
         InterpVector("weight1", "m₁g", "force", w1, g.r_0_c1, "gravity"),
         InterpVector("weight2", "m₂g", "force", w2, g.r_0_c2, "gravity"),
-        InterpVector("moment_j1", "Σr×mg = −G₁", "moment", (0.0, 0.0, m_j1), _O, "gravity"),
         InterpVector(
-            "moment_j2", "r_1,c2×m₂g = −G₂", "moment", (0.0, 0.0, m_j2), g.r_0_1, "gravity"
+            "moment_j1",
+            "Σr×mg",
+            "moment",
+            (0.0, 0.0, m_j1),
+            _O,
+            "gravity",
+            "= −G₁: the weights' moment about joint 1",
+        ),
+        InterpVector(
+            "moment_j2",
+            "r_1,c2×m₂g",
+            "moment",
+            (0.0, 0.0, m_j2),
+            g.r_0_1,
+            "gravity",
+            "= −G₂: the weight's moment about joint 2",
         ),
     )
     quantities = (
