@@ -1,0 +1,1003 @@
+"""Free-body diagrams of both links, and the vectors of the interpretation presets, in 3D.
+
+The free-body view (mode ``"fbd"``) draws, on each link i, the forces of eq. (1)
+as straight arrows and the moments of eq. (3) as arcs about z:
+
+    f_in = f_{i-1,i} at joint i      f_out = -f_{i,i+1} at joint i+1
+    weight = m_i g at C_i            inertial_force = -m_i v_dot_ci at C_i
+    n_in = N_{i-1,i} at joint i      n_out = -N_{i,i+1} at joint i+1
+    inertial_torque = -I_i omega_dot_i at C_i
+
+with the values of ``app.physics.link_wrenches``. Each arrow is the scene node
+``/fbd/link{i}/{name}``; its label is the child ``.../label``. Arrows live in the
+frame ``/fbd/link{i}`` that sits at joint i and turns with the link, so a redraw
+only moves two frames and replaces the points of each arrow. In the exploded view
+the frame of link 2 is pulled away from joint 2 along the link, so the forces that
+the two links exert on each other at joint 2 show on both sides of the gap.
+
+The interpretation view (mode ``"interpretation:<preset>"``) draws the vectors of
+``app.physics.interpretation.interpret`` under ``/interp/<preset>/<key>``.
+
+Every scene node is created once; an update sets points, poses, text and
+visibility only, and nothing at all while neither mode is shown.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import html
+import json
+import math
+import weakref
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.physics import ArmParams, LinkWrench
+from app.physics.interpretation import (
+    PRESET_TITLES,
+    PRESETS,
+    Interpretation,
+    InterpVector,
+    interpret,
+    special_state,
+)
+from app.state import TERM_COLOURS, TERM_TITLES, ArmState, Derived
+from app.views.arrows import (
+    MAX_SWEEP,
+    MIN_SWEEP,
+    arc_segments,
+    label_anchor,
+    label_box,
+    layout_labels,
+    nice_ceil,
+    rotate_z,
+    wxyz_about_z,
+)
+
+__all__ = [
+    "EXPLODED_OPTION",
+    "FBD_COLOURS",
+    "FBD_MODE",
+    "FBD_NAMES",
+    "FORCE_NAMES",
+    "INTERP_MODE_PREFIX",
+    "MOMENT_NAMES",
+    "PRESET_BUTTONS",
+    "VIEW_CHOICES",
+    "FbdFeature",
+    "FbdPanel",
+    "FbdView",
+    "FrameScales",
+    "attach",
+    "fbd_label",
+    "fbd_panel_html",
+    "feature_of",
+    "frame_scales",
+    "install",
+    "interp_mode",
+    "interp_panel_html",
+    "preset_of_mode",
+    "preset_state",
+    "with_exploded",
+    "with_mode",
+]
+
+FBD_MODE = "fbd"
+INTERP_MODE_PREFIX = "interpretation:"
+EXPLODED_OPTION = "fbd.exploded"
+"""ViewOptions key (bool): draw the links of the free-body view apart."""
+
+FORCE_NAMES: tuple[str, ...] = ("f_in", "f_out", "weight", "inertial_force")
+MOMENT_NAMES: tuple[str, ...] = ("n_in", "n_out", "inertial_torque")
+FBD_NAMES: tuple[str, ...] = FORCE_NAMES + MOMENT_NAMES
+
+FBD_COLOURS: dict[str, str] = {
+    "f_in": "#3A8FD0",  # from the link before (or the base)
+    "n_in": "#3A8FD0",
+    "f_out": "#7B3294",  # from the link after
+    "n_out": "#7B3294",
+    "weight": TERM_COLOURS["gravity"],  # the weight is the gravity term's force
+    "inertial_force": "#5A5A5A",  # D'Alembert terms: not real forces, drawn grey
+    "inertial_torque": "#5A5A5A",
+}
+"""Arrow colours: the gravity term's colour for the weight, distinct greys/blues otherwise."""
+
+GEOMETRY_COLOUR = "#8C8C8C"
+VELOCITY_COLOUR = "#56B4E9"
+
+_SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
+
+# Fractions of the arm's reach R = l1 + l2 that set the drawing's proportions.
+_TARGET_FORCE = 0.5  # the biggest force arrow is at most this long
+_LEGEND_BAR = 0.2  # length of the legend's reference arrow, in metres
+_EXPLODE_GAP = 0.22
+_ARC_RADIUS = {"n_in": 0.085, "n_out": 0.125, "inertial_torque": 0.06}
+_ARC_START = {"n_in": -0.5 * math.pi, "n_out": 0.5 * math.pi, "inertial_torque": 0.5 * math.pi}
+"""Where each arc (and its label) starts, in the link's frame: below or above the link."""
+_DEFAULT_M_PER_PX = 2 * 5.2 * math.tan(0.35) / 800  # the app's opening camera, 800 px high
+_Z_LIFT = 0.1  # arrows lie just in front of the arm (the camera looks from +z)
+
+
+def _sub(i: int) -> str:
+    return str(i).translate(_SUB)
+
+
+def fbd_label(i: int, name: str) -> str:
+    """The lecture's symbol for vector ``name`` of link ``i`` (eqs. 1 and 3)."""
+    a, b, c = _sub(i - 1), _sub(i), _sub(i + 1)
+    return {
+        "f_in": f"f{a},{b}",
+        "f_out": f"−f{b},{c}",
+        "weight": f"m{b}g",
+        "inertial_force": f"−m{b}v̇_c{i}",
+        "n_in": f"N{a},{b}",
+        "n_out": f"−N{b},{c}",
+        "inertial_torque": f"−I{b}ω̇{b}",
+    }[name]
+
+
+def interp_mode(preset: str) -> str:
+    """The ViewOptions mode that shows interpretation ``preset``."""
+    return INTERP_MODE_PREFIX + preset
+
+
+def preset_of_mode(mode: str) -> str | None:
+    """The preset a mode shows, or None if it is not an interpretation mode."""
+    if mode.startswith(INTERP_MODE_PREFIX):
+        preset = mode[len(INTERP_MODE_PREFIX) :]
+        if preset in PRESETS:
+            return preset
+    return None
+
+
+def _rgb(hex_colour: str) -> tuple[int, int, int]:
+    h = hex_colour.lstrip("#")
+    return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
+
+
+def _fmt(x: float) -> str:
+    """Three significant digits, no exponent for everyday sizes; -0 shown as 0."""
+    if x == 0.0 or abs(x) < 5e-13:
+        return "0"
+    ax = abs(x)
+    if 1e-3 <= ax < 1e5:
+        digits = max(0, 2 - math.floor(math.log10(ax)))
+        return f"{x:.{digits}f}"
+    return f"{x:.2e}"
+
+
+def _norm(v: Any) -> float:
+    return math.sqrt(float(v[0]) ** 2 + float(v[1]) ** 2 + float(v[2]) ** 2)
+
+
+# ------------------------------------------------------------------------ scales
+
+
+@dataclass(frozen=True)
+class FrameScales:
+    """The drawing scales: N per metre for forces, N m per 90 degrees for arcs."""
+
+    newton_per_metre: float
+    newton_metre_per_quarter: float
+
+    def force_length(self, magnitude: float) -> float:
+        return magnitude / self.newton_per_metre
+
+    def sweep(self, moment_z: float) -> float:
+        """Signed sweep (rad) of the arc for moment ``moment_z`` (N m), capped at 270 deg."""
+        s = 0.5 * math.pi * moment_z / self.newton_metre_per_quarter
+        return max(-MAX_SWEEP, min(MAX_SWEEP, s))
+
+    def drawn_sweep(self, moment_z: float) -> float:
+        """The sweep as drawn: at least 30 deg, so that a small moment's sense shows."""
+        s = self.sweep(moment_z)
+        return math.copysign(max(abs(s), MIN_SWEEP), s)
+
+    def legend(self) -> str:
+        bar = _LEGEND_BAR * self.newton_per_metre
+        return (
+            f"arrows: {_LEGEND_BAR:g} m = {_fmt(bar)} N ({_fmt(self.newton_per_metre)} N per m)"
+            f" · arcs: 90° = {_fmt(self.newton_metre_per_quarter)} N·m (drawn 30° at least)"
+        )
+
+
+def frame_scales(max_force: float, max_moment: float, reach: float) -> FrameScales:
+    """Nice scales so the biggest force is at most 0.5 R long and the biggest arc 270 deg."""
+    npm = nice_ceil(max_force / (_TARGET_FORCE * reach)) if max_force > 0 else 1.0
+    nmq = nice_ceil(max_moment / 3.0) if max_moment > 0 else 1.0
+    return FrameScales(npm, nmq)
+
+
+def _hidden(magnitude: float, biggest: float) -> bool:
+    """A vector too small to draw: zero, or round-off next to the biggest one."""
+    return magnitude <= 1e-12 + 1e-9 * biggest
+
+
+# ------------------------------------------------------------------------ panels
+
+
+def _vec_json(v: Any) -> str:
+    return json.dumps([float(v[0]), float(v[1]), float(v[2])])
+
+
+def fbd_panel_html(links: tuple[LinkWrench, ...], scales: FrameScales) -> str:
+    """The free-body panel: each vector with its world-frame value, and the balance check.
+
+    Every vector has ``data-testid="fbd{i}-{name}"`` and ``data-value`` = its
+    world-frame 3-vector as a JSON array at full precision.
+    """
+    rows = []
+    for w in links:
+        i = w.index
+        rows.append(f'<tr><th colspan="3" class="fbd-link">Link {i} (on C{_sub(i)})</th></tr>')
+        for name in FBD_NAMES:
+            v = getattr(w, name)
+            colour = FBD_COLOURS[name]
+            if name in FORCE_NAMES:
+                shown = f"({_fmt(v[0])}, {_fmt(v[1])}) N"
+                size = f"{_fmt(_norm(v))} N"
+            else:
+                shown = f"z {_fmt(v[2])} N·m"
+                size = "↺" if v[2] > 0 else ("↻" if v[2] < 0 else "")
+            rows.append(
+                f"<tr data-testid=\"fbd{i}-{name}\" data-value='{_vec_json(v)}'>"
+                f'<td><span style="color:{colour}">■</span> {html.escape(fbd_label(i, name))}</td>'
+                f"<td>{shown}</td><td>{size}</td></tr>"
+            )
+        force_res = w.force_residual()
+        moment_res = w.moment_residual()
+        ok = _norm(force_res) < 1e-9 and _norm(moment_res) < 1e-9
+        rows.append(
+            f"<tr data-testid=\"fbd{i}-balance\" data-force='{_vec_json(force_res)}'"
+            f" data-moment='{_vec_json(moment_res)}' data-ok=\"{str(ok).lower()}\">"
+            f"<td>balance</td><td>ΣF = {_norm(force_res):.1e} N</td>"
+            f"<td>ΣM<sub>C{i}</sub> = {_norm(moment_res):.1e} N·m {'✓' if ok else '✗'}</td></tr>"
+        )
+    return (
+        '<div class="fbd-panel" style="font-size:0.8em;padding:0.2em 0.6em">'
+        f'<div data-testid="fbd-scale" data-newton-per-metre="{scales.newton_per_metre!r}"'
+        f' data-newton-metre-per-quarter="{scales.newton_metre_per_quarter!r}">'
+        f"Scale: {html.escape(scales.legend())}</div>"
+        '<table style="width:100%;border-collapse:collapse">'
+        + "".join(rows)
+        + "</table><div>World frame: x right, y up; moments about +z, ↺ positive.</div></div>"
+    )
+
+
+def interp_panel_html(it: Interpretation, scales: FrameScales) -> str:
+    """The interpretation panel: the preset's vectors and quantities, and each term check.
+
+    A check row has ``data-testid="interp-check{k}"`` with ``data-built`` (the torque
+    built from the vectors) and ``data-expected`` (the term from torque_terms).
+    """
+    parts = [
+        '<div class="interp-panel" style="font-size:0.8em;padding:0.2em 0.6em"'
+        f' data-testid="interp" data-preset="{html.escape(it.preset)}">',
+        f"<b>{html.escape(it.title)}</b>",
+    ]
+    if not it.special_case:
+        parts.append(
+            "<div><i>The state is not the lecture's special case for this term; the vectors"
+            " show this term's share only.</i></div>"
+        )
+    parts.append('<table style="width:100%;border-collapse:collapse">')
+    for v in it.vectors:
+        colour = TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
+        if v.kind in ("moment", "angular_velocity"):
+            shown = f"z {_fmt(v.vector[2])} {v.unit}"
+        else:
+            shown = f"({_fmt(v.vector[0])}, {_fmt(v.vector[1])}) {v.unit}"
+        parts.append(
+            f"<tr data-testid=\"interp-{html.escape(v.key)}\" data-value='{_vec_json(v.vector)}'"
+            f" data-point='{_vec_json(v.point)}'>"
+            f'<td><span style="color:{colour}">■</span> {html.escape(v.label)}'
+            f' <span style="opacity:0.75">{html.escape(v.description)}</span></td>'
+            f"<td>{shown}</td></tr>"
+        )
+    for label, value, unit in it.quantities:
+        parts.append(f"<tr><td>{html.escape(label)}</td><td>{_fmt(value)} {unit}</td></tr>")
+    parts.append("</table>")
+    parts.append('<table style="width:100%;border-collapse:collapse;margin-top:0.3em">')
+    parts.append("<tr><th>joint</th><th>built from vectors</th><th>torque_terms</th></tr>")
+    for k, c in enumerate(it.checks):
+        agree = abs(c.difference) <= 1e-9 * max(1.0, abs(c.expected))
+        term = TERM_TITLES.get(c.term, c.term)
+        parts.append(
+            f'<tr data-testid="interp-check{k}" data-joint="{c.joint}"'
+            f' data-term="{html.escape(c.term)}" data-built="{c.built!r}"'
+            f' data-expected="{c.expected!r}" data-agree="{str(agree).lower()}">'
+            f'<td>τ{_sub(c.joint)} <span style="color:{TERM_COLOURS[c.term]}">{term}</span>'
+            f" {html.escape(c.symbol)}</td>"
+            f"<td>{_fmt(c.built)} N·m</td><td>{_fmt(c.expected)} N·m {'✓' if agree else '✗'}</td>"
+            "</tr>"
+            f'<tr><td colspan="3" style="opacity:0.75">{html.escape(c.construction)}</td></tr>'
+        )
+    parts.append("</table>")
+    parts.append(f"<div>Scale: {html.escape(scales.legend())}; lengths r drawn true size.</div>")
+    parts.append("</div>")
+    return "".join(parts)
+
+
+# ------------------------------------------------------------------------ 3D nodes
+
+Point = tuple[float, float, float]
+
+
+class _Arrow:
+    """One straight arrow with a label child; a redraw sets points, label position and text.
+
+    The label sits just beyond the tip (``label_at=1``) or beside the middle of the
+    shaft (``label_at=0.5``, used for position vectors that end where others start).
+    """
+
+    def __init__(
+        self,
+        scene: viser.SceneApi,
+        path: str,
+        colour: str,
+        size: float,
+        *,
+        thin: bool = False,
+        label_at: float = 1.0,
+    ) -> None:
+        self.node = scene.add_arrows(
+            path,
+            points=np.array([[[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]]], dtype=np.float32),
+            colors=_rgb(colour),
+            shaft_radius=(0.0035 if thin else 0.0075) * size,
+            head_radius=(0.01 if thin else 0.02) * size,
+            head_length=(0.028 if thin else 0.05) * size,
+            visible=False,
+        )
+        self.label = scene.add_label(path + "/label", "", font_screen_scale=0.8)
+        self.pad = 0.02 * size
+        self.label_at = label_at
+        self.points = np.zeros((1, 2, 3), dtype=np.float32)
+        self.want: Point = (0.0, 0.0, 0.0)
+        self.anchor = "center-left"
+        self.text = ""
+
+    def draw(self, tail: Point, delta: Point, text: str, world_dir: tuple[float, float]) -> None:
+        """Draw from ``tail`` along ``delta`` (parent frame); ``world_dir`` picks the anchor.
+
+        The label's place is only proposed here (``want``); ``commit`` sets it once
+        the layout pass has moved it clear of the other labels.
+        """
+        pts = self.points
+        pts[0, 0] = tail
+        pts[0, 1] = (tail[0] + delta[0], tail[1] + delta[1], tail[2] + delta[2])
+        self.node.points = pts
+        n = math.hypot(delta[0], delta[1]) or 1.0
+        ux, uy = delta[0] / n, delta[1] / n
+        t = self.label_at
+        if t >= 1.0:  # beyond the tip
+            px, py = ux, uy
+            anchor = label_anchor(*world_dir)
+        else:  # beside the shaft, on its left
+            px, py = -uy, ux
+            wx, wy = world_dir
+            anchor = label_anchor(-wy, wx)
+        self.want = (
+            tail[0] + t * delta[0] + self.pad * px,
+            tail[1] + t * delta[1] + self.pad * py,
+            tail[2],
+        )
+        self.anchor = anchor
+        self.text = text
+        self.node.visible = True
+
+    def commit(self, shift: Point = (0.0, 0.0, 0.0)) -> None:
+        """Set the label: the proposed place moved by ``shift`` (parent frame)."""
+        w = self.want
+        self.label.position = (w[0] + shift[0], w[1] + shift[1], w[2] + shift[2])
+        self.label.anchor = self.anchor  # type: ignore[assignment]
+        self.label.text = self.text
+
+    def hide(self) -> None:
+        self.node.visible = False
+
+
+class _Arc:
+    """A moment arc about z with an arrowhead, and a label where the arc starts."""
+
+    def __init__(
+        self, scene: viser.SceneApi, path: str, colour: str, size: float, radius: float
+    ) -> None:
+        self.radius = radius
+        self.start = 0.0
+        self.head = 0.035 * size
+        self.center: Point = (0.0, 0.0, 0.0)
+        self.node = scene.add_line_segments(
+            path,
+            points=arc_segments(self.center, radius, 0.0, 1.0, self.head).astype(np.float32),
+            colors=_rgb(colour),
+            thickness=0.006 * size,
+            visible=False,
+        )
+        self.label = scene.add_label(path + "/label", "", font_screen_scale=0.8)
+        self.pad = 0.025 * size
+        self.want: Point = (0.0, 0.0, 0.0)
+        self.anchor = "center-left"
+        self.text = ""
+
+    def place(self, center: Point, start: float) -> None:
+        """Set the centre and the start angle (rad, parent frame) of the arc and its label."""
+        self.center, self.start = center, start
+        r = self.radius + self.pad
+        self.want = (center[0] + r * math.cos(start), center[1] + r * math.sin(start), center[2])
+
+    def draw(self, sweep: float, text: str, frame_angle: float) -> None:
+        """Sweep ``sweep`` rad from the start; ``frame_angle`` turns parent to world."""
+        self.node.points = arc_segments(self.center, self.radius, self.start, sweep, self.head)
+        a = self.start + frame_angle
+        self.anchor = label_anchor(math.cos(a), math.sin(a))
+        self.text = text
+        self.node.visible = True
+
+    def commit(self, shift: Point = (0.0, 0.0, 0.0)) -> None:
+        """Set the label: the proposed place moved by ``shift`` (parent frame)."""
+        w = self.want
+        self.label.position = (w[0] + shift[0], w[1] + shift[1], w[2] + shift[2])
+        self.label.anchor = self.anchor  # type: ignore[assignment]
+        self.label.text = self.text
+
+    def hide(self) -> None:
+        self.node.visible = False
+
+
+_UNIT_BAR_VERTICES = np.array(
+    [[x, y, z] for x in (0.0, 1.0) for y in (-0.5, 0.5) for z in (-0.5, 0.5)], dtype=np.float32
+)
+_UNIT_BAR_FACES = np.array(
+    [
+        [0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1],
+        [2, 3, 7], [2, 7, 6], [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3],
+    ],
+    dtype=np.uint32,
+)  # fmt: skip
+
+
+class _LinkGhost:
+    """A translucent bar for one link of the exploded view, with its joints and C_i marked.
+
+    Shown only when exploded (the arm view then hides its own link 2).
+    """
+
+    def __init__(self, scene: viser.SceneApi, path: str, i: int, size: float) -> None:
+        self.root = scene.add_frame(path, show_axes=False, visible=False)
+        self.width = 0.035 * size
+        self.bar = scene.add_mesh_simple(
+            path + "/bar",
+            _UNIT_BAR_VERTICES,
+            _UNIT_BAR_FACES,
+            color=(205, 205, 210),
+            opacity=0.55,
+            cast_shadow=False,
+            receive_shadow=False,
+        )
+        dot = 0.012 * size
+        self.joint = scene.add_icosphere(
+            path + "/joint", radius=dot, color=(60, 60, 60), cast_shadow=False
+        )
+        self.end = scene.add_icosphere(
+            path + "/end", radius=dot, color=(60, 60, 60), cast_shadow=False
+        )
+        self.com = scene.add_icosphere(
+            path + "/com", radius=dot * 1.3, color=(20, 20, 20), cast_shadow=False
+        )
+        self.com_label = scene.add_label(
+            path + "/com/label",
+            f"C{_sub(i)}",
+            font_screen_scale=0.8,
+            anchor="top-right",
+            position=(0.0, -0.02 * size, 0.0),
+        )
+
+    def fit(self, length: float, lc: float) -> None:
+        self.bar.scale = (length, self.width, 0.5 * self.width)
+        self.end.position = (length, 0.0, 0.0)
+        self.com.position = (lc, 0.0, 0.0)
+
+
+def _free_angle(a: float, b: float) -> float:
+    """The direction (rad) farthest from both directions a and b: opposite their bisector."""
+    x, y = math.cos(a) + math.cos(b), math.sin(a) + math.sin(b)
+    if math.hypot(x, y) < 1e-6:  # a and b opposite: either side is free
+        return a + 0.5 * math.pi
+    return math.atan2(-y, -x)
+
+
+class FbdView:
+    """The free-body and interpretation drawings for one browser.
+
+    ``update(state, derived, previous)`` reads ``state.view.mode``: ``"fbd"`` shows
+    the free-body diagrams, ``"interpretation:<preset>"`` the preset's vectors, and
+    any other mode hides both (and costs nothing). ``fbd_html`` and ``interp_html``
+    hold the latest panel HTML for the GUI part of the feature. ``reach`` (m) sets
+    the size of heads, arcs and gaps; the arrows' lengths follow the scales.
+    """
+
+    def __init__(self, scene: viser.SceneApi, reach: float = 1.4, camera: Any = None) -> None:
+        self.scene = scene
+        self.camera = camera
+        self.size = reach
+        self.root = scene.add_frame("/fbd", show_axes=False, visible=False)
+        self.interp_root = scene.add_frame("/interp", show_axes=False, visible=False)
+        self.link_frames: list[viser.FrameHandle] = []
+        self.arrows: dict[str, _Arrow] = {}
+        self.arcs: dict[str, _Arc] = {}
+        for i in (1, 2):
+            base = f"/fbd/link{i}"
+            self.link_frames.append(scene.add_frame(base, show_axes=False))
+            if i == 2:  # only link 2 moves when exploded; link 1 stays on the arm's link 1
+                self.ghost = _LinkGhost(scene, f"{base}/ghost", i, reach)
+            for name in FORCE_NAMES:
+                path = f"{base}/{name}"
+                self.arrows[path] = _Arrow(scene, path, FBD_COLOURS[name], reach)
+            for name in MOMENT_NAMES:
+                path = f"{base}/{name}"
+                self.arcs[path] = _Arc(
+                    scene, path, FBD_COLOURS[name], reach, _ARC_RADIUS[name] * reach
+                )
+        self.legend = _Arrow(scene, "/fbd/legend", "#000000", reach)
+        self.interp_legend = _Arrow(scene, "/interp/legend", "#000000", reach)
+        self._interp_nodes: dict[str, dict[str, _Arrow | _Arc]] = {}
+        self._params: ArmParams | None = None
+        self._mode: str | None = None
+        self._exploded: bool | None = None
+        self.scales = FrameScales(1.0, 1.0)
+        self.interp_scales = FrameScales(1.0, 1.0)
+        self.fbd_html = ""
+        self.interp_html = ""
+        self.interpretation: Interpretation | None = None
+
+    def node(self, path: str) -> Any:
+        """The viser handle drawn at scene path ``path`` (e.g. "/fbd/link1/f_in")."""
+        if path in self.arrows:
+            return self.arrows[path].node
+        if path in self.arcs:
+            return self.arcs[path].node
+        parts = path.split("/")
+        if len(parts) == 4 and parts[1] == "interp" and parts[2] in self._interp_nodes:
+            return self._interp_nodes[parts[2]][parts[3]].node
+        raise KeyError(path)
+
+    def label(self, path: str) -> Any:
+        """The label handle of the arrow or arc at ``path``."""
+        if path in self.arrows:
+            return self.arrows[path].label
+        if path in self.arcs:
+            return self.arcs[path].label
+        parts = path.split("/")
+        return self._interp_nodes[parts[2]][parts[3]].label
+
+    # -------------------------------------------------------------- geometry
+
+    def _fit(self, p: ArmParams) -> None:
+        if p == self._params:
+            return
+        self._params = p
+        self.ghost.fit(p.l2, p.lc2)
+        for i, (length, lc) in ((1, (p.l1, p.lc1)), (2, (p.l2, p.lc2))):
+            base = f"/fbd/link{i}"
+            self.arcs[f"{base}/n_in"].place((0.0, 0.0, _Z_LIFT), _ARC_START["n_in"])
+            self.arcs[f"{base}/n_out"].place((length, 0.0, _Z_LIFT), _ARC_START["n_out"])
+            self.arcs[f"{base}/inertial_torque"].place(
+                (lc, 0.0, _Z_LIFT), _ARC_START["inertial_torque"]
+            )
+
+    # -------------------------------------------------------------- updates
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None = None) -> None:
+        """Redraw for this state; a no-op while the mode shows neither drawing."""
+        mode = state.view.mode
+        preset = preset_of_mode(mode)
+        show_fbd = mode == FBD_MODE
+        if mode != self._mode:
+            self.root.visible = show_fbd
+            self.interp_root.visible = preset is not None
+            for name, nodes in self._interp_nodes.items():
+                if name != preset:
+                    for node in nodes.values():
+                        node.hide()
+            self._mode = mode
+        if show_fbd:
+            self._update_fbd(state, derived)
+        elif preset is not None:
+            self._update_interp(preset, state, derived)
+
+    def _update_fbd(self, state: ArmState, derived: Derived) -> None:
+        p = state.params
+        self._fit(p)
+        links = derived.links
+        max_f = max(_norm(getattr(w, n)) for w in links for n in FORCE_NAMES)
+        max_m = max(abs(float(getattr(w, n)[2])) for w in links for n in MOMENT_NAMES)
+        scales = frame_scales(max_f, max_m, self.size)
+        self.scales = scales
+        exploded = bool(state.view.option(EXPLODED_OPTION, False))
+        if exploded != self._exploded:
+            self.ghost.root.visible = exploded
+            self._exploded = exploded
+        per_metre = 1.0 / scales.newton_per_metre
+        frames: list[tuple[Point, float]] = []
+        for k, w in enumerate(links):
+            i = k + 1
+            phi = derived.phi[k]
+            origin = (float(w.p_joint[0]), float(w.p_joint[1]), 0.0)
+            if exploded and i == 2:
+                gap = _EXPLODE_GAP * self.size
+                origin = (origin[0] + gap * math.cos(phi), origin[1] + gap * math.sin(phi), 0.0)
+            frame = self.link_frames[k]
+            frame.position = origin
+            frame.wxyz = wxyz_about_z(phi)
+            length, lc = (p.l1, p.lc1) if i == 1 else (p.l2, p.lc2)
+            tails = {
+                "f_in": (0.0, 0.0, _Z_LIFT),
+                "f_out": (length, 0.0, _Z_LIFT),
+                "weight": (lc, 0.0, _Z_LIFT),
+                "inertial_force": (lc, 0.0, _Z_LIFT),
+            }
+            base = f"/fbd/link{i}"
+            for name in FORCE_NAMES:
+                v = getattr(w, name)
+                arrow = self.arrows[f"{base}/{name}"]
+                mag = _norm(v)
+                if _hidden(mag, max_f):
+                    arrow.hide()
+                    continue
+                vx, vy = float(v[0]), float(v[1])
+                local = rotate_z(-phi, (vx * per_metre, vy * per_metre, 0.0))
+                arrow.draw(tails[name], local, f"{fbd_label(i, name)} {_fmt(mag)} N", (vx, vy))
+            for name in MOMENT_NAMES:
+                mz = float(getattr(w, name)[2])
+                arc = self.arcs[f"{base}/{name}"]
+                if _hidden(abs(mz), max_m):
+                    arc.hide()
+                    continue
+                arc.draw(scales.drawn_sweep(mz), f"{fbd_label(i, name)} {_fmt(mz)} N·m", phi)
+            frames.append((origin, phi))
+        self._layout_fbd(links, frames, max_f, max_m)
+        self._draw_legend(self.legend, scales, p)
+        self.fbd_html = fbd_panel_html(links, scales)
+
+    def _layout_fbd(
+        self,
+        links: tuple[LinkWrench, ...],
+        frames: list[tuple[Point, float]],
+        max_f: float,
+        max_m: float,
+    ) -> None:
+        """Move the labels of visible arrows clear of each other, forces first."""
+        items: list[tuple[_Arrow | _Arc, Point, float]] = []
+        boxes: list[tuple[float, float, str, int]] = []
+        for names in (FORCE_NAMES, MOMENT_NAMES):
+            for k, w in enumerate(links):
+                origin, phi = frames[k]
+                for name in names:
+                    path = f"/fbd/link{k + 1}/{name}"
+                    node: _Arrow | _Arc = (
+                        self.arrows[path] if path in self.arrows else self.arcs[path]
+                    )
+                    v = getattr(w, name)
+                    size = _norm(v) if name in FORCE_NAMES else abs(float(v[2]))
+                    if _hidden(size, max_f if name in FORCE_NAMES else max_m):
+                        continue
+                    wx, wy, _ = rotate_z(phi, node.want)
+                    boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
+                    items.append((node, origin, phi))
+        obstacles = self._obstacles(links)
+        shifts = layout_labels(boxes, self._m_per_px(), obstacles)
+        for (node, _origin, phi), dy in zip(items, shifts, strict=True):
+            node.commit(rotate_z(-phi, (0.0, dy, 0.0)) if dy else (0.0, 0.0, 0.0))
+
+    def _obstacles(self, links: tuple[LinkWrench, ...]) -> list[tuple[float, float, float, float]]:
+        """Boxes to keep labels off: the joints and the arm view's C_i labels below C_i."""
+        m = self._m_per_px()
+        out = []
+        for w in links:
+            for p in (w.p_joint, w.p_com):
+                x, y = float(p[0]), float(p[1])
+                out.append((x - 6 * m, y - 6 * m, x + 6 * m, y + 6 * m))
+            cx, cy = float(w.p_com[0]), float(w.p_com[1]) - 0.05
+            out.append(label_box(cx, cy, "top-center", 2, m))
+        return out
+
+    def _m_per_px(self) -> float:
+        """Metres per screen pixel in the arm's plane, from the browser's camera if known."""
+        cam = self.camera
+        try:
+            if cam is not None and cam.update_timestamp != 0.0:
+                d = float(np.linalg.norm(np.asarray(cam.position) - np.asarray(cam.look_at)))
+                h = max(1, int(cam.image_height))
+                return 2.0 * d * math.tan(0.5 * float(cam.fov)) / h
+        except (AttributeError, AssertionError, TypeError, ValueError):
+            pass
+        return _DEFAULT_M_PER_PX
+
+    def _draw_legend(self, arrow: _Arrow, scales: FrameScales, p: ArmParams) -> None:
+        reach = p.l1 + p.l2
+        tail = (-0.6 * reach, -0.35 * reach, _Z_LIFT)
+        bar = _LEGEND_BAR * scales.newton_per_metre
+        text = f"scale: {_LEGEND_BAR:g} m = {_fmt(bar)} N"
+        arrow.draw(tail, (_LEGEND_BAR, 0.0, 0.0), text, (1.0, 0.0))
+        arrow.commit()
+
+    # -------------------------------------------------------------- interpretation
+
+    def _interp_nodes_for(self, preset: str, it: Interpretation) -> dict[str, _Arrow | _Arc]:
+        nodes = self._interp_nodes.get(preset)
+        if nodes is not None:
+            return nodes
+        nodes = {}
+        arcs_at: dict[Point, int] = {}
+        for v in it.vectors:
+            path = f"/interp/{preset}/{v.key}"
+            colour = TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
+            if v.kind == "velocity":
+                colour = VELOCITY_COLOUR
+            if v.kind in ("moment", "angular_velocity"):
+                # Arcs about the same point get growing radii so they do not overlap.
+                k = arcs_at.get(v.point, 0)
+                arcs_at[v.point] = k + 1
+                radius = (0.09 + 0.04 * k) * self.size
+                nodes[v.key] = _Arc(self.scene, path, colour, self.size, radius)
+            else:
+                position = v.kind == "position"
+                nodes[v.key] = _Arrow(
+                    self.scene,
+                    path,
+                    colour,
+                    self.size,
+                    thin=position,
+                    label_at=0.5 if position else 1.0,
+                )
+        self._interp_nodes[preset] = nodes
+        return nodes
+
+    def _update_interp(self, preset: str, state: ArmState, derived: Derived) -> None:
+        it = interpret(preset, state.params, state.q, state.qd, state.qdd, terms=derived.terms)
+        self.interpretation = it
+        nodes = self._interp_nodes_for(preset, it)
+        forces = [v.magnitude for v in it.vectors if v.kind == "force"]
+        moments = [abs(v.vector[2]) for v in it.vectors if v.kind == "moment"]
+        speeds = [v.magnitude for v in it.vectors if v.kind == "velocity"]
+        max_f = max(forces, default=0.0)
+        max_m = max(moments, default=0.0)
+        scales = frame_scales(max_f, max_m, self.size)
+        self.interp_scales = scales
+        metre_per_mps = 1.0 / nice_ceil(max(speeds, default=0.0) / (0.25 * self.size))
+        phi1, phi2 = derived.phi
+        # Arcs start where no link is: at joint 1 away from the base post and link 1,
+        # at joint 2 away from both links.
+        start_j1 = _free_angle(-0.5 * math.pi, phi1)
+        start_j2 = _free_angle(phi1 + math.pi, phi2)
+        drawn: list[_Arrow | _Arc] = []
+        arcs_at: dict[Point, int] = {}
+        for v in it.vectors:
+            node = nodes[v.key]
+            if isinstance(node, _Arc):
+                at_base = abs(v.point[0]) + abs(v.point[1]) < 1e-12
+                start = start_j1 if at_base else start_j2
+                k = arcs_at.get(v.point, 0)  # the k-th arc about a point: its label further round
+                arcs_at[v.point] = k + 1
+                node.place((v.point[0], v.point[1], _Z_LIFT), start + 0.3 * math.pi * k)
+                ok = self._draw_interp_arc(node, v, scales, max_m)
+            else:
+                ok = self._draw_interp_arrow(node, v, scales, metre_per_mps, max_f)
+            if ok:
+                drawn.append(node)
+        boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
+        shifts = layout_labels(boxes, self._m_per_px(), self._obstacles(derived.links))
+        for node, dy in zip(drawn, shifts, strict=True):
+            node.commit((0.0, dy, 0.0))
+        self._draw_legend(self.interp_legend, scales, state.params)
+        self.interp_html = interp_panel_html(it, scales)
+
+    @staticmethod
+    def _draw_interp_arc(node: _Arc, v: InterpVector, scales: FrameScales, max_m: float) -> bool:
+        mz = v.vector[2]
+        biggest = max_m if v.kind == "moment" else abs(mz)
+        if _hidden(abs(mz), biggest):
+            node.hide()
+            return False
+        if v.kind == "moment":
+            sweep = scales.drawn_sweep(mz)
+        else:  # an angular velocity: a quarter turn that shows the sense only
+            sweep = math.copysign(0.5 * math.pi, mz)
+        node.draw(sweep, f"{v.label} {_fmt(mz)} {v.unit}", 0.0)
+        return True
+
+    @staticmethod
+    def _draw_interp_arrow(
+        node: _Arrow, v: InterpVector, scales: FrameScales, metre_per_mps: float, max_f: float
+    ) -> bool:
+        if v.kind == "force":
+            factor, biggest = 1.0 / scales.newton_per_metre, max_f
+        elif v.kind == "velocity":
+            factor, biggest = metre_per_mps, v.magnitude
+        else:  # a position vector, drawn true length
+            factor, biggest = 1.0, v.magnitude
+        if _hidden(v.magnitude, biggest):
+            node.hide()
+            return False
+        tail = (v.point[0], v.point[1], _Z_LIFT)
+        delta = (v.vector[0] * factor, v.vector[1] * factor, 0.0)
+        text = f"{v.label} {_fmt(v.magnitude)} {v.unit}"
+        node.draw(tail, delta, text, (v.vector[0], v.vector[1]))
+        return True
+
+
+# ------------------------------------------------------------------------ GUI and wiring
+
+VIEW_CHOICES: tuple[tuple[str, str], ...] = (
+    ("Arm only", "arm"),
+    ("Free-body diagrams", FBD_MODE),
+    *((f"Meaning: {PRESET_TITLES[p]}", interp_mode(p)) for p in PRESETS),
+)
+"""(dropdown label, ViewOptions mode) of the 3D view selector."""
+
+PRESET_BUTTONS: dict[str, tuple[str, str]] = {
+    "inertia_h11": ("H11 θ̈1 · inertia", "blue"),
+    "coupling_h12": ("H12 θ̈2 · coupling", "pink"),
+    "centripetal_j2": ("h θ̇1² · centripetal at joint 2", "orange"),
+    "centripetal_j1": ("−h θ̇2² · centripetal at joint 1", "orange"),
+    "coriolis_j1": ("−2h θ̇1θ̇2 · Coriolis", "red"),
+    "gravity": ("G1, G2 · gravity", "teal"),
+}
+"""Button text and colour per preset (colours follow the term colours)."""
+
+
+def preset_state(state: ArmState, preset: str) -> ArmState:
+    """``state`` moved to the lecture's special case for ``preset``, showing its vectors."""
+    q, qd, qdd = special_state(preset, state.q, state.qd, state.qdd)
+    view = dataclasses.replace(state.view, mode=interp_mode(preset))
+    return state.replace(q=q, qd=qd, qdd=qdd, view=view)
+
+
+def with_mode(state: ArmState, mode: str) -> ArmState:
+    """``state`` with the 3D view switched to ``mode``."""
+    return state.replace(view=dataclasses.replace(state.view, mode=mode))
+
+
+def with_exploded(state: ArmState, exploded: bool) -> ArmState:
+    """``state`` with the free-body view assembled (False) or exploded (True)."""
+    return state.replace(view=state.view.with_option(EXPLODED_OPTION, bool(exploded)))
+
+
+_HINT_HTML = (
+    '<div style="font-size:0.8em;padding:0.2em 0.6em;color:#444">Choose "Free-body'
+    ' diagrams" or a preset above to see the vectors and their values here.</div>'
+)
+
+
+class FbdPanel:
+    """The free-body tab: view selector, exploded toggle, preset buttons and the tables.
+
+    Widgets write the state only through ``session.apply``; as a view it keeps them
+    in line with the state (a listener never sets what it listens to).
+    """
+
+    def __init__(self, session: Any, drawing: FbdView) -> None:
+        self._session = session
+        self._drawing = drawing
+        self._writing = False
+        gui = session.gui
+        labels = [label for label, _mode in VIEW_CHOICES]
+        self._mode_of = dict(VIEW_CHOICES)
+        self._label_of = {mode: label for label, mode in VIEW_CHOICES}
+        self.selector = gui.add_dropdown(
+            "3D view", labels, initial_value=labels[0], hint="What the 3D scene draws"
+        )
+        self.selector.on_update(self._on_select)
+        self.exploded = gui.add_checkbox(
+            "Exploded (links apart)",
+            False,
+            hint="Draw link 2 apart from link 1 so both sides of joint 2 show",
+        )
+        self.exploded.on_update(self._on_exploded)
+        gui.add_html(
+            '<div style="font-size:0.8em;padding:0.3em 0.6em 0 0.6em">'
+            "What each term means: one click sets the lecture's special case.</div>"
+        )
+        self.buttons: dict[str, Any] = {}
+        for preset in PRESETS:
+            text, colour = PRESET_BUTTONS[preset]
+            button = gui.add_button(text, color=colour, hint=PRESET_TITLES[preset])
+            button.on_click(self._preset_callback(preset))
+            self.buttons[preset] = button
+        self.table = gui.add_html(_HINT_HTML)
+        self._shown = _HINT_HTML
+
+    def _on_select(self, _event: Any) -> None:
+        session = self._session
+        with session.lock:
+            if self._writing or session.closed:
+                return
+            mode = self._mode_of.get(str(self.selector.value))
+            if mode is None:
+                return
+            with session.batch():
+                session.apply(lambda s: with_mode(s, mode))
+
+    def _on_exploded(self, _event: Any) -> None:
+        session = self._session
+        with session.lock:
+            if self._writing or session.closed:
+                return
+            value = bool(self.exploded.value)
+            with session.batch():
+                session.apply(lambda s: with_exploded(s, value))
+
+    def _preset_callback(self, preset: str) -> Callable[[Any], None]:
+        def callback(_event: Any) -> None:
+            session = self._session
+            with session.lock:
+                if session.closed:
+                    return
+                with session.batch():
+                    session.apply(lambda s: preset_state(s, preset))
+
+        return callback
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
+        """Widgets follow the state; the table shows the drawing's latest panel."""
+        self._writing = True
+        try:
+            label = self._label_of.get(state.view.mode)
+            if label is not None and self.selector.value != label:
+                self.selector.value = label
+            exploded = bool(state.view.option(EXPLODED_OPTION, False))
+            if bool(self.exploded.value) != exploded:
+                self.exploded.value = exploded
+        finally:
+            self._writing = False
+        mode = state.view.mode
+        if mode == FBD_MODE:
+            content = self._drawing.fbd_html
+        elif preset_of_mode(mode) is not None:
+            content = self._drawing.interp_html
+        else:
+            content = _HINT_HTML
+        if content != self._shown:
+            self.table.content = content
+            self._shown = content
+
+
+@dataclass(frozen=True)
+class FbdFeature:
+    """What ``attach`` adds to a session: the 3D drawing and the tab's panel."""
+
+    drawing: FbdView
+    panel: FbdPanel
+
+
+def attach(session: Any) -> FbdFeature:
+    """Add the free-body feature to one browser's session (a "Free body" readouts tab)."""
+    p = session.state.params
+    with session.lock:
+        drawing = FbdView(session.scene, reach=p.l1 + p.l2, camera=session.client.camera)
+        with session.add_tab("Free body", where="readouts"):
+            panel = FbdPanel(session, drawing)
+        # The drawing first: the panel shows the HTML the drawing has just made.
+        session.add_view(drawing)
+        session.add_view(panel)
+    feature = FbdFeature(drawing, panel)
+    _FEATURES[session] = feature
+    return feature
+
+
+_FEATURES: weakref.WeakKeyDictionary[Any, FbdFeature] = weakref.WeakKeyDictionary()
+
+
+def feature_of(session: Any) -> FbdFeature | None:
+    """The free-body feature attached to ``session``, if any."""
+    return _FEATURES.get(session)
+
+
+def install(app: Any) -> None:
+    """Feature entry point (``app.views.fbd:install``): attach to every new session."""
+    app.on_session(attach)
