@@ -262,3 +262,9 @@ class ArmSceneView:
             label = h["/world/gravity_label"]
             label.position = (_GRAVITY_AT[0] + 0.04, _GRAVITY_AT[1] - 0.12, 0.0)
             label.text = f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)"
+
+        # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
+        # the assembled link 2 and its angle would sit on top of it, so hide them.
+        exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
+        for name in ("/arm/link2", "/arm/com2", "/angles/theta2", "/angles/theta2_ref"):
+            h[name].visible = not exploded
