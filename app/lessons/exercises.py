@@ -226,8 +226,7 @@ def parse_number(text: str) -> float:
     """A typed number (``-4.5``, ``4,5``, ``1.2e3``, an optional ``N·m`` unit); ValueError else."""
     if not isinstance(text, str):
         raise ValueError("Type a number.")
-    cleaned = text.strip().replace("−", "-").replace(" ", "")
-    cleaned = _UNIT_SUFFIX.sub("", cleaned)
+    cleaned = _UNIT_SUFFIX.sub("", text.strip().replace("−", "-")).strip()
     if cleaned.count(",") == 1 and "." not in cleaned:
         cleaned = cleaned.replace(",", ".")
     if not cleaned:

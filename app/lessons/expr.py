@@ -7,7 +7,8 @@ explicit whitelist (the arm's symbols, ``pi`` and four functions) are accepted,
 and everything else is refused with a message a student can act on.
 
 Grammar (``^`` and ``**`` both mean power; a space or nothing between two factors
-means multiplication, so ``2 m2 lc2^2`` reads as ``2*m2*lc2^2``)::
+means multiplication, so ``2 m2 lc2^2`` reads as ``2*m2*lc2^2`` and ``m2(l1 + lc2)`` as
+``m2*(l1 + lc2)``)::
 
     sum     := product (("+" | "-") product)*
     product := signed (("*" | "/")? signed)*
@@ -129,6 +130,9 @@ class _Token:
 
 
 _OPERATORS = ("**", "+", "-", "*", "/", "^", "(", ")")
+_DIGITS = frozenset("0123456789")
+# Characters students paste from formulas, read as their plain-text meaning.
+_TYPOGRAPHY = {"−": "-", "·": "*", "×": "*", "²": "^2", "³": "^3"}
 _NAME_START = set("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ_θ")
 _NAME_BODY = _NAME_START | set("0123456789")
 
@@ -152,20 +156,20 @@ def _tokenize(text: str, allowed: tuple[str, ...]) -> list[_Token]:
         if ch.isspace():
             i += 1
             continue
-        if ch.isdigit() or (ch == "." and i + 1 < n and text[i + 1].isdigit()):
+        if ch in _DIGITS or (ch == "." and i + 1 < n and text[i + 1] in _DIGITS):
             j = i
-            while j < n and text[j].isdigit():
+            while j < n and text[j] in _DIGITS:
                 j += 1
             if j < n and text[j] == ".":
                 j += 1
-                while j < n and text[j].isdigit():
+                while j < n and text[j] in _DIGITS:
                     j += 1
             if j < n and text[j] in "eE":
                 k = j + 1
                 if k < n and text[k] in "+-":
                     k += 1
-                if k < n and text[k].isdigit():
-                    while k < n and text[k].isdigit():
+                if k < n and text[k] in _DIGITS:
+                    while k < n and text[k] in _DIGITS:
                         k += 1
                     j = k
             number = text[i:j]
@@ -568,12 +572,7 @@ class _Parser:
                 arg = self.sum()
                 self._expect_close(open_tok)
                 return Call(tok.text, arg)
-            if self._is("("):
-                raise ExpressionError(
-                    f"{tok.text} is a symbol, not a function: write {tok.text}*(...) to "
-                    f"multiply (position {tok.pos}).",
-                    tok.pos,
-                )
+            # A symbol is never a function, so "m2(l1 + lc2)" is a product, as on paper.
             return Sym(tok.text)
         if tok.kind == "op" and tok.text == "(":
             open_tok = self._advance()
@@ -653,5 +652,6 @@ def parse_expression(text: str, allowed: tuple[str, ...] = ARM_SYMBOL_NAMES) -> 
         raise ExpressionError("The answer must be text.")
     if len(text) > MAX_LENGTH:
         raise ExpressionError(f"The answer is too long (at most {MAX_LENGTH} characters).")
+    text = "".join(_TYPOGRAPHY.get(ch, ch) for ch in text)
     tokens = _tokenize(text, allowed)
     return _Parser(tokens).parse()

@@ -1,0 +1,294 @@
+"""The shipped lessons: every file loads, covers the lecture in order, and every expected
+answer agrees with an independent derivation written out here from the lecture's
+equations (11)-(12), the centroid kinematics (9)-(10) and Example 1's box formulas."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+import sympy as sp
+
+from app.lessons import instantiate, load_all
+from app.lessons.exercises import check_answer
+from app.lessons.loader import _newton_euler_steps, newton_euler_key
+from app.lessons.model import ChoiceExercise, NumericExercise, Preset, SymbolicExercise
+from app.physics.interpretation import PRESETS
+from app.resources import data_dir
+
+LESSONS, ERRORS = load_all(data_dir("lessons"))
+EXERCISES = [
+    (lesson, index, step)
+    for lesson in LESSONS
+    for index, step in enumerate(lesson.steps)
+    if step.exercise is not None
+]
+
+
+def _ids(items: list[tuple]) -> list[str]:
+    return [f"{lesson.lesson_id}-step{index + 1}" for lesson, index, _ in items]
+
+
+# --------------------------------------------------------------------------- reference
+
+
+def reference(preset: Preset) -> dict[str, float]:
+    """Every quantity of app.lessons.quantities, from the lecture's closed form and the
+    centroid kinematics, written independently of app.physics."""
+    p = preset.params
+    t1, t2 = preset.q
+    d1, d2 = preset.qd
+    a1, a2 = preset.qdd
+    c1, s1 = math.cos(t1), math.sin(t1)
+    c2, s2 = math.cos(t2), math.sin(t2)
+    c12, s12 = math.cos(t1 + t2), math.sin(t1 + t2)
+    H11 = p.m1 * p.lc1**2 + p.I1 + p.m2 * (p.l1**2 + p.lc2**2 + 2 * p.l1 * p.lc2 * c2) + p.I2
+    H22 = p.m2 * p.lc2**2 + p.I2
+    H12 = p.m2 * (p.lc2**2 + p.l1 * p.lc2 * c2) + p.I2
+    h = p.m2 * p.l1 * p.lc2 * s2
+    G1 = p.m1 * p.lc1 * p.g * c1 + p.m2 * p.g * (p.lc2 * c12 + p.l1 * c1)
+    G2 = p.m2 * p.g * p.lc2 * c12
+    out = {
+        "inertial1": H11 * a1,
+        "coupling1": H12 * a2,
+        "centripetal1": -h * d2**2,
+        "coriolis1": -2 * h * d1 * d2,
+        "gravity1": G1,
+        "inertial2": H22 * a2,
+        "coupling2": H12 * a1,
+        "centripetal2": h * d1**2,
+        "coriolis2": 0.0,
+        "gravity2": G2,
+        "H11": H11,
+        "H12": H12,
+        "H21": H12,
+        "H22": H22,
+        "G1": G1,
+        "G2": G2,
+        "C1": -h * d2**2 - 2 * h * d1 * d2,
+        "C2": h * d1**2,
+    }
+    for j in (1, 2):
+        out[f"tau{j}"] = sum(
+            out[f"{t}{j}"] for t in ("inertial", "coupling", "centripetal", "coriolis", "gravity")
+        )
+    # Centroid accelerations: second time derivatives of eqs. (9a) and (9d).
+    w12, a12 = d1 + d2, a1 + a2
+    vdot_c1 = (p.lc1 * (-a1 * s1 - d1**2 * c1), p.lc1 * (a1 * c1 - d1**2 * s1))
+    vdot_c2 = (
+        p.l1 * (-a1 * s1 - d1**2 * c1) + p.lc2 * (-a12 * s12 - w12**2 * c12),
+        p.l1 * (a1 * c1 - d1**2 * s1) + p.lc2 * (a12 * c12 - w12**2 * s12),
+    )
+    # Newton for each link (eqs. 5a and 4a) with gravity (0, -g).
+    f12 = (p.m2 * vdot_c2[0], p.m2 * (vdot_c2[1] + p.g))
+    f01 = (f12[0] + p.m1 * vdot_c1[0], f12[1] + p.m1 * (vdot_c1[1] + p.g))
+    out.update(
+        {
+            "vdot_c1_x": vdot_c1[0],
+            "vdot_c1_y": vdot_c1[1],
+            "vdot_c2_x": vdot_c2[0],
+            "vdot_c2_y": vdot_c2[1],
+            "f12_x": f12[0],
+            "f12_y": f12[1],
+            "f01_x": f01[0],
+            "f01_y": f01[1],
+        }
+    )
+    if preset.box is not None:
+        b = preset.box
+        out.update(
+            {
+                "box_Ixx": b.m / 3 * (b.l**2 + b.h**2),
+                "box_Iyy": b.m / 3 * (b.w**2 + b.h**2),
+                "box_Izz": b.m / 3 * (b.l**2 + b.w**2),
+                "box_Ixy": b.m / 4 * b.w * b.l,
+                "box_Ixz": b.m / 4 * b.h * b.w,
+                "box_Iyz": b.m / 4 * b.h * b.l,
+            }
+        )
+    return out
+
+
+def test_reference_checks_itself() -> None:
+    """The reference is not the code under test: check it on a case done by hand."""
+    from app.lessons.loader import _default_preset
+
+    preset = _default_preset().replace(q=(0.0, 0.0))
+    ref = reference(preset)
+    p = preset.params
+    # Stretched horizontal arm at rest: each weight times its lever arm.
+    assert ref["tau2"] == pytest.approx(p.m2 * p.g * p.lc2)
+    assert ref["tau1"] == pytest.approx(p.g * (p.m1 * p.lc1 + p.m2 * (p.l1 + p.lc2)))
+    assert ref["f01_y"] == pytest.approx((p.m1 + p.m2) * p.g)
+
+
+# --------------------------------------------------------------------------- files
+
+
+def test_every_shipped_lesson_loads() -> None:
+    assert ERRORS == ()
+    assert [lesson.number for lesson in LESSONS] == list(range(1, 10))
+    for lesson in LESSONS:
+        assert lesson.steps, lesson.lesson_id
+        for step in lesson.steps:
+            assert step.html.strip(), (lesson.lesson_id, step.title)
+
+
+def test_lessons_follow_the_lecture_in_order() -> None:
+    names = [lesson.name for lesson in LESSONS]
+    assert names == [
+        "why_dynamics",
+        "newton_euler",
+        "inertia_tensor",
+        "free_body_diagram",
+        "joint_torque",
+        "example_two_link",
+        "general_form",
+        "meaning_of_terms",
+        "matrix_form",
+    ]
+
+
+def _text(lesson_name: str) -> str:
+    lesson = next(x for x in LESSONS if x.name == lesson_name)
+    return "\n".join(step.title + "\n" + step.text for step in lesson.steps)
+
+
+@pytest.mark.parametrize(
+    ("lesson", "needles"),
+    [
+        ("why_dynamics", ["Inverse dynamics", "Forward", "controller", "simulator"]),
+        ("newton_euler", ["Newton", "Euler", "D'Alembert", r"\mathbf{r}_k \times"]),
+        (
+            "inertia_tensor",
+            ["{{box:corner}}", "{{box:mesh}}", "{{box:principal}}", "Common shapes", "H}_C"],
+        ),
+        ("free_body_diagram", ["{{ne:1}}", "{{ne:3}}", r"-\mathbf{f}_{i,i+1}"]),
+        ("joint_torque", [r"\mathbf{b}_{i-1}^{\top}\,\mathbf{N}_{i-1,i}", "prismatic"]),
+        ("general_form", [r"h_{ijk}\,\dot q_j\,\dot q_k", "Christoffel"]),
+        ("meaning_of_terms", ["parallel", "{{ne:19}}", "Erratum", "coupling", "gravity"]),
+        ("matrix_form", [r"\mathbf{H}(\mathbf{q})\,\ddot{\mathbf{q}}", "positive definite"]),
+    ],
+)
+def test_lesson_covers_its_topic(lesson: str, needles: list[str]) -> None:
+    text = _text(lesson)
+    for needle in needles:
+        assert needle in text, f"{lesson} does not mention {needle!r}"
+
+
+def test_example_two_shows_every_derivation_step_from_4a_to_12f_in_order() -> None:
+    lesson = next(x for x in LESSONS if x.name == "example_two_link")
+    import re
+
+    used: list[str] = []
+    for step in lesson.steps:
+        for arg in re.findall(r"\{\{ne:([^}]+)\}\}", step.text):
+            key = newton_euler_key(arg)
+            if key not in used:
+                used.append(key)
+    table = _newton_euler_steps()
+    order = [k for k in table if "/" in k]
+    start, end = order.index("4a/1"), order.index("12f/1")
+    assert used == order[start : end + 1]
+
+
+def test_every_interpretation_preset_is_shown() -> None:
+    views = {step.preset.view for lesson in LESSONS for step in lesson.steps}
+    for name in PRESETS:
+        assert f"interpretation:{name}" in views
+    assert {"arm", "fbd", "inertia_box"} <= views
+
+
+def test_corrected_eq19_is_taught_and_the_printed_one_is_flagged() -> None:
+    text = _text("meaning_of_terms")
+    assert "{{ne:19}}" in text and "Erratum" in text and "without $l_1$" in text
+    # What {{ne:19}} shows is the corrected torque, with l1 (CONVENTIONS erratum).
+    eq19 = _newton_euler_steps()["19/1"].expr
+    m2, l1, lc2, d1, d2, th2 = sp.symbols("m2 l1 lc2 dtheta1 dtheta2 theta2")
+    assert sp.simplify(eq19.rhs - (-2 * m2 * l1 * lc2 * d1 * d2 * sp.sin(th2))) == 0
+    # The default arm never has l1 = 1 m, and the Coriolis exercise keeps l1 away from it.
+    lesson = next(x for x in LESSONS if x.name == "meaning_of_terms")
+    ex = next(
+        s.exercise
+        for s in lesson.steps
+        if isinstance(s.exercise, NumericExercise) and s.exercise.quantity == "coriolis1"
+    )
+    assert ex.randomize is not None
+    lo, hi = dict(ex.randomize.params)["l1"]
+    assert not lo <= 1.0 <= hi
+
+
+# --------------------------------------------------------------------------- exercises
+
+
+@pytest.mark.parametrize(("lesson", "index", "step"), EXERCISES, ids=_ids(EXERCISES))
+def test_exercise_expected_answer_matches_independent_derivation(lesson, index, step) -> None:
+    ex = step.exercise
+    if isinstance(ex, NumericExercise):
+        ref = reference(step.preset)
+        assert ex.expected == pytest.approx(ref[ex.quantity], rel=1e-9, abs=1e-12)
+        for student in ("student-aaaa", "student-bbbb", "student-cccc"):
+            inst = instantiate(ex, step.preset, lesson.lesson_id, index, student)
+            assert inst.expected == pytest.approx(
+                reference(inst.preset)[ex.quantity], rel=1e-9, abs=1e-12
+            )
+            assert check_answer(inst, f"{inst.expected:.6g}").correct
+    elif isinstance(ex, ChoiceExercise):
+        ref = reference(step.preset)
+        values = [ref[o.quantity] for o in ex.options]
+        assert values == pytest.approx(list(ex.values), rel=1e-9, abs=1e-12)
+        scale = max([abs(v) for v in values] + [1.0])
+        if ex.ask == "zero":
+            expected = [i for i, v in enumerate(values) if abs(v) < 1e-9 * scale]
+        elif ex.ask == "nonzero":
+            expected = [i for i, v in enumerate(values) if abs(v) >= 1e-9 * scale]
+        elif ex.ask == "largest":
+            expected = [max(range(len(values)), key=lambda i: abs(values[i]))]
+        else:
+            expected = [min(range(len(values)), key=lambda i: abs(values[i]))]
+        assert expected == [ex.correct_index]
+    else:
+        assert isinstance(ex, SymbolicExercise)
+        m2, l1, lc2, th2 = (sp.Symbol(n) for n in ("m2", "l1", "lc2", "theta2"))
+        I2, g, th1 = sp.Symbol("I2"), sp.Symbol("g"), sp.Symbol("theta1")
+        by_hand = {
+            "H22": m2 * lc2**2 + I2,
+            "H12": m2 * (lc2**2 + l1 * lc2 * sp.cos(th2)) + I2,
+            "H21": m2 * (lc2**2 + l1 * lc2 * sp.cos(th2)) + I2,
+            "h": m2 * l1 * lc2 * sp.sin(th2),
+            "h211": m2 * l1 * lc2 * sp.sin(th2),
+            "G2": m2 * g * lc2 * sp.cos(th1 + th2),
+        }
+        assert ex.expected.free_symbols
+        assert sp.simplify(ex.expected - by_hand[ex.target]) == 0
+
+
+def test_randomised_numbers_are_per_student_and_stable() -> None:
+    lesson, index, step = next(
+        item
+        for item in EXERCISES
+        if isinstance(item[2].exercise, NumericExercise) and item[2].exercise.randomize
+    )
+    a1 = instantiate(step.exercise, step.preset, lesson.lesson_id, index, "student-one-1")
+    a2 = instantiate(step.exercise, step.preset, lesson.lesson_id, index, "student-one-1")
+    others = {
+        instantiate(step.exercise, step.preset, lesson.lesson_id, index, f"student-{k:04d}").preset
+        for k in range(8)
+    }
+    assert a1.preset == a2.preset and a1.expected == a2.expected
+    assert len(others) > 1
+
+
+def test_no_expected_number_is_typed_into_a_lesson_file() -> None:
+    """Exercises name a quantity or target; the numbers come from the core."""
+    from app.lessons.loader import tomllib
+
+    for lesson in LESSONS:
+        with open(lesson.path, "rb") as fh:
+            raw = tomllib.load(fh)
+        for step in raw["steps"]:
+            ex = step.get("exercise")
+            if ex is None:
+                continue
+            for key in ("answer", "expected", "correct", "value"):
+                assert key not in ex, (lesson.lesson_id, key)
