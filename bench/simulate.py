@@ -28,12 +28,12 @@ from app.physics.control import (
 )
 
 
-def timed(fn, repeat: int = 3) -> float:  # type: ignore[no-untyped-def]
+def timed(fn, repeat: int = 3, clock=time.perf_counter) -> float:  # type: ignore[no-untyped-def]
     best = float("inf")
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        best = min(best, time.perf_counter() - t0)
+        best = min(best, clock() - t0)
     return best
 
 
@@ -50,10 +50,14 @@ def main() -> None:
         ("computed torque, sinusoid", list(q_ref0), list(qd_ref0), computed_torque(p, ref)),
     ]
     print(f"simulate(): {t_end:g} s at dt = {dt * 1e3:g} ms = {steps} RK4 steps, best of 3")
+    print("  (wall clock; the CPU-time figure excludes time lost to other processes)")
     for name, q0, qd0, law in cases:
-        el = timed(lambda q0=q0, qd0=qd0, law=law: simulate(p, q0, qd0, t_end, dt, law))
-        print(f"  {name:38s}: {steps / el:10.0f} steps/s  {t_end / el:7.1f}x real time"
-              f"  (target >= 100x: {'met' if t_end / el >= 100 else 'NOT met'})")  # fmt: skip
+        run = lambda q0=q0, qd0=qd0, law=law: simulate(p, q0, qd0, t_end, dt, law)  # noqa: E731
+        el = timed(run)
+        cpu = timed(run, clock=time.process_time)
+        print(f"  {name:36s}: {steps / el:8.0f} steps/s {t_end / el:6.1f}x real time "
+              f"(CPU time: {t_end / cpu:6.1f}x)  target >= 100x: "
+              f"{'met' if t_end / el >= 100 else 'NOT met'}")  # fmt: skip
 
     # baseline in the same run: scipy's adaptive RK45 on a numpy right-hand side
     from scipy.integrate import solve_ivp

@@ -144,8 +144,8 @@ def test_generated_2dof_kernels_equal_a_fresh_build_numerically() -> None:
         params = tuple(rng.uniform(0.1, 2.0, 9))
         state = tuple(rng.normal(size=6) * 3)
         k_old, k_new = _generated_2dof.prepare(*params), fresh["prepare"](*params)
-        for name in ("terms_scalar", "accel_scalar", "energy_scalar"):
-            n_args = {"terms_scalar": 6, "accel_scalar": 6, "energy_scalar": 4}[name]
+        n_state = {"terms_scalar": 6, "accel_scalar": 6, "energy_scalar": 4, "gravity_scalar": 2}
+        for name, n_args in n_state.items():
             old = getattr(_generated_2dof, name)(k_old[name], *state[:n_args])
             new = fresh[name](k_new[name], *state[:n_args])
             np.testing.assert_allclose(old, new, rtol=1e-12, atol=1e-12)

@@ -53,10 +53,13 @@ def prepare(
     return {
         "terms_scalar": (c0, c1, c2, c3, c4, c5, c6, c7),
         "accel_scalar": (c0, c1, c2, c3, c4, c8, c9),
+        "gravity_scalar": (c6, c7),
         "energy_scalar": (c2, c3, c6, c7, c10, c11),
         "terms_array": (c0, c1, c2, c3, c4, c5, c6, c7),
         "accel_array": (c0, c1, c2, c3, c4, c8, c9),
+        "gravity_array": (c6, c7),
         "energy_array": (c2, c3, c6, c7, c10, c11),
+        "rk4_free": (c0, c1, c2, c3, c4, c8, c9),
     }
 
 
@@ -124,6 +127,16 @@ def accel_scalar(
     o5 = _k4 * qd1**2 * x3 + tau2 + x2
     det = o0 * o3 - o1 * o2
     return ((o3 * o4 - o1 * o5) / det, (o0 * o5 - o2 * o4) / det)
+
+
+def gravity_scalar(k: Sequence[float], q1: float, q2: float) -> tuple[float, ...]:
+    """Gravity torques G1, G2 (eqs. 12e-12f)."""
+    (
+        _k6,
+        _k7,
+    ) = k
+    x0 = _k7 * math.cos(q1 + q2)
+    return (_k6 * math.cos(q1) + x0, x0)
 
 
 def energy_scalar(
@@ -213,6 +226,16 @@ def accel_array(
     return ((o3 * o4 - o1 * o5) / det, (o0 * o5 - o2 * o4) / det)
 
 
+def gravity_array(k: Sequence[float], q1: Any, q2: Any) -> tuple[Any, ...]:
+    """Gravity torques G1, G2 (eqs. 12e-12f)."""
+    (
+        _k6,
+        _k7,
+    ) = k
+    x0 = _k7 * numpy.cos(q1 + q2)
+    return (_k6 * numpy.cos(q1) + x0, x0)
+
+
 def energy_array(k: Sequence[float], q1: Any, q2: Any, qd1: Any, qd2: Any) -> tuple[Any, ...]:
     """Kinetic and potential energy (J); V = 0 with both centroids level with joint 1."""
     (
@@ -230,3 +253,89 @@ def energy_array(k: Sequence[float], q1: Any, q2: Any, qd1: Any, qd2: Any) -> tu
         _k10 * x1 + _k11 * qd2**2 + _k2 * x0 + x0 * x2 + x1 * x2,
         _k6 * numpy.sin(q1) + _k7 * numpy.sin(q1 + q2),
     )
+
+
+def rk4_free(
+    k: Sequence[float], h: float, steps: int, a1: float, a2: float, b1: float, b2: float
+) -> list[tuple[float, float, float, float, float, float]]:
+    """Zero-torque RK4: rows (q1, q2, qd1, qd2, qdd1, qdd2) at t = 0, h, ..., steps h."""
+    (
+        _k0,
+        _k1,
+        _k2,
+        _k3,
+        _k4,
+        _k8,
+        _k9,
+    ) = k
+    half = 0.5 * h
+    sixth = h / 6.0
+    rows: list[tuple[float, float, float, float, float, float]] = []
+    append = rows.append
+    for _ in range(steps + 1):
+        x0 = math.cos(a2)
+        x1 = _k2 + _k3 * x0
+        x2 = _k9 * math.cos(a1 + a2)
+        x3 = math.sin(a2)
+        o0 = _k0 + _k1 * x0
+        o1 = x1
+        o2 = x1
+        o3 = _k2
+        o4 = _k1 * b1 * b2 * x3 + _k3 * b2**2 * x3 + _k8 * math.cos(a1) + x2
+        o5 = _k4 * b1**2 * x3 + x2
+        det = o0 * o3 - o1 * o2
+        c1 = (o3 * o4 - o1 * o5) / det
+        c2 = (o0 * o5 - o2 * o4) / det
+        append((a1, a2, b1, b2, c1, c2))
+        if len(rows) > steps:
+            break
+        p1, p2 = a1 + half * b1, a2 + half * b2
+        v1, v2 = b1 + half * c1, b2 + half * c2
+        x0 = math.cos(p2)
+        x1 = _k2 + _k3 * x0
+        x2 = _k9 * math.cos(p1 + p2)
+        x3 = math.sin(p2)
+        o0 = _k0 + _k1 * x0
+        o1 = x1
+        o2 = x1
+        o3 = _k2
+        o4 = _k1 * v1 * v2 * x3 + _k3 * v2**2 * x3 + _k8 * math.cos(p1) + x2
+        o5 = _k4 * v1**2 * x3 + x2
+        det = o0 * o3 - o1 * o2
+        d1 = (o3 * o4 - o1 * o5) / det
+        d2 = (o0 * o5 - o2 * o4) / det
+        p1, p2 = a1 + half * v1, a2 + half * v2
+        w1, w2 = b1 + half * d1, b2 + half * d2
+        x0 = math.cos(p2)
+        x1 = _k2 + _k3 * x0
+        x2 = _k9 * math.cos(p1 + p2)
+        x3 = math.sin(p2)
+        o0 = _k0 + _k1 * x0
+        o1 = x1
+        o2 = x1
+        o3 = _k2
+        o4 = _k1 * w1 * w2 * x3 + _k3 * w2**2 * x3 + _k8 * math.cos(p1) + x2
+        o5 = _k4 * w1**2 * x3 + x2
+        det = o0 * o3 - o1 * o2
+        e1 = (o3 * o4 - o1 * o5) / det
+        e2 = (o0 * o5 - o2 * o4) / det
+        p1, p2 = a1 + h * w1, a2 + h * w2
+        u1, u2 = b1 + h * e1, b2 + h * e2
+        x0 = math.cos(p2)
+        x1 = _k2 + _k3 * x0
+        x2 = _k9 * math.cos(p1 + p2)
+        x3 = math.sin(p2)
+        o0 = _k0 + _k1 * x0
+        o1 = x1
+        o2 = x1
+        o3 = _k2
+        o4 = _k1 * u1 * u2 * x3 + _k3 * u2**2 * x3 + _k8 * math.cos(p1) + x2
+        o5 = _k4 * u1**2 * x3 + x2
+        det = o0 * o3 - o1 * o2
+        f1 = (o3 * o4 - o1 * o5) / det
+        f2 = (o0 * o5 - o2 * o4) / det
+        a1 += sixth * (b1 + 2.0 * (v1 + w1) + u1)
+        a2 += sixth * (b2 + 2.0 * (v2 + w2) + u2)
+        b1 += sixth * (c1 + 2.0 * (d1 + e1) + f1)
+        b2 += sixth * (c2 + 2.0 * (d2 + e2) + f2)
+    return rows

@@ -21,6 +21,7 @@ Outputs:
 from __future__ import annotations
 
 import argparse
+import re
 import subprocess
 import sys
 from collections.abc import Callable, Sequence
@@ -208,6 +209,62 @@ def _poly_groups(
     return groups
 
 
+def _rk4_free(
+    acc: Sequence[Any], tau_syms: Sequence[sp.Symbol], hoister: _Hoister, uses: dict[str, list[int]]
+) -> str:
+    """The whole zero-torque RK4 loop with the forward dynamics inlined four times per step.
+
+    The loop runs in one generated function, so a step costs no Python calls at all.
+    """
+    zero = {s: 0 for s in tau_syms}
+    outputs = [hoister(sp.expand(sp.sympify(e).xreplace(zero))) for e in acc]
+    consts = set(hoister.consts.values())
+    used = sorted({int(str(s)[2:]) for e in outputs for s in e.free_symbols if s in consts})
+    uses["rk4_free"] = used
+    body = _body(outputs, "math", "det = o0 * o3 - o1 * o2")
+
+    def stage(q1: str, q2: str, qd1: str, qd2: str, out1: str, out2: str) -> list[str]:
+        names = {"q1": q1, "q2": q2, "qd1": qd1, "qd2": qd2}
+        pattern = re.compile(r"\b(q1|q2|qd1|qd2)\b")
+        lines = ["    " + pattern.sub(lambda m: names[m.group(1)], line) for line in body]
+        lines.append(f"        {out1} = (o3 * o4 - o1 * o5) / det")
+        lines.append(f"        {out2} = (o0 * o5 - o2 * o4) / det")
+        return lines
+
+    names = ", ".join(f"_k{i}" for i in used)
+    lines = [
+        "def rk4_free(",
+        "    k: Sequence[float], h: float, steps: int, a1: float, a2: float, b1: float, b2: float",
+        ") -> list[tuple[float, float, float, float, float, float]]:",
+        '    """Zero-torque RK4: rows (q1, q2, qd1, qd2, qdd1, qdd2) at t = 0, h, ..., steps h."""',
+        f"    ({names},) = k",
+        "    half = 0.5 * h",
+        "    sixth = h / 6.0",
+        "    rows: list[tuple[float, float, float, float, float, float]] = []",
+        "    append = rows.append",
+        "    for _ in range(steps + 1):",
+        *stage("a1", "a2", "b1", "b2", "c1", "c2"),
+        "        append((a1, a2, b1, b2, c1, c2))",
+        "        if len(rows) > steps:",
+        "            break",
+        "        p1, p2 = a1 + half * b1, a2 + half * b2",
+        "        v1, v2 = b1 + half * c1, b2 + half * c2",
+        *stage("p1", "p2", "v1", "v2", "d1", "d2"),
+        "        p1, p2 = a1 + half * v1, a2 + half * v2",
+        "        w1, w2 = b1 + half * d1, b2 + half * d2",
+        *stage("p1", "p2", "w1", "w2", "e1", "e2"),
+        "        p1, p2 = a1 + h * w1, a2 + h * w2",
+        "        u1, u2 = b1 + h * e1, b2 + h * e2",
+        *stage("p1", "p2", "u1", "u2", "f1", "f2"),
+        "        a1 += sixth * (b1 + 2.0 * (v1 + w1) + u1)",
+        "        a2 += sixth * (b2 + 2.0 * (v2 + w2) + u2)",
+        "        b1 += sixth * (c1 + 2.0 * (d1 + e1) + f1)",
+        "        b2 += sixth * (c2 + 2.0 * (d2 + e2) + f2)",
+        "    return rows",
+    ]
+    return "\n".join(lines) + "\n"
+
+
 def build_2dof() -> str:
     from app.physics.lagrange import kinetic_energy, potential_energy
     from app.physics.symbolic import SYMBOLS, closed_form_2dof
@@ -273,6 +330,17 @@ def build_2dof() -> str:
         )
         pieces.append(
             _function(
+                f"gravity_{suffix}",
+                state[:2],
+                [groups[i][4].xreplace(rename) for i in range(2)],
+                hoister,
+                kind,
+                "Gravity torques G1, G2 (eqs. 12e-12f).",
+                uses,
+            )
+        )
+        pieces.append(
+            _function(
                 f"energy_{suffix}",
                 state[:4],
                 energy,
@@ -282,6 +350,7 @@ def build_2dof() -> str:
                 uses,
             )
         )
+    pieces.append(_rk4_free(acc, tau_syms, hoister, uses))
     text = HEADER.format(
         source="the Newton-Euler derivation (app/physics/symbolic.py) and the energies of "
         "app/physics/lagrange.py",

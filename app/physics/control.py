@@ -68,9 +68,9 @@ def _check_params(params: Any) -> ArmParams:
 
 def gravity_torque(params: ArmParams, q: Sequence[float]) -> Pair:
     """G(q) for one configuration (eqs. 12e-12f), in N m."""
-    k = kernel_constants(_check_params(params))["terms_scalar"]
-    out = _gen.terms_scalar(k, float(q[0]), float(q[1]), 0.0, 0.0, 0.0, 0.0)
-    return out[8], out[9]
+    k = kernel_constants(_check_params(params))["gravity_scalar"]
+    g1, g2 = _gen.gravity_scalar(k, float(q[0]), float(q[1]))
+    return g1, g2
 
 
 def constant_torque(tau: Any) -> TorqueLaw:
@@ -85,12 +85,12 @@ def constant_torque(tau: Any) -> TorqueLaw:
 
 def gravity_compensation(params: ArmParams) -> TorqueLaw:
     """tau = G(q): cancels the weights, so an arm at rest stays at rest."""
-    k = kernel_constants(_check_params(params))["terms_scalar"]
-    kernel = _gen.terms_scalar
+    k = kernel_constants(_check_params(params))["gravity_scalar"]
+    kernel = _gen.gravity_scalar
 
     def torque(t: float, q: Pair, qd: Pair) -> Pair:
-        out = kernel(k, q[0], q[1], 0.0, 0.0, 0.0, 0.0)
-        return out[8], out[9]
+        g1, g2 = kernel(k, q[0], q[1])
+        return g1, g2
 
     return torque
 
@@ -110,17 +110,17 @@ def pd_control(
     r1, r2 = _pair("q_target", q_target)
     p1, p2 = _pair("kp", kp, non_negative=True, unit="N m/rad")
     d1, d2 = _pair("kd", kd, non_negative=True, unit="N m s/rad")
-    k = kernel_constants(p)["terms_scalar"]
-    kernel = _gen.terms_scalar
+    k = kernel_constants(p)["gravity_scalar"]
+    kernel = _gen.gravity_scalar
     comp = bool(gravity_comp)
 
     def torque(t: float, q: Pair, qd: Pair) -> Pair:
         u1 = p1 * (r1 - q[0]) - d1 * qd[0]
         u2 = p2 * (r2 - q[1]) - d2 * qd[1]
         if comp:
-            out = kernel(k, q[0], q[1], 0.0, 0.0, 0.0, 0.0)
-            u1 += out[8]
-            u2 += out[9]
+            g1, g2 = kernel(k, q[0], q[1])
+            u1 += g1
+            u2 += g2
         return u1, u2
 
     return torque

@@ -108,25 +108,8 @@ def simulate(
     t = 0.0
     try:
         if torque is None:
-            for i in range(steps):
-                c1, c2 = accel(k, a1, a2, b1, b2, 0.0, 0.0)
-                rows[i] = [a1, a2, b1, b2, c1, c2, 0.0, 0.0]
-                p1, p2 = a1 + half * b1, a2 + half * b2
-                v1, v2 = b1 + half * c1, b2 + half * c2
-                d1, d2 = accel(k, p1, p2, v1, v2, 0.0, 0.0)
-                p1, p2 = a1 + half * v1, a2 + half * v2
-                w1, w2 = b1 + half * d1, b2 + half * d2
-                e1, e2 = accel(k, p1, p2, w1, w2, 0.0, 0.0)
-                p1, p2 = a1 + h * w1, a2 + h * w2
-                u1, u2 = b1 + h * e1, b2 + h * e2
-                f1, f2 = accel(k, p1, p2, u1, u2, 0.0, 0.0)
-                a1 += sixth * (b1 + 2.0 * (v1 + w1) + u1)
-                a2 += sixth * (b2 + 2.0 * (v2 + w2) + u2)
-                b1 += sixth * (c1 + 2.0 * (d1 + e1) + f1)
-                b2 += sixth * (c2 + 2.0 * (d2 + e2) + f2)
-            t = steps * h
-            c1, c2 = accel(k, a1, a2, b1, b2, 0.0, 0.0)
-            rows[steps] = [a1, a2, b1, b2, c1, c2, 0.0, 0.0]
+            # the whole loop runs inside one generated function (no calls per step)
+            free = _gen.rk4_free(kernel_constants(params)["rk4_free"], h, steps, a1, a2, b1, b2)
         else:
             for i in range(steps):
                 t = i * h
@@ -164,7 +147,11 @@ def simulate(
         if torque is None:
             raise
         raise ValueError(f"torque(t, q, qd) must return two finite numbers ({exc})") from None
-    data = np.array(rows, dtype=np.float64)
+    if torque is None:
+        data = np.zeros((n, 8))
+        data[:, :6] = free
+    else:
+        data = np.array(rows, dtype=np.float64)
     if not np.all(np.isfinite(data)):
         bad = int(np.argmax(~np.all(np.isfinite(data), axis=1)))
         raise ValueError(f"the motion or the torque became non-finite near t = {bad * h:.6g} s")
