@@ -17,7 +17,7 @@ from typing import Any
 
 __all__ = ["DEFAULT_FEATURES", "load_feature"]
 
-DEFAULT_FEATURES: tuple[str, ...] = ("app.views.fbd:install",)
+DEFAULT_FEATURES: tuple[str, ...] = ("app.views.fbd:install", "app.lessons.tab:install")
 """Features every server installs unless AppConfig.features says otherwise."""
 
 

@@ -47,6 +47,7 @@ class LabApp:
         self.sessions: dict[int, Session] = {}
         self.feature_errors: list[str] = []
         self._hooks: list[Callable[[Session], None]] = []
+        self._gone: set[int] = set()
         self._lock = threading.Lock()
         self._ready = threading.Event()
         self._warm_up_error: BaseException | None = None
@@ -131,14 +132,26 @@ class LabApp:
 
         session = Session(client, config=self.config, app=self)
         with self._lock:
-            self.sessions[client.client_id] = session
             hooks = list(self._hooks)
         for hook in hooks:
             self._run_hook(hook, session)
+        with self._lock:
+            late = self._hooks[len(hooks) :]  # registered while this session was built
+        for hook in late:
+            self._run_hook(hook, session)
+        with self._lock:
+            gone = client.client_id in self._gone
+            self._gone.discard(client.client_id)
+            if not gone:
+                self.sessions[client.client_id] = session
+        if gone:  # the browser left while its session was being built
+            session.close()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
             session = self.sessions.pop(client.client_id, None)
+            if session is None:
+                self._gone.add(client.client_id)
         if session is not None:
             session.close()
 

@@ -31,6 +31,7 @@ from app.views.mathml import (
     mi,
     mn,
     mo,
+    msub,
     num,
     row,
     sym,
@@ -53,8 +54,7 @@ __all__ = [
 
 PANEL_CSS = """
 <style>
-.rdl{font-family:system-ui,-apple-system,"Segoe UI",Roboto,"Helvetica Neue",Arial,sans-serif;
- font-size:14px;line-height:1.35;color:#1d1d22;padding:4px 12px 10px 12px}
+.rdl{font-family:inherit;font-size:14px;line-height:1.35;color:#1d1d22;padding:4px 12px 10px 12px}
 .rdl math{font-family:"STIX Two Math","Cambria Math","Latin Modern Math","DejaVu Math TeX Gyre",
  math;font-size:1.12em}
 .rdl-joint{margin:2px 0 14px 0}
@@ -202,7 +202,10 @@ def _substitution(joint: int, term: str, state: ArmState, derived: Derived) -> s
         elif term == "centripetal":
             rhs = row(coeff(h), _times(), _rate(qd1, 2))
         elif term == "coriolis":
-            return math_inline(mn("0")) + " (no θ̇<sub>1</sub>θ̇<sub>2</sub> product at joint 2)"
+            return (
+                math_inline(mn("0"))
+                + f" (no {math_inline(theta(1, 1), theta(2, 1))} product at joint 2)"
+            )
         else:
             rhs = num(derived.terms.G[1])
     return math_inline(_term_label(joint, term), mo("="), rhs)
@@ -396,15 +399,36 @@ _CHRISTOFFEL = math_inline(
     mo(")"),
 )
 
+
+def _qd(index: str, power: int = 1) -> str:
+    """q̇_j (or q̇_j²) as MathML."""
+    dotted = f'<mover accent="true">{mi("q")}{mo(DOT)}</mover>'
+    sub = mi(index)
+    if power == 1:
+        return msub(dotted, sub)
+    return f"<msubsup>{dotted}{sub}{mn(str(power))}</msubsup>"
+
+
+_SUM_C = math_inline(
+    sym("C", "i"),
+    mo("="),
+    msub(mo("Σ"), mi("j,k", normal=True)),
+    sym("h", "ijk"),
+    _qd("j"),
+    _qd("k"),
+)
+_SUM_CENT = math_inline(msub(mo("Σ"), mi("j")), sym("h", "ijj"), _qd("j", 2))
+_SUM_COR = math_inline(msub(mo("Σ"), mi("j≠k", normal=True)), sym("h", "ijk"), _qd("j"), _qd("k"))
+_COR1 = math_inline(mo(MINUS), mn("2"), mi("h"), theta(1, 1), theta(2, 1))
+
 _STATIC_MATRIX_NOTES = (
     '<div class="rdl-h3">How C is split into centripetal and Coriolis</div><div class="rdl-defs">'
-    "<div>C<sub>i</sub> = Σ<sub>j,k</sub> h<sub>ijk</sub> q̇<sub>j</sub> q̇<sub>k</sub>, "
-    "with the symmetric Christoffel symbols of the first kind (lecture eq. 13):</div>"
+    f"<div>{_SUM_C}, with the symmetric Christoffel symbols of the first kind "
+    "(lecture eq. 13):</div>"
     f"<div>{_CHRISTOFFEL}</div>"
-    "<div>centripetal = Σ<sub>j</sub> h<sub>ijj</sub> q̇<sub>j</sub>², "
-    "Coriolis = Σ<sub>j≠k</sub> h<sub>ijk</sub> q̇<sub>j</sub> q̇<sub>k</sub>. "
-    "For this arm h<sub>112</sub> = h<sub>121</sub> = −h, so joint 1 gets −2h θ̇<sub>1</sub>"
-    "θ̇<sub>2</sub> (the corrected eq. 19); h<sub>212</sub> = h<sub>221</sub> = 0, so joint 2 "
+    f"<div>centripetal = {_SUM_CENT}, Coriolis = {_SUM_COR}. "
+    "For this arm h<sub>112</sub> = h<sub>121</sub> = −h, so joint 1 gets "
+    f"{_COR1} (the corrected eq. 19); h<sub>212</sub> = h<sub>221</sub> = 0, so joint 2 "
     "has no Coriolis term. Other splits of C give the same sums.</div></div>"
 )
 
