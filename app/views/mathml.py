@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import math
+import re
 from functools import cache
 
 __all__ = [
@@ -35,8 +36,10 @@ __all__ = [
 DOT = "\u02d9"  # ˙ (one time derivative)
 DDOT = "\u00a8"  # ¨ (two time derivatives)
 MINUS = "\u2212"  # − (typographic minus)
+_NUMERIC = re.compile(r"[0-9.+\u2212\u2007-]+")
 
 
+@cache
 def mi(text: str, *, normal: bool = False) -> str:
     """An identifier; single Latin letters are italic unless ``normal``. Greek letters
     are upright (many fonts draw an italic θ like ϑ, which students misread)."""
@@ -46,10 +49,13 @@ def mi(text: str, *, normal: bool = False) -> str:
 
 
 def mn(text: str) -> str:
-    """A number."""
+    """A number (digits, sign, point); anything else is escaped."""
+    if text.isdigit() or _NUMERIC.fullmatch(text):
+        return f"<mn>{text}</mn>"
     return f"<mn>{html.escape(text)}</mn>"
 
 
+@cache
 def mo(text: str) -> str:
     """An operator."""
     return f"<mo>{html.escape(text)}</mo>"
@@ -99,18 +105,23 @@ def math_block(*parts: str) -> str:
     return '<math display="block">' + "".join(parts) + "</math>"
 
 
+_SPECS = {d: f".{d}f" for d in range(10)}
+_HALF_ULP = {d: 0.5 * 10.0**-d for d in range(10)}
+
+
 def fmt(value: float, digits: int = 3, *, sign: bool = False) -> str:
     """A number for the screen: fixed decimals, a true minus sign, no "−0.000".
 
     ``sign`` adds "+" to positive values (for ledgers that line up).
     """
+    value = float(value)
     if not math.isfinite(value):
         return "—"
-    text = f"{value:.{digits}f}"
-    if float(text) == 0.0:
-        text = f"{0.0:.{digits}f}"
+    text = format(value, _SPECS[digits])
+    if abs(value) <= 2.0 * _HALF_ULP[digits] and float(text) == 0.0:
+        text = format(0.0, _SPECS[digits])
         return ("\u2007" if sign else "") + text  # figure space keeps columns aligned
-    if text.startswith("-"):
+    if text[0] == "-":
         return MINUS + text[1:]
     return ("+" + text) if sign else text
 

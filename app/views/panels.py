@@ -178,27 +178,27 @@ def _term_label(joint: int, term: str) -> str:
 
 def _substitution(joint: int, term: str, state: ArmState, derived: Derived) -> str:
     """The term with today's numbers, e.g. H11 θ̈1 = 2.118 × 0.5."""
-    H = derived.terms.H
+    H = derived.terms.H.tolist()
     h = derived.h
     qd1, qd2 = state.qd
     qdd1, qdd2 = state.qdd
     if joint == 1:
         if term == "inertial":
-            rhs = row(coeff(H[0, 0]), _times(), _rate(qdd1))
+            rhs = row(coeff(H[0][0]), _times(), _rate(qdd1))
         elif term == "coupling":
-            rhs = row(coeff(H[0, 1]), _times(), _rate(qdd2))
+            rhs = row(coeff(H[0][1]), _times(), _rate(qdd2))
         elif term == "centripetal":
             rhs = row(mo(MINUS), coeff(h), _times(), _rate(qd2, 2))
         elif term == "coriolis":
             rhs = row(mo(MINUS), mn("2"), _times(), coeff(h), _times(), _rate(qd1), _times())
             rhs = row(rhs, _rate(qd2))
         else:
-            rhs = num(derived.terms.G[0])
+            rhs = num(float(derived.terms.G[0]))
     else:
         if term == "inertial":
-            rhs = row(coeff(H[1, 1]), _times(), _rate(qdd2))
+            rhs = row(coeff(H[1][1]), _times(), _rate(qdd2))
         elif term == "coupling":
-            rhs = row(coeff(H[1, 0]), _times(), _rate(qdd1))
+            rhs = row(coeff(H[1][0]), _times(), _rate(qdd1))
         elif term == "centripetal":
             rhs = row(coeff(h), _times(), _rate(qd1, 2))
         elif term == "coriolis":
@@ -207,7 +207,7 @@ def _substitution(joint: int, term: str, state: ArmState, derived: Derived) -> s
                 + f" (no {math_inline(theta(1, 1), theta(2, 1))} product at joint 2)"
             )
         else:
-            rhs = num(derived.terms.G[1])
+            rhs = num(float(derived.terms.G[1]))
     return math_inline(_term_label(joint, term), mo("="), rhs)
 
 
@@ -440,12 +440,14 @@ def render_matrices(state: ArmState, derived: Derived) -> str:
     H = t.H
 
     def vec(term: str | None, values: Any) -> str:
-        a, b = float(values[0]), float(values[1])
+        a, b = values.tolist() if hasattr(values, "tolist") else values
         column = _column([num(float(a), 3), num(float(b), 3)])
         return column if term is None else _tint(term, column, hidden)
 
+    h_list = H.tolist()
+
     def entry(term: str, r: int, c: int) -> str:
-        return _tint(term, num(float(H[r, c]), 3), hidden)
+        return _tint(term, num(h_list[r][c], 3), hidden)
 
     h_matrix = _matrix(
         [

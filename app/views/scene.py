@@ -40,6 +40,8 @@ _COM_COLOUR = (25, 25, 25)
 _ANGLE_COLOURS = ((70, 70, 78), (70, 70, 78))
 _GRAVITY_COLOUR = (0, 158, 115)  # the gravity term's colour (#009E73)
 _GRAVITY_AT = (-0.7, 1.0, 0.0)  # top left of the initial view
+_UNSET = object()
+_ARC_T = np.linspace(0.0, 1.0, ARC_SEGMENTS + 1)
 
 
 def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
@@ -50,7 +52,7 @@ def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
 def _arc_points(radius: float, start: float, sweep: float) -> np.ndarray:
     """Line segments (ARC_SEGMENTS + 2, 2, 3) of an arc from ``start`` over ``sweep``
     (rad, about +z, centred on the origin), ending in a two-stroke arrowhead."""
-    t = start + sweep * np.linspace(0.0, 1.0, ARC_SEGMENTS + 1)
+    t = start + sweep * _ARC_T
     pts = np.stack([radius * np.cos(t), radius * np.sin(t), np.zeros_like(t)], axis=1)
     segs = np.empty((ARC_SEGMENTS + 2, 2, 3), dtype=np.float32)
     segs[:ARC_SEGMENTS, 0] = pts[:-1]
@@ -74,6 +76,7 @@ class ArmSceneView:
         self._scene = scene
         self._lengths: tuple[float, float] | None = None
         self._handles: dict[str, Any] = {}
+        self._last: dict[tuple[str, str], Any] = {}
         scene.set_up_direction("+y")
         scene.configure_default_lights(cast_shadow=False)
         self._build_static(state)
@@ -181,9 +184,13 @@ class ArmSceneView:
             shaft_radius=0.008,
             head_radius=0.025,
             head_length=0.06,
+            position=_GRAVITY_AT,
         )
         h["/world/gravity_label"] = scene.add_label(
-            "/world/gravity_label", "g", position=(0.0, 0.0, 0.0), anchor="center-left"
+            "/world/gravity_label",
+            "g",
+            position=(_GRAVITY_AT[0] + 0.04, _GRAVITY_AT[1] - 0.12, 0.0),
+            anchor="center-left",
         )
 
     def _build_links(self, l1: float, l2: float) -> None:
@@ -198,9 +205,24 @@ class ArmSceneView:
                 else {"position": (0.0, 0.0, meshes.LINK_Z[i - 1])}
             )
             self._mesh(f"/arm/link{i}", meshes.link_mesh(length), _LINK_COLOURS[i - 1], **pose)
+            for key in [k for k in self._last if k[0] == f"/arm/link{i}"]:
+                del self._last[key]  # a new node: nothing was set on it yet
         self._lengths = (l1, l2)
 
     # ------------------------------------------------------------------ updating
+
+    def _set(self, name: str, attr: str, value: Any, key: Any = None) -> None:
+        """Set ``handle.attr = value`` unless the same value (or ``key``) was set last time.
+
+        viser compares poses with numpy on every assignment; a plain tuple compare
+        here skips the unchanged ones cheaply.
+        """
+        marker = value if key is None else key
+        slot = (name, attr)
+        if self._last.get(slot, _UNSET) == marker:
+            return
+        setattr(self._handles[name], attr, value)
+        self._last[slot] = marker
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
         """Move every node to match ``derived``; re-create a link only if its length changed."""
@@ -208,59 +230,59 @@ class ArmSceneView:
         h = self._handles
         if self._lengths != (p.l1, p.l2):
             self._build_links(p.l1, p.l2)
+        if previous is None:
+            self._last.clear()
         link1, link2 = derived.links
         phi1, phi2 = derived.phi
         q1, q2 = state.q
-        p_j2 = link2.p_joint
+        j2x, j2y = float(link2.p_joint[0]), float(link2.p_joint[1])
+        put = self._set
 
-        h["/arm/link1"].wxyz = wxyz_about_z(phi1)
-        h["/arm/link2"].position = (float(p_j2[0]), float(p_j2[1]), meshes.LINK_Z[1])
-        h["/arm/link2"].wxyz = wxyz_about_z(phi2)
-        h["/arm/joint2"].position = (float(p_j2[0]), float(p_j2[1]), 0.018)
+        put("/arm/link1", "wxyz", wxyz_about_z(phi1))
+        put("/arm/link2", "position", (j2x, j2y, meshes.LINK_Z[1]))
+        put("/arm/link2", "wxyz", wxyz_about_z(phi2))
+        put("/arm/joint2", "position", (j2x, j2y, 0.018))
         for i, link, phi, q in ((1, link1, phi1, q1), (2, link2, phi2, q2)):
             c = link.p_com
             z_front = meshes.LINK_Z[i - 1] + meshes.LINK_THICKNESS / 2.0
-            h[f"/arm/com{i}"].position = (float(c[0]), float(c[1]), z_front)
+            put(f"/arm/com{i}", "position", (float(c[0]), float(c[1]), z_front))
             # The label goes on the side of the link away from its angle arc.
             side = 1.0 if q >= 0.0 else -1.0
-            h[f"/arm/com{i}/label"].position = (
-                -side * 0.075 * math.sin(phi),
-                side * 0.075 * math.cos(phi),
-                0.03,
+            put(
+                f"/arm/com{i}/label",
+                "position",
+                (-side * 0.075 * math.sin(phi), side * 0.075 * math.cos(phi), 0.03),
             )
 
         # Angle arcs: theta1 from the x axis at joint 1, theta2 from link 1 at joint 2.
         r1 = min(0.3, max(0.1, 0.35 * p.l1))
         r2 = min(0.25, max(0.08, 0.3 * min(p.l1, p.l2)))
-        arc1, arc2 = h["/angles/theta1"], h["/angles/theta2"]
-        arc1.points = _arc_points(r1, 0.0, q1)
-        arc2.points = _arc_points(r2, phi1, q2)
-        arc2.position = (float(p_j2[0]), float(p_j2[1]), _ARC_Z)
+        if self._last.get(("/angles/theta1", "points"), _UNSET) != (r1, q1):
+            put("/angles/theta1", "points", _arc_points(r1, 0.0, q1), key=(r1, q1))
+        if self._last.get(("/angles/theta2", "points"), _UNSET) != (r2, phi1, q2):
+            put("/angles/theta2", "points", _arc_points(r2, phi1, q2), key=(r2, phi1, q2))
+        put("/angles/theta2", "position", (j2x, j2y, _ARC_Z))
         label_r1, label_r2 = r1 + 0.07, r2 + 0.07
         mid1, mid2 = q1 / 2.0, phi1 + q2 / 2.0
-        h["/angles/theta1/label"].position = (
-            label_r1 * math.cos(mid1),
-            label_r1 * math.sin(mid1),
-            0.0,
+        put(
+            "/angles/theta1/label",
+            "position",
+            (label_r1 * math.cos(mid1), label_r1 * math.sin(mid1), 0.0),
         )
-        h["/angles/theta2/label"].position = (
-            label_r2 * math.cos(mid2),
-            label_r2 * math.sin(mid2),
-            0.0,
+        put(
+            "/angles/theta2/label",
+            "position",
+            (label_r2 * math.cos(mid2), label_r2 * math.sin(mid2), 0.0),
         )
-        h["/angles/theta1/label"].text = f"θ1 = {math.degrees(q1):.0f}°"
-        h["/angles/theta2/label"].text = f"θ2 = {math.degrees(q2):.0f}°"
-        ref = h["/angles/theta2_ref"]
-        ref.position = (float(p_j2[0]), float(p_j2[1]), _ARC_Z)
-        ref.wxyz = wxyz_about_z(phi1)
-        ref.scale = max(0.6, min(1.2, 4.0 * r2))
+        put("/angles/theta1/label", "text", f"θ1 = {math.degrees(q1):.0f}°")
+        put("/angles/theta2/label", "text", f"θ2 = {math.degrees(q2):.0f}°")
+        put("/angles/theta2_ref", "position", (j2x, j2y, _ARC_Z))
+        put("/angles/theta2_ref", "wxyz", wxyz_about_z(phi1))
+        put("/angles/theta2_ref", "scale", max(0.6, min(1.2, 4.0 * r2)))
 
         if previous is None or previous.params.g != p.g:
-            gravity = h["/world/gravity"]
-            gravity.position = _GRAVITY_AT
-            gravity.visible = p.g > 0.0
+            h["/world/gravity"].visible = p.g > 0.0
             label = h["/world/gravity_label"]
-            label.position = (_GRAVITY_AT[0] + 0.04, _GRAVITY_AT[1] - 0.12, 0.0)
             label.text = f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)"
 
         # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;

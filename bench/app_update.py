@@ -1,0 +1,185 @@
+"""Server-side cost of one GUI update: recompute + every view + building the messages.
+
+Starts the real app in-process on 127.0.0.1, connects one raw websocket client (a
+real viser ClientHandle and Session), then applies a sequence of slider-like state
+changes through ``Session.set_state`` -- the exact path a slider callback takes.
+For each update it times:
+
+- ``update``: recompute (torque_terms, link_wrenches) and every registered view
+  writing its handles inside ``client.atomic()``, then ``client.flush()``;
+- ``encode``: turning the queued messages into wire bytes the way viser's sender
+  does (``as_serializable_dict``, msgpack, zstd), which runs on the event loop.
+
+Baselines measured in the same run: a bare ``torque_terms`` call, and a minimal
+one-value update (one HTML element set to one number, atomic + flush + encode).
+
+Usage: python bench/app_update.py [--updates N] [--no-features]
+Target: the app's update + encode median under 2 ms.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+import msgspec  # noqa: E402
+import zstandard  # noqa: E402
+from browser_support import RawViserClient  # noqa: E402
+
+from app.config import AppConfig  # noqa: E402
+from app.physics import torque_terms  # noqa: E402
+from app.server import start  # noqa: E402
+from app.session import Session  # noqa: E402
+from app.state import ArmState  # noqa: E402
+
+TARGET_MS = 2.0
+
+
+class Capture:
+    """Collect the messages queued for one client (bench instrumentation only)."""
+
+    def __init__(self, session: Session) -> None:
+        self.conn = session.client._websock_connection
+        self.original = self.conn.queue_message
+        self.messages: list[Any] = []
+        self.zstd = zstandard.ZstdCompressor(level=1)
+
+        def queue(message: Any) -> None:
+            self.messages.append(message)
+            self.original(message)
+
+        self.conn.queue_message = queue  # type: ignore[method-assign]
+
+    def encode(self) -> int:
+        """Serialize and compress the collected messages; return the byte count."""
+        buffers: list[memoryview] = []
+        dicts = tuple(m.as_serializable_dict(buffers) for m in self.messages)
+        inner = msgspec.msgpack.encode({"messages": dicts, "binaryBufferLengths": ()})
+        self.messages.clear()
+        return len(self.zstd.compress(inner)) + sum(b.nbytes for b in buffers)
+
+
+def median_ms(samples: list[float]) -> float:
+    return 1e3 * statistics.median(samples)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--updates", type=int, default=400)
+    parser.add_argument("--no-features", action="store_true", help="the core views only")
+    args = parser.parse_args()
+
+    config = AppConfig(port=0, verbose=False, features=() if args.no_features else None)
+    app = start(config)
+    app.wait_ready()
+    client = RawViserClient(app.url)
+    try:
+        deadline = time.monotonic() + 60
+        while not app.sessions and time.monotonic() < deadline:
+            time.sleep(0.02)
+        session = next(iter(app.sessions.values()))
+        capture = Capture(session)
+        state = session.state
+
+        # Slider-like changes: θ2 in 1° steps, with θ̇1 and θ̈1 moving now and then.
+        states = []
+        for k in range(args.updates):
+            s = state.with_joint("q2", math.radians(45.0 + (k % 90)))
+            if k % 3 == 1:
+                s = s.with_joint("qd1", 0.1 * (k % 50))
+            if k % 5 == 2:
+                s = s.with_joint("qdd1", -0.1 * (k % 40))
+            states.append(s)
+
+        update_s, encode_s, cpu_s, sizes = [], [], [], []
+        for warm in (True, False):
+            for s in states[:20] if warm else states:
+                c0, t0 = time.thread_time(), time.perf_counter()
+                session.set_state(s)
+                t1 = time.perf_counter()
+                sizes.append(capture.encode())
+                t2, c2 = time.perf_counter(), time.thread_time()
+                if not warm:
+                    update_s.append(t1 - t0)
+                    encode_s.append(t2 - t1)
+                    cpu_s.append(c2 - c0)
+
+        # Per-view cost, for finding hot spots.
+        per_view: dict[str, list[float]] = {}
+        derived = session.derived
+        for view in session.views:
+            name = type(view).__name__
+            samples = per_view.setdefault(name, [])
+            for s in states[:100]:
+                t0 = time.perf_counter()
+                with session.lock, session.client.atomic():
+                    view.update(s, derived, session.state)
+                samples.append(time.perf_counter() - t0)
+            capture.messages.clear()
+        session.set_state(ArmState.default(), full=True)
+        capture.messages.clear()
+
+        # Baseline 1: one bare torque_terms call.
+        p = state.params
+        bare = []
+        for s in states:
+            t0 = time.perf_counter()
+            torque_terms(p, s.q, s.qd, s.qdd)
+            bare.append(time.perf_counter() - t0)
+
+        # Baseline 2: a minimal one-value update on the same client.
+        handle = session.gui.add_html("")
+        capture.messages.clear()
+        minimal, minimal_cpu = [], []
+        for k, s in enumerate(states):
+            c0, t0 = time.thread_time(), time.perf_counter()
+            with session.client.atomic():
+                handle.content = f'<span data-value="{s.q[1]!r}">{k}</span>'
+            session.client.flush()
+            capture.encode()
+            minimal.append(time.perf_counter() - t0)
+            minimal_cpu.append(time.thread_time() - c0)
+    finally:
+        client.close()
+        app.stop()
+
+    total = [a + b for a, b in zip(update_s, encode_s, strict=True)]
+    features = "core views only" if args.no_features else "default features"
+    p90 = 1e3 * statistics.quantiles(total, n=10)[-1]
+    print(f"app_update: {len(total)} updates, {features}")
+    print("  wall clock (includes waiting for the GIL and for other processes):")
+    print(f"    update (recompute + views + flush): median {median_ms(update_s):.3f} ms")
+    print(f"    encode (messages to wire bytes):    median {median_ms(encode_s):.3f} ms")
+    print(
+        f"    total:                              median {median_ms(total):.3f} ms, p90 {p90:.3f}"
+    )
+    print("  CPU time of the updating thread (the work itself):")
+    print(f"    update + encode:                    median {median_ms(cpu_s):.3f} ms")
+    print(f"  bytes per update (compressed):        median {statistics.median(sizes):.0f}")
+    print("  per view, wall (median):")
+    for name, samples in per_view.items():
+        print(f"    {name:<22} {median_ms(samples):.3f} ms")
+    one_wall, one_cpu = statistics.median(minimal), statistics.median(minimal_cpu)
+    print(f"baseline torque_terms call:             median {median_ms(bare):.4f} ms")
+    print(
+        f"baseline one-value update: wall median {1e3 * one_wall:.3f} ms, CPU {1e3 * one_cpu:.3f} ms"
+    )
+    print(f"ratio app / one-value update: wall {statistics.median(total) / one_wall:.1f}x, "
+          f"CPU {statistics.median(cpu_s) / one_cpu:.1f}x")  # fmt: skip
+    for label, value in (("CPU", median_ms(cpu_s)), ("wall", median_ms(total))):
+        verdict = "PASS" if value < TARGET_MS else "FAIL"
+        print(f"target: median {label} per update < {TARGET_MS} ms -> {value:.3f} ms {verdict}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
