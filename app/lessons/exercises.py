@@ -36,6 +36,7 @@ from app.lessons.model import (
 )
 from app.lessons.render import math_html
 from app.physics import torque_terms
+from app.state import param_input
 
 __all__ = [
     "ExerciseInstance",
@@ -49,6 +50,7 @@ __all__ = [
 ]
 
 DEG = math.pi / 180.0
+_TERM_TITLES = ("inertial", "coupling", "centripetal", "Coriolis", "gravity")
 ZERO_RTOL = 1e-9
 """A choice value counts as zero when |v| <= ZERO_RTOL * (largest |v| among options, or 1)."""
 
@@ -88,7 +90,7 @@ def randomized_preset(preset: Preset, spec: Randomize, student_id: str) -> Prese
     q = joints(spec.q_deg, preset.q, spec.angle_step, DEG)
     qd = joints(spec.qd_rad_s, preset.qd, spec.rate_step, 1.0)
     qdd = joints(spec.qdd_rad_s2, preset.qdd, spec.rate_step, 1.0)
-    changes = {name: _draw(rng, lo, hi, spec.param_step) for name, (lo, hi) in spec.params}
+    changes = {name: _draw(rng, lo, hi, param_input(name).step) for name, (lo, hi) in spec.params}
     params = preset.params.replace(**changes) if changes else preset.params
     return preset.replace(q=q, qd=qd, qdd=qdd, params=params)
 
@@ -146,7 +148,7 @@ def instantiate(
 
 
 def _fmt(value: float, digits: int = 4) -> str:
-    if value == 0.0:
+    if abs(value) < 1e-12:  # round-off such as cos(90°)
         return "0"
     text = f"{value:.{digits}g}"
     if "e" in text:
@@ -287,6 +289,8 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
 
 
 def _plain(value: float) -> str:
+    if abs(value) < 1e-12:  # round-off such as cos(90°)
+        return "0"
     return f"{value:.4g}".replace("-", "−")
 
 
@@ -469,11 +473,21 @@ def solution_html(instance: ExerciseInstance) -> str:
         )
         if ex.quantity.startswith("tau"):
             j = int(ex.quantity[-1]) - 1
-            pieces = " + ".join(
-                rf"\underbrace{{{_fmt(float(getattr(terms, t)[j]))}}}_{{\text{{{t}}}}}"
-                for t in _q.TERM_KEYS
+            values = [float(getattr(terms, t)[j]) for t in _q.TERM_KEYS]
+            scale = max([abs(v) for v in values] + [1.0])
+            pieces = []
+            for k, (name, value) in enumerate(zip(_TERM_TITLES, values, strict=True)):
+                if abs(value) < 1e-12 * scale:
+                    value = 0.0  # round-off, e.g. cos(90°)
+                sign = "-" if value < 0 else "+"
+                number = rf"\underbrace{{{_fmt(abs(value))}}}_{{\text{{{name}}}}}"
+                if k == 0:
+                    pieces.append(("-" if value < 0 else "") + number)
+                else:
+                    pieces.append(f" {sign} {number}")
+            parts.append(
+                "<p>" + math_html(rf"\tau_{{{j + 1}}} = " + "".join(pieces), display=True) + "</p>"
             )
-            parts.append("<p>" + math_html(rf"\tau_{{{j + 1}}} = {pieces}", display=True) + "</p>")
     elif isinstance(ex, SymbolicExercise):
         parts.append(math_html(ex.expected_latex, display=True))
     else:

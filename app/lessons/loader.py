@@ -668,7 +668,7 @@ def _tolerance(value: Any, upper: float) -> float:
     return out
 
 
-_RANDOMIZE_KEYS = ("q_deg", "qd_rad_s", "qdd_rad_s2", "angle_step", "rate_step", "param_step")
+_RANDOMIZE_KEYS = ("q_deg", "qd_rad_s", "qdd_rad_s2", "angle_step", "rate_step")
 
 
 def _joint_ranges(value: Any) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
@@ -687,6 +687,47 @@ def _joint_ranges(value: Any) -> tuple[tuple[float, float] | None, tuple[float, 
     return out[0], out[1]
 
 
+def _multiple(value: float, step: float) -> bool:
+    ratio = value / step
+    return abs(ratio - round(ratio)) < 1e-9 * max(1.0, abs(ratio))
+
+
+def _on_gui_grid(r: _Reader, spec: Randomize, field: str) -> bool:
+    """Drawn values must be ones the app's sliders and boxes show exactly."""
+    from app.state import joint_input, param_input
+
+    ok = True
+    for name, step, gui in (
+        ("angle_step", spec.angle_step, joint_input("q1").step),
+        ("rate_step", spec.rate_step, joint_input("qd1").step),
+    ):
+        if not _multiple(step, gui):
+            r.error(
+                f"{field}.{name}", f"must be a multiple of the slider step {gui:g}, got {step:g}"
+            )
+            ok = False
+    for key, step in (
+        ("q_deg", spec.angle_step),
+        ("qd_rad_s", spec.rate_step),
+        ("qdd_rad_s2", spec.rate_step),
+    ):
+        for j, rng in enumerate(getattr(spec, key) or ()):
+            if rng is not None and not _multiple(rng[0], step):
+                r.error(
+                    f"{field}.{key}",
+                    f"joint {j + 1}: the low end {rng[0]:g} is not on the grid of {step:g}",
+                )
+                ok = False
+    for name, (lo, _hi) in spec.params:
+        step = param_input(name).step
+        if not _multiple(lo, step):
+            r.error(
+                f"{field}.{name}", f"the low end {lo:g} is not a multiple of the box step {step:g}"
+            )
+            ok = False
+    return ok
+
+
 def _read_randomize(r: _Reader, raw: Any, preset: Preset) -> Randomize | None:
     field = "exercise.randomize"
     if not isinstance(raw, dict):
@@ -699,7 +740,7 @@ def _read_randomize(r: _Reader, raw: Any, preset: Preset) -> Randomize | None:
         where = f"{field}.{key}"
         if key in ("q_deg", "qd_rad_s", "qdd_rad_s2"):
             kwargs[key] = r.attempt(where, _joint_ranges, value)
-        elif key in ("angle_step", "rate_step", "param_step"):
+        elif key in ("angle_step", "rate_step"):
             kwargs[key] = r.attempt(where, _positive, value)
         elif key in ArmParams.FIELDS:
             rng = r.attempt(where, _range, value)
@@ -713,6 +754,8 @@ def _read_randomize(r: _Reader, raw: Any, preset: Preset) -> Randomize | None:
     if len(r.errors) > n_errors:
         return None
     spec = Randomize(params=tuple(params), **kwargs)
+    if not _on_gui_grid(r, spec, field):
+        return None
     # Both corners of every parameter range must give a valid arm.
     from app.lessons.exercises import randomized_preset
 

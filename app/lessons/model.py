@@ -81,7 +81,8 @@ class Randomize:
 
     Values are in the file's units (degrees, rad/s, rad/s^2, SI parameters) and are
     drawn on a grid: ``angle_step`` degrees (default 5), ``rate_step`` rad/s or rad/s^2
-    (0.5) and ``param_step`` (0.05).
+    (0.5), and each parameter on the step of its number box in the app, so that what
+    the boxes show is exactly what the exercise uses.
     ``None`` in a joint slot keeps the preset's value for that joint.
     """
 
@@ -91,7 +92,6 @@ class Randomize:
     params: tuple[tuple[str, tuple[float, float]], ...] = ()
     angle_step: float = 5.0
     rate_step: float = 0.5
-    param_step: float = 0.05
 
 
 @dataclass(frozen=True)

@@ -42,7 +42,8 @@ CREATE TABLE IF NOT EXISTS position (
 CREATE TABLE IF NOT EXISTS last_lesson (
     student TEXT PRIMARY KEY,
     lesson TEXT NOT NULL,
-    updated REAL NOT NULL
+    updated REAL NOT NULL,
+    active INTEGER NOT NULL DEFAULT 1
 );
 CREATE TABLE IF NOT EXISTS answer (
     student TEXT NOT NULL,
@@ -162,9 +163,9 @@ class ProgressStore:
                     (student, lesson, step, step, now),
                 )
                 self._db.execute(
-                    "INSERT INTO last_lesson (student, lesson, updated) VALUES (?, ?, ?) "
-                    "ON CONFLICT(student) DO UPDATE SET lesson=excluded.lesson, "
-                    "updated=excluded.updated",
+                    "INSERT INTO last_lesson (student, lesson, updated, active) "
+                    "VALUES (?, ?, ?, 1) ON CONFLICT(student) DO UPDATE SET "
+                    "lesson=excluded.lesson, updated=excluded.updated, active=1",
                     (student, lesson, now),
                 )
                 row = self._db.execute(
@@ -185,6 +186,24 @@ class ProgressStore:
                 "SELECT lesson FROM last_lesson WHERE student=?", (student,)
             ).fetchone()
         return None if row is None else str(row[0])
+
+    def lesson_active(self, student: str) -> bool:
+        """Whether the student was in a lesson (not exploring freely) when last seen."""
+        self._check(student)
+        with self._lock:
+            row = self._db.execute(
+                "SELECT active FROM last_lesson WHERE student=?", (student,)
+            ).fetchone()
+        return bool(row[0]) if row is not None else False
+
+    def set_lesson_active(self, student: str, active: bool) -> None:
+        """Remember whether the student is in the last lesson or exploring freely."""
+        self._check(student)
+        with self._lock:
+            self._db.execute(
+                "UPDATE last_lesson SET active=?, updated=? WHERE student=?",
+                (1 if active else 0, time.time(), student),
+            )
 
     # ------------------------------------------------------------------ answers
 

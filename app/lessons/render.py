@@ -216,9 +216,10 @@ def _display_block(latex: str, label: str = "") -> str:
         return f'<div class="rdl-eq" style="{_STYLE_BLOCK_MATH}">{body}</div>'
     tag = html.escape(f"({label})")
     return (
-        f'<div class="rdl-eq" style="{_STYLE_BLOCK_MATH}display:flex;align-items:center;">'
-        f'<div style="flex:1;min-width:0;">{body}</div>'
-        f'<span class="rdl-eq-label" style="margin-left:0.6em;color:#555;">{tag}</span></div>'
+        '<div class="rdl-eq" style="margin:0.45em 0;display:flex;align-items:center;">'
+        f'<div style="flex:1;min-width:0;overflow-x:auto;overflow-y:hidden;">{body}</div>'
+        f'<span class="rdl-eq-label" style="flex:none;margin-left:0.6em;color:#555;">{tag}</span>'
+        "</div>"
     )
 
 

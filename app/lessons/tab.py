@@ -1,0 +1,798 @@
+"""The lessons in the browser: a lesson panel beside the torques and a Lessons tab.
+
+Feature entry point ``app.lessons.tab:install`` (see app/features.py). It loads every
+lesson once when the server starts (broken files are reported and skipped), opens
+the progress store, and gives each browser:
+
+- a **Lessons** tab in the controls (right): the lesson list with progress, "Open",
+  "Back to the lesson", and any lesson file that failed to load;
+- a **lesson panel** docked above the torque panel (left) while a lesson is open:
+  title, step k of n, the step's text, its exercise (answer box, Check, Hint, Show
+  solution, feedback), Previous/Next and "Explore freely".
+
+Opening a step applies its preset through ``session.apply``, the same path as the
+sliders: q, q̇, q̈, the arm, the view mode and the visible terms. While a numeric or
+choice exercise about the torques is unanswered, the readouts panel is hidden so it
+does not give the answer away; it comes back once the exercise is solved or revealed.
+
+A browser is identified by a random id kept in its local storage (``rdl-student``),
+so a reload finds its position, answers, hints and revealed solutions again in the
+SQLite store. Symbolic answers are checked on a worker thread: sympy never runs in
+a GUI callback.
+
+Test hooks (``data-testid``): lesson-panel, lesson-title, lesson-step, lesson-progress,
+lesson-text, exercise, exercise-prompt, exercise-givens, exercise-options,
+exercise-symbols, exercise-feedback (``data-status``), exercise-hints,
+exercise-solution, lesson-list, lesson-errors, lesson-notice.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import os
+import sys
+import threading
+from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from app.lessons.exercises import (
+    ExerciseInstance,
+    Feedback,
+    check_answer,
+    instantiate,
+    solution_html,
+)
+from app.lessons.expr import FUNCTIONS
+from app.lessons.loader import LessonError, find_lesson, load_all
+from app.lessons.model import (
+    ChoiceExercise,
+    Lesson,
+    NumericExercise,
+    Preset,
+    Step,
+    SymbolicExercise,
+)
+from app.lessons.progress import (
+    ProgressStore,
+    default_store_path,
+    is_valid_student_id,
+    new_student_id,
+)
+from app.lessons.quantities import QUANTITIES
+from app.views.inertia import BOX_OPTION, InertiaBoxView
+
+__all__ = ["STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
+
+log = logging.getLogger(__name__)
+
+STORAGE_KEY = "rdl-student"
+"""The browser local-storage key that holds the student id."""
+_LOCAL_STORAGE_TIMEOUT_S = 10.0
+_LETTERS = "ABCDEFGH"
+_NAV = ("◀ Previous", "Next ▶")
+
+_CSS = """
+<style>
+.rdl-lesson{font-size:0.9rem;line-height:1.45;padding:2px 10px 6px 10px;color:#1d1d22}
+.rdl-lesson h4,.rdl-lesson h5,.rdl-lesson h6{font-size:0.95rem}
+.rdl-lesson math[display=block]{font-size:1.02em}
+.rdl-lesson code{background:#f1f1f4;padding:0 3px;border-radius:3px}
+.rdl-lesson-head{padding:6px 10px 2px 10px}
+.rdl-lesson-head .rdl-l-title{font-weight:700;font-size:0.95rem}
+.rdl-lesson-head .rdl-l-step{color:#333;font-size:0.88rem;margin-top:2px}
+.rdl-dots{display:flex;gap:3px;flex-wrap:wrap;margin:5px 0 2px 0}
+.rdl-dot{width:14px;height:6px;border-radius:3px;background:#d6d6de}
+.rdl-dot.rdl-seen{background:#9aa4b8}
+.rdl-dot.rdl-done{background:#009E73}
+.rdl-dot.rdl-here{outline:2px solid #0072B2;outline-offset:1px}
+.rdl-ex{border-left:3px solid #0072B2;background:#f6f8fb;margin:4px 10px;padding:4px 8px;
+ font-size:0.9rem;line-height:1.4}
+.rdl-ex td{padding:1px 8px 1px 0}
+.rdl-fb{margin:2px 10px 4px 10px;padding:4px 8px;border-radius:4px;font-size:0.9rem}
+.rdl-fb[data-status=correct]{background:#e3f4ec;color:#0b5d3f}
+.rdl-fb[data-status=wrong]{background:#fbeee2;color:#7a3300}
+.rdl-fb[data-status=invalid]{background:#f3f0f7;color:#4b2d6b}
+.rdl-fb[data-status=checking]{background:#f1f1f4;color:#444}
+.rdl-hints,.rdl-sol{margin:2px 10px;padding:4px 8px;font-size:0.9rem;border-radius:4px}
+.rdl-hints{background:#fff8e6}
+.rdl-sol{background:#eef4fb}
+.rdl-list{font-size:0.85rem;padding:0 4px}
+.rdl-list p{margin:0.4em 0}
+.rdl-list ol,.rdl-opts{list-style:none;padding-left:0.2em;margin:0.3em 0}
+.rdl-list li{margin:1px 0}
+.rdl-muted{color:#666}
+.rdl-note{font-size:0.85em;color:#444;margin-top:0.3em}
+.rdl-notice{font-size:0.8rem;color:#4b2d6b}
+.rdl-errors{font-size:0.8rem;color:#7a3300}
+</style>
+"""
+
+
+# --------------------------------------------------------------------------- catalogue
+
+
+@dataclass
+class Catalogue:
+    """What every browser shares: the lessons, their load errors, the store, the options."""
+
+    lessons: tuple[Lesson, ...]
+    errors: tuple[LessonError, ...]
+    store: ProgressStore
+    start_lesson: Lesson | None = None
+    notices: list[str] = field(default_factory=list)
+    executor: ThreadPoolExecutor = field(
+        default_factory=lambda: ThreadPoolExecutor(max_workers=1, thread_name_prefix="rdl-sympy")
+    )
+
+
+def _lessons_dir() -> Path:
+    explicit = os.environ.get("RDL_LESSONS_DIR")
+    if explicit:
+        return Path(explicit).expanduser()
+    from app.resources import data_dir
+
+    return data_dir("lessons")
+
+
+def build_catalogue(
+    directory: Path | None = None, store_path: Path | str | None = None, lesson: str | None = None
+) -> Catalogue:
+    """Load the lessons and open the store. Problems are reported, never fatal."""
+    lessons, errors = load_all(directory if directory is not None else _lessons_dir())
+    notices: list[str] = []
+    path = Path(store_path) if store_path is not None else default_store_path()
+    try:
+        store = ProgressStore(path)
+    except Exception as exc:  # an unwritable data directory must not stop the class
+        notices.append(
+            f"Progress cannot be saved ({path}: {exc}); answers are kept only until the "
+            "server stops."
+        )
+        store = ProgressStore(":memory:")
+    start = None
+    if lesson is not None:
+        start = find_lesson(lessons, lesson)
+        if start is None:
+            known = ", ".join(x.lesson_id for x in lessons)
+            notices.append(f"There is no lesson called “{lesson}” (lessons: {known}).")
+    return Catalogue(lessons, errors, store, start, notices)
+
+
+def install(app: Any) -> None:
+    """Feature entry point: load the lessons once and attach the tab to every browser."""
+    catalogue = build_catalogue(lesson=getattr(app.config, "lesson", None))
+    for error in catalogue.errors:
+        print(f"lesson error: {error}", file=sys.stderr, flush=True)
+    for notice in catalogue.notices:
+        print(f"warning: {notice}", file=sys.stderr, flush=True)
+    app.lessons = catalogue
+    app.on_session(lambda session: attach(session, catalogue))
+
+
+_TABS: dict[int, LessonTab] = {}
+_TABS_LOCK = threading.Lock()
+
+
+def attach(session: Any, catalogue: Catalogue) -> LessonTab:
+    """Add the lessons to one browser's session."""
+    tab = LessonTab(session, catalogue)
+    with _TABS_LOCK:
+        _TABS[id(session)] = tab
+    session.on_close(lambda: _forget(session))
+    return tab
+
+
+def _forget(session: Any) -> None:
+    with _TABS_LOCK:
+        _TABS.pop(id(session), None)
+
+
+def tab_of(session: Any) -> LessonTab | None:
+    """The lesson tab of a session, if the feature is installed."""
+    with _TABS_LOCK:
+        return _TABS.get(id(session))
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _attr(value: object) -> str:
+    return html.escape(str(value), quote=True)
+
+
+def _step_done(record: Any) -> bool:
+    return bool(record.solved or record.revealed)
+
+
+def _hides_answer(step: Step) -> bool:
+    """True when the torque/free-body readouts would show the exercise's answer."""
+    ex = step.exercise
+    if isinstance(ex, NumericExercise):
+        return QUANTITIES[ex.quantity].source in ("terms", "wrenches")
+    return isinstance(ex, ChoiceExercise)
+
+
+def apply_preset_to_state(state: Any, preset: Preset) -> Any:
+    """``state`` with the preset's q, q̇, q̈, arm, view mode, terms and box (pure)."""
+    from app.state import ViewOptions
+
+    view = state.view
+    extra = {k: v for k, v in view.extra if k != BOX_OPTION}
+    if preset.box is not None:
+        b = preset.box
+        extra[BOX_OPTION] = (b.m, b.w, b.l, b.h)
+    new_view = ViewOptions(
+        visible_terms=frozenset(preset.terms),
+        mode=preset.view,
+        extra=tuple(sorted(extra.items())),
+    )
+    return state.replace(
+        q=preset.q, qd=preset.qd, qdd=preset.qdd, params=preset.params, view=new_view
+    )
+
+
+# --------------------------------------------------------------------------- the tab
+
+
+class LessonTab:
+    """The lesson widgets of one browser and where that student is."""
+
+    def __init__(self, session: Any, catalogue: Catalogue) -> None:
+        self.session = session
+        self.catalogue = catalogue
+        self.lessons = catalogue.lessons
+        self.store = catalogue.store
+        self.lock = threading.RLock()
+        self.student_id: str | None = None
+        self.lesson: Lesson | None = None
+        self.step_index = 0
+        self.active = False
+        self.instance: ExerciseInstance | None = None
+        self.hints_shown = 0
+        self.revealed = False
+        self.solved = False
+        self._token = 0  # bumps on every step change; stale async results are dropped
+        self._storage_ok = True
+        self.last_feedback: Feedback | None = None
+        gui = session.gui
+        with session.lock:
+            self.inertia_view = InertiaBoxView(session.scene, camera=session.client.camera)
+            session.add_view(self.inertia_view)
+            self._build_list_tab(gui)
+            self._build_panel(gui)
+        threading.Thread(target=self._identify, name="rdl-lesson-id", daemon=True).start()
+
+    # ------------------------------------------------------------------ building
+
+    def _build_list_tab(self, gui: Any) -> None:
+        with self.session.add_tab("Lessons"):
+            gui.add_html(_CSS)
+            self.list_html = gui.add_html(self._list_html())
+            options = [self._option(x) for x in self.lessons] or ["(no lessons)"]
+            self.chooser = gui.add_dropdown("Lesson", options, initial_value=options[0])
+            self.open_button = gui.add_button("Open this lesson", disabled=not self.lessons)
+            self.back_button = gui.add_button("Back to the lesson", visible=False)
+            self.errors_html = gui.add_html(self._errors_html())
+        self.open_button.on_click(self._on_open)
+        self.back_button.on_click(self._on_back)
+
+    def _build_panel(self, gui: Any) -> None:
+        self.panel = gui.add_panel(visible=False)
+        with self.panel.add_tab("Lesson"):
+            gui.add_html(_CSS)
+            self.head_html = gui.add_html("")
+            self.nav_top = gui.add_button_group("Step", _NAV)
+            self.text_html = gui.add_html("")
+            self.exercise_html = gui.add_html("")
+            self.answer_text = gui.add_text("Your answer", "", visible=False)
+            self.choice_buttons = gui.add_button_group("Pick one", ("A", "B"), visible=False)
+            self.check_button = gui.add_button("Check", visible=False)
+            self.feedback_html = gui.add_html("")
+            self.hint_button = gui.add_button("Hint", visible=False)
+            self.hints_html = gui.add_html("")
+            self.reveal_button = gui.add_button("Show solution", visible=False)
+            self.solution_html = gui.add_html("")
+            self.nav = gui.add_button_group("Step", _NAV)
+            self.explore_button = gui.add_button("Explore freely")
+        readouts = getattr(self.session, "readouts", None)
+        if readouts is not None:
+            self.panel.dock_above(readouts)
+        else:
+            self.panel.dock_left()
+        self.check_button.on_click(self._on_check)
+        self.choice_buttons.on_click(self._on_choice)
+        self.hint_button.on_click(self._on_hint)
+        self.reveal_button.on_click(self._on_reveal)
+        self.nav.on_click(self._on_nav)
+        self.nav_top.on_click(self._on_nav)
+        self.explore_button.on_click(self._on_explore)
+
+    @staticmethod
+    def _option(lesson: Lesson) -> str:
+        return f"{lesson.number}. {lesson.title}"
+
+    # ------------------------------------------------------------------ identity
+
+    def _identify(self) -> None:
+        """Find this browser's student id (local storage), then restore where it was."""
+        client = self.session.client
+        sid: str | None = None
+        try:
+            stored = client.local_storage.get_item(STORAGE_KEY, timeout=_LOCAL_STORAGE_TIMEOUT_S)
+            if is_valid_student_id(stored):
+                sid = stored
+        except (RuntimeError, TimeoutError) as exc:
+            if self.session.closed:
+                return
+            log.warning("local storage unavailable: %s", exc)
+            self._storage_ok = False
+        if sid is None:
+            sid = new_student_id()
+            if self._storage_ok:
+                try:
+                    client.local_storage.set_item(STORAGE_KEY, sid)
+                    client.flush()
+                except Exception as exc:  # a closed socket
+                    log.warning("could not store the student id: %s", exc)
+        with self.lock:
+            self.student_id = sid
+        self._restore()
+
+    def _restore(self) -> None:
+        sid = self.student_id
+        assert sid is not None
+        start = self.catalogue.start_lesson
+        last = self.store.last_lesson(sid)
+        lesson = start
+        if lesson is None and last is not None:
+            lesson = next((x for x in self.lessons if x.lesson_id == last), None)
+        with self.session.batch():
+            self._refresh_list()
+            if lesson is None:
+                return
+            self._select_in_chooser(lesson)
+            resume = start is not None or self.store.lesson_active(sid)
+            if resume:
+                saved = self.store.position(sid, lesson.lesson_id)
+                step = min(saved.step, len(lesson.steps) - 1) if saved else 0
+                self.open_lesson(lesson, step)
+            else:
+                self.back_button.visible = True
+
+    # ------------------------------------------------------------------ navigation
+
+    def open_lesson(self, lesson: Lesson, step_index: int = 0) -> None:
+        """Show ``lesson`` at ``step_index`` and apply that step's preset."""
+        with self.lock:
+            self.lesson = lesson
+            self.active = True
+            self._select_in_chooser(lesson)
+            self.panel.visible = True
+            self.back_button.visible = False
+            self.go_to(step_index)
+
+    def go_to(self, step_index: int) -> None:
+        """Move to a step of the open lesson (clamped), save it and set the scene up."""
+        with self.lock:
+            lesson = self.lesson
+            if lesson is None:
+                return
+            index = max(0, min(int(step_index), len(lesson.steps) - 1))
+            self.step_index = index
+            self._token += 1
+            step = lesson.steps[index]
+            sid = self.student_id
+            self.instance = None
+            if step.exercise is not None and sid is not None:
+                self.instance = instantiate(
+                    step.exercise, step.preset, lesson.lesson_id, index, sid
+                )
+            record = self.store.answer(sid, lesson.lesson_id, index) if sid else None
+            self.hints_shown = record.hints_shown if record else 0
+            self.revealed = bool(record.revealed) if record else False
+            self.solved = bool(record.solved) if record else False
+            self.last_feedback = None
+            if sid is not None:
+                self._save(lambda: self.store.set_position(sid, lesson.lesson_id, index))
+                self._save(lambda: self.store.set_lesson_active(sid, True))
+            preset = self.instance.preset if self.instance is not None else step.preset
+            with self.session.batch():
+                self.session.apply(lambda s: apply_preset_to_state(s, preset))
+                self._render_step(step, record.last_answer if record else "")
+                self._refresh_list()
+            if record is not None and record.last_answer and self.instance is not None:
+                self._check_async(record.last_answer, self._token, save=False)
+
+    def explore(self) -> None:
+        """Leave the lesson panel (the state stays as it is); the lesson can be resumed."""
+        with self.lock:
+            self.active = False
+            self._token += 1
+            sid = self.student_id
+            if sid is not None:
+                self._save(lambda: self.store.set_lesson_active(sid, False))
+            with self.session.batch():
+                self.panel.visible = False
+                self._show_readouts(True)
+                self.back_button.visible = self.lesson is not None
+
+    def _select_in_chooser(self, lesson: Lesson) -> None:
+        option = self._option(lesson)
+        if self.chooser.value != option:
+            self.chooser.value = option
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _guarded(self, fn: Callable[[], None]) -> None:
+        if self.session.closed or self.student_id is None:
+            return
+        try:
+            fn()
+        except Exception:
+            log.exception("lesson action failed")
+            self.feedback_html.content = (
+                '<div class="rdl-fb" data-testid="exercise-feedback" data-status="invalid">'
+                "Something went wrong on the server; your progress is safe. Try again.</div>"
+            )
+
+    def _on_open(self, _event: Any) -> None:
+        chosen = str(self.chooser.value)
+        lesson = next((x for x in self.lessons if self._option(x) == chosen), None)
+        if lesson is None:
+            return
+
+        def run() -> None:
+            saved = (
+                self.store.position(self.student_id or "", lesson.lesson_id)
+                if self.student_id
+                else None
+            )
+            self.open_lesson(lesson, saved.step if saved else 0)
+
+        self._guarded(run)
+
+    def _on_back(self, _event: Any) -> None:
+        def run() -> None:
+            if self.lesson is not None:
+                self.open_lesson(self.lesson, self.step_index)
+
+        self._guarded(run)
+
+    def _on_nav(self, event: Any) -> None:
+        value = str(event.target.value)
+        if value not in _NAV:
+            return  # only the two buttons the page shows
+        delta = -1 if value == _NAV[0] else 1
+        self._guarded(lambda: self.go_to(self.step_index + delta))
+
+    def _on_explore(self, _event: Any) -> None:
+        self._guarded(self.explore)
+
+    def _on_check(self, _event: Any) -> None:
+        text = str(self.answer_text.value)[:1000]
+        self._guarded(lambda: self._check_async(text, self._token, save=True))
+
+    def _on_choice(self, event: Any) -> None:
+        value = str(event.target.value)
+        ex = self.instance.exercise if self.instance is not None else None
+        if not isinstance(ex, ChoiceExercise):
+            return
+        letters = _LETTERS[: len(ex.options)]
+        if len(value) != 1 or value not in letters:
+            return
+        self._guarded(lambda: self._check_async(str(letters.index(value)), self._token, save=True))
+
+    def _on_hint(self, _event: Any) -> None:
+        def run() -> None:
+            with self.lock:
+                step = self._step()
+                if step is None or step.exercise is None or self.lesson is None:
+                    return
+                total = len(step.exercise.hints_html)
+                self.hints_shown = min(total, self.hints_shown + 1)
+                sid = self.student_id
+                assert sid is not None
+                lesson_id, index, shown = self.lesson.lesson_id, self.step_index, self.hints_shown
+                self._save(lambda: self.store.record_hints(sid, lesson_id, index, shown))
+                with self.session.batch():
+                    self._render_hints(step)
+
+        self._guarded(run)
+
+    def _on_reveal(self, _event: Any) -> None:
+        def run() -> None:
+            with self.lock:
+                step = self._step()
+                if step is None or self.instance is None or self.lesson is None:
+                    return
+                self.revealed = True
+                sid = self.student_id
+                assert sid is not None
+                lesson_id, index = self.lesson.lesson_id, self.step_index
+                self._save(lambda: self.store.record_reveal(sid, lesson_id, index))
+                with self.session.batch():
+                    self._render_solution()
+                    self._show_readouts(True)
+                    self._refresh_header(step)
+                    self._refresh_list()
+
+        self._guarded(run)
+
+    # ------------------------------------------------------------------ checking
+
+    def _check_async(self, answer: str, token: int, *, save: bool) -> None:
+        """Check now (numeric, choice) or on the worker thread (symbolic: sympy)."""
+        instance = self.instance
+        if instance is None:
+            return
+        if isinstance(instance.exercise, SymbolicExercise):
+            self.feedback_html.content = self._feedback_block("checking", "Checking your formula…")
+            future: Future[Feedback] = self.catalogue.executor.submit(
+                check_answer, instance, answer
+            )
+            future.add_done_callback(lambda f: self._finish(f, instance, answer, token, save))
+            return
+        feedback = check_answer(instance, answer)
+        self._finish_feedback(feedback, instance, answer, token, save)
+
+    def _finish(
+        self,
+        future: Future[Feedback],
+        instance: ExerciseInstance,
+        answer: str,
+        token: int,
+        save: bool,
+    ) -> None:
+        try:
+            feedback = future.result()
+        except Exception:
+            log.exception("checking a symbolic answer failed")
+            feedback = Feedback(
+                "invalid", "That formula could not be checked. Try writing it differently."
+            )
+        if self.session.closed:
+            return
+        self._finish_feedback(feedback, instance, answer, token, save)
+
+    def _finish_feedback(
+        self, feedback: Feedback, instance: ExerciseInstance, answer: str, token: int, save: bool
+    ) -> None:
+        with self.lock:
+            if token != self._token or self.lesson is None:
+                return  # the student has moved on
+            sid = self.student_id
+            assert sid is not None
+            lesson_id, index = instance.lesson_id, instance.step_index
+            if save:
+                self._save(
+                    lambda: self.store.record_attempt(
+                        sid, lesson_id, index, answer, feedback.status
+                    )
+                )
+            if feedback.correct:
+                self.solved = True
+            self.last_feedback = feedback
+            step = self._step()
+            with self.session.batch():
+                self.feedback_html.content = self._feedback_block(feedback.status, feedback.html)
+                if step is not None:
+                    if self.solved:
+                        self._show_readouts(True)
+                    self._refresh_header(step)
+                self._refresh_list()
+
+    def _save(self, write: Callable[[], object]) -> None:
+        try:
+            write()
+        except Exception as exc:
+            log.exception("progress store write failed")
+            self.catalogue.notices.append(f"Progress could not be saved: {exc}")
+            self.notice_html_update()
+
+    def notice_html_update(self) -> None:
+        self.errors_html.content = self._errors_html()
+
+    # ------------------------------------------------------------------ rendering
+
+    def _step(self) -> Step | None:
+        if self.lesson is None:
+            return None
+        return self.lesson.steps[self.step_index]
+
+    def _show_readouts(self, visible: bool) -> None:
+        readouts = getattr(self.session, "readouts", None)
+        if readouts is not None and readouts.visible != visible:
+            readouts.visible = visible
+
+    def _render_step(self, step: Step, last_answer: str) -> None:
+        self._refresh_header(step)
+        self.text_html.content = (
+            f'<div class="rdl-lesson" data-testid="lesson-text">{step.html}</div>'
+        )
+        ex = step.exercise
+        instance = self.instance
+        kind = ex.kind if ex is not None else ""
+        self.exercise_html.content = self._exercise_block(step) if ex is not None else ""
+        self.answer_text.visible = kind in ("numeric", "symbolic")
+        self.check_button.visible = kind in ("numeric", "symbolic")
+        self.answer_text.value = last_answer if kind in ("numeric", "symbolic") else ""
+        if isinstance(ex, ChoiceExercise):
+            self.choice_buttons.options = tuple(_LETTERS[: len(ex.options)])
+        self.choice_buttons.visible = kind == "choice"
+        self.feedback_html.content = ""
+        self.hint_button.visible = bool(ex is not None and ex.hints_html)
+        self.reveal_button.visible = ex is not None and instance is not None
+        self._render_hints(step)
+        self._render_solution()
+        self._show_readouts(
+            not (ex is not None and _hides_answer(step) and not (self.solved or self.revealed))
+        )
+
+    def _render_hints(self, step: Step) -> None:
+        ex = step.exercise
+        if ex is None or not ex.hints_html:
+            self.hints_html.content = ""
+            return
+        shown = ex.hints_html[: self.hints_shown]
+        total = len(ex.hints_html)
+        self.hint_button.label = (
+            f"Hint ({self.hints_shown + 1} of {total})"
+            if self.hints_shown < total
+            else "No more hints"
+        )
+        self.hint_button.disabled = self.hints_shown >= total
+        body = "".join(f'<div class="rdl-hint">💡 {h}</div>' for h in shown)
+        self.hints_html.content = (
+            f'<div class="rdl-hints" data-testid="exercise-hints" data-shown="{len(shown)}">'
+            f"{body}</div>"
+            if shown
+            else ""
+        )
+
+    def _render_solution(self) -> None:
+        if not self.revealed or self.instance is None:
+            self.solution_html.content = ""
+            return
+        self.solution_html.content = (
+            '<div class="rdl-sol" data-testid="exercise-solution"><strong>Solution.</strong> '
+            + solution_html(self.instance)
+            + "</div>"
+        )
+
+    def _exercise_block(self, step: Step) -> str:
+        ex = step.exercise
+        assert ex is not None
+        parts = [ex.prompt_html]
+        if self.instance is not None and self.instance.givens_html:
+            parts.append(self.instance.givens_html)
+        if isinstance(ex, ChoiceExercise):
+            items = "".join(
+                f'<li data-letter="{_LETTERS[i]}"><strong>{_LETTERS[i]}.</strong> '
+                f"{o.label_html}</li>"
+                for i, o in enumerate(ex.options)
+            )
+            parts.append(f'<ul class="rdl-opts" data-testid="exercise-options">{items}</ul>')
+        if isinstance(ex, SymbolicExercise):
+            names = " ".join(f"<code>{html.escape(s)}</code>" for s in ex.symbols)
+            funcs = " ".join(f"<code>{f}</code>" for f in FUNCTIONS)
+            parts.append(
+                '<div class="rdl-note" data-testid="exercise-symbols">'
+                f"Symbols: {names}<br>Functions: {funcs}, <code>pi</code>; "
+                "write <code>^</code> for powers, e.g. <code>m2*lc2^2</code>.</div>"
+            )
+        if isinstance(ex, NumericExercise):
+            unit = html.escape(QUANTITIES[ex.quantity].unit)
+            parts.append(
+                f'<div class="rdl-note">Type a number in {unit}; '
+                "you may use a decimal point or comma.</div>"
+            )
+        if _hides_answer(step) and not (self.solved or self.revealed):
+            parts.append(
+                '<div class="rdl-note">The torque panel is '
+                "hidden until you answer or show the solution.</div>"
+            )
+        return (
+            f'<div class="rdl-ex" data-testid="exercise" data-kind="{_attr(ex.kind)}">'
+            f'<div data-testid="exercise-prompt">{parts[0]}</div>{"".join(parts[1:])}</div>'
+        )
+
+    @staticmethod
+    def _feedback_block(status: str, body: str) -> str:
+        return (
+            f'<div class="rdl-fb" data-testid="exercise-feedback" data-status="{_attr(status)}">'
+            f"{body}</div>"
+        )
+
+    def _refresh_header(self, step: Step) -> None:
+        lesson = self.lesson
+        assert lesson is not None
+        sid = self.student_id
+        records = self.store.answers(sid, lesson.lesson_id) if sid else {}
+        saved = self.store.position(sid, lesson.lesson_id) if sid else None
+        furthest = saved.furthest if saved else self.step_index
+        dots = []
+        for i, s in enumerate(lesson.steps):
+            classes = ["rdl-dot"]
+            if i <= furthest:
+                classes.append("rdl-seen")
+            if s.exercise is not None and i in records and _step_done(records[i]):
+                classes.append("rdl-done")
+            if i == self.step_index:
+                classes.append("rdl-here")
+            dots.append(f'<span class="{" ".join(classes)}" title="{_attr(s.title)}"></span>')
+        n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
+        n_done = sum(
+            1
+            for i, s in enumerate(lesson.steps)
+            if s.exercise is not None and i in records and records[i].solved
+        )
+        self.head_html.content = (
+            f'<div class="rdl-lesson-head" data-testid="lesson-panel" '
+            f'data-lesson="{_attr(lesson.lesson_id)}">'
+            f'<div class="rdl-l-title" data-testid="lesson-title">Lesson {lesson.number}: '
+            f"{html.escape(lesson.title)}</div>"
+            f'<div class="rdl-l-step" data-testid="lesson-step" data-step="{self.step_index + 1}" '
+            f'data-count="{len(lesson.steps)}">Step {self.step_index + 1} of {len(lesson.steps)}: '
+            f"<strong>{html.escape(step.title)}</strong></div>"
+            f'<div class="rdl-dots" data-testid="lesson-progress" data-solved="{n_done}" '
+            f'data-exercises="{n_ex}" data-furthest="{furthest + 1}">{"".join(dots)}</div></div>'
+        )
+
+    def _list_html(self) -> str:
+        sid = self.student_id
+        positions = self.store.all_positions(sid) if sid else {}
+        rows = []
+        for lesson in self.lessons:
+            n = len(lesson.steps)
+            saved = positions.get(lesson.lesson_id)
+            n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
+            solved = 0
+            if sid and saved is not None:
+                records = self.store.answers(sid, lesson.lesson_id)
+                solved = sum(1 for r in records.values() if r.solved)
+            if saved is None:
+                status = f"{n} steps"
+            else:
+                status = f"step {saved.step + 1} of {n}"
+            if n_ex:
+                status += f", {solved}/{n_ex} exercises"
+            rows.append(
+                f'<li data-lesson="{_attr(lesson.lesson_id)}"><strong>{lesson.number}.</strong> '
+                f"{html.escape(lesson.title)} "
+                f'<span class="rdl-muted">({html.escape(status)})</span></li>'
+            )
+        return (
+            '<div class="rdl-list" data-testid="lesson-list"><p>Work through the lecture step '
+            "by step. Each step sets the arm up for you; the sliders stay yours to explore.</p>"
+            "<ol>" + "".join(rows) + "</ol></div>"
+        )
+
+    def _errors_html(self) -> str:
+        parts = []
+        if self.catalogue.errors:
+            items = "".join(
+                f"<li><code>{html.escape(str(e))}</code></li>" for e in self.catalogue.errors
+            )
+            parts.append(
+                '<div class="rdl-errors" data-testid="lesson-errors">'
+                f"<p>These lesson files could not be loaded:</p><ul>{items}</ul></div>"
+            )
+        notices = list(self.catalogue.notices)
+        if not self._storage_ok:
+            notices.append("This browser blocks local storage, so a reload starts afresh.")
+        if notices:
+            items = "".join(f"<li>{html.escape(n)}</li>" for n in notices)
+            parts.append(
+                f'<div class="rdl-notice" data-testid="lesson-notice"><ul>{items}</ul></div>'
+            )
+        return "".join(parts)
+
+    def _refresh_list(self) -> None:
+        self.list_html.content = self._list_html()
+        errors = self._errors_html()
+        if self.errors_html.content != errors:
+            self.errors_html.content = errors
