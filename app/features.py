@@ -17,7 +17,11 @@ from typing import Any
 
 __all__ = ["DEFAULT_FEATURES", "load_feature"]
 
-DEFAULT_FEATURES: tuple[str, ...] = ("app.views.fbd:install", "app.lessons.tab:install")
+DEFAULT_FEATURES: tuple[str, ...] = (
+    "app.views.fbd:install",
+    "app.lessons.tab:install",
+    "app.lecture:install",  # does nothing unless --lecture
+)
 """Features every server installs unless AppConfig.features says otherwise."""
 
 
