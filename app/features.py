@@ -20,6 +20,7 @@ __all__ = ["DEFAULT_FEATURES", "load_feature"]
 DEFAULT_FEATURES: tuple[str, ...] = (
     "app.views.fbd:install",
     "app.lessons.tab:install",
+    "app.views.simulate:install",
     "app.lecture:install",  # does nothing unless --lecture
 )
 """Features every server installs unless AppConfig.features says otherwise."""

@@ -1,0 +1,972 @@
+"""The Simulate feature: torque modes, playback, time plots of the five terms, energy, ghost arm.
+
+One ``SimulateFeature`` per browser (``attach``) adds
+
+- a "Simulate" tab in the controls: the mode (zero torque, constant τ, gravity
+  compensation, PD to a target, computed-torque tracking, trajectory by inverse
+  dynamics), its settings, playback (play/pause, step, back to t = 0, speed, dt),
+  the time, the energy panel and the tracking error;
+- a "τ(t) plots" tab in the readouts: uPlot charts of τ1(t) and τ2(t) split into the
+  five terms in the term colours, a dashed line at the current time, and the
+  tracking error in computed-torque mode;
+- a translucent ghost arm (scene nodes ``/sim/ghost/link1``, ``/sim/ghost/link2``,
+  ``/sim/ghost/label``, created once and then only moved) at the reference q_r(t).
+
+The motion comes from ``app.sim_player.SimPlayer`` (chunks computed with
+``app.physics.simulate``, never sympy). While playing, a thread of this session
+moves the playhead ``FRAME_HZ`` times a second and pushes each frame through the
+session's normal path, ``session.update(q=..., qd=..., qdd=...)``, so the torque
+panel, the free-body arrows and every other view show the same instant. Angles are
+wrapped into [-180°, 180°) on the way (the dynamics are periodic in them). The
+thread ends on pause and when the page goes away (``session.on_close``).
+
+What changes do to a run:
+
+- joint state or arm parameters changed elsewhere (sliders, Reset, a lesson):
+  playback pauses and the next Play starts a new run at t = 0 from that state;
+- a Simulate setting changed at t = 0: the run is rebuilt at t = 0 with it;
+- a Simulate setting changed later: the motion continues from the current instant
+  under the new law (the samples already drawn stay) - except dt and entering the
+  trajectory mode (whose motion would jump), which restart at t = 0.
+
+Every value from the browser is validated here (NaN, inf, out of range, unknown
+choices); a bad one shows a message under its field naming it and changes nothing.
+
+Test hooks (``data-testid``, ``data-value`` in SI): ``sim-time`` (s), ``sim-status``
+("playing", "paused", "ready"), ``sim-energy-kinetic``, ``sim-energy-potential``,
+``sim-energy-total``, ``sim-energy-initial``, ``sim-energy-work`` (J),
+``sim-energy-drift`` (relative; ``data-scale`` J and ``data-balance`` J), and
+``sim-tracking-error`` (rad, largest joint error now; ``data-max`` so far).
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import math
+import threading
+import time
+import weakref
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import viser
+
+from app.physics import ArmParams, energy
+from app.sim_player import (
+    DT_CHOICES_MS,
+    MODE_FORMULAS,
+    MODE_TITLES,
+    MODES,
+    PAGE_S,
+    REFERENCE_KINDS,
+    REFERENCE_MODES,
+    REFERENCE_TITLES,
+    Sample,
+    SimPlayer,
+    SimSettings,
+    reference_of,
+    sim_input,
+    validate_choice,
+    validate_dt_ms,
+    validate_flag,
+    validate_input,
+)
+from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
+from app.views.controls import error_html
+
+__all__ = [
+    "CHART_EVERY",
+    "FRAME_HZ",
+    "GHOST_PATHS",
+    "STEP_S",
+    "GhostArm",
+    "SimulateFeature",
+    "attach",
+    "feature_of",
+    "install",
+]
+
+log = logging.getLogger(__name__)
+
+FRAME_HZ = 30.0
+"""Frames per second while playing."""
+CHART_EVERY = 3
+"""While playing, the plots are redrawn on every CHART_EVERY-th frame (10 Hz)."""
+STEP_S = 0.01
+"""The Step button moves the playhead by this much simulated time (s), a whole number of dt."""
+_MAX_FRAME_S = 0.1  # a late frame moves at most this much wall time forward
+
+GHOST_PATHS = ("/sim/ghost/link1", "/sim/ghost/link2", "/sim/ghost/label")
+_GHOST_COLOUR = (95, 160, 230)
+_GHOST_OPACITY = 0.38
+_GHOST_Z = 0.07  # in front of the arm, so it shows even where the two coincide
+
+_PLAY, _PAUSE = "Play", "Pause"
+_STEP, _BACK = f"Step +{STEP_S * 1e3:g} ms", "Back to t = 0"
+
+_DROP_LABELS = {
+    "inertial": "no inertial  H_ii q̈_i",
+    "coupling": "no coupling  H_ij q̈_j",
+    "centripetal": "no centripetal  h_ijj q̇_j²",
+    "coriolis": "no Coriolis  h_ijk q̇_j q̇_k",
+    "gravity": "no gravity  G_i",
+}
+
+SIM_CSS = """
+<style>
+.rdl-sim{font-size:13px;line-height:1.35;color:#1d1d22;padding:2px 10px 6px 10px}
+.rdl-sim table{width:100%;border-collapse:collapse}
+.rdl-sim td{padding:1px 2px;white-space:nowrap}
+.rdl-sim td.v{text-align:right;font-variant-numeric:tabular-nums;font-weight:600}
+.rdl-sim .h{font-weight:600;margin:4px 0 2px 0;border-bottom:1px solid #d5d5db}
+.rdl-sim .n{font-size:11.5px;color:#555;margin-top:3px;white-space:normal}
+.rdl-sim .time{font-size:15px;font-weight:700;font-variant-numeric:tabular-nums}
+.rdl-sim .st{float:right;font-size:12px;color:#555;margin-top:2px}
+</style>
+"""
+
+
+def _num(value: float, digits: int = 4) -> str:
+    text = f"{value:.{digits}f}"
+    if text.lstrip("-").strip("0.") == "":
+        text = text.lstrip("-")
+    return text.replace("-", "−")
+
+
+def _sci(value: float) -> str:
+    if value == 0.0:
+        return "0"
+    return f"{value:.2e}".replace("-", "−")
+
+
+def _attr(value: object) -> str:
+    return html.escape(repr(value), quote=True)
+
+
+def _wxyz(angle: float) -> tuple[float, float, float, float]:
+    return (math.cos(angle / 2.0), 0.0, 0.0, math.sin(angle / 2.0))
+
+
+class GhostArm:
+    """The reference arm: two translucent links, created once, then only moved.
+
+    The second link starts at joint 2 of the reference, p_j2 = l1 (cos q_r1, sin q_r1);
+    link meshes are made again only when a link length changes.
+    """
+
+    def __init__(self, scene: viser.SceneApi, params: ArmParams) -> None:
+        self._scene = scene
+        self._lengths: tuple[float, float] | None = None
+        self.handles: dict[str, Any] = {}
+        self._build(params.l1, params.l2)
+        self.handles["/sim/ghost/label"] = scene.add_label(
+            "/sim/ghost/label", "reference q_r(t)", position=(0.0, 0.0, 0.0), visible=False
+        )
+        self.visible = False
+
+    def _build(self, l1: float, l2: float) -> None:
+        from app.views import meshes  # trimesh: imported after the server answers
+
+        old = self._lengths or (None, None)
+        for i, length in ((1, l1), (2, l2)):
+            if old[i - 1] == length:
+                continue
+            name = f"/sim/ghost/link{i}"
+            previous = self.handles.get(name)
+            mesh = meshes.link_mesh(length)
+            self.handles[name] = self._scene.add_mesh_simple(
+                name,
+                np.asarray(mesh.vertices, dtype=np.float32),
+                np.asarray(mesh.faces, dtype=np.uint32),
+                color=_GHOST_COLOUR,
+                opacity=_GHOST_OPACITY,
+                cast_shadow=False,
+                receive_shadow=False,
+                position=previous.position
+                if previous is not None
+                else (0.0, 0.0, meshes.LINK_Z[i - 1] + _GHOST_Z),
+                wxyz=previous.wxyz if previous is not None else (1.0, 0.0, 0.0, 0.0),
+                visible=previous.visible if previous is not None else False,
+            )
+        self._lengths = (l1, l2)
+
+    def show(self, params: ArmParams, q_ref: tuple[float, float] | None) -> None:
+        """Put the ghost at ``q_ref`` (rad), or hide it when ``q_ref`` is None."""
+        from app.views import meshes
+
+        if self._lengths != (params.l1, params.l2):
+            self._build(params.l1, params.l2)
+        h = self.handles
+        visible = q_ref is not None
+        if visible != self.visible:
+            for handle in h.values():
+                handle.visible = visible
+            self.visible = visible
+        if q_ref is None:
+            return
+        phi1, phi2 = q_ref[0], q_ref[0] + q_ref[1]
+        x2, y2 = params.l1 * math.cos(phi1), params.l1 * math.sin(phi1)
+        h["/sim/ghost/link1"].wxyz = _wxyz(phi1)
+        h["/sim/ghost/link2"].position = (x2, y2, meshes.LINK_Z[1] + _GHOST_Z)
+        h["/sim/ghost/link2"].wxyz = _wxyz(phi2)
+        tip = (x2 + params.l2 * math.cos(phi2), y2 + params.l2 * math.sin(phi2))
+        h["/sim/ghost/label"].position = (tip[0] + 0.05, tip[1] + 0.05, 0.1)
+
+
+# --------------------------------------------------------------------------- plots
+
+
+def _torque_series(joint: int, hidden: frozenset[str]) -> tuple[dict[str, Any], ...]:
+    series: list[dict[str, Any]] = [{"label": "t (s)"}]
+    for term in TERMS:
+        series.append(
+            {
+                "label": TERM_TITLES[term],
+                "stroke": TERM_COLOURS[term],
+                "width": 1.6,
+                "show": term not in hidden,
+            }
+        )
+    series.append({"label": f"τ{joint}", "stroke": TERM_COLOURS["total"], "width": 2.4})
+    series.append(
+        {"label": "now", "stroke": "#7a7a7a", "width": 1.2, "dash": (5, 4), "auto": False}
+    )
+    return tuple(series)
+
+
+_ERROR_SERIES: tuple[dict[str, Any], ...] = (
+    {"label": "t (s)"},
+    {"label": "e1 = θr1 − θ1", "stroke": "#332288", "width": 1.8},
+    {"label": "e2 = θr2 − θ2", "stroke": "#888888", "width": 1.8, "dash": (6, 3)},
+    {"label": "now", "stroke": "#7a7a7a", "width": 1.2, "dash": (5, 4), "auto": False},
+)
+
+
+def _scales(page: tuple[float, float]) -> dict[str, Any]:
+    return {"x": {"time": False, "range": page}}
+
+
+def _blank(series_count: int) -> tuple[np.ndarray, ...]:
+    return tuple(np.zeros(1) for _ in range(series_count))
+
+
+# --------------------------------------------------------------------------- feature
+
+
+class SimulateFeature:
+    """The Simulate tab, its plots and ghost, and the playback thread of one session.
+
+    Public actions (each takes the session lock): ``play()``, ``pause()``, ``step()``,
+    ``back_to_start()``, ``set_settings(settings)``. Read ``settings``, ``player``,
+    ``playing`` and ``message``.
+    """
+
+    def __init__(self, session: Any) -> None:
+        self._session = session
+        self.settings = SimSettings()
+        self.player: SimPlayer | None = None
+        self.playing = False
+        self.message = ""
+        self.frames = 0
+        self._thread: threading.Thread | None = None
+        self._stop: threading.Event | None = None
+        self._pushing = False
+        self._writing = False
+        self._known: tuple[Any, ...] | None = None
+        self._hidden: frozenset[str] = frozenset()
+        self._page: tuple[float, float] | None = None
+        self._shown: dict[str, str] = {}
+        self.inputs: dict[str, Any] = {}
+        self.errors: dict[str, Any] = {}
+        self.drops: dict[str, Any] = {}
+        self.folders: dict[str, Any] = {}
+        self.plots: dict[str, Any] = {}
+        self.ghost = GhostArm(session.scene, session.state.params)
+        with session.add_tab("Simulate", viser.Icon.PLAYER_PLAY, where="controls"):
+            self._build_controls()
+        with session.add_tab("τ(t) plots", viser.Icon.CHART_LINE, where="readouts"):
+            self._build_plots()
+        self._sync_visibility()
+
+    # ------------------------------------------------------------------ building
+
+    def _slot(self, key: str) -> None:
+        self.errors[key] = self._session.gui.add_html("", visible=False)
+
+    def _slider(self, key: str) -> None:
+        spec = sim_input(key)
+        handle = self._session.gui.add_slider(
+            spec.label,
+            min=spec.minimum,
+            max=spec.maximum,
+            step=spec.step,
+            initial_value=round(spec.display(self.settings.value(key)), 9),
+            hint=spec.hint or None,
+        )
+        handle.on_update(self._input_callback(key))
+        self.inputs[key] = handle
+        self._slot(key)
+
+    def _build_controls(self) -> None:
+        gui = self._session.gui
+        s = self.settings
+        gui.add_html(SIM_CSS)
+        self.mode = gui.add_dropdown(
+            "Mode",
+            [MODE_TITLES[m] for m in MODES],
+            initial_value=MODE_TITLES[s.mode],
+            hint="How the joint torques are made",
+        )
+        self.mode.on_update(self._mode_callback)
+        self._slot("mode")
+        self.formula = gui.add_html("")
+        self.play_button = gui.add_button(_PLAY, icon=viser.Icon.PLAYER_PLAY, color="green")
+        self.play_button.on_click(lambda _e: self._locked(self._toggle))
+        self.transport = gui.add_button_group("Playback", [_STEP, _BACK])
+        self.transport.on_click(self._transport_callback)
+        self._slot("transport")
+        self._slider("speed")
+        self.status = gui.add_html("")
+        self.readout = gui.add_html("")
+
+        with gui.add_folder("Constant torque") as folder:
+            self.folders["constant"] = folder
+            for key in ("tau1", "tau2"):
+                self._slider(key)
+        with gui.add_folder("PD law") as folder:
+            self.folders["pd"] = folder
+            for key in ("target1", "target2", "pd_kp", "pd_kd"):
+                self._slider(key)
+            self.pd_gravity = gui.add_checkbox(
+                "+ gravity compensation G(q)", s.pd_gravity, hint="Add G(q) to the PD torque"
+            )
+            self.pd_gravity.on_update(self._flag_callback("pd_gravity"))
+            self._slot("pd_gravity")
+        with gui.add_folder("Computed-torque law") as folder:
+            self.folders["computed"] = folder
+            for key in ("ct_kp", "ct_kd"):
+                self._slider(key)
+            gui.add_html(
+                '<div class="rdl-sim">Leave a term out of the controller\'s model '
+                "(the arm itself keeps every term):</div>"
+            )
+            for term in TERMS:
+                box = gui.add_checkbox(
+                    _DROP_LABELS[term], term in s.drop, hint=f"Model without the {term} term"
+                )
+                box.on_update(self._drop_callback(term))
+                self.drops[term] = box
+                self._slot(f"drop-{term}")
+        with gui.add_folder("Reference q_r(t)") as folder:
+            self.folders["reference"] = folder
+            self.reference = gui.add_dropdown(
+                "Reference",
+                [REFERENCE_TITLES[k] for k in REFERENCE_KINDS],
+                initial_value=REFERENCE_TITLES[s.reference],
+            )
+            self.reference.on_update(self._reference_callback)
+            self._slot("reference")
+            with gui.add_folder("Sinusoids: q_i = offset + A sin(2π f t)") as sub:
+                self.folders["sinusoid"] = sub
+                for key in ("amp1", "amp2", "freq1", "freq2", "offset1", "offset2"):
+                    self._slider(key)
+            with gui.add_folder("Quintic move") as sub:
+                self.folders["quintic"] = sub
+                for key in ("start1", "start2", "end1", "end2", "duration", "t_start"):
+                    self._slider(key)
+        with gui.add_folder("Integration", expand_by_default=False) as folder:
+            self.folders["integration"] = folder
+            self.dt = gui.add_dropdown(
+                "dt (ms)",
+                list(DT_CHOICES_MS),
+                initial_value=f"{s.dt * 1e3:g}",
+                hint="RK4 step; changing it restarts at t = 0",
+            )
+            self.dt.on_update(self._dt_callback)
+            self._slot("dt")
+            gui.add_html(
+                '<div class="rdl-sim"><div class="n">Fixed-step RK4 on q̈ = H⁻¹(τ − C − G). '
+                "A larger dt shows a larger energy drift. Moving a joint slider or an arm "
+                "parameter pauses; Play then starts again at t = 0 from that state.</div></div>"
+            )
+
+    def _build_plots(self) -> None:
+        gui = self._session.gui
+        gui.add_html(
+            '<div class="rdl-sim"><div class="n">Joint torques over time, split into the five '
+            "terms (eqs. 11-13) in their colours; black: the total τ. The dashed line is the "
+            f"current time. A page shows {PAGE_S:g} s; hidden terms (Show tab) are left out."
+            "</div></div>"
+        )
+        page = (0.0, PAGE_S)
+        for joint in (1, 2):
+            self.plots[f"tau{joint}"] = gui.add_uplot(
+                _blank(8),
+                _torque_series(joint, self._hidden),
+                title=f"τ{joint}(t), N·m",
+                scales=_scales(page),
+                axes=({"label": "t (s)"}, {"size": 52}),
+                legend={"live": False},
+                aspect=1.55,
+            )
+        self.plots["error"] = gui.add_uplot(
+            _blank(4),
+            _ERROR_SERIES,
+            title="tracking error q_r − q, deg",
+            scales=_scales(page),
+            axes=({"label": "t (s)"}, {"size": 52}),
+            legend={"live": False},
+            aspect=1.9,
+            visible=False,
+        )
+        self._page = page
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _locked(self, action: Callable[[], None]) -> None:
+        session = self._session
+        with session.lock:
+            if session.closed:
+                return
+            with session.batch():
+                action()
+
+    def _show_error(self, key: str, message: str) -> None:
+        slot = self.errors[key]
+        slot.content = error_html(message)
+        slot.visible = True
+
+    def _clear_error(self, key: str) -> None:
+        slot = self.errors[key]
+        if slot.visible:
+            slot.visible = False
+            slot.content = ""
+
+    def _guarded(self, key: str, read: Callable[[], SimSettings | None]) -> None:
+        """Run ``read`` (validate and build new settings) under the lock; show its error."""
+        session = self._session
+        with session.lock:
+            if self._writing or session.closed:
+                return
+            with session.batch():
+                try:
+                    settings = read()
+                except ValueError as exc:
+                    self._show_error(key, str(exc))
+                    return
+                self._clear_error(key)
+                if settings is not None:
+                    self.set_settings(settings)
+
+    def _input_callback(self, key: str) -> Callable[[Any], None]:
+        def callback(_event: Any) -> None:
+            self._guarded(
+                key,
+                lambda: self.settings.with_value(key, validate_input(key, self.inputs[key].value)),
+            )
+
+        return callback
+
+    def _flag_callback(self, name: str) -> Callable[[Any], None]:
+        def callback(_event: Any) -> None:
+            self._guarded(
+                name,
+                lambda: self.settings.replace(
+                    **{name: validate_flag("gravity compensation", self.pd_gravity.value)}
+                ),
+            )
+
+        return callback
+
+    def _drop_callback(self, term: str) -> Callable[[Any], None]:
+        def callback(_event: Any) -> None:
+            label = f"no {TERM_TITLES[term]}"
+            self._guarded(
+                f"drop-{term}",
+                lambda: self.settings.with_drop(term, validate_flag(label, self.drops[term].value)),
+            )
+
+        return callback
+
+    def _mode_callback(self, _event: Any) -> None:
+        titles = {v: k for k, v in MODE_TITLES.items()}
+
+        def read() -> SimSettings:
+            title = validate_choice("Mode", self.mode.value, [MODE_TITLES[m] for m in MODES])
+            return self.settings.replace(mode=titles[title])
+
+        self._guarded("mode", read)
+
+    def _reference_callback(self, _event: Any) -> None:
+        kinds = {v: k for k, v in REFERENCE_TITLES.items()}
+
+        def read() -> SimSettings:
+            shown = [REFERENCE_TITLES[k] for k in REFERENCE_KINDS]
+            title = validate_choice("Reference", self.reference.value, shown)
+            return self.settings.replace(reference=kinds[title])
+
+        self._guarded("reference", read)
+
+    def _dt_callback(self, _event: Any) -> None:
+        self._guarded("dt", lambda: self.settings.replace(dt=validate_dt_ms(self.dt.value)))
+
+    def _transport_callback(self, event: Any) -> None:
+        value = event.target.value
+
+        def read() -> None:
+            choice = validate_choice("Playback", value, [_STEP, _BACK])
+            if choice == _STEP:
+                self.step()
+            else:
+                self.back_to_start()
+
+        self._guarded("transport", read)
+
+    # ------------------------------------------------------------------ actions
+
+    def _ensure_player(self) -> SimPlayer | None:
+        if self.player is None:
+            state = self._session.state
+            try:
+                self.player = SimPlayer(state.params, self.settings, state.q, state.qd)
+            except ValueError as exc:
+                self._fail(str(exc))
+                return None
+        return self.player
+
+    def _fail(self, message: str) -> None:
+        self.message = message
+        self._halt()
+        self._draw_status()
+
+    def set_settings(self, settings: SimSettings) -> None:
+        """Use ``settings`` (validated already); see the module docstring for the effect."""
+        session = self._session
+        with session.lock, session.batch():
+            if not isinstance(settings, SimSettings):
+                raise TypeError(f"settings must be SimSettings (got {type(settings).__name__})")
+            old = self.settings
+            self.settings = settings
+            if old.mode != settings.mode:
+                self.message = ""
+            self._sync_visibility()
+            if settings.replace(speed=old.speed) == old:  # only the speed changed
+                self._draw_status()
+                return
+            player = self._ensure_player()
+            if player is None:
+                return
+            if player.settings != settings:
+                try:
+                    player.change(settings)
+                except ValueError as exc:
+                    self.player = None
+                    self._fail(f"the simulation stopped: {exc}")
+                    return
+            self._push(charts=True)
+
+    def play(self) -> None:
+        """Start (or go on) playing; a run that stopped by itself starts again at t = 0."""
+        session = self._session
+        with session.lock, session.batch():
+            if self.playing or session.closed:
+                return
+            player = self._ensure_player()
+            if player is None:
+                return
+            if player.halted is not None:
+                player.restart()
+            self.message = ""
+            self.playing = True
+            self._push(charts=True)
+            stop = threading.Event()
+            thread = threading.Thread(
+                target=self._run, args=(stop,), name="rdl-simulate", daemon=True
+            )
+            self._stop, self._thread = stop, thread
+            thread.start()
+
+    def pause(self) -> None:
+        """Stop playing (the thread ends by itself); the playhead stays."""
+        with self._session.lock, self._session.batch():
+            if self.playing:
+                self._halt()
+                self._draw_status()
+                self._draw_charts()
+
+    def _toggle(self) -> None:
+        if self.playing:
+            self.pause()
+        else:
+            self.play()
+
+    def step(self) -> None:
+        """Pause and move the playhead by STEP_S (a whole number of dt, at least one)."""
+        with self._session.lock, self._session.batch():
+            self._halt()
+            player = self._ensure_player()
+            if player is None:
+                return
+            try:
+                player.step(max(1, round(STEP_S / player.dt)))
+            except ValueError as exc:
+                self._fail(f"the simulation stopped: {exc}")
+                return
+            self.message = player.halted or ""
+            self._push(charts=True)
+
+    def back_to_start(self) -> None:
+        """Pause and go back to t = 0 of this run (its initial state, current settings)."""
+        with self._session.lock, self._session.batch():
+            self._halt()
+            player = self._ensure_player()
+            if player is None:
+                return
+            try:
+                player.restart()
+            except ValueError as exc:
+                self._fail(f"the simulation stopped: {exc}")
+                return
+            self.message = ""
+            self._push(charts=True)
+
+    def _halt(self) -> None:
+        """Signal the thread to end (never waits: it may be waiting for the lock we hold)."""
+        if self._stop is not None:
+            self._stop.set()
+        self._stop = None
+        self.playing = False
+
+    # ------------------------------------------------------------------ the thread
+
+    def _run(self, stop: threading.Event) -> None:
+        period = 1.0 / FRAME_HZ
+        last = time.monotonic()
+        deadline = last
+        while not stop.is_set():
+            self._fill(stop)
+            deadline += period
+            delay = deadline - time.monotonic()
+            if delay > 0.0:
+                if stop.wait(delay):
+                    break
+            else:
+                deadline = time.monotonic()
+            now = time.monotonic()
+            elapsed, last = min(now - last, _MAX_FRAME_S), now
+            session = self._session
+            with session.lock:
+                if stop.is_set() or session.closed:
+                    break
+                try:
+                    with session.batch():
+                        self._tick(elapsed)
+                except Exception:  # a failing frame must not leave a zombie "playing"
+                    log.exception("simulation frame failed")
+                    self._halt()
+                    break
+
+    def _fill(self, stop: threading.Event) -> None:
+        """Compute one chunk ahead, outside the lock, if the player wants one."""
+        session = self._session
+        with session.lock:
+            player = self.player
+            if stop.is_set() or player is None:
+                return
+            request = player.request()
+        if request is None:
+            return
+        try:
+            rows = request.compute()
+        except ValueError:
+            return  # the frame that reaches it computes again and reports the error
+        with session.lock:
+            if self.player is player and not stop.is_set():
+                player.accept(request, rows)
+
+    def _tick(self, elapsed: float) -> None:
+        player = self.player
+        if player is None:
+            self._halt()
+            return
+        try:
+            player.advance(elapsed * self.settings.speed)
+        except ValueError as exc:
+            self.message = f"the simulation stopped: {exc}"
+            self._halt()
+            self._draw_status()
+            self._draw_charts()
+            return
+        self.frames += 1
+        if player.halted is not None:
+            self.message = player.halted
+            self._halt()
+        self._push(charts=not self.playing or self.frames % CHART_EVERY == 0)
+
+    # ------------------------------------------------------------------ drawing
+
+    def _push(self, *, charts: bool) -> None:
+        """Show the playhead's sample: the session's state first, then this tab's readouts."""
+        player = self.player
+        if player is None:
+            return
+        sample = player.sample()
+        session = self._session
+        q = sample.q_shown
+        self._known = (q, sample.qd, sample.qdd, session.state.params)
+        self._pushing = True
+        try:
+            session.update(q=q, qd=sample.qd, qdd=sample.qdd)
+        finally:
+            self._pushing = False
+        self._draw_status(sample)
+        self.ghost.show(player.params, sample.q_ref if self.settings.mode == "computed" else None)
+        if charts:
+            self._draw_charts()
+
+    def _set_html(self, name: str, handle: Any, content: str) -> None:
+        if self._shown.get(name) != content:
+            handle.content = content
+            self._shown[name] = content
+
+    def _draw_status(self, sample: Sample | None = None) -> None:
+        player = self.player
+        if sample is None and player is not None:
+            sample = player.sample()
+        state = self._session.state
+        if sample is None:
+            kinetic, potential = energy(state.params, state.q, state.qd)
+            t, work, e0, scale, drift, balance = 0.0, 0.0, kinetic + potential, 0.0, 0.0, 0.0
+            scale = max(abs(e0), kinetic)
+        else:
+            kinetic, potential = sample.kinetic, sample.potential
+            t, work, e0 = sample.t, sample.work, sample.energy0
+            scale, drift, balance = sample.drift_scale, sample.drift, sample.balance
+        status = "playing" if self.playing else ("paused" if player is not None else "ready")
+        badge = {"playing": "▶ playing", "paused": "⏸ paused", "ready": "ready (t = 0)"}[status]
+        dt_ms = self.settings.dt * 1e3
+        page = player.page() if player is not None else (0.0, PAGE_S)
+        out = [
+            '<div class="rdl-sim">',
+            f'<span class="st" data-testid="sim-status" data-value="{status}">{badge}</span>',
+            f'<span class="time" data-testid="sim-time" data-value="{_attr(t)}">'
+            f"t = {t:.3f} s</span>",
+            f'<div class="n">speed {self.settings.speed:.1f}× real time, dt = {dt_ms:g} ms, '
+            f"plot page {page[0]:g}–{page[1]:g} s</div>",
+        ]
+        if self.message:
+            out.append(error_html(self.message))
+        out.append("</div>")
+        self._set_html("status", self.status, "".join(out))
+
+        total = kinetic + potential
+        rows = [
+            ("kinetic T", "sim-energy-kinetic", kinetic, "J"),
+            ("potential V", "sim-energy-potential", potential, "J"),
+            ("total E = T + V", "sim-energy-total", total, "J"),
+            ("E at t = 0, E₀", "sim-energy-initial", e0, "J"),
+            ("motor work W = ∫ τ·q̇ dt", "sim-energy-work", work, "J"),
+        ]
+        body = "".join(
+            f'<tr><td>{name}</td><td class="v" data-testid="{tid}" data-value="{_attr(v)}">'
+            f"{_num(v)}</td><td>{unit}</td></tr>"
+            for name, tid, v, unit in rows
+        )
+        body += (
+            f'<tr><td>drift (E − E₀ − W) / E_ref</td><td class="v" data-testid="sim-energy-drift"'
+            f' data-value="{_attr(drift)}" data-scale="{_attr(scale)}"'
+            f' data-balance="{_attr(balance)}">{_sci(drift)}</td><td>(relative)</td></tr>'
+        )
+        energy_html = (
+            '<div class="rdl-sim"><div class="h">Energy</div>'
+            f"<table>{body}</table>"
+            f'<div class="n">E_ref = max(|E₀|, largest T so far) = {_num(scale)} J. '
+            "V = 0 with both centroids level with joint 1. E − E₀ = W holds exactly; "
+            "the drift is the integrator's error.</div>"
+        )
+        if self.settings.mode in REFERENCE_MODES:
+            energy_html += self._tracking_html(sample)
+        energy_html += "</div>"
+        self._set_html("readout", self.readout, energy_html)
+
+    def _tracking_html(self, sample: Sample | None) -> str:
+        if sample is None or sample.error is None:
+            e1 = e2 = now = worst = 0.0
+        else:
+            e1, e2 = sample.error
+            now = max(abs(e1), abs(e2))
+            worst = sample.error_max or 0.0
+        deg = 180.0 / math.pi
+        dropped = ", ".join(TERM_TITLES[t] for t in TERMS if t in self.settings.drop)
+        model = f"model without: {dropped}" if dropped else "full model"
+        if self.settings.mode == "trajectory":
+            model = "the arm follows q(t) exactly (inverse dynamics)"
+        return (
+            '<div class="h">Tracking error e = q_r − q</div><table>'
+            f"<tr><td>e1, e2 now</td><td class='v'>{_num(e1 * deg, 4)}°, "
+            f"{_num(e2 * deg, 4)}°</td><td></td></tr>"
+            f'<tr><td>largest |e| now</td><td class="v" data-testid="sim-tracking-error" '
+            f'data-value="{_attr(now)}" data-max="{_attr(worst)}">{_sci(now)}</td>'
+            "<td>rad</td></tr>"
+            f"<tr><td>largest |e| so far</td><td class='v'>{_sci(worst)}</td><td>rad</td></tr>"
+            f'</table><div class="n">Controller: {html.escape(model)}.</div>'
+        )
+
+    def _draw_charts(self) -> None:
+        player = self.player
+        reference_mode = self.settings.mode == "computed"
+        if self.plots["error"].visible != reference_mode:
+            self.plots["error"].visible = reference_mode
+        if player is None:
+            for joint in (1, 2):
+                self.plots[f"tau{joint}"].data = _blank(8)
+            self.plots["error"].data = _blank(4)
+            return
+        page = player.page()
+        if page != self._page:
+            for handle in self.plots.values():
+                handle.scales = _scales(page)
+            self._page = page
+        for joint in (1, 2):
+            self.plots[f"tau{joint}"].data = player.plot_torques(joint)
+        if reference_mode and player.plan.reference is not None:
+            self.plots["error"].data = player.plot_error()
+
+    def _sync_visibility(self) -> None:
+        mode = self.settings.mode
+        wanted = {
+            "constant": mode == "constant",
+            "pd": mode == "pd",
+            "computed": mode == "computed",
+            "reference": mode in REFERENCE_MODES,
+            "sinusoid": self.settings.reference == "sinusoid",
+            "quintic": self.settings.reference == "quintic",
+        }
+        for name, visible in wanted.items():
+            if self.folders[name].visible != visible:
+                self.folders[name].visible = visible
+        self._set_html(
+            "formula",
+            self.formula,
+            f'<div class="rdl-sim"><div class="n">{html.escape(MODE_FORMULAS[mode])}</div></div>',
+        )
+
+    def _write_widgets(self) -> None:
+        """Make every widget show ``settings`` (a listener never sets what it listens to)."""
+        s = self.settings
+        self._writing = True
+        try:
+            if self.mode.value != MODE_TITLES[s.mode]:
+                self.mode.value = MODE_TITLES[s.mode]
+            if self.reference.value != REFERENCE_TITLES[s.reference]:
+                self.reference.value = REFERENCE_TITLES[s.reference]
+            dt_text = f"{s.dt * 1e3:g}"
+            if self.dt.value != dt_text:
+                self.dt.value = dt_text
+            for key, handle in self.inputs.items():
+                shown = round(sim_input(key).display(s.value(key)), 9)
+                if float(handle.value) != shown:
+                    handle.value = shown
+            if bool(self.pd_gravity.value) != s.pd_gravity:
+                self.pd_gravity.value = s.pd_gravity
+            for term, box in self.drops.items():
+                if bool(box.value) != (term in s.drop):
+                    box.value = term in s.drop
+            for key in list(self.errors):
+                self._clear_error(key)
+        finally:
+            self._writing = False
+
+    def _draw_play_button(self) -> None:
+        label, icon, colour = (
+            (_PAUSE, viser.Icon.PLAYER_PAUSE, "orange")
+            if self.playing
+            else (_PLAY, viser.Icon.PLAYER_PLAY, "green")
+        )
+        if self.play_button.label != label:
+            self.play_button.label = label
+            self.play_button.icon = icon
+            self.play_button.color = colour
+
+    # ------------------------------------------------------------------ view protocol
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
+        """React to a change made elsewhere: pause and forget the run if the arm moved."""
+        self._draw_play_button()
+        if self._pushing:
+            return
+        key = (state.q, state.qd, state.qdd, state.params)
+        moved = self._known is not None and key != self._known
+        self._known = key
+        if moved:
+            was_playing = self.playing
+            self._halt()
+            self.player = None
+            if was_playing:
+                self.message = "paused: the arm was moved; Play starts again at t = 0 from there"
+        hidden = frozenset(t for t in TERMS if not state.view.shows(t))
+        if hidden != self._hidden:
+            self._hidden = hidden
+            for joint in (1, 2):
+                self.plots[f"tau{joint}"].series = _torque_series(joint, hidden)
+        if moved or previous is None:
+            self._draw_status()
+            self._draw_charts()
+            reference = reference_of(self.settings) if self.settings.mode == "computed" else None
+            self.ghost.show(
+                state.params,
+                None if reference is None else reference.at_scalar(self.player_time())[0],
+            )
+        self._draw_play_button()
+
+    def player_time(self) -> float:
+        """The playhead's time (s); 0 without a run."""
+        return self.player.time if self.player is not None else 0.0
+
+    def reset(self) -> None:
+        """Reset everything: stop, default settings, widgets back (before the full redraw)."""
+        self._halt()
+        self.player = None
+        self.message = ""
+        self.settings = SimSettings()
+        self._known = None
+        self._write_widgets()
+        self._sync_visibility()
+
+    def close(self) -> None:
+        """The page went away: end the thread and wait for it (briefly)."""
+        with self._session.lock:
+            self._halt()
+            thread, self._thread = self._thread, None
+        if thread is not None and thread is not threading.current_thread():
+            thread.join(timeout=2.0)
+
+    @property
+    def thread(self) -> threading.Thread | None:
+        """The playback thread of the last Play (it may have ended)."""
+        return self._thread
+
+
+def attach(session: Any) -> SimulateFeature:
+    """Add the Simulate feature to one browser's session."""
+    with session.lock:
+        feature = SimulateFeature(session)
+        session.add_view(feature)
+        session.on_close(feature.close)
+    _FEATURES[session] = feature
+    return feature
+
+
+_FEATURES: weakref.WeakKeyDictionary[Any, SimulateFeature] = weakref.WeakKeyDictionary()
+
+
+def feature_of(session: Any) -> SimulateFeature | None:
+    """The Simulate feature attached to ``session``, if any."""
+    return _FEATURES.get(session)
+
+
+def install(app: Any) -> None:
+    """Feature entry point (``app.views.simulate:install``): attach to every new session."""
+    app.on_session(attach)
