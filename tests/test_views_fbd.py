@@ -173,6 +173,7 @@ def test_drawn_vectors_equal_link_wrenches(
     nmq = view.scales.newton_metre_per_quarter
     reach = 1.4
     max_f = max(float(np.linalg.norm(getattr(w, n))) for w in wrenches for n in FORCE_NAMES)
+    max_m = max(abs(float(getattr(w, n)[2])) for w in wrenches for n in MOMENT_NAMES)
     longest = 0.0
     for k, w in enumerate(wrenches):
         frame = view.link_frames[k]
@@ -188,7 +189,7 @@ def test_drawn_vectors_equal_link_wrenches(
         for name in FORCE_NAMES:
             v = np.asarray(getattr(w, name))
             node = view.node(f"/fbd/link{k + 1}/{name}")
-            if np.linalg.norm(v) <= 1e-9 * max(1.0, max_f):
+            if np.linalg.norm(v) <= 1e-12 + 1e-9 * max_f:  # zero, up to round-off: not drawn
                 assert not node.visible, name
                 continue
             assert node.visible, name
@@ -206,7 +207,7 @@ def test_drawn_vectors_equal_link_wrenches(
         for name in MOMENT_NAMES:
             mz = float(getattr(w, name)[2])
             node = view.node(f"/fbd/link{k + 1}/{name}")
-            if abs(mz) <= 1e-12:
+            if abs(mz) <= 1e-12 + 1e-9 * max_m:
                 assert not node.visible, name
                 continue
             assert node.visible, name
@@ -233,7 +234,7 @@ def test_drawn_vectors_equal_link_wrenches(
             text = view.label(f"/fbd/link{k + 1}/{name}").text
             assert text.startswith(fbd_label(k + 1, name) + " ") and text.endswith(" N·m")
             assert float(text.split()[-2]) == pytest.approx(mz, rel=6e-3, abs=1e-9)
-    if max_f > 0:  # the auto-scale: the biggest arrow between 0.2 R and 0.5 R long
+    if longest > 0:  # the auto-scale: the biggest arrow between 0.2 R and 0.5 R long
         assert 0.2 * reach * (1 - 1e-9) <= longest <= 0.5 * reach * (1 + 1e-9)
         mantissa = npm / 10 ** math.floor(math.log10(npm) + 1e-12)
         assert any(math.isclose(mantissa, b, rel_tol=1e-9) for b in (1.0, 2.0, 5.0))
@@ -400,19 +401,19 @@ def test_nice_ceil_of_nothing_is_one() -> None:
 
 @pytest.mark.parametrize("sweep", [0.4, -0.4, 2.5, -4.0])
 def test_arc_segments_follow_the_sweep(sweep: float) -> None:
-    segs = arc_segments((1.0, 2.0, 0.1), 0.3, 0.25, sweep, 0.05)
+    segs = arc_segments((1.0, 2.0, 0.1), 0.3, 0.25, sweep, 0.05).astype(float)  # float32 inside
     assert segs.shape == (ARC_SEGMENTS + 2, 2, 3)
     # Consecutive segments join up and every point of the arc is on the circle.
     np.testing.assert_allclose(segs[1:ARC_SEGMENTS, 0], segs[: ARC_SEGMENTS - 1, 1])
     r = np.hypot(segs[:ARC_SEGMENTS, :, 0] - 1.0, segs[:ARC_SEGMENTS, :, 1] - 2.0)
-    np.testing.assert_allclose(r, 0.3)
+    np.testing.assert_allclose(r, 0.3, atol=1e-6)
     end = segs[ARC_SEGMENTS - 1, 1]
     expected_end = (1.0 + 0.3 * math.cos(0.25 + sweep), 2.0 + 0.3 * math.sin(0.25 + sweep))
-    np.testing.assert_allclose(end[:2], expected_end, atol=1e-12)
+    np.testing.assert_allclose(end[:2], expected_end, atol=1e-6)
     # The head's strokes start at the end and point back along the arc.
     for k in (0, 1):
         stroke = segs[ARC_SEGMENTS + k]
-        np.testing.assert_allclose(stroke[0], end)
+        np.testing.assert_allclose(stroke[0], end, atol=1e-6)
         back = stroke[1] - stroke[0]
         tangent = np.array([-math.sin(0.25 + sweep), math.cos(0.25 + sweep), 0.0])
         assert np.dot(back, tangent) * math.copysign(1.0, sweep) < 0

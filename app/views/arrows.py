@@ -35,8 +35,8 @@ ARC_SEGMENTS = 40
 MAX_SWEEP = 1.5 * math.pi
 """The biggest sweep an arc is drawn with (270 degrees)."""
 
-MIN_SWEEP = math.pi / 6.0
-"""The smallest sweep an arc of a non-zero moment is drawn with (30 degrees)."""
+MIN_SWEEP = math.pi / 4.0
+"""The smallest sweep an arc of a non-zero moment is drawn with (45 degrees)."""
 
 
 def nice_ceil(x: float) -> float:
@@ -62,6 +62,9 @@ def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
     return (math.cos(0.5 * angle), 0.0, 0.0, math.sin(0.5 * angle))
 
 
+_ARC_T = np.linspace(0.0, 1.0, ARC_SEGMENTS + 1)
+
+
 def arc_segments(
     center: tuple[float, float, float],
     radius: float,
@@ -73,27 +76,30 @@ def arc_segments(
 
     The arc starts at angle ``start`` (rad, from the local x axis) and turns by
     ``sweep`` (rad, counter-clockwise positive), so the head shows the moment's
-    sense. ``head`` is the length of the two strokes of the arrowhead.
+    sense. ``head`` is the length of the two strokes of the arrowhead. float32,
+    the type the scene stores.
     """
     cx, cy, cz = center
-    t = start + sweep * np.linspace(0.0, 1.0, ARC_SEGMENTS + 1)
-    pts = np.empty((ARC_SEGMENTS + 1, 3))
-    pts[:, 0] = cx + radius * np.cos(t)
-    pts[:, 1] = cy + radius * np.sin(t)
-    pts[:, 2] = cz
-    out = np.empty((ARC_SEGMENTS + 2, 2, 3))
-    out[:ARC_SEGMENTS, 0] = pts[:-1]
-    out[:ARC_SEGMENTS, 1] = pts[1:]
+    t = start + sweep * _ARC_T
+    out = np.empty((ARC_SEGMENTS + 2, 2, 3), dtype=np.float32)
+    xs = cx + radius * np.cos(t)
+    ys = cy + radius * np.sin(t)
+    out[:ARC_SEGMENTS, 0, 0] = xs[:-1]
+    out[:ARC_SEGMENTS, 0, 1] = ys[:-1]
+    out[:ARC_SEGMENTS, 1, 0] = xs[1:]
+    out[:ARC_SEGMENTS, 1, 1] = ys[1:]
+    out[:, :, 2] = cz
     # Arrowhead: two strokes back from the end, on either side of the tangent.
-    end = pts[-1]
+    te = start + sweep
+    c, s = math.cos(te), math.sin(te)
+    ex, ey = cx + radius * c, cy + radius * s
     sense = 1.0 if sweep >= 0.0 else -1.0
-    te = t[-1]
-    tangent = np.array((-math.sin(te) * sense, math.cos(te) * sense, 0.0))
-    radial = np.array((math.cos(te), math.sin(te), 0.0))
+    tx, ty = -s * sense, c * sense  # tangent, in the direction of turning
     for k, side in enumerate((1.0, -1.0)):
-        back = end - head * (0.85 * tangent + side * 0.5 * radial)
-        out[ARC_SEGMENTS + k, 0] = end
-        out[ARC_SEGMENTS + k, 1] = back
+        out[ARC_SEGMENTS + k, 0, 0] = ex
+        out[ARC_SEGMENTS + k, 0, 1] = ey
+        out[ARC_SEGMENTS + k, 1, 0] = ex - head * (0.85 * tx + side * 0.5 * c)
+        out[ARC_SEGMENTS + k, 1, 1] = ey - head * (0.85 * ty + side * 0.5 * s)
     return out
 
 

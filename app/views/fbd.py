@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import dataclasses
 import html
-import json
 import math
 import weakref
 from collections.abc import Callable
@@ -193,7 +192,7 @@ class FrameScales:
         return max(-MAX_SWEEP, min(MAX_SWEEP, s))
 
     def drawn_sweep(self, moment_z: float) -> float:
-        """The sweep as drawn: at least 30 deg, so that a small moment's sense shows."""
+        """The sweep as drawn: at least 45 deg, so that a small moment's sense shows."""
         s = self.sweep(moment_z)
         return math.copysign(max(abs(s), MIN_SWEEP), s)
 
@@ -201,7 +200,7 @@ class FrameScales:
         bar = _LEGEND_BAR * self.newton_per_metre
         return (
             f"arrows: {_LEGEND_BAR:g} m = {_fmt(bar)} N ({_fmt(self.newton_per_metre)} N per m)"
-            f" · arcs: 90° = {_fmt(self.newton_metre_per_quarter)} N·m (drawn 30° at least)"
+            f" · arcs: 90° = {_fmt(self.newton_metre_per_quarter)} N·m (drawn 45° at least)"
         )
 
 
@@ -221,7 +220,45 @@ def _hidden(magnitude: float, biggest: float) -> bool:
 
 
 def _vec_json(v: Any) -> str:
-    return json.dumps([float(v[0]), float(v[1]), float(v[2])])
+    """A 3-vector as a JSON array at full precision (what json.dumps writes, faster)."""
+    x, y, z = (float(c) for c in v)
+    return f"[{x!r}, {y!r}, {z!r}]"
+
+
+def _residuals(w: LinkWrench) -> tuple[Point, Point]:
+    """Sum of the forces, and of the moments about C_i, on link i's diagram (eqs. 1, 3)."""
+    fi, fo, wt, fd = w.f_in.tolist(), w.f_out.tolist(), w.weight.tolist(), w.inertial_force.tolist()
+    ni, no, nd = w.n_in.tolist(), w.n_out.tolist(), w.inertial_torque.tolist()
+    pj, pe, pc = w.p_joint.tolist(), w.p_end.tolist(), w.p_com.tolist()
+    force = (
+        fi[0] + fo[0] + wt[0] + fd[0],
+        fi[1] + fo[1] + wt[1] + fd[1],
+        fi[2] + fo[2] + wt[2] + fd[2],
+    )
+    a = (pj[0] - pc[0], pj[1] - pc[1], pj[2] - pc[2])
+    b = (pe[0] - pc[0], pe[1] - pc[1], pe[2] - pc[2])
+    mx, my, mz = (
+        ni[k]
+        + no[k]
+        + nd[k]
+        + (a[(k + 1) % 3] * fi[(k + 2) % 3] - a[(k + 2) % 3] * fi[(k + 1) % 3])
+        + (b[(k + 1) % 3] * fo[(k + 2) % 3] - b[(k + 2) % 3] * fo[(k + 1) % 3])
+        for k in range(3)
+    )
+    return force, (mx, my, mz)
+
+
+def _row_head(i: int, name: str) -> str:
+    return (
+        f"<tr data-testid=\"fbd{i}-{name}\" data-value='{{}}'><td>"
+        f'<span style="color:{FBD_COLOURS[name]}">■</span> {html.escape(fbd_label(i, name))}</td>'
+    )
+
+
+_ROW_HEADS = {(i, name): _row_head(i, name) for i in (1, 2) for name in FBD_NAMES}
+_LINK_HEADS = {
+    i: f'<tr><th colspan="3" class="fbd-link">Link {i} (on C{_sub(i)})</th></tr>' for i in (1, 2)
+}
 
 
 def fbd_panel_html(links: tuple[LinkWrench, ...], scales: FrameScales) -> str:
@@ -233,23 +270,21 @@ def fbd_panel_html(links: tuple[LinkWrench, ...], scales: FrameScales) -> str:
     rows = []
     for w in links:
         i = w.index
-        rows.append(f'<tr><th colspan="3" class="fbd-link">Link {i} (on C{_sub(i)})</th></tr>')
+        rows.append(_LINK_HEADS.get(i) or f"<tr><th colspan='3'>Link {i}</th></tr>")
         for name in FBD_NAMES:
-            v = getattr(w, name)
-            colour = FBD_COLOURS[name]
+            x, y, z = getattr(w, name).tolist()
+            head = _ROW_HEADS.get((i, name)) or _row_head(i, name)
             if name in FORCE_NAMES:
-                shown = f"({_fmt(v[0])}, {_fmt(v[1])}) N"
-                size = f"{_fmt(_norm(v))} N"
+                shown = f"({_fmt(x)}, {_fmt(y)}) N"
+                size = f"{_fmt(math.sqrt(x * x + y * y + z * z))} N"
             else:
-                shown = f"z {_fmt(v[2])} N·m"
-                size = "↺" if v[2] > 0 else ("↻" if v[2] < 0 else "")
+                shown = f"z {_fmt(z)} N·m"
+                size = "↺" if z > 0 else ("↻" if z < 0 else "")
             rows.append(
-                f"<tr data-testid=\"fbd{i}-{name}\" data-value='{_vec_json(v)}'>"
-                f'<td><span style="color:{colour}">■</span> {html.escape(fbd_label(i, name))}</td>'
-                f"<td>{shown}</td><td>{size}</td></tr>"
+                head.format(f"[{x!r}, {y!r}, {z!r}]")
+                + f'<td style="white-space:nowrap">{shown}</td><td>{size}</td></tr>'
             )
-        force_res = w.force_residual()
-        moment_res = w.moment_residual()
+        force_res, moment_res = _residuals(w)
         ok = _norm(force_res) < 1e-9 and _norm(moment_res) < 1e-9
         rows.append(
             f"<tr data-testid=\"fbd{i}-balance\" data-force='{_vec_json(force_res)}'"
@@ -296,10 +331,13 @@ def interp_panel_html(it: Interpretation, scales: FrameScales) -> str:
             f" data-point='{_vec_json(v.point)}'>"
             f'<td><span style="color:{colour}">■</span> {html.escape(v.label)}'
             f' <span style="opacity:0.75">{html.escape(v.description)}</span></td>'
-            f"<td>{shown}</td></tr>"
+            f'<td style="white-space:nowrap">{shown}</td></tr>'
         )
     for label, value, unit in it.quantities:
-        parts.append(f"<tr><td>{html.escape(label)}</td><td>{_fmt(value)} {unit}</td></tr>")
+        parts.append(
+            f"<tr><td>{html.escape(label)}</td>"
+            f'<td style="white-space:nowrap">{_fmt(value)} {unit}</td></tr>'
+        )
     parts.append("</table>")
     parts.append('<table style="width:100%;border-collapse:collapse;margin-top:0.3em">')
     parts.append("<tr><th>joint</th><th>built from vectors</th><th>torque_terms</th></tr>")
@@ -327,7 +365,60 @@ def interp_panel_html(it: Interpretation, scales: FrameScales) -> str:
 Point = tuple[float, float, float]
 
 
-class _Arrow:
+class _Labelled:
+    """A scene node with a label child; remembers what it last sent so repeats cost nothing.
+
+    viser checks a repeated value only after casting it, which costs about as much
+    as sending it, so the comparisons happen here, on plain Python values.
+    """
+
+    node: Any
+    label: Any
+    want: Point
+    anchor: str
+    text: str
+
+    def _init_cache(self) -> None:
+        self._visible: bool | None = None
+        self._sent_pos: Point | None = None
+        self._sent_anchor = ""
+        self._sent_text: str | None = None
+
+    def show(self) -> None:
+        if self._visible is not True:
+            self.node.visible = True
+            self._visible = True
+
+    def hide(self) -> None:
+        if self._visible is not False:
+            self.node.visible = False
+            self._visible = False
+
+    def commit(self, shift: Point = (0.0, 0.0, 0.0), tolerance: float = 0.0) -> None:
+        """Set the label: the proposed place moved by ``shift`` (parent frame).
+
+        A move smaller than ``tolerance`` (m, a fraction of a pixel) is not sent.
+        """
+        w = self.want
+        pos = (w[0] + shift[0], w[1] + shift[1], w[2] + shift[2])
+        last = self._sent_pos
+        if (
+            last is None
+            or abs(pos[0] - last[0]) > tolerance
+            or abs(pos[1] - last[1]) > tolerance
+            or pos[2] != last[2]
+        ):
+            self.label.position = pos
+            self._sent_pos = pos
+        if self.anchor != self._sent_anchor:
+            self.label.anchor = self.anchor
+            self._sent_anchor = self.anchor
+        if self.text != self._sent_text:
+            self.label.text = self.text
+            self._sent_text = self.text
+
+
+class _Arrow(_Labelled):
     """One straight arrow with a label child; a redraw sets points, label position and text.
 
     The label sits just beyond the tip (``label_at=1``) or beside the middle of the
@@ -360,6 +451,7 @@ class _Arrow:
         self.want: Point = (0.0, 0.0, 0.0)
         self.anchor = "center-left"
         self.text = ""
+        self._init_cache()
 
     def draw(self, tail: Point, delta: Point, text: str, world_dir: tuple[float, float]) -> None:
         """Draw from ``tail`` along ``delta`` (parent frame); ``world_dir`` picks the anchor.
@@ -388,20 +480,10 @@ class _Arrow:
         )
         self.anchor = anchor
         self.text = text
-        self.node.visible = True
-
-    def commit(self, shift: Point = (0.0, 0.0, 0.0)) -> None:
-        """Set the label: the proposed place moved by ``shift`` (parent frame)."""
-        w = self.want
-        self.label.position = (w[0] + shift[0], w[1] + shift[1], w[2] + shift[2])
-        self.label.anchor = self.anchor  # type: ignore[assignment]
-        self.label.text = self.text
-
-    def hide(self) -> None:
-        self.node.visible = False
+        self.show()
 
 
-class _Arc:
+class _Arc(_Labelled):
     """A moment arc about z with an arrowhead, and a label where the arc starts."""
 
     def __init__(
@@ -415,7 +497,7 @@ class _Arc:
             path,
             points=arc_segments(self.center, radius, 0.0, 1.0, self.head).astype(np.float32),
             colors=_rgb(colour),
-            thickness=0.006 * size,
+            thickness=0.0075 * size,
             visible=False,
         )
         self.label = scene.add_label(path + "/label", "", font_screen_scale=0.8)
@@ -423,6 +505,7 @@ class _Arc:
         self.want: Point = (0.0, 0.0, 0.0)
         self.anchor = "center-left"
         self.text = ""
+        self._init_cache()
 
     def place(self, center: Point, start: float) -> None:
         """Set the centre and the start angle (rad, parent frame) of the arc and its label."""
@@ -436,17 +519,7 @@ class _Arc:
         a = self.start + frame_angle
         self.anchor = label_anchor(math.cos(a), math.sin(a))
         self.text = text
-        self.node.visible = True
-
-    def commit(self, shift: Point = (0.0, 0.0, 0.0)) -> None:
-        """Set the label: the proposed place moved by ``shift`` (parent frame)."""
-        w = self.want
-        self.label.position = (w[0] + shift[0], w[1] + shift[1], w[2] + shift[2])
-        self.label.anchor = self.anchor  # type: ignore[assignment]
-        self.label.text = self.text
-
-    def hide(self) -> None:
-        self.node.visible = False
+        self.show()
 
 
 _UNIT_BAR_VERTICES = np.array(
@@ -528,6 +601,10 @@ class FbdView:
         self.root = scene.add_frame("/fbd", show_axes=False, visible=False)
         self.interp_root = scene.add_frame("/interp", show_axes=False, visible=False)
         self.link_frames: list[viser.FrameHandle] = []
+        self._frame_poses: list[tuple[Point, tuple[float, float, float, float]] | None] = [
+            None,
+            None,
+        ]
         self.arrows: dict[str, _Arrow] = {}
         self.arcs: dict[str, _Arc] = {}
         for i in (1, 2):
@@ -548,6 +625,7 @@ class FbdView:
         self._interp_nodes: dict[str, dict[str, _Arrow | _Arc]] = {}
         self._params: ArmParams | None = None
         self._mode: str | None = None
+        self._drawn_key: tuple[Any, ...] | None = None
         self._exploded: bool | None = None
         self.scales = FrameScales(1.0, 1.0)
         self.interp_scales = FrameScales(1.0, 1.0)
@@ -597,6 +675,10 @@ class FbdView:
         mode = state.view.mode
         preset = preset_of_mode(mode)
         show_fbd = mode == FBD_MODE
+        key = (mode, state.q, state.qd, state.qdd, state.params, state.view.option(EXPLODED_OPTION))
+        if previous is not None and key == self._drawn_key:
+            return  # e.g. a term toggle: nothing this view draws has changed
+        self._drawn_key = key
         if mode != self._mode:
             self.root.visible = show_fbd
             self.interp_root.visible = preset is not None
@@ -631,9 +713,11 @@ class FbdView:
             if exploded and i == 2:
                 gap = _EXPLODE_GAP * self.size
                 origin = (origin[0] + gap * math.cos(phi), origin[1] + gap * math.sin(phi), 0.0)
-            frame = self.link_frames[k]
-            frame.position = origin
-            frame.wxyz = wxyz_about_z(phi)
+            pose = (origin, wxyz_about_z(phi))
+            if pose != self._frame_poses[k]:
+                frame = self.link_frames[k]
+                frame.position, frame.wxyz = pose
+                self._frame_poses[k] = pose
             length, lc = (p.l1, p.lc1) if i == 1 else (p.l2, p.lc2)
             tails = {
                 "f_in": (0.0, 0.0, _Z_LIFT),
@@ -689,14 +773,16 @@ class FbdView:
                     wx, wy, _ = rotate_z(phi, node.want)
                     boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
                     items.append((node, origin, phi))
-        obstacles = self._obstacles(links)
-        shifts = layout_labels(boxes, self._m_per_px(), obstacles)
-        for (node, _origin, phi), dy in zip(items, shifts, strict=True):
-            node.commit(rotate_z(-phi, (0.0, dy, 0.0)) if dy else (0.0, 0.0, 0.0))
-
-    def _obstacles(self, links: tuple[LinkWrench, ...]) -> list[tuple[float, float, float, float]]:
-        """Boxes to keep labels off: the joints and the arm view's C_i labels below C_i."""
         m = self._m_per_px()
+        shifts = layout_labels(boxes, m, self._obstacles(links, m))
+        for (node, _origin, phi), dy in zip(items, shifts, strict=True):
+            node.commit(rotate_z(-phi, (0.0, dy, 0.0)) if dy else (0.0, 0.0, 0.0), 0.3 * m)
+
+    @staticmethod
+    def _obstacles(
+        links: tuple[LinkWrench, ...], m: float
+    ) -> list[tuple[float, float, float, float]]:
+        """Boxes to keep labels off: the joints and the arm view's C_i labels below C_i."""
         out = []
         for w in links:
             for p in (w.p_joint, w.p_com):
@@ -791,9 +877,10 @@ class FbdView:
             if ok:
                 drawn.append(node)
         boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
-        shifts = layout_labels(boxes, self._m_per_px(), self._obstacles(derived.links))
+        m = self._m_per_px()
+        shifts = layout_labels(boxes, m, self._obstacles(derived.links, m))
         for node, dy in zip(drawn, shifts, strict=True):
-            node.commit((0.0, dy, 0.0))
+            node.commit((0.0, dy, 0.0), 0.3 * m)
         self._draw_legend(self.interp_legend, scales, state.params)
         self.interp_html = interp_panel_html(it, scales)
 
