@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import re
+import time
 from collections.abc import Iterator
 from typing import Any
 
@@ -171,7 +172,7 @@ def test_drawn_vectors_equal_link_wrenches(
     wrenches = link_wrenches(p, q, qd, qdd)
     npm = view.scales.newton_per_metre
     nmq = view.scales.newton_metre_per_quarter
-    reach = 1.4
+    reach = p.l1 + p.l2
     max_f = max(float(np.linalg.norm(getattr(w, n))) for w in wrenches for n in FORCE_NAMES)
     max_m = max(abs(float(getattr(w, n)[2])) for w in wrenches for n in MOMENT_NAMES)
     longest = 0.0
@@ -439,3 +440,88 @@ def test_layout_moves_overlapping_labels_apart() -> None:
     boxes = [label_box(x, y + dy, a, n, m) for (x, y, a, n), dy in zip(labels, shifts, strict=True)]
     a, b = boxes[0], boxes[1]
     assert not (a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3])
+
+
+# ------------------------------------------------------------------ the tab, in a real session
+
+
+@pytest.fixture(scope="module")
+def lab() -> Iterator[Any]:
+    from app.config import AppConfig
+    from app.server import start
+
+    app = start(
+        AppConfig(host="127.0.0.1", port=0, verbose=False, features=("app.views.fbd:install",))
+    )
+    assert app.wait_ready(120)
+    try:
+        yield app
+    finally:
+        app.stop()
+
+
+def _connect(lab: Any) -> tuple[Any, Any]:
+    from browser_support import RawViserClient
+
+    before = set(lab.sessions)
+    client = RawViserClient(lab.url)
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline:
+        new = set(lab.sessions) - before
+        if new:
+            session = lab.sessions[new.pop()]
+            client.uuid_for_label("3D view")  # the free-body tab has arrived
+            return client, session
+        time.sleep(0.02)
+    raise TimeoutError("no session was created")
+
+
+def _eventually(condition: Any, timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise TimeoutError("condition not met")
+        time.sleep(0.02)
+
+
+def test_tab_controls_drive_the_state_and_refuse_garbage(lab: Any) -> None:
+    from app.views.fbd import PRESET_BUTTONS, VIEW_CHOICES, feature_of
+
+    client, session = _connect(lab)
+    try:
+        feature = feature_of(session)
+        assert feature is not None
+        selector = client.uuid_for_label("3D view")
+        client.set_value(selector, "Free-body diagrams")
+        _eventually(lambda: session.state.view.mode == "fbd")
+        # The panel the browser receives lists link_wrenches of the session's state.
+        s = session.state
+        wrenches = link_wrenches(s.params, s.q, s.qd, s.qdd)
+        _eventually(lambda: bool(client.html_containing('data-testid="fbd1-f_in"')))
+        (shown,) = client.html_containing('data-testid="fbd1-f_in"')
+        values = panel_values(shown)
+        for k, w in enumerate(wrenches):
+            for name in FBD_NAMES:
+                assert values[f"fbd{k + 1}-{name}"] == [float(x) for x in getattr(w, name)]
+
+        # Not an option: ignored, the selector goes back to the state's mode.
+        before = session.state
+        client.set_value(selector, "<script>alert(1)</script>")
+        time.sleep(0.3)
+        assert session.state == before
+        _eventually(lambda: feature.panel.selector.value == "Free-body diagrams")
+
+        client.set_value(client.uuid_for_label("Exploded"), True)
+        _eventually(lambda: session.state.view.option(EXPLODED_OPTION) is True)
+        assert feature.drawing.ghost.root.visible
+
+        text, _colour = PRESET_BUTTONS["coriolis_j1"]
+        client.set_value(client.uuid_for_label(text), True)  # what a click sends
+        _eventually(lambda: session.state.view.mode == "interpretation:coriolis_j1")
+        assert is_special_case("coriolis_j1", session.state.qd, session.state.qdd)
+        assert session.state.q == before.q
+        label = dict((m, lbl) for lbl, m in VIEW_CHOICES)["interpretation:coriolis_j1"]
+        _eventually(lambda: client.gui[selector]["value"] == label)
+        _eventually(lambda: bool(client.html_containing('data-testid="interp-check0"')))
+    finally:
+        client.close()

@@ -698,7 +698,7 @@ class FbdView:
         links = derived.links
         max_f = max(_norm(getattr(w, n)) for w in links for n in FORCE_NAMES)
         max_m = max(abs(float(getattr(w, n)[2])) for w in links for n in MOMENT_NAMES)
-        scales = frame_scales(max_f, max_m, self.size)
+        scales = frame_scales(max_f, max_m, p.l1 + p.l2)  # lengths follow the arm's reach
         self.scales = scales
         exploded = bool(state.view.option(EXPLODED_OPTION, False))
         if exploded != self._exploded:
@@ -711,7 +711,7 @@ class FbdView:
             phi = derived.phi[k]
             origin = (float(w.p_joint[0]), float(w.p_joint[1]), 0.0)
             if exploded and i == 2:
-                gap = _EXPLODE_GAP * self.size
+                gap = _EXPLODE_GAP * (p.l1 + p.l2)
                 origin = (origin[0] + gap * math.cos(phi), origin[1] + gap * math.sin(phi), 0.0)
             pose = (origin, wxyz_about_z(phi))
             if pose != self._frame_poses[k]:
@@ -853,9 +853,10 @@ class FbdView:
         speeds = [v.magnitude for v in it.vectors if v.kind == "velocity"]
         max_f = max(forces, default=0.0)
         max_m = max(moments, default=0.0)
-        scales = frame_scales(max_f, max_m, self.size)
+        reach = state.params.l1 + state.params.l2
+        scales = frame_scales(max_f, max_m, reach)
         self.interp_scales = scales
-        metre_per_mps = 1.0 / nice_ceil(max(speeds, default=0.0) / (0.25 * self.size))
+        metre_per_mps = 1.0 / nice_ceil(max(speeds, default=0.0) / (0.25 * reach))
         phi1, phi2 = derived.phi
         # Arcs start where no link is: at joint 1 away from the base post and link 1,
         # at joint 2 away from both links.
@@ -1005,10 +1006,21 @@ class FbdPanel:
             if self._writing or session.closed:
                 return
             mode = self._mode_of.get(str(self.selector.value))
-            if mode is None:
+            if mode is None:  # not one of the options (only a raw client can send that)
+                self._show_mode(session.state)
                 return
             with session.batch():
                 session.apply(lambda s: with_mode(s, mode))
+
+    def _show_mode(self, state: ArmState) -> None:
+        """Put the selector on the state's mode (left alone for modes it does not list)."""
+        label = self._label_of.get(state.view.mode)
+        if label is not None and self.selector.value != label:
+            writing, self._writing = self._writing, True
+            try:
+                self.selector.value = label
+            finally:
+                self._writing = writing
 
     def _on_exploded(self, _event: Any) -> None:
         session = self._session
@@ -1034,9 +1046,7 @@ class FbdPanel:
         """Widgets follow the state; the table shows the drawing's latest panel."""
         self._writing = True
         try:
-            label = self._label_of.get(state.view.mode)
-            if label is not None and self.selector.value != label:
-                self.selector.value = label
+            self._show_mode(state)
             exploded = bool(state.view.option(EXPLODED_OPTION, False))
             if bool(self.exploded.value) != exploded:
                 self.exploded.value = exploded
