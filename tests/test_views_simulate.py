@@ -423,10 +423,14 @@ class Browser:
         self.client.set_value(self.uuid(label), value)
 
     def wait(self, condition: Any, timeout: float = 10.0) -> None:
+        """Poll ``condition()``; then let the callback that made it true finish (it holds
+        the session lock while it works)."""
         deadline = time.monotonic() + timeout
         while not condition():
             assert time.monotonic() < deadline, "condition not met"
             time.sleep(0.01)
+        with self.session.lock:
+            pass
 
 
 @pytest.fixture
