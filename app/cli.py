@@ -21,11 +21,16 @@ commands:
   check-lessons [DIR]   validate every lesson file (default: the lessons that ship
                         with the app); prints each error with file, step and field,
                         exits 1 if there is any error
+  export-polls [--db PATH] [--lecture NAME] [-o FILE]
+                        write the answers of lecture polls as CSV
 
 examples:
   robot-dynamics-lab                      open http://127.0.0.1:8080 on this computer
   robot-dynamics-lab --host 0.0.0.0       serve a class: students open
                                           http://<this computer's IP>:8080
+  robot-dynamics-lab --lecture --host 0.0.0.0
+                                          lecture mode: prints a student URL and a
+                                          private presenter URL
   robot-dynamics-lab check-lessons lessons/
 """
 
@@ -86,6 +91,25 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--lesson", type=_lesson, default=None, metavar="NAME", help="open this lesson first"
     )
+    lecture = parser.add_argument_group("lecture mode")
+    lecture.add_argument(
+        "--lecture",
+        action="store_true",
+        help="one server for a room: the presenter drives, students follow (docs/lecture.md)",
+    )
+    lecture.add_argument(
+        "--lecture-db",
+        metavar="PATH",
+        default=None,
+        help="SQLite file for the lecture's polls (default: in the user's data directory)",
+    )
+    lecture.add_argument(
+        "--lecture-name",
+        metavar="NAME",
+        default=None,
+        help="which lecture in that file; restarting with the same name resumes it "
+        "(default: today's date)",
+    )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return parser
 
@@ -110,8 +134,24 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     if args_list and args_list[0] == "check-lessons":
         return _check_lessons(args_list[1:])
-    args = build_parser().parse_args(args_list)
-    config = AppConfig(host=args.host, port=args.port, lesson=args.lesson)
+    if args_list and args_list[0] == "export-polls":
+        from app.lecture.export import main as export_main
+
+        return int(export_main(args_list[1:]))
+    parser = build_parser()
+    args = parser.parse_args(args_list)
+    if (args.lecture_db or args.lecture_name) and not args.lecture:
+        parser.error("--lecture-db and --lecture-name need --lecture")
+    if args.lecture_name is not None and not args.lecture_name.strip():
+        parser.error("--lecture-name needs a name")
+    config = AppConfig(
+        host=args.host,
+        port=args.port,
+        lesson=args.lesson,
+        lecture=args.lecture,
+        lecture_db=args.lecture_db,
+        lecture_name=args.lecture_name,
+    )
     from app.server import serve
 
     return serve(config)

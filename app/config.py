@@ -20,6 +20,10 @@ class AppConfig:
     - ``features``: dotted ``module:function`` names installed on start-up; None means
       the default list in ``app.features``.
     - ``verbose``: print the ready line and notices to stdout.
+    - ``lecture``: lecture mode (app.lecture): a presenter URL with a key, students follow.
+    - ``lecture_db``: the SQLite file for the lecture's polls; None means the default
+      in the user's data directory (app.lecture.store.default_db_path).
+    - ``lecture_name``: which lecture in that file; None means today's date.
     """
 
     host: str = DEFAULT_HOST
@@ -27,3 +31,6 @@ class AppConfig:
     lesson: str | None = None
     features: tuple[str, ...] | None = None
     verbose: bool = True
+    lecture: bool = False
+    lecture_db: str | None = None
+    lecture_name: str | None = None

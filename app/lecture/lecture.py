@@ -1,0 +1,337 @@
+"""One lecture: who presents, who follows, the mirror, the polls and the guards.
+
+``Lecture.join(session)`` is the per-browser hook. A session whose websocket
+carried the presenter key gets a ``PresenterPanel``; every other one a
+``StudentPanel``. Both are followers of the mirror (a second presenter window
+stays in step with the first; a reloaded presenter page picks the lecture up
+where it was), but only presenters publish.
+
+Following rules (docs/lecture.md):
+- students follow by default; "Explore on my own" detaches, "Follow the
+  presenter" re-follows and takes the presenter's current state at once;
+- touching any control (a slider, a box, a lesson button...) while following
+  detaches first (the guard sees the message before viser applies it), so a
+  student's input and the mirror never fight;
+- any other change of a following student's state (a feature restoring a saved
+  position) is undone by giving the student the presenter's state again;
+- the presenter's "Explore freely" detaches the whole class, "Follow me" brings
+  everybody back.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+import uuid
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, Literal
+
+from app.lecture import lessons_link
+from app.lecture.guard import MessageGuard
+from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror
+from app.lecture.polls import LessonQuestion, PollBoard, lesson_questions
+from app.lecture.presenter import PresenterPanel
+from app.lecture.store import PollStore
+from app.lecture.student import StudentPanel
+from app.state import ArmState
+
+__all__ = ["IDENTITY_TIMEOUT_S", "Lecture", "Mode"]
+
+log = logging.getLogger(__name__)
+
+Mode = Literal["follow", "explore"]
+IDENTITY_TIMEOUT_S = 5.0
+_BANNER_DELAY_S = 0.3
+
+
+class _PresenterFollower(Follower):
+    """A presenter window in the mirror: never detaches, never gets its own changes back."""
+
+    def wants(self, snapshot: LectureSnapshot | None) -> bool:
+        return super().wants(snapshot) and (snapshot is None or snapshot.source != self.client_id)
+
+
+class Lecture:
+    """The room. Create it, then ``install()`` (guards, mirror thread, session hook)."""
+
+    def __init__(
+        self,
+        app: Any,
+        *,
+        key: str,
+        store: PollStore,
+        name: str,
+        student_url: str,
+        presenter_url: str,
+        local_only: bool = False,
+    ) -> None:
+        self.app = app
+        self.key = key
+        self.store = store
+        self.name = name
+        self.student_url = student_url
+        self.presenter_url = presenter_url
+        self.local_only = local_only
+        self.mode: Mode = "follow"
+        self.guard = MessageGuard(app.server, key, on_input=self._on_input)
+        self.mirror = Mirror(LectureSnapshot(ArmState.default(), None, 0))
+        self.executor = ThreadPoolExecutor(max_workers=4, thread_name_prefix="rdl-lecture")
+        self.polls = PollBoard(
+            store, store.lecture(name), identify=self.identify, schedule=self._submit
+        )
+        self._lock = threading.RLock()
+        self.students: dict[int, StudentPanel] = {}
+        self.presenters: dict[int, PresenterPanel] = {}
+        self._followers: dict[int, Follower] = {}
+        self._camera: dict[str, Any] | None = None
+        self._banner_timer: threading.Timer | None = None
+        self._questions: list[LessonQuestion] | None = None
+
+    # ------------------------------------------------------------------ lifecycle
+
+    def install(self) -> None:
+        """Guard the server, start the mirror and give every browser its panel."""
+        self.guard.install()
+        self.mirror.start()
+        self.app.on_session(self.join)
+
+    def stop(self) -> None:
+        """Stop the mirror and the workers, close the poll file."""
+        self.mirror.stop()
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        self.store.close()
+
+    def _submit(self, fn: Any) -> None:
+        try:
+            self.executor.submit(_logged, fn)
+        except RuntimeError:  # shutting down
+            pass
+
+    # ------------------------------------------------------------------ joining
+
+    def join(self, session: Any) -> None:
+        """Per-browser hook: a presenter panel or a student panel."""
+        client_id = session.client.client_id
+        self.guard.adopt(session.client)
+        panel: PresenterPanel | StudentPanel
+        follower: Follower
+        if self.guard.is_presenter(client_id):
+            presenter = PresenterPanel(self, session)
+            panel = presenter
+            follower = _PresenterFollower(session, apply_lesson=self.apply_lesson)
+            with self._lock:
+                self.presenters[client_id] = presenter
+            self.polls.watch(session, presenter.refresh_poll)
+            log.info("presenter joined (client %s)", client_id)
+        else:
+            student = StudentPanel(self, session)
+            panel, follower = student, student.follower
+            with self._lock:
+                self.students[client_id] = student
+            if self.mode == "explore":
+                follower.set_following(False)
+        with self._lock:
+            self._followers[client_id] = follower
+        session.add_view(panel, draw=False)
+        self.mirror.add(follower)
+        self._banners_changed()
+
+    def leave(self, panel: PresenterPanel | StudentPanel) -> None:
+        """A browser left (its session is closing)."""
+        client_id = panel.session.client.client_id
+        with self._lock:
+            self.students.pop(client_id, None)
+            self.presenters.pop(client_id, None)
+            follower = self._followers.pop(client_id, None)
+        if follower is not None:
+            self.mirror.remove(follower)
+        self.polls.forget(panel.session)
+        self._banners_changed()
+
+    # ------------------------------------------------------------------ publishing
+
+    def publish(self, session: Any, state: ArmState) -> None:
+        """A presenter's session drew ``state``: it becomes the lecture's state."""
+        follower = self._followers.get(session.client.client_id)
+        if follower is not None and follower.mirroring:
+            return  # a second presenter window being brought in step
+        position = lessons_link.position_of(session)
+        self.mirror.publish(state, position, source=session.client.client_id)
+
+    def apply_lesson(self, session: Any, position: LessonPosition) -> None:
+        """Mirror hook: open the presenter's lesson step in a follower's lesson tab."""
+        lessons_link.apply_position(session, position)
+
+    def show_lesson_step(self, session: Any, lesson_id: str, step: int) -> None:
+        """Open a lesson step on the presenter's screen (a poll about it is being asked)."""
+        with session.lock:
+            lessons_link.apply_position(session, LessonPosition(lesson_id, step))
+            self.publish(session, session.state)
+
+    def lesson_questions(self) -> list[LessonQuestion]:
+        """The multiple-choice exercises of the loaded lessons (computed once)."""
+        if self._questions is None:
+            self._questions = lesson_questions(lessons_link.catalogue_lessons(self.app))
+        return self._questions
+
+    # ------------------------------------------------------------------ following
+
+    def set_following(self, student: StudentPanel, following: bool) -> None:
+        """A student's button: follow again (at once) or explore alone."""
+        follower = student.follower
+        if follower.set_following(following):
+            if following:
+                self._give_camera(student.session)
+                self.mirror.poke()
+            self._banners_changed()
+
+    def detach_on_touch(self, student: StudentPanel) -> None:
+        """The student touched a control while following: detach before it applies.
+
+        Runs on viser's event loop, so only the flag is set here; the banner is
+        redrawn on a worker.
+        """
+        follower = student.follower
+        if not follower.following:
+            return
+        follower.following = False  # a plain store: the mirror checks it under the lock
+        self._submit(lambda: self._after_detach(student))
+
+    def _after_detach(self, student: StudentPanel) -> None:
+        with student.session.lock:
+            if not student.follower.following:
+                student.refresh()
+        self._banners_changed()
+
+    def resync(self, follower: Follower) -> None:
+        """Give a following session the presenter's state again."""
+        follower.applied_version = -1
+        follower.forget_lesson()
+        self.mirror.poke()
+
+    def set_mode(self, mode: Mode) -> None:
+        """The presenter's "Follow me" (everybody follows) or "Explore freely" (nobody)."""
+        if mode not in ("follow", "explore"):
+            raise ValueError(f"mode must be 'follow' or 'explore' (got {mode!r})")
+        with self._lock:
+            self.mode = mode
+            students = list(self.students.values())
+        for student in students:
+            with student.session.lock:
+                if not student.follower.set_following(mode == "follow"):
+                    student.refresh()
+            if mode == "follow":
+                self._give_camera(student.session)
+        self.mirror.poke()
+        self._banners_changed(now=True)
+
+    def share_camera(self, camera: Any) -> None:
+        """Give every following student the presenter's current 3D view."""
+        view = {
+            "position": tuple(float(x) for x in camera.position),
+            "look_at": tuple(float(x) for x in camera.look_at),
+            "up_direction": tuple(float(x) for x in camera.up_direction),
+            "fov": float(camera.fov),
+        }
+        with self._lock:
+            self._camera = view
+            students = [s for s in self.students.values() if s.follower.following]
+        for student in students:
+            self._submit(lambda s=student: self._give_camera(s.session))
+
+    def _give_camera(self, session: Any) -> None:
+        view = self._camera
+        if view is None or session.closed:
+            return
+        camera = session.client.camera
+        with session.client.atomic():
+            camera.fov = view["fov"]
+            camera.up_direction = view["up_direction"]
+            camera.position = view["position"]
+            camera.look_at = view["look_at"]
+        session.client.flush()
+
+    # ------------------------------------------------------------------ input
+
+    def _on_input(self, client_id: int, widget_uuid: str) -> None:
+        student = self.students.get(client_id)
+        if student is not None:
+            student.input(widget_uuid)
+
+    # ------------------------------------------------------------------ banners
+
+    def counts(self) -> tuple[int, int]:
+        """(students connected, students following)."""
+        with self._lock:
+            students = list(self.students.values())
+        return len(students), sum(1 for s in students if s.follower.following)
+
+    def _banners_changed(self, *, now: bool = False) -> None:
+        if now:
+            self._redraw_banners()
+            return
+        with self._lock:
+            if self._banner_timer is not None:
+                return
+            self._banner_timer = threading.Timer(_BANNER_DELAY_S, self._redraw_banners)
+            self._banner_timer.daemon = True
+            self._banner_timer.start()
+
+    def _redraw_banners(self) -> None:
+        with self._lock:
+            self._banner_timer = None
+            presenters = list(self.presenters.values())
+        students, following = self.counts()
+        for panel in presenters:
+            try:
+                with panel.session.batch():
+                    panel.refresh_banner(students, following)
+            except Exception:
+                log.exception("redrawing the presenter banner failed")
+
+    # ------------------------------------------------------------------ polls
+
+    def identify(self, session: Any) -> str:
+        """A stable id of the student's browser (blocking; run it on a worker).
+
+        The same id as the lessons use (local storage key ``rdl-student``), so a
+        reload or a restarted server finds the student's answers again. A browser
+        without local storage gets an id for this connection only.
+        """
+        tab = lessons_link.tab_for(session)
+        deadline = time.monotonic() + IDENTITY_TIMEOUT_S
+        while tab is not None and time.monotonic() < deadline and not session.closed:
+            sid = getattr(tab, "student_id", None)
+            if sid:
+                return str(sid)
+            time.sleep(0.05)
+        from app.lessons.progress import is_valid_student_id, new_student_id
+
+        storage_key = "rdl-student"
+        client = session.client
+        try:
+            stored = client.local_storage.get_item(storage_key, timeout=IDENTITY_TIMEOUT_S)
+        except (RuntimeError, TimeoutError) as exc:
+            log.warning("client %s has no local storage (%s)", client.client_id, exc)
+            return f"connection-{uuid.uuid4().hex}"
+        if is_valid_student_id(stored):
+            return str(stored)
+        sid = new_student_id()
+        try:
+            client.local_storage.set_item(storage_key, sid)
+            client.flush()
+        except Exception as exc:
+            log.warning("could not keep the student id: %s", exc)
+        return sid
+
+    def export_csv(self) -> str:
+        """Every answer of this lecture as CSV text."""
+        return self.store.export_csv_text([self.name])
+
+
+def _logged(fn: Any) -> None:
+    try:
+        fn()
+    except Exception:
+        log.exception("lecture task failed")

@@ -1,0 +1,85 @@
+"""The lecture's link to the lessons feature (``app.lessons.tab``), if it is installed.
+
+The lecture mirrors *where* the presenter is in the lessons (lesson id and step);
+the lessons tab of each browser does the rest (text, exercise, preset). Only the
+tab's public names are used: ``tab_of(session)``, and on a tab ``lesson``,
+``step_index``, ``active``, ``lessons``, ``open_lesson(lesson, step)``,
+``go_to(step)`` and ``explore()``. Without the lessons feature every function
+here does nothing and the lecture mirrors the arm alone.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from typing import Any
+
+from app.lecture.mirror import LessonPosition
+
+__all__ = ["apply_position", "catalogue_lessons", "position_of", "tab_for"]
+
+log = logging.getLogger(__name__)
+
+
+def tab_for(session: Any) -> Any:
+    """The session's lesson tab, or None."""
+    try:
+        from app.lessons.tab import tab_of
+    except ImportError:
+        return None
+    try:
+        return tab_of(session)
+    except Exception:  # a tab that is still being built
+        return None
+
+
+def position_of(session: Any) -> LessonPosition | None:
+    """Where the session is in the lessons: None when no lesson is open."""
+    tab = tab_for(session)
+    if tab is None or not getattr(tab, "active", False):
+        return None
+    lesson = getattr(tab, "lesson", None)
+    if lesson is None:
+        return None
+    return LessonPosition(str(lesson.lesson_id), int(getattr(tab, "step_index", 0)))
+
+
+def apply_position(session: Any, position: LessonPosition | None) -> None:
+    """Open ``position`` in the session's lesson tab (None closes the lesson panel)."""
+    tab = tab_for(session)
+    if tab is None:
+        return
+    if position is None:
+        if getattr(tab, "active", False):
+            tab.explore()
+        return
+    if position_of(session) == position:
+        return
+    lesson = next(
+        (x for x in getattr(tab, "lessons", ()) if x.lesson_id == position.lesson_id), None
+    )
+    if lesson is None:
+        log.warning("lesson %s is not loaded here", position.lesson_id)
+        return
+    current = getattr(tab, "lesson", None)
+    if getattr(tab, "active", False) and current is not None and current is lesson:
+        tab.go_to(position.step)
+    else:
+        tab.open_lesson(lesson, position.step)
+
+
+def catalogue_lessons(app: Any) -> Sequence[Any]:
+    """The lessons the app loaded (the lessons feature's catalogue), else loaded here."""
+    catalogue = getattr(app, "lessons", None)
+    lessons = getattr(catalogue, "lessons", None)
+    if lessons is not None:
+        return tuple(lessons)
+    try:
+        from app.lessons import load_all
+        from app.resources import data_dir
+
+        lessons, _errors = load_all(data_dir("lessons"))
+    except Exception as exc:
+        log.warning("no lesson questions for polls: %s", exc)
+        return ()
+    return tuple(lessons)

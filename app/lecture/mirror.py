@@ -1,0 +1,232 @@
+"""The mirror: the presenter's state copied into every following student's session.
+
+The presenter publishes a ``LectureSnapshot`` (arm state and lesson position) each
+time its own session changes. One worker thread brings the followers up to date:
+
+- it always applies the *newest* snapshot, so a follower that fell behind skips
+  the states it missed instead of replaying them (coalescing: the cost of a burst
+  of presenter changes is bounded by the number of followers, not of changes);
+- the followers that are furthest behind go first, so no student is always last;
+- each follower is changed through its session's ordinary path
+  (``Session.set_state``), so its scene, sliders and panels agree with each other
+  and it can detach from exactly what it was shown.
+
+Nothing here imports viser; ``Follower`` only needs a session-like object.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from app.state import ArmState
+
+__all__ = ["Follower", "LectureSnapshot", "LessonPosition", "Mirror"]
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class LessonPosition:
+    """Where a lesson is: the lesson id (file stem, e.g. ``03_inertia_tensor``) and step."""
+
+    lesson_id: str
+    step: int  # 0-based
+
+
+@dataclass(frozen=True)
+class LectureSnapshot:
+    """What followers mirror: the presenter's arm state and lesson position.
+
+    ``version`` grows by one with every published change; ``source`` is the client
+    id of the presenter window that published it (None for the initial state).
+    """
+
+    state: ArmState
+    lesson: LessonPosition | None
+    version: int
+    source: int | None = None
+
+
+class Follower:
+    """One mirrored session: whether it follows, and what it was last given.
+
+    ``apply_lesson(session, position)`` moves the session's lesson tab (None when
+    there is none). ``on_change(following)`` runs, under the session lock, when
+    the follow flag flips (to redraw the student's banner).
+    """
+
+    def __init__(
+        self,
+        session: Any,
+        *,
+        apply_lesson: Callable[[Any, LessonPosition], None] | None = None,
+        on_change: Callable[[bool], None] | None = None,
+    ) -> None:
+        self.session = session
+        self.following = True
+        self.applied_version = -1
+        self.mirroring = False
+        """True while the mirror itself changes the session (not the student)."""
+        self._apply_lesson = apply_lesson
+        self._on_change = on_change
+        self._lesson: LessonPosition | None = None
+
+    @property
+    def client_id(self) -> int:
+        """The viser client id of the session."""
+        return int(self.session.client.client_id)
+
+    def wants(self, snapshot: LectureSnapshot | None) -> bool:
+        """True when the follower follows and has not yet been given ``snapshot``."""
+        return (
+            snapshot is not None
+            and self.following
+            and self.applied_version < snapshot.version
+            and not self.session.closed
+        )
+
+    def apply(self, snapshot: LectureSnapshot) -> bool:
+        """Bring the session to ``snapshot`` (lesson step first, then the state).
+
+        Returns False when the follower stopped following or closed meanwhile.
+        """
+        session = self.session
+        with session.lock:
+            if not self.following or session.closed:
+                return False
+            self.mirroring = True
+            try:
+                with session.batch():
+                    lesson = snapshot.lesson
+                    if lesson is not None and lesson != self._lesson and self._apply_lesson:
+                        self._apply_lesson(session, lesson)
+                        self._lesson = lesson
+                    session.set_state(snapshot.state)
+            finally:
+                self.mirroring = False
+            self.applied_version = snapshot.version
+            return True
+
+    def set_following(self, following: bool) -> bool:
+        """Follow or detach; returns True when that changed something."""
+        with self.session.lock:
+            if self.following == following:
+                return False
+            self.following = following
+            if following:
+                self.applied_version = -1  # take the presenter's state at once
+                self._lesson = None
+            if self._on_change is not None:
+                self._on_change(following)
+            return True
+
+    def forget_lesson(self) -> None:
+        """Apply the lesson position again with the next snapshot."""
+        self._lesson = None
+
+
+class Mirror:
+    """The worker that applies the newest snapshot to every follower that lags."""
+
+    def __init__(self, snapshot: LectureSnapshot) -> None:
+        self._cond = threading.Condition()
+        self._snapshot = snapshot
+        self._followers: dict[int, Follower] = {}
+        self._stopped = False
+        self._thread = threading.Thread(target=self._run, name="rdl-lecture-mirror", daemon=True)
+        self.applied = 0
+        """Follower updates made so far (for tests and the benchmark)."""
+
+    def start(self) -> None:
+        """Start the worker thread."""
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the worker thread (it finishes the follower it is updating)."""
+        with self._cond:
+            self._stopped = True
+            self._cond.notify_all()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5.0)
+
+    @property
+    def snapshot(self) -> LectureSnapshot:
+        """The newest published snapshot."""
+        with self._cond:
+            return self._snapshot
+
+    def publish(
+        self,
+        state: ArmState | None = None,
+        lesson: LessonPosition | bool | None = False,
+        *,
+        source: int | None = None,
+    ) -> LectureSnapshot:
+        """A new snapshot with ``state`` and/or ``lesson`` changed (``False`` = keep).
+
+        Publishing what is already there changes nothing and returns the old snapshot.
+        """
+        with self._cond:
+            old = self._snapshot
+            new_state = old.state if state is None else state
+            new_lesson = old.lesson if lesson is False else lesson
+            if new_state == old.state and new_lesson == old.lesson:
+                return old
+            assert new_lesson is None or isinstance(new_lesson, LessonPosition)
+            self._snapshot = LectureSnapshot(new_state, new_lesson, old.version + 1, source)
+            self._cond.notify_all()
+            return self._snapshot
+
+    def add(self, follower: Follower) -> None:
+        """Start mirroring into ``follower`` (it gets the current snapshot at once)."""
+        with self._cond:
+            self._followers[follower.client_id] = follower
+            self._cond.notify_all()
+
+    def remove(self, follower: Follower) -> None:
+        """Stop mirroring into ``follower``."""
+        with self._cond:
+            if self._followers.get(follower.client_id) is follower:
+                del self._followers[follower.client_id]
+
+    def poke(self) -> None:
+        """Wake the worker (a follower started following again)."""
+        with self._cond:
+            self._cond.notify_all()
+
+    def followers(self) -> list[Follower]:
+        """The followers known now (following or not)."""
+        with self._cond:
+            return list(self._followers.values())
+
+    def _stale(self) -> list[Follower]:
+        snapshot = self._snapshot
+        return [f for f in self._followers.values() if f.wants(snapshot)]
+
+    def _run(self) -> None:
+        while True:
+            with self._cond:
+                stale = self._stale()
+                while not stale and not self._stopped:
+                    self._cond.wait()
+                    stale = self._stale()
+                if self._stopped:
+                    return
+            stale.sort(key=lambda f: f.applied_version)
+            for follower in stale:
+                with self._cond:
+                    if self._stopped:
+                        return
+                    snapshot = self._snapshot  # the newest, not the one we woke for
+                if not follower.wants(snapshot):
+                    continue
+                try:
+                    if follower.apply(snapshot):
+                        self.applied += 1
+                except Exception:  # one broken session must not stop the lecture
+                    log.exception("mirroring into client %s failed", follower.client_id)
+                    follower.applied_version = snapshot.version

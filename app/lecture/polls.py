@@ -1,0 +1,436 @@
+"""Polls, "predict, then reveal": the presenter asks, students answer, the presenter reveals.
+
+- A question comes from a lesson (its multiple-choice exercises, with the answer
+  the physics core decided for that step) or is typed by the presenter.
+- Each student has one answer per poll and may change it until the reveal.
+- The presenter sees a live histogram; the students see it, with the correct
+  option marked, once it is revealed.
+- Everything is written to the ``PollStore`` as it happens, so a restarted server
+  shows the same poll, the same answers and the same reveal.
+
+Every text a person typed (question, options) is escaped with ``html.escape``
+before it is put into HTML; lesson prompts are the lessons' own rendered HTML.
+
+Test hooks: ``poll-card`` (student), ``poll-histogram`` with ``poll-count-<i>``
+(``data-count``) and ``data-correct`` on the correct bar, ``poll-status``.
+"""
+
+from __future__ import annotations
+
+import functools
+import html
+import logging
+import threading
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Any
+
+from app.lecture.store import Poll, PollOption, PollStore
+
+if TYPE_CHECKING:
+    from app.lessons.model import ChoiceExercise, Lesson
+
+__all__ = [
+    "LETTERS",
+    "MAX_OPTIONS",
+    "POLL_CSS",
+    "LessonQuestion",
+    "PollBoard",
+    "PollView",
+    "histogram_html",
+    "lesson_questions",
+    "poll_card_html",
+    "typed_poll",
+]
+
+log = logging.getLogger(__name__)
+
+LETTERS = "ABCDEFGH"
+MAX_OPTIONS = len(LETTERS)
+MAX_QUESTION_CHARS = 500
+MAX_OPTION_CHARS = 200
+_REFRESH_S = 0.25  # the presenter's histogram is redrawn at most 4 times a second
+
+POLL_CSS = """<style>
+.rdl-poll{font-size:0.88rem;line-height:1.4;padding:6px 10px;margin:2px 0;border-radius:4px;
+ background:#f6f8fb;border-left:4px solid #56B4E9;color:#15151a}
+.rdl-poll .rdl-q{font-weight:600;margin-bottom:4px}
+.rdl-poll ol{list-style:none;padding-left:0;margin:2px 0}
+.rdl-poll li{margin:2px 0}
+.rdl-poll .rdl-l{display:inline-block;min-width:1.4em;font-weight:700}
+.rdl-poll li[data-correct="1"]{color:#0b5d3f;font-weight:700}
+.rdl-poll .rdl-mine{color:#0a2f4f;margin-top:4px}
+.rdl-hist{width:100%;border-collapse:collapse;margin-top:4px}
+.rdl-hist td{padding:1px 3px;vertical-align:middle;font-size:0.85rem}
+.rdl-hist .rdl-bar{height:12px;background:#0072B2;border-radius:2px;min-width:1px}
+.rdl-hist tr[data-correct="1"] .rdl-bar{background:#009E73}
+.rdl-hist tr[data-correct="1"] td{font-weight:700}
+.rdl-muted{color:#555}
+</style>"""
+
+
+def _option_list(poll: Poll, correct: int | None) -> str:
+    items = []
+    for i, option in enumerate(poll.options):
+        flag = "1" if correct == i else "0"
+        mark = " ✓" if correct == i else ""
+        items.append(
+            f'<li data-correct="{flag}"><span class="rdl-l">{LETTERS[i]}</span> '
+            f"{option.html}{mark}</li>"
+        )
+    return f'<ol data-testid="poll-options">{"".join(items)}</ol>'
+
+
+def histogram_html(poll: Poll, counts: Sequence[int], *, show_correct: bool) -> str:
+    """A bar per option with its count; the correct bar is green once ``show_correct``."""
+    total = sum(counts)
+    peak = max([*counts, 1])
+    rows = []
+    for i, option in enumerate(poll.options):
+        n = counts[i] if i < len(counts) else 0
+        correct = show_correct and poll.correct_index == i
+        width = 100.0 * n / peak
+        rows.append(
+            f'<tr data-correct="{1 if correct else 0}">'
+            f'<td class="rdl-l" style="width:1.6em">{LETTERS[i]}</td>'
+            f'<td style="width:55%"><div class="rdl-bar" style="width:{width:.1f}%"></div></td>'
+            f'<td data-testid="poll-count-{i}" data-count="{n}" style="width:2.5em;'
+            f'text-align:right">{n}</td>'
+            f'<td class="rdl-muted">{option.html}</td></tr>'
+        )
+    return (
+        f'<table class="rdl-hist" data-testid="poll-histogram" data-total="{total}">'
+        f"{''.join(rows)}</table>"
+        f'<div class="rdl-muted">{total} answer{"" if total == 1 else "s"}</div>'
+    )
+
+
+def poll_card_html(poll: Poll | None, mine: int | None, counts: Sequence[int] | None) -> str:
+    """The student's card: question, options, their answer; after the reveal, the result."""
+    if poll is None or poll.status == "closed":
+        return '<div data-testid="poll-card" data-poll="none"></div>'
+    revealed = poll.revealed and poll.correct_index is not None
+    correct = poll.correct_index if revealed else None
+    if mine is None:
+        yours = "Pick your answer below." if poll.accepting else "You did not answer this one."
+    else:
+        yours = f"Your answer: <b>{LETTERS[mine]}</b>."
+        if poll.accepting:
+            yours += " You can change it until the presenter reveals the answer."
+        elif revealed:
+            yours += " Right!" if mine == poll.correct_index else " Not this time."
+    body = [
+        '<div class="rdl-poll">',
+        f'<div class="rdl-q">Poll: {poll.question_html}</div>',
+        _option_list(poll, correct),
+        f'<div class="rdl-mine">{yours}</div>',
+    ]
+    if revealed and counts is not None:
+        body.append(histogram_html(poll, counts, show_correct=True))
+    elif poll.revealed:
+        body.append('<div class="rdl-muted">This question has no single right answer.</div>')
+    body.append("</div>")
+    mine_attr = "" if mine is None else LETTERS[mine]
+    return (
+        f'<div data-testid="poll-card" data-poll="{poll.poll_id}" data-answer="{mine_attr}" '
+        f'data-revealed="{1 if poll.revealed else 0}">{"".join(body)}</div>'
+    )
+
+
+# --------------------------------------------------------------------------- sources
+
+
+@dataclass(frozen=True)
+class LessonQuestion:
+    """A multiple-choice exercise of a lesson step, ready to be asked as a poll."""
+
+    title: str
+    lesson_id: str
+    step: int
+    exercise: ChoiceExercise
+
+    def options(self) -> tuple[PollOption, ...]:
+        """The exercise's options (lesson HTML; the plain text is the HTML's text)."""
+        return tuple(
+            PollOption(_text_of(o.label_html), o.label_html) for o in self.exercise.options
+        )
+
+
+def _text_of(fragment: str) -> str:
+    """Readable plain text of a lesson HTML fragment (for the CSV and the dropdown)."""
+    import re
+
+    text = re.sub(r"<annotation[^>]*>.*?</annotation>", "", fragment, flags=re.S)
+    text = re.sub(r"<[^>]+>", "", text)
+    return " ".join(html.unescape(text).split())
+
+
+def lesson_questions(lessons: Sequence[Lesson]) -> list[LessonQuestion]:
+    """Every step with a multiple-choice exercise, in lesson order."""
+    from app.lessons.model import ChoiceExercise
+
+    out = []
+    for lesson in lessons:
+        for k, step in enumerate(lesson.steps):
+            if (
+                isinstance(step.exercise, ChoiceExercise)
+                and 2 <= len(step.exercise.options) <= MAX_OPTIONS
+            ):
+                title = f"{lesson.number}.{k + 1} {step.title}"
+                out.append(LessonQuestion(title, lesson.lesson_id, k, step.exercise))
+    return out
+
+
+def typed_poll(
+    question: str, options_text: str, correct: str | None
+) -> tuple[str, str, tuple[PollOption, ...], int | None]:
+    """Check a presenter-typed question; returns (text, html, options, correct index).
+
+    ``options_text`` holds one option per line; ``correct`` is a letter or None.
+    Raises ValueError naming the field for an empty question, fewer than 2 or more
+    than 8 options, over-long text, or a correct letter that is not an option.
+    """
+    q = " ".join(str(question).split())
+    if not q:
+        raise ValueError("Question: type the question first")
+    if len(q) > MAX_QUESTION_CHARS:
+        raise ValueError(f"Question: at most {MAX_QUESTION_CHARS} characters (got {len(q)})")
+    lines = [" ".join(line.split()) for line in str(options_text).splitlines()]
+    lines = [line for line in lines if line]
+    if not 2 <= len(lines) <= MAX_OPTIONS:
+        raise ValueError(
+            f"Options: write 2 to {MAX_OPTIONS} options, one per line (got {len(lines)})"
+        )
+    for i, line in enumerate(lines):
+        if len(line) > MAX_OPTION_CHARS:
+            raise ValueError(
+                f"Options: option {LETTERS[i]} has {len(line)} characters "
+                f"(at most {MAX_OPTION_CHARS})"
+            )
+    index: int | None = None
+    if correct:
+        letter = correct.strip().upper()
+        if len(letter) != 1 or letter not in LETTERS[: len(lines)]:
+            raise ValueError(
+                f"Correct answer: {correct!r} is not one of the options "
+                f"{', '.join(LETTERS[: len(lines)])}"
+            )
+        index = LETTERS.index(letter)
+    options = tuple(PollOption(line, html.escape(line)) for line in lines)
+    return q, html.escape(q), options, index
+
+
+# --------------------------------------------------------------------------- board
+
+
+class PollView:
+    """One student's poll card: an HTML card and a button group A, B, C, ..."""
+
+    def __init__(self, board: PollBoard, session: Any, order: float) -> None:
+        self.board = board
+        self.session = session
+        self.student_id: str | None = None
+        self.lock = threading.Lock()
+        gui = session.gui
+        poll = board.current
+        gui.add_html(POLL_CSS, order=order)
+        self.card = gui.add_html(poll_card_html(poll, None, None), order=order + 0.01)
+        letters = self._letters(poll)
+        self.buttons = gui.add_button_group(
+            "Answer", letters, visible=poll is not None and poll.accepting, order=order + 0.02
+        )
+        self.buttons.on_click(self._on_click)
+        self.input_uuids = (self.buttons._impl.uuid,)
+        self._shown: tuple[object, ...] | None = None
+
+    @staticmethod
+    def _letters(poll: Poll | None) -> tuple[str, ...]:
+        n = len(poll.options) if poll is not None else 2
+        return tuple(LETTERS[:n])
+
+    def _on_click(self, event: Any) -> None:
+        letter = str(self.buttons.value)
+        self.board.answer(self, letter)
+
+    def show(self, poll: Poll | None, mine: int | None, counts: Sequence[int] | None) -> None:
+        """Redraw the card (nothing is sent when nothing changed)."""
+        key = (
+            None if poll is None else (poll.poll_id, poll.status),
+            mine,
+            tuple(counts) if counts is not None else None,
+        )
+        if key == self._shown:
+            return
+        self._shown = key
+        with self.session.batch():
+            self.card.content = poll_card_html(poll, mine, counts)
+            accepting = poll is not None and poll.accepting
+            if accepting:
+                letters = self._letters(poll)
+                if tuple(self.buttons.options) != letters:
+                    self.buttons.options = letters
+            self.buttons.visible = accepting
+
+
+class PollBoard:
+    """The lecture's polls: the current one, the answers, and every browser showing them."""
+
+    def __init__(
+        self,
+        store: PollStore,
+        lecture_id: int,
+        *,
+        identify: Callable[[Any], str],
+        schedule: Callable[[Callable[[], None]], None] | None = None,
+    ) -> None:
+        self.store = store
+        self.lecture_id = lecture_id
+        self._identify = identify
+        self._schedule = schedule or (lambda fn: fn())
+        self._lock = threading.RLock()
+        self.current: Poll | None = store.current_poll(lecture_id)
+        self._views: dict[int, PollView] = {}
+        self._presenters: dict[int, Callable[[], None]] = {}
+        self._timer: threading.Timer | None = None
+
+    # ------------------------------------------------------------------ registering
+
+    def student_view(self, session: Any, *, order: float) -> PollView:
+        """Create the poll card of a student session and keep it up to date."""
+        view = PollView(self, session, order)
+        with self._lock:
+            self._views[session.client.client_id] = view
+        poll = self.current
+        if poll is not None:
+            self._schedule(functools.partial(self._refresh_student, view, poll))
+        return view
+
+    def forget(self, session: Any) -> None:
+        """A browser left."""
+        with self._lock:
+            self._views.pop(session.client.client_id, None)
+            self._presenters.pop(session.client.client_id, None)
+
+    def watch(self, session: Any, redraw: Callable[[], None]) -> None:
+        """Call ``redraw()`` (throttled) whenever the poll or its answers change."""
+        with self._lock:
+            self._presenters[session.client.client_id] = redraw
+
+    # ------------------------------------------------------------------ presenter actions
+
+    def ask(
+        self,
+        *,
+        source: str,
+        question_text: str,
+        question_html: str,
+        options: Sequence[PollOption],
+        correct_index: int | None,
+    ) -> Poll:
+        """Open a new poll (closing the previous one) and show it to every student."""
+        poll = self.store.create_poll(
+            self.lecture_id,
+            source=source,
+            question_text=question_text,
+            question_html=question_html,
+            options=options,
+            correct_index=correct_index,
+        )
+        with self._lock:
+            self.current = poll
+        self._broadcast()
+        return poll
+
+    def reveal(self) -> Poll | None:
+        """Show the correct answer (and the histogram) to everybody; answers are frozen."""
+        return self._set_status("revealed")
+
+    def close(self) -> Poll | None:
+        """Take the poll off every screen (its answers stay in the store)."""
+        poll = self._set_status("closed")
+        with self._lock:
+            self.current = None
+        self._broadcast()
+        return poll
+
+    def _set_status(self, status: str) -> Poll | None:
+        with self._lock:
+            poll = self.current
+        if poll is None:
+            return None
+        updated = self.store.set_status(poll.poll_id, status)  # type: ignore[arg-type]
+        with self._lock:
+            self.current = updated if updated is not None and status != "closed" else None
+        self._broadcast()
+        return updated
+
+    def counts(self) -> list[int]:
+        """Answers per option of the current poll."""
+        poll = self.current
+        return [] if poll is None else self.store.counts(poll.poll_id, len(poll.options))
+
+    # ------------------------------------------------------------------ answers
+
+    def answer(self, view: PollView, letter: str) -> bool:
+        """A student picked ``letter``; stored if the poll still accepts answers."""
+        poll = self.current
+        if poll is None or not poll.accepting:
+            return False
+        if len(letter) != 1 or letter not in LETTERS[: len(poll.options)]:
+            log.warning("ignored an answer %r that is not an option", letter[:20])
+            return False
+        index = LETTERS.index(letter)
+        with view.lock:
+            if view.student_id is None:
+                view.student_id = self._identify(view.session)
+            if not self.store.answer(poll.poll_id, view.student_id, index):
+                return False
+            if poll is self.current:
+                view.show(poll, index, None)
+        self._presenters_changed()
+        return True
+
+    # ------------------------------------------------------------------ redrawing
+
+    def _refresh_student(self, view: PollView, poll: Poll | None) -> None:
+        # Runs on a worker: finding the student's id may wait for the browser.
+        if view.session.closed:
+            return
+        with view.lock:
+            mine = None
+            if poll is not None:
+                if view.student_id is None:
+                    view.student_id = self._identify(view.session)
+                mine = self.store.answer_of(poll.poll_id, view.student_id)
+            counts = self.counts() if poll is not None and poll.revealed else None
+            if poll is self.current:
+                view.show(poll, mine, counts)
+
+    def _broadcast(self) -> None:
+        poll = self.current
+        with self._lock:
+            views = list(self._views.values())
+        for view in views:
+            self._schedule(functools.partial(self._refresh_student, view, poll))
+        self._presenters_changed(now=True)
+
+    def _presenters_changed(self, *, now: bool = False) -> None:
+        if now:
+            self._redraw_presenters()
+            return
+        with self._lock:
+            if self._timer is not None:
+                return
+            self._timer = threading.Timer(_REFRESH_S, self._redraw_presenters)
+            self._timer.daemon = True
+            self._timer.start()
+
+    def _redraw_presenters(self) -> None:
+        with self._lock:
+            self._timer = None
+            redraws = list(self._presenters.values())
+        for redraw in redraws:
+            try:
+                redraw()
+            except Exception:
+                log.exception("redrawing a presenter's poll panel failed")

@@ -1,0 +1,244 @@
+"""What the presenter's browser gets: the lecture controls, in its own GUI only.
+
+Everything here is built with the presenter session's ``client.gui``, so no other
+browser has these widgets and no message from another browser can reach them.
+
+- a banner at the top: how many students are connected and how many follow;
+- a **Lecture** tab: "Follow me" / "Explore freely" for the class, sending the
+  camera view, projector mode, the poll controls with a live histogram and a CSV
+  download, and the student URL with its QR code;
+- the presenter's ordinary sliders, tabs and lesson panel *are* the lecture's
+  state: every change the presenter makes is published to the followers (the
+  presenter session is registered as a view that publishes what it draws).
+
+Test hooks: ``lecture-presenter`` (``data-students``, ``data-following``,
+``data-mode``), ``poll-status``, ``poll-error``, ``student-url``, ``student-qr``.
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+from typing import TYPE_CHECKING, Any
+
+from app.lecture.polls import LETTERS, POLL_CSS, histogram_html, typed_poll
+from app.lecture.projector import Projector
+from app.lecture.qr import qr_svg
+from app.lecture.student import STUDENT_CSS
+
+if TYPE_CHECKING:
+    from app.lecture.lecture import Lecture
+    from app.lecture.polls import LessonQuestion
+
+__all__ = ["MODE_OPTIONS", "TYPED", "PresenterPanel"]
+
+log = logging.getLogger(__name__)
+
+MODE_OPTIONS = ("Follow me", "Explore freely")
+TYPED = "Type a question"
+_ORDER = -1000.0
+_ERROR_STYLE = (
+    "color:#b3261e;background:#fdecea;border-left:3px solid #b3261e;font-size:0.85rem;"
+    "padding:3px 6px;margin:2px 0;border-radius:2px"
+)
+
+
+def _banner_html(students: int, following: int, mode: str) -> str:
+    if mode == "follow":
+        what = f"{following} of {students} following you"
+    else:
+        what = f"{students} exploring freely ({following} chose to follow you)"
+    return (
+        f'<div class="rdl-lec" data-following="1" data-testid="lecture-presenter" '
+        f'data-students="{students}" data-following-count="{following}" data-mode="{mode}">'
+        f"<b>You are presenting.</b> {students} student{'' if students == 1 else 's'} "
+        f"connected: {what}.</div>"
+    )
+
+
+class PresenterPanel:
+    """The presenter's widgets; also a session view that publishes the presenter's state."""
+
+    def __init__(self, lecture: Lecture, session: Any) -> None:
+        self.lecture = lecture
+        self.session = session
+        self.projector = Projector(session)
+        self._questions: list[LessonQuestion] = lecture.lesson_questions()
+        gui = session.gui
+        with session.lock, session.batch():
+            gui.add_html(STUDENT_CSS + POLL_CSS, order=_ORDER)
+            self.banner = gui.add_html(_banner_html(0, 0, lecture.mode), order=_ORDER + 0.1)
+            with session.add_tab("Lecture"):
+                self._build_class_controls(gui)
+                self._build_poll_controls(gui)
+                self._build_join_info(gui)
+        self.refresh_poll()
+
+    # ------------------------------------------------------------------ building
+
+    def _build_class_controls(self, gui: Any) -> None:
+        gui.add_html(
+            '<div class="rdl-lec" data-following="1">Your sliders, tabs and lesson steps '
+            "are what the following students see.</div>"
+        )
+        self.mode_buttons = gui.add_button_group("Students", MODE_OPTIONS)
+        self.mode_buttons.on_click(self._on_mode)
+        self.camera_button = gui.add_button(
+            "Send my camera view", hint="Give every following student your current 3D view"
+        )
+        self.camera_button.on_click(self._on_camera)
+        self.projector_box = gui.add_checkbox(
+            "Projector mode", False, hint="Large type, thick lines and high contrast, here only"
+        )
+        self.projector_box.on_update(self._on_projector)
+
+    def _build_poll_controls(self, gui: Any) -> None:
+        with gui.add_folder("Poll: predict, then reveal"):
+            options = [TYPED, *(q.title for q in self._questions)]
+            self.source = gui.add_dropdown("Question", options, initial_value=options[0])
+            self.question = gui.add_text("Question text", "", hint="Used for a typed question")
+            self.options_text = gui.add_text(
+                "Options", "", multiline=True, hint="One option per line (2 to 8)"
+            )
+            self.correct = gui.add_dropdown(
+                "Correct answer", ("none", *LETTERS), initial_value="none"
+            )
+            self.poll_error = gui.add_html("", visible=False)
+            self.ask_button = gui.add_button("Ask the class")
+            self.reveal_button = gui.add_button("Reveal the answer", disabled=True)
+            self.close_button = gui.add_button("Close the poll", disabled=True)
+            self.poll_html = gui.add_html("")
+            self.download_button = gui.add_button("Download answers (CSV)")
+        self.source.on_update(self._on_source)
+        self.ask_button.on_click(self._on_ask)
+        self.reveal_button.on_click(lambda _e: self.lecture.polls.reveal())
+        self.close_button.on_click(lambda _e: self.lecture.polls.close())
+        self.download_button.on_click(self._on_download)
+
+    def _build_join_info(self, gui: Any) -> None:
+        url = self.lecture.student_url
+        with gui.add_folder("Students join here"):
+            note = ""
+            if self.lecture.local_only:
+                note = (
+                    '<div class="rdl-muted">This server listens on this computer only; '
+                    "start it with <code>--host 0.0.0.0</code> to let a class in.</div>"
+                )
+            gui.add_html(
+                '<div style="padding:4px 10px;font-size:0.9rem">'
+                f'<div style="background:#fff;display:inline-block">{qr_svg(url)}</div>'
+                f'<div data-testid="student-url" style="font-size:1.05rem;font-weight:700">'
+                f"{html.escape(url)}</div>{note}"
+                f'<div class="rdl-muted">Lecture “{html.escape(self.lecture.name)}”</div></div>'
+            )
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _on_mode(self, _event: Any) -> None:
+        value = str(self.mode_buttons.value)
+        self.lecture.set_mode("follow" if value == MODE_OPTIONS[0] else "explore")
+
+    def _on_camera(self, _event: Any) -> None:
+        self.lecture.share_camera(self.session.client.camera)
+
+    def _on_projector(self, _event: Any) -> None:
+        self.projector.set(bool(self.projector_box.value))
+
+    def _on_source(self, _event: Any) -> None:
+        typed = str(self.source.value) == TYPED
+        with self.session.batch():
+            for widget in (self.question, self.options_text, self.correct):
+                widget.disabled = not typed
+
+    def _show_error(self, message: str | None) -> None:
+        with self.session.batch():
+            if message:
+                self.poll_error.content = (
+                    f'<div role="alert" data-testid="poll-error" style="{_ERROR_STYLE}">'
+                    f"⚠ {html.escape(message)}</div>"
+                )
+                self.poll_error.visible = True
+            else:
+                self.poll_error.visible = False
+                self.poll_error.content = ""
+
+    def _on_ask(self, _event: Any) -> None:
+        choice = str(self.source.value)
+        try:
+            if choice == TYPED:
+                correct = str(self.correct.value)
+                text, question_html, options, index = typed_poll(
+                    str(self.question.value),
+                    str(self.options_text.value),
+                    None if correct == "none" else correct,
+                )
+                source = "typed"
+            else:
+                found = next((q for q in self._questions if q.title == choice), None)
+                if found is None:
+                    raise ValueError(f"Question: {choice!r} is not a lesson question")
+                ex = found.exercise
+                text, question_html = choice, ex.prompt_html
+                options, index = found.options(), ex.correct_index
+                source = f"lesson {found.lesson_id} step {found.step + 1}"
+                self.lecture.show_lesson_step(self.session, found.lesson_id, found.step)
+        except ValueError as exc:
+            self._show_error(str(exc))
+            return
+        self._show_error(None)
+        self.lecture.polls.ask(
+            source=source,
+            question_text=text,
+            question_html=question_html,
+            options=options,
+            correct_index=index,
+        )
+
+    def _on_download(self, _event: Any) -> None:
+        data = self.lecture.export_csv().encode("utf-8")
+        safe = "".join(c if c.isalnum() or c in "-_" else "_" for c in self.lecture.name)
+        self.session.client.send_file_download(f"polls-{safe}.csv", data)
+
+    # ------------------------------------------------------------------ redrawing
+
+    def refresh_banner(self, students: int, following: int) -> None:
+        """Show the class size and how many follow."""
+        self.banner.content = _banner_html(students, following, self.lecture.mode)
+
+    def refresh_poll(self) -> None:
+        """Redraw the poll status and the live histogram."""
+        board = self.lecture.polls
+        poll = board.current
+        with self.session.batch():
+            if poll is None:
+                self.poll_html.content = (
+                    '<div data-testid="poll-status" data-status="none" class="rdl-muted" '
+                    'style="padding:2px 10px">No poll is open.</div>'
+                )
+                self.reveal_button.disabled = True
+                self.close_button.disabled = True
+                return
+            counts = board.counts()
+            correct = "none" if poll.correct_index is None else LETTERS[poll.correct_index]
+            state = "open: answers come in" if poll.accepting else "revealed"
+            self.poll_html.content = (
+                f'<div class="rdl-poll" data-testid="poll-status" data-status="{poll.status}" '
+                f'data-poll="{poll.poll_id}">'
+                f'<div class="rdl-q">{poll.question_html}</div>'
+                f'<div class="rdl-muted">Poll {poll.poll_id}, {state}; correct answer: '
+                f"{correct}</div>"
+                f"{histogram_html(poll, counts, show_correct=poll.revealed)}</div>"
+            )
+            self.reveal_button.disabled = not poll.accepting or poll.correct_index is None
+            self.close_button.disabled = False
+
+    # ------------------------------------------------------------------ view
+
+    def update(self, state: Any, derived: Any, previous: Any) -> None:
+        """Session view hook: what the presenter now shows becomes the lecture's state."""
+        self.lecture.publish(self.session, state)
+        self.projector.refresh()
+
+    def close(self) -> None:
+        """The presenter's browser left."""
+        self.lecture.leave(self)

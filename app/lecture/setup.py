@@ -1,0 +1,63 @@
+"""Starting a lecture on a running app: key, poll file, URLs, the printed notice."""
+
+from __future__ import annotations
+
+import socket
+import sys
+from pathlib import Path
+from typing import Any
+
+from app.lecture.keys import new_key, presenter_url, shown_host, student_url
+from app.lecture.lecture import Lecture
+from app.lecture.store import PollStore, default_db_path, default_lecture_name
+
+__all__ = ["lan_addresses", "start_lecture"]
+
+
+def lan_addresses() -> list[str]:
+    """This computer's IPv4 addresses other than loopback (from the host name; no traffic)."""
+    try:
+        addresses = socket.gethostbyname_ex(socket.gethostname())[2]
+    except OSError:
+        return []
+    return sorted({a for a in addresses if not a.startswith("127.")})
+
+
+def start_lecture(app: Any) -> Lecture:
+    """Create the lecture, install it on ``app`` (``app.lecture``) and print the URLs."""
+    config = app.config
+    port = app.port
+    wildcard = config.host in ("0.0.0.0", "", "::")
+    lan = lan_addresses() if wildcard else []
+    here = shown_host(config.host)
+    student_host = lan[0] if lan else here
+    key = new_key()
+    db_path = Path(getattr(config, "lecture_db", None) or default_db_path())
+    name = getattr(config, "lecture_name", None) or default_lecture_name()
+    store = PollStore(db_path)
+    lecture = Lecture(
+        app,
+        key=key,
+        store=store,
+        name=name,
+        student_url=student_url(student_host, port),
+        presenter_url=presenter_url(here, port, key),
+        local_only=not wildcard and here.startswith("127."),
+    )
+    lecture.install()
+    app.lecture = lecture
+    if config.verbose:
+        lines = [
+            f"Lecture “{name}”: polls are saved in {db_path}",
+            f"  Students open: {lecture.student_url}",
+            f"  Presenter opens (keep this link private): {lecture.presenter_url}",
+        ]
+        if lan:
+            lines.append("  Presenter on another device: " + presenter_url(student_host, port, key))
+        if lecture.local_only:
+            lines.append(
+                "  This server listens on this computer only: start it with --host 0.0.0.0 "
+                "to let a class in."
+            )
+        print("\n".join(lines), file=sys.stdout, flush=True)
+    return lecture
