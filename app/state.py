@@ -16,6 +16,7 @@ Nothing here imports viser, so the state logic is testable without a server.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from collections.abc import Hashable, Iterable
 from dataclasses import dataclass, field
@@ -349,16 +350,22 @@ class Derived:
 
 
 def recompute(state: ArmState) -> Derived:
-    """The one recompute: torque split (lecture eqs. 11-13) and free-body diagrams (eqs. 1-10)."""
-    terms = torque_terms(state.params, state.q, state.qd, state.qdd)
-    links = link_wrenches(state.params, state.q, state.qd, state.qdd)
-    probe = torque_terms(state.params, state.q, _UNIT_QD1, _ZERO)
-    return Derived(
-        terms=terms,
-        links=links,
-        phi=(state.q[0], state.q[0] + state.q[1]),
-        h=float(probe.centripetal[1]),
-    )
+    """The one recompute: torque split (lecture eqs. 11-13) and free-body diagrams (eqs. 1-10).
+
+    Cached on the physics inputs (the result is immutable), so sessions that show
+    the same arm state, such as a lecture's followers, share one computation.
+    """
+    return _recompute(state.params, state.q, state.qd, state.qdd)
+
+
+@functools.lru_cache(maxsize=64)
+def _recompute(
+    params: ArmParams, q: tuple[float, float], qd: tuple[float, float], qdd: tuple[float, float]
+) -> Derived:
+    terms = torque_terms(params, q, qd, qdd)
+    links = link_wrenches(params, q, qd, qdd)
+    probe = torque_terms(params, q, _UNIT_QD1, _ZERO)
+    return Derived(terms=terms, links=links, phi=(q[0], q[0] + q[1]), h=float(probe.centripetal[1]))
 
 
 _UNIT_QD1 = (1.0, 0.0)
