@@ -159,7 +159,7 @@ class Lecture:
         position = lessons_link.position_of(session)
         self.mirror.publish(state, position, source=session.client.client_id)
 
-    def apply_lesson(self, session: Any, position: LessonPosition) -> None:
+    def apply_lesson(self, session: Any, position: LessonPosition | None) -> None:
         """Mirror hook: open the presenter's lesson step in a follower's lesson tab."""
         lessons_link.apply_position(session, position)
 

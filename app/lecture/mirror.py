@@ -54,8 +54,8 @@ class LectureSnapshot:
 class Follower:
     """One mirrored session: whether it follows, and what it was last given.
 
-    ``apply_lesson(session, position)`` moves the session's lesson tab (None when
-    there is none). ``on_change(following)`` runs, under the session lock, when
+    ``apply_lesson(session, position)`` moves the session's lesson tab to
+    ``position`` (None: no lesson open). ``on_change(following)`` runs, under the session lock, when
     the follow flag flips (to redraw the student's banner).
     """
 
@@ -63,7 +63,7 @@ class Follower:
         self,
         session: Any,
         *,
-        apply_lesson: Callable[[Any, LessonPosition], None] | None = None,
+        apply_lesson: Callable[[Any, LessonPosition | None], None] | None = None,
         on_change: Callable[[bool], None] | None = None,
     ) -> None:
         self.session = session
@@ -73,7 +73,7 @@ class Follower:
         """True while the mirror itself changes the session (not the student)."""
         self._apply_lesson = apply_lesson
         self._on_change = on_change
-        self._lesson: LessonPosition | None = None
+        self._lesson: LessonPosition | None | bool = False  # False: never applied
 
     @property
     def client_id(self) -> int:
@@ -100,12 +100,15 @@ class Follower:
                 return False
             self.mirroring = True
             try:
-                with session.batch():
-                    lesson = snapshot.lesson
-                    if lesson is not None and lesson != self._lesson and self._apply_lesson:
+                lesson = snapshot.lesson
+                if lesson != self._lesson and self._apply_lesson is not None:
+                    # A step change redraws the lesson panel too: one message for both.
+                    with session.batch():
                         self._apply_lesson(session, lesson)
                         self._lesson = lesson
-                    session.set_state(snapshot.state)
+                        session.set_state(snapshot.state)
+                else:
+                    session.set_state(snapshot.state)  # one atomic redraw, one flush
             finally:
                 self.mirroring = False
             self.applied_version = snapshot.version
@@ -119,14 +122,14 @@ class Follower:
             self.following = following
             if following:
                 self.applied_version = -1  # take the presenter's state at once
-                self._lesson = None
+                self._lesson = False
             if self._on_change is not None:
                 self._on_change(following)
             return True
 
     def forget_lesson(self) -> None:
         """Apply the lesson position again with the next snapshot."""
-        self._lesson = None
+        self._lesson = False
 
 
 class Mirror:
