@@ -436,8 +436,11 @@ def test_layout_moves_overlapping_labels_apart() -> None:
         (2.0, 2.0, "top-left", 5),
     ]
     shifts = layout_labels(labels, m)
-    assert shifts[0] == 0.0 and shifts[2] == 0.0 and shifts[1] != 0.0
-    boxes = [label_box(x, y + dy, a, n, m) for (x, y, a, n), dy in zip(labels, shifts, strict=True)]
+    assert shifts[0] == (0.0, 0.0) and shifts[2] == (0.0, 0.0) and shifts[1] != (0.0, 0.0)
+    boxes = [
+        label_box(x + dx, y + dy, a, n, m)
+        for (x, y, a, n), (dx, dy) in zip(labels, shifts, strict=True)
+    ]
     a, b = boxes[0], boxes[1]
     assert not (a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3])
 
@@ -525,3 +528,16 @@ def test_tab_controls_drive_the_state_and_refuse_garbage(lab: Any) -> None:
         _eventually(lambda: bool(client.html_containing('data-testid="interp-check0"')))
     finally:
         client.close()
+
+
+def test_layout_separates_a_crowd_of_labels_at_one_point() -> None:
+    m = 0.005
+    labels = [(0.0, 0.0, "center-left", 12) for _ in range(8)]
+    shifts = layout_labels(labels, m)
+    boxes = [
+        label_box(x + dx, y + dy, a, n, m)
+        for (x, y, a, n), (dx, dy) in zip(labels, shifts, strict=True)
+    ]
+    for i, a in enumerate(boxes):
+        for b in boxes[i + 1 :]:
+            assert not (a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3])

@@ -152,29 +152,38 @@ def _overlap(a: tuple[float, float, float, float], b: tuple[float, float, float,
     return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
 
 
+_TRIES = tuple(
+    (dx, dy) for dx in (0.0, 0.5, -0.5) for dy in (0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0, 4.0, -4.0)
+)
+"""Places a label tries, in order: (fraction of its width, line heights) from its own."""
+
+
 def layout_labels(
     labels: list[tuple[float, float, str, int]],
     m_per_px: float,
     obstacles: list[tuple[float, float, float, float]] | None = None,
-) -> list[float]:
-    """Vertical shifts (m) that keep labels from covering each other, greedily in order.
+) -> list[tuple[float, float]]:
+    """Shifts (dx, dy in m) that keep labels from covering each other, greedily in order.
 
     ``labels`` are (x, y, anchor, chars) in the world's x-y plane. Each label keeps
-    its place if it is free, else moves up or down by whole line heights (up to
-    three) to the first free place; if none is free it stays where it was.
+    its place if it is free; else it moves by whole line heights (up to four) up or
+    down, then also half its width sideways, to the first free place. If none is
+    free it stays where it was.
     """
     placed = list(obstacles or ())
     step = LINE_PX * m_per_px
-    shifts = []
+    shifts: list[tuple[float, float]] = []
     for x, y, anchor, chars in labels:
-        chosen = 0.0
         box = label_box(x, y, anchor, chars, m_per_px)
-        for k in (0.0, 1.0, -1.0, 2.0, -2.0, 3.0, -3.0):
-            dy = k * step
-            trial = (box[0], box[1] + dy, box[2], box[3] + dy)
+        width = box[2] - box[0]
+        chosen = (0.0, 0.0)
+        for fx, fy in _TRIES:
+            dx, dy = fx * width, fy * step
+            trial = (box[0] + dx, box[1] + dy, box[2] + dx, box[3] + dy)
             if not any(_overlap(trial, other) for other in placed):
-                chosen = dy
+                chosen = (dx, dy)
                 break
-        placed.append((box[0], box[1] + chosen, box[2], box[3] + chosen))
+        dx, dy = chosen
+        placed.append((box[0] + dx, box[1] + dy, box[2] + dx, box[3] + dy))
         shifts.append(chosen)
     return shifts

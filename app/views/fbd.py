@@ -774,22 +774,48 @@ class FbdView:
                     boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
                     items.append((node, origin, phi))
         m = self._m_per_px()
-        shifts = layout_labels(boxes, m, self._obstacles(links, m))
-        for (node, _origin, phi), dy in zip(items, shifts, strict=True):
-            node.commit(rotate_z(-phi, (0.0, dy, 0.0)) if dy else (0.0, 0.0, 0.0), 0.3 * m)
+        shifts = layout_labels(boxes, m, self._obstacles(links, m, self._params))
+        for (node, _origin, phi), (dx, dy) in zip(items, shifts, strict=True):
+            shift = rotate_z(-phi, (dx, dy, 0.0)) if dx or dy else (0.0, 0.0, 0.0)
+            node.commit(shift, 0.3 * m)
 
     @staticmethod
     def _obstacles(
-        links: tuple[LinkWrench, ...], m: float
+        links: tuple[LinkWrench, ...], m: float, p: ArmParams | None = None
     ) -> list[tuple[float, float, float, float]]:
-        """Boxes to keep labels off: the joints and the arm view's C_i labels below C_i."""
+        """Boxes to keep labels off: joints and centroids, and the arm view's own labels.
+
+        The arm view's labels (C_i, the angles, g) are placed as app.views.scene places
+        them; if that layout changes, only the tidiness of this one suffers.
+        """
         out = []
         for w in links:
-            for p in (w.p_joint, w.p_com):
-                x, y = float(p[0]), float(p[1])
+            for pt in (w.p_joint, w.p_com):
+                x, y = float(pt[0]), float(pt[1])
                 out.append((x - 6 * m, y - 6 * m, x + 6 * m, y + 6 * m))
-            cx, cy = float(w.p_com[0]), float(w.p_com[1]) - 0.05
-            out.append(label_box(cx, cy, "top-center", 2, m))
+            cx, cy = float(w.p_com[0]), float(w.p_com[1])
+            out.append(label_box(cx, cy - 0.05, "top-center", 2, m))
+            out.append(label_box(cx, cy + 0.05, "bottom-center", 2, m))
+        if p is not None:
+            phi1 = math.atan2(float(links[0].p_end[1]), float(links[0].p_end[0]))
+            v2 = links[1].p_end - links[1].p_joint
+            q2 = math.atan2(float(v2[1]), float(v2[0])) - phi1
+            q2 = math.atan2(math.sin(q2), math.cos(q2))
+            r1 = min(0.3, max(0.1, 0.35 * p.l1)) + 0.07
+            r2 = min(0.25, max(0.08, 0.3 * min(p.l1, p.l2))) + 0.07
+            j2 = links[1].p_joint
+            a1, a2 = phi1 / 2.0, phi1 + q2 / 2.0
+            out.append(label_box(r1 * math.cos(a1), r1 * math.sin(a1), "center-center", 10, m))
+            out.append(
+                label_box(
+                    float(j2[0]) + r2 * math.cos(a2),
+                    float(j2[1]) + r2 * math.sin(a2),
+                    "center-center",
+                    11,
+                    m,
+                )
+            )
+            out.append(label_box(-0.66, 0.88, "center-left", 14, m))  # "g = 9.81 m/s²"
         return out
 
     def _m_per_px(self) -> float:
@@ -879,9 +905,9 @@ class FbdView:
                 drawn.append(node)
         boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
         m = self._m_per_px()
-        shifts = layout_labels(boxes, m, self._obstacles(derived.links, m))
-        for node, dy in zip(drawn, shifts, strict=True):
-            node.commit((0.0, dy, 0.0), 0.3 * m)
+        shifts = layout_labels(boxes, m, self._obstacles(derived.links, m, state.params))
+        for node, (dx, dy) in zip(drawn, shifts, strict=True):
+            node.commit((dx, dy, 0.0), 0.3 * m)
         self._draw_legend(self.interp_legend, scales, state.params)
         self.interp_html = interp_panel_html(it, scales)
 
