@@ -75,3 +75,12 @@ def test_conversion_is_cached() -> None:
     math_html(r"\theta_2")
     info = math_html.cache_info()
     assert info.hits == 1 and info.misses == 1
+
+
+def test_matrix_brackets_are_drawn_by_css_not_a_math_font() -> None:
+    html = math_html(
+        r"\begin{bmatrix} a \\ b \end{bmatrix} + \left(\begin{matrix} c \\ d \end{matrix}\right)"
+    )
+    assert html.count('<mtable class="rdl-mat-sq">') == 1
+    assert html.count('<mtable class="rdl-mat-rd">') == 1
+    assert "&#x0005B;" not in html and "[" not in html and "(" not in html

@@ -284,7 +284,7 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
     return _say(
         "wrong",
         f"Not yet: {html.escape(_plain(value))} {unit} is {direction}. "
-        "Add up the terms one at a time; the hint can help.",
+        "Check each contribution once more; the hint can help.",
     )
 
 

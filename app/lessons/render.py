@@ -25,7 +25,7 @@ from functools import lru_cache
 
 from latex2mathml.converter import convert as _latex_to_mathml
 
-__all__ = ["RenderError", "math_html", "render_markdown"]
+__all__ = ["MATRIX_CSS", "RenderError", "math_html", "render_markdown"]
 
 DirectiveResolver = Callable[[str, str], tuple[str, str]]
 """(kind, arg) -> (latex, label). Raises RenderError for an unknown directive."""
@@ -106,6 +106,7 @@ _MATHML_ATTRIBUTES = frozenset(
     }
 )
 _UNKNOWN_COMMAND = re.compile(r"\\[A-Za-z]+")
+_MATHRM_LETTER = re.compile(r"\\mathrm\{([A-Za-z])\}")
 
 _STYLE_BLOCK_MATH = "margin:0.45em 0;overflow-x:auto;overflow-y:hidden;"
 
@@ -114,13 +115,47 @@ _STYLE_BLOCK_MATH = "margin:0.45em 0;overflow-x:auto;overflow-y:hidden;"
 def math_html(latex: str, display: bool = False) -> str:
     """LaTeX to a sanitised MathML string (cached); raises RenderError when it fails."""
     _check_braces(latex)
+    # latex2mathml drops the upright style of a one-letter \mathrm{m}: use \text{m}.
+    latex = _MATHRM_LETTER.sub(r"\\text{\1}", latex)
     try:
         mathml = _latex_to_mathml(latex, display="block" if display else "inline")
     except Exception as exc:  # latex2mathml raises many private exception types
         detail = str(exc) or type(exc).__name__
         raise RenderError(f"math ${_short(latex)}$ could not be converted ({detail})") from exc
     _check_mathml(mathml, latex)
-    return mathml
+    return _matrix_brackets(mathml)
+
+
+_MATRIX = re.compile(
+    r"<mo[^>]*>(&#x0005B;|&#x00028;|\[|\()</mo><mtable>((?:(?!<mtable).)*?)</mtable>"
+    r"<mo[^>]*>(?:&#x0005D;|&#x00029;|\]|\))</mo>",
+    re.DOTALL,
+)
+
+MATRIX_CSS = (
+    "<style>"
+    "mtable.rdl-mat-sq,mtable.rdl-mat-rd{border-left:1.4px solid currentColor;"
+    "border-right:1.4px solid currentColor;padding:0 0.25em;margin:0 0.1em}"
+    "mtable.rdl-mat-sq{background:"
+    "linear-gradient(currentColor,currentColor) left top/0.3em 1.4px no-repeat,"
+    "linear-gradient(currentColor,currentColor) left bottom/0.3em 1.4px no-repeat,"
+    "linear-gradient(currentColor,currentColor) right top/0.3em 1.4px no-repeat,"
+    "linear-gradient(currentColor,currentColor) right bottom/0.3em 1.4px no-repeat}"
+    "mtable.rdl-mat-rd{border-radius:0.55em/1.2em}"
+    "</style>"
+)
+"""CSS that draws matrix brackets (put it once on the page that shows lesson math)."""
+
+
+def _matrix_brackets(mathml: str) -> str:
+    """Draw bmatrix/pmatrix brackets as CSS borders round the table (see MATRIX_CSS):
+    a stretched bracket glyph needs a math font, which many computers lack."""
+
+    def repl(m: re.Match[str]) -> str:
+        kind = "sq" if m.group(1) in ("&#x0005B;", "[") else "rd"
+        return f'<mtable class="rdl-mat-{kind}">{m.group(2)}</mtable>'
+
+    return _MATRIX.sub(repl, mathml)
 
 
 def _check_braces(latex: str) -> None:

@@ -63,6 +63,7 @@ from app.lessons.progress import (
     new_student_id,
 )
 from app.lessons.quantities import QUANTITIES
+from app.lessons.render import MATRIX_CSS
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 
 __all__ = ["STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
@@ -257,7 +258,6 @@ class LessonTab:
         self.solved = False
         self._token = 0  # bumps on every step change; stale async results are dropped
         self._storage_ok = True
-        self.last_feedback: Feedback | None = None
         gui = session.gui
         with session.lock:
             self.inertia_view = InertiaBoxView(session.scene, camera=session.client.camera)
@@ -283,7 +283,7 @@ class LessonTab:
     def _build_panel(self, gui: Any) -> None:
         self.panel = gui.add_panel(visible=False)
         with self.panel.add_tab("Lesson"):
-            gui.add_html(_CSS)
+            gui.add_html(_CSS + MATRIX_CSS)
             self.head_html = gui.add_html("")
             self.nav_top = gui.add_button_group("Step", _NAV)
             self.text_html = gui.add_html("")
@@ -350,17 +350,18 @@ class LessonTab:
         lesson = start
         if lesson is None and last is not None:
             lesson = next((x for x in self.lessons if x.lesson_id == last), None)
-        with self.session.batch():
+        # Lock order everywhere: the tab's lock, then the session's (batch).
+        with self.lock, self.session.batch():
             self._refresh_list()
             if lesson is None:
                 return
             self._select_in_chooser(lesson)
-            resume = start is not None or self.store.lesson_active(sid)
-            if resume:
-                saved = self.store.position(sid, lesson.lesson_id)
-                step = min(saved.step, len(lesson.steps) - 1) if saved else 0
+            saved = self.store.position(sid, lesson.lesson_id)
+            step = min(saved.step, len(lesson.steps) - 1) if saved else 0
+            if start is not None or self.store.lesson_active(sid):
                 self.open_lesson(lesson, step)
-            else:
+            else:  # the student was exploring: offer the way back
+                self.lesson, self.step_index = lesson, step
                 self.back_button.visible = True
 
     # ------------------------------------------------------------------ navigation
@@ -395,10 +396,9 @@ class LessonTab:
             self.hints_shown = record.hints_shown if record else 0
             self.revealed = bool(record.revealed) if record else False
             self.solved = bool(record.solved) if record else False
-            self.last_feedback = None
             if sid is not None:
+                # also marks the lesson as the student's current one (not exploring)
                 self._save(lambda: self.store.set_position(sid, lesson.lesson_id, index))
-                self._save(lambda: self.store.set_lesson_active(sid, True))
             preset = self.instance.preset if self.instance is not None else step.preset
             with self.session.batch():
                 self.session.apply(lambda s: apply_preset_to_state(s, preset))
@@ -575,7 +575,6 @@ class LessonTab:
                 )
             if feedback.correct:
                 self.solved = True
-            self.last_feedback = feedback
             step = self._step()
             with self.session.batch():
                 self.feedback_html.content = self._feedback_block(feedback.status, feedback.html)
@@ -604,9 +603,23 @@ class LessonTab:
         return self.lesson.steps[self.step_index]
 
     def _show_readouts(self, visible: bool) -> None:
+        """Show or hide the torque/matrix readouts, keeping the lesson panel on the left.
+
+        The lesson panel is split above the readouts while both show. Before the
+        readouts are hidden it is docked to the left edge by itself: a split against
+        a hidden panel would make the browser move it to the right.
+        """
         readouts = getattr(self.session, "readouts", None)
-        if readouts is not None and readouts.visible != visible:
-            readouts.visible = visible
+        if readouts is None:
+            return
+        if visible:
+            if not readouts.visible:
+                readouts.visible = True
+            self.panel.dock_above(readouts)
+        else:
+            self.panel.dock_left()
+            if readouts.visible:
+                readouts.visible = False
 
     def _render_step(self, step: Step, last_answer: str) -> None:
         self._refresh_header(step)
@@ -645,7 +658,10 @@ class LessonTab:
             else "No more hints"
         )
         self.hint_button.disabled = self.hints_shown >= total
-        body = "".join(f'<div class="rdl-hint">💡 {h}</div>' for h in shown)
+        body = "".join(
+            f'<div class="rdl-hint"><strong>Hint {i + 1}.</strong> {h}</div>'
+            for i, h in enumerate(shown)
+        )
         self.hints_html.content = (
             f'<div class="rdl-hints" data-testid="exercise-hints" data-shown="{len(shown)}">'
             f"{body}</div>"

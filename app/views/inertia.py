@@ -3,8 +3,8 @@
 The box (mass m, sides w along x, l along y, h along z) comes from the state's view
 option ``inertia.box`` = (m, w, l, h), which the lessons set. Its tensor about the
 corner is computed by trimesh from a box mesh (``app.physics.inertia``), and its
-eigenvectors are drawn from the corner as arrows whose lengths grow with the
-principal moments. Nodes, created once:
+eigenvectors are drawn from the corner as arrows e1, e2, e3 (smallest principal
+moment first). Nodes, created once:
 
     /inertia                 frame at the box's corner (shown only in this mode)
     /inertia/box             the box, translucent, corner at the frame's origin
@@ -47,24 +47,22 @@ CORNER_W = (3.0, -0.4, 0.0)
 PRINCIPAL_COLOURS = ((0, 114, 178), (213, 94, 0), (0, 158, 115))  # Okabe-Ito, colour-blind safe
 _AXIS_COLOUR = (110, 110, 118)
 _BOX_COLOUR = (204, 121, 167)
-_LONGEST_ARROW = 0.8  # m, the arrow of the largest principal moment
+_ARROW_REACH = 1.3  # principal-axis arrows, in units of the box's longest side
 
 
-def principal_arrows(
-    tensor: np.ndarray, longest: float = _LONGEST_ARROW
-) -> tuple[np.ndarray, np.ndarray]:
+def principal_arrows(tensor: np.ndarray, length: float) -> tuple[np.ndarray, np.ndarray]:
     """Principal moments (ascending) and arrow vectors (3, 3), one row per axis.
 
-    Each arrow is a unit eigenvector, turned to point into the box's octant (its
-    components sum to a positive number), times ``longest * moment / max moment``.
+    Each arrow is a unit eigenvector of ``tensor`` times ``length``, turned to point
+    into the box's octant (its components sum to a positive number); row k belongs
+    to the k-th smallest moment.
     """
     moments, axes = principal_axes(tensor)
     vectors = axes.T.copy()
     for k in range(3):
         if vectors[k].sum() < 0.0:
             vectors[k] = -vectors[k]
-    lengths = longest * moments / float(np.max(moments))
-    return moments, vectors * lengths[:, None]
+    return moments, vectors * length
 
 
 class InertiaBoxView:
@@ -124,7 +122,9 @@ class InertiaBoxView:
         self.axes.points = pts
         for label, end in zip(self.axis_labels, ends, strict=True):
             label.position = tuple(1.08 * end)
-        moments, arrows = principal_arrows(box_inertia_from_mesh(m, w, l, h))
+        moments, arrows = principal_arrows(
+            box_inertia_from_mesh(m, w, l, h), _ARROW_REACH * max(w, l, h)
+        )
         ppts = np.zeros((3, 2, 3), dtype=np.float32)
         ppts[:, 1] = arrows
         self.principal.points = ppts
@@ -137,8 +137,8 @@ class InertiaBoxView:
             return
         _m, w, l, h = box  # noqa: E741
         centre = np.array(CORNER_W) + np.array([w, l, h]) * 0.45
-        distance = 3.2 * max(w, l, h, 0.25) + 1.2
-        direction = np.array([0.55, 0.45, 1.0])
+        distance = 5.5 * max(w, l, h, 0.25) + 0.8
+        direction = np.array([0.6, 0.45, 1.0])
         direction /= math.sqrt(float(direction @ direction))
         self._move_camera(tuple(centre + distance * direction), tuple(centre))
 
