@@ -1110,6 +1110,8 @@ def attach(session: Any) -> FbdFeature:
         session.add_view(panel)
     feature = FbdFeature(drawing, panel)
     _FEATURES[session] = feature
+    # The feature refers to the session, so the weak key alone would never expire.
+    session.on_close(lambda: _FEATURES.pop(session, None))
     return feature
 
 

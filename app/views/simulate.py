@@ -162,7 +162,11 @@ class GhostArm:
         self.handles: dict[str, Any] = {}
         self._build(params.l1, params.l2)
         self.handles["/sim/ghost/label"] = scene.add_label(
-            "/sim/ghost/label", "reference q_r(t)", position=(0.0, 0.0, 0.0), visible=False
+            "/sim/ghost/label",
+            "reference q_r(t)",
+            position=(0.0, 0.0, 0.0),
+            anchor="center-left",
+            visible=False,
         )
         self.visible = False
 
@@ -211,8 +215,12 @@ class GhostArm:
         h["/sim/ghost/link1"].wxyz = _wxyz(phi1)
         h["/sim/ghost/link2"].position = (x2, y2, meshes.LINK_Z[1] + _GHOST_Z)
         h["/sim/ghost/link2"].wxyz = _wxyz(phi2)
-        tip = (x2 + params.l2 * math.cos(phi2), y2 + params.l2 * math.sin(phi2))
-        h["/sim/ghost/label"].position = (tip[0] + 0.05, tip[1] + 0.05, 0.1)
+        reach = params.l2 + 0.06  # just beyond the tip, along link 2
+        h["/sim/ghost/label"].position = (
+            x2 + reach * math.cos(phi2),
+            y2 + reach * math.sin(phi2),
+            0.1,
+        )
 
 
 # --------------------------------------------------------------------------- plots
@@ -745,7 +753,8 @@ class SimulateFeature:
             t, work, e0 = sample.t, sample.work, sample.energy0
             scale, drift, balance = sample.drift_scale, sample.drift, sample.balance
         status = "playing" if self.playing else ("paused" if player is not None else "ready")
-        badge = {"playing": "▶ playing", "paused": "⏸ paused", "ready": "ready (t = 0)"}[status]
+        badge = {"playing": "▶ playing", "paused": "paused", "ready": "ready (t = 0)"}[status]
+        self._draw_play_button()
         dt_ms = self.settings.dt * 1e3
         page = player.page() if player is not None else (0.0, PAGE_S)
         out = [
@@ -786,7 +795,7 @@ class SimulateFeature:
             "V = 0 with both centroids level with joint 1. E − E₀ = W holds exactly; "
             "the drift is the integrator's error.</div>"
         )
-        if self.settings.mode in REFERENCE_MODES:
+        if self.settings.mode == "computed":
             energy_html += self._tracking_html(sample)
         energy_html += "</div>"
         self._set_html("readout", self.readout, energy_html)
@@ -801,8 +810,6 @@ class SimulateFeature:
         deg = 180.0 / math.pi
         dropped = ", ".join(TERM_TITLES[t] for t in TERMS if t in self.settings.drop)
         model = f"model without: {dropped}" if dropped else "full model"
-        if self.settings.mode == "trajectory":
-            model = "the arm follows q(t) exactly (inverse dynamics)"
         return (
             '<div class="h">Tracking error e = q_r − q</div><table>'
             f"<tr><td>e1, e2 now</td><td class='v'>{_num(e1 * deg, 4)}°, "
@@ -824,6 +831,10 @@ class SimulateFeature:
                 self.plots[f"tau{joint}"].data = _blank(8)
             self.plots["error"].data = _blank(4)
             return
+        if not self.playing and self.settings.mode == "trajectory":
+            # inverse dynamics of a chosen q(t) is cheap: show the whole page while paused
+            while (request := player.request()) is not None:
+                player.accept(request, request.compute())
         page = player.page()
         if page != self._page:
             for handle in self.plots.values():
@@ -956,6 +967,8 @@ def attach(session: Any) -> SimulateFeature:
         session.add_view(feature)
         session.on_close(feature.close)
     _FEATURES[session] = feature
+    # The feature refers to the session, so the weak key alone would never expire.
+    session.on_close(lambda: _FEATURES.pop(session, None))
     return feature
 
 
