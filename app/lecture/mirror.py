@@ -211,25 +211,34 @@ class Mirror:
         return [f for f in self._followers.values() if f.wants(snapshot)]
 
     def _run(self) -> None:
-        while True:
-            with self._cond:
+        while self._sweep():
+            pass
+
+    def _sweep(self) -> bool:
+        """Wait for followers that lag, bring each up to date; False once stopped.
+
+        A method of its own so that no follower outlives a sweep in a local variable
+        of the waiting thread (a student who left must be freed).
+        """
+        with self._cond:
+            stale = self._stale()
+            while not stale and not self._stopped:
+                self._cond.wait()
                 stale = self._stale()
-                while not stale and not self._stopped:
-                    self._cond.wait()
-                    stale = self._stale()
+            if self._stopped:
+                return False
+        stale.sort(key=lambda f: f.applied_version)
+        for follower in stale:
+            with self._cond:
                 if self._stopped:
-                    return
-            stale.sort(key=lambda f: f.applied_version)
-            for follower in stale:
-                with self._cond:
-                    if self._stopped:
-                        return
-                    snapshot = self._snapshot  # the newest, not the one we woke for
-                if not follower.wants(snapshot):
-                    continue
-                try:
-                    if follower.apply(snapshot):
-                        self.applied += 1
-                except Exception:  # one broken session must not stop the lecture
-                    log.exception("mirroring into client %s failed", follower.client_id)
-                    follower.applied_version = snapshot.version
+                    return False
+                snapshot = self._snapshot  # the newest, not the one we woke for
+            if not follower.wants(snapshot):
+                continue
+            try:
+                if follower.apply(snapshot):
+                    self.applied += 1
+            except Exception:  # one broken session must not stop the lecture
+                log.exception("mirroring into client %s failed", follower.client_id)
+                follower.applied_version = snapshot.version
+        return True
