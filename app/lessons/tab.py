@@ -64,6 +64,7 @@ from app.lessons.progress import (
 )
 from app.lessons.quantities import QUANTITIES
 from app.lessons.render import MATRIX_CSS
+from app.session import READOUT_WIDTH
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 
 __all__ = ["STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
@@ -303,6 +304,7 @@ class LessonTab:
             self.panel.dock_above(readouts)
         else:
             self.panel.dock_left()
+        self.panel.set_width(READOUT_WIDTH)
         self.check_button.on_click(self._on_check)
         self.choice_buttons.on_click(self._on_choice)
         self.hint_button.on_click(self._on_hint)
@@ -620,6 +622,7 @@ class LessonTab:
             self.panel.dock_left()
             if readouts.visible:
                 readouts.visible = False
+        self.panel.set_width(READOUT_WIDTH)  # the column keeps the readouts' width
 
     def _render_step(self, step: Step, last_answer: str) -> None:
         self._refresh_header(step)

@@ -1,0 +1,260 @@
+"""The lessons feature without a browser: start-up reporting, the preset path into the
+state, and a real server session driven over the websocket with values a browser
+would never send (the server must refuse them and keep going)."""
+
+from __future__ import annotations
+
+import math
+import os
+import textwrap
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from app.lessons import tab as lesson_tab
+from app.lessons.loader import load_lesson
+from app.lessons.progress import ProgressStore, new_student_id
+from app.resources import data_dir
+from app.state import ArmState, ViewOptions
+from app.views.inertia import BOX_OPTION
+
+GOOD = textwrap.dedent(
+    """
+    title = "Fine"
+    [[steps]]
+    title = "One"
+    text = "Text."
+    """
+)
+
+
+class FakeApp:
+    """What install() needs from LabApp: a config and on_session."""
+
+    def __init__(self, lesson: str | None = None) -> None:
+        self.config = type("Config", (), {"lesson": lesson})()
+        self.hooks: list[Any] = []
+
+    def on_session(self, hook: Any) -> Any:
+        self.hooks.append(hook)
+        return hook
+
+
+def test_install_reports_broken_lessons_the_same_way_and_loads_the_rest(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    lessons = tmp_path / "lessons"
+    lessons.mkdir()
+    (lessons / "01_fine.toml").write_text(GOOD, encoding="utf-8")
+    (lessons / "02_broken.toml").write_text(GOOD.replace('title = "One"\n', ""), encoding="utf-8")
+    (lessons / "03_also_fine.toml").write_text(GOOD, encoding="utf-8")
+    monkeypatch.setenv("RDL_LESSONS_DIR", str(lessons))
+    monkeypatch.setenv("RDL_PROGRESS_DB", str(tmp_path / "p.sqlite3"))
+    app = FakeApp(lesson="nope")
+    lesson_tab.install(app)
+    err = capsys.readouterr().err
+    assert "lesson error: lessons/02_broken.toml: step 1: title: missing" in err
+    assert "There is no lesson called “nope”" in err
+    assert [x.lesson_id for x in app.lessons.lessons] == ["01_fine", "03_also_fine"]
+    assert len(app.hooks) == 1
+
+
+def test_unwritable_store_falls_back_to_memory_with_a_notice(tmp_path: Path) -> None:
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    catalogue = lesson_tab.build_catalogue(
+        directory=data_dir("lessons"), store_path=blocker / "sub" / "p.sqlite3"
+    )
+    assert any("Progress cannot be saved" in n for n in catalogue.notices)
+    sid = new_student_id()
+    catalogue.store.set_position(sid, "01_why_dynamics", 2)  # still works for this run
+    assert catalogue.store.position(sid, "01_why_dynamics").step == 2
+
+
+def test_start_lesson_is_found_by_name() -> None:
+    catalogue = lesson_tab.build_catalogue(directory=data_dir("lessons"), store_path=":memory:")
+    assert catalogue.start_lesson is None
+    catalogue = lesson_tab.build_catalogue(
+        directory=data_dir("lessons"), store_path=":memory:", lesson="general_form"
+    )
+    assert catalogue.start_lesson is not None
+    assert catalogue.start_lesson.lesson_id == "07_general_form"
+
+
+def test_apply_preset_sets_the_inputs_and_keeps_other_feature_options() -> None:
+    lesson = load_lesson(data_dir("lessons") / "03_inertia_tensor.toml")
+    box_step = lesson.steps[0]
+    start = ArmState.default().replace(
+        view=ViewOptions().with_option("fbd.exploded", True).with_terms(["gravity"])
+    )
+    state = lesson_tab.apply_preset_to_state(start, box_step.preset)
+    p = box_step.preset
+    assert (state.q, state.qd, state.qdd, state.params) == (p.q, p.qd, p.qdd, p.params)
+    assert state.view.mode == "inertia_box"
+    assert state.view.visible_terms == frozenset(p.terms)
+    assert state.view.option(BOX_OPTION) == (2.0, 0.4, 0.3, 0.2)
+    assert state.view.option("fbd.exploded") is True
+    # A later step without a box removes it again.
+    arm_step = lesson.steps[-1]
+    state = lesson_tab.apply_preset_to_state(state, arm_step.preset)
+    assert state.view.option(BOX_OPTION) is None and state.view.mode == "arm"
+    assert state.q == (30 * math.pi / 180, 45 * math.pi / 180)
+
+
+# ------------------------------------------------------------------ a real server session
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
+    from app.config import AppConfig
+    from app.server import start
+
+    db = tmp_path_factory.mktemp("tab") / "progress.sqlite3"
+    saved = os.environ.get("RDL_PROGRESS_DB")
+    os.environ["RDL_PROGRESS_DB"] = str(db)
+    app = start(
+        AppConfig(
+            host="127.0.0.1",
+            port=0,
+            verbose=False,
+            lesson="why_dynamics",
+            features=("app.lessons.tab:install",),
+        )
+    )
+    try:
+        assert app.wait_ready(120)
+        yield app
+    finally:
+        app.stop()
+        if saved is None:
+            os.environ.pop("RDL_PROGRESS_DB", None)
+        else:
+            os.environ["RDL_PROGRESS_DB"] = saved
+
+
+def _eventually(condition: Any, timeout: float = 15.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise TimeoutError("condition not met")
+        time.sleep(0.02)
+
+
+def _connect(lab: Any, stored_id: str | bool | None) -> tuple[Any, Any, Any]:
+    """A raw client; it answers the student-id request with ``stored_id`` (False: never)."""
+    from browser_support import RawViserClient
+
+    before = set(lab.sessions)
+    client = RawViserClient(lab.url)
+    _eventually(lambda: bool(set(lab.sessions) - before))
+    session = lab.sessions[(set(lab.sessions) - before).pop()]
+    if stored_id is not False:
+
+        def request() -> dict[str, Any] | None:
+            for m in list(client.messages):
+                if m.get("type") == "LocalStorageGetItemRequestMessage":
+                    return m
+            return None
+
+        _eventually(lambda: request() is not None)
+        message = request()
+        assert message is not None and message["key"] == lesson_tab.STORAGE_KEY
+        client.send(
+            {
+                "type": "LocalStorageGetItemResponseMessage",
+                "value": stored_id,
+                "error": None,
+                "request_uuid": message["request_uuid"],
+            }
+        )
+    _eventually(lambda: lesson_tab.tab_of(session) is not None)
+    tab = lesson_tab.tab_of(session)
+    return client, session, tab
+
+
+def test_a_stored_id_restores_and_garbage_is_refused(lab: Any) -> None:
+    sid = new_student_id()
+    store: ProgressStore = lab.lessons.store
+    store.set_position(sid, "01_why_dynamics", 3)
+    client, session, tab = _connect(lab, sid)
+    try:
+        _eventually(lambda: tab.student_id == sid and tab.step_index == 3)
+        assert tab.active and tab.lesson.lesson_id == "01_why_dynamics"
+        step = tab.lesson.steps[3]
+        _eventually(lambda: session.state.qd == step.preset.qd)
+        nav = client.uuid_for_label("Step")
+        before = (tab.step_index, session.state)
+        for junk in ("<script>alert(1)</script>", "Next", 12, None, "◀ Previous" * 50):
+            client.set_value(nav, junk)
+        time.sleep(0.5)
+        assert (tab.step_index, session.state) == before
+        client.set_value(nav, "Next ▶")
+        _eventually(lambda: tab.step_index == 4)
+        assert store.position(sid, "01_why_dynamics").step == 4
+    finally:
+        client.close()
+
+
+def test_an_invalid_stored_id_is_replaced(lab: Any) -> None:
+    client, _session, tab = _connect(lab, "x" * 100_000)
+    try:
+        _eventually(lambda: tab.student_id is not None)
+        assert tab.student_id != "x" * 100_000 and len(tab.student_id) == 32
+        _eventually(
+            lambda: any(
+                m.get("type") == "LocalStorageSetItemMessage" and m.get("value") == tab.student_id
+                for m in list(client.messages)
+            )
+        )
+    finally:
+        client.close()
+
+
+def test_choice_exercise_over_the_wire(lab: Any) -> None:
+    client, session, tab = _connect(lab, new_student_id())
+    try:
+        _eventually(lambda: tab.student_id is not None and tab.active)
+        last = len(tab.lesson.steps) - 1
+        tab.go_to(last)
+        ex = tab.lesson.steps[last].exercise
+        assert ex is not None and ex.kind == "choice"
+        pick = client.uuid_for_label("Pick one")
+        for junk in ("Z", "AB", "", 0, "<b>"):
+            client.set_value(pick, junk)
+        time.sleep(0.5)
+        assert not tab.solved
+        wrong = "ABCD"[(ex.correct_index + 1) % len(ex.options)]
+        client.set_value(pick, wrong)
+        _eventually(lambda: bool(client.html_containing('data-status="wrong"')))
+        client.set_value(pick, "ABCD"[ex.correct_index])
+        _eventually(lambda: tab.solved)
+        record = lab.lessons.store.answer(tab.student_id, tab.lesson.lesson_id, last)
+        assert record.solved and record.attempts == 2
+        # A huge "number" sent for a numeric exercise is refused in words, not a crash.
+        lesson2 = next(x for x in lab.lessons.lessons if x.name == "newton_euler")
+        tab.open_lesson(lesson2, 4)
+        assert tab.lesson.steps[4].exercise.kind == "numeric"
+        client.set_value(client.uuid_for_label("Your answer"), "9" * 200_000)
+        client.set_value(client.uuid_for_label("Check"), True)
+        _eventually(lambda: bool(client.html_containing('data-status="invalid"')))
+        (shown,) = client.html_containing('data-status="invalid"')
+        assert "is not a number" in shown and len(shown) < 2000
+        record = lab.lessons.store.answer(tab.student_id, lesson2.lesson_id, 4)
+        assert record.last_status == "invalid" and record.attempts == 0
+        assert len(record.last_answer) <= 1000 and not session.closed
+    finally:
+        client.close()
+
+
+def test_no_local_storage_still_gives_a_working_tab(lab: Any, monkeypatch: Any) -> None:
+    monkeypatch.setattr(lesson_tab, "_LOCAL_STORAGE_TIMEOUT_S", 0.5)
+    client, _session, tab = _connect(lab, False)
+    try:
+        _eventually(lambda: tab.student_id is not None)
+        _eventually(lambda: bool(client.html_containing("blocks local storage")))
+        assert tab.active and tab.lesson.lesson_id == "01_why_dynamics"
+    finally:
+        client.close()
