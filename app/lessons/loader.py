@@ -50,7 +50,7 @@ from app.lessons.model import (
     Step,
     SymbolicExercise,
 )
-from app.lessons.render import RenderError, render_markdown
+from app.lessons.render import RenderError, render_inline, render_markdown
 from app.physics import ArmParams
 
 if sys.version_info >= (3, 11):
@@ -880,7 +880,13 @@ def _choice(
                 r.error(where, f"expected a table with label and quantity, got {_type_name(item)}")
                 continue
             r.unknown_keys(where + ".", item, ("label", "quantity"))
-            label = _md(r, where + ".label", item.get("label"), preset)
+            label = None
+            if item.get("label") is None:
+                r.error(where + ".label", "missing")
+            else:
+                text = r.attempt(where + ".label", _text, item["label"])
+                if text is not None:
+                    label = r.attempt(where + ".label", render_inline, text)
             if "quantity" not in item:
                 r.error(where + ".quantity", "missing")
                 continue

@@ -25,7 +25,7 @@ from functools import lru_cache
 
 from latex2mathml.converter import convert as _latex_to_mathml
 
-__all__ = ["MATRIX_CSS", "RenderError", "math_html", "render_markdown"]
+__all__ = ["MATRIX_CSS", "RenderError", "math_html", "render_inline", "render_markdown"]
 
 DirectiveResolver = Callable[[str, str], tuple[str, str]]
 """(kind, arg) -> (latex, label). Raises RenderError for an unknown directive."""
@@ -317,3 +317,10 @@ def _render_segment(text: str, parts: list[str]) -> None:
     if "$$" in rest:
         raise RenderError("a '$$' display formula has no closing '$$'")
     parts.extend(_paragraphs(rest))
+
+
+def render_inline(text: str) -> str:
+    """One line of lesson text (a choice label): inline Markdown and $math$, no blocks."""
+    if "\n\n" in text.strip() or "$$" in text or _DIRECTIVE_START.search(text):
+        raise RenderError("a label must be one line of text (no $$...$$, no {{...}})")
+    return _inline(" ".join(text.split()))

@@ -12,8 +12,9 @@ the progress store, and gives each browser:
 
 Opening a step applies its preset through ``session.apply``, the same path as the
 sliders: q, q̇, q̈, the arm, the view mode and the visible terms. While a numeric or
-choice exercise about the torques is unanswered, the readouts panel is hidden so it
-does not give the answer away; it comes back once the exercise is solved or revealed.
+choice exercise about the torques is unanswered, the torque and matrix panels hide
+their numbers (view option ``values.hidden``) so they do not give the answer away;
+the numbers come back once the exercise is solved or its solution shown.
 
 A browser is identified by a random id kept in its local storage (``rdl-student``),
 so a reload finds its position, answers, hints and revealed solutions again in the
@@ -64,8 +65,8 @@ from app.lessons.progress import (
 )
 from app.lessons.quantities import QUANTITIES
 from app.lessons.render import MATRIX_CSS
-from app.session import READOUT_WIDTH
 from app.views.inertia import BOX_OPTION, InertiaBoxView
+from app.views.panels import VALUES_HIDDEN_OPTION
 
 __all__ = ["STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
 
@@ -218,15 +219,21 @@ def _hides_answer(step: Step) -> bool:
     return isinstance(ex, ChoiceExercise)
 
 
-def apply_preset_to_state(state: Any, preset: Preset) -> Any:
-    """``state`` with the preset's q, q̇, q̈, arm, view mode, terms and box (pure)."""
+def apply_preset_to_state(state: Any, preset: Preset, *, hide_values: bool = False) -> Any:
+    """``state`` with the preset's q, q̇, q̈, arm, view mode, terms and box (pure).
+
+    ``hide_values`` asks the torque and matrix panels to hide their numbers
+    (``VALUES_HIDDEN_OPTION``) while an exercise about them is unanswered.
+    """
     from app.state import ViewOptions
 
     view = state.view
-    extra = {k: v for k, v in view.extra if k != BOX_OPTION}
+    extra = {k: v for k, v in view.extra if k not in (BOX_OPTION, VALUES_HIDDEN_OPTION)}
     if preset.box is not None:
         b = preset.box
         extra[BOX_OPTION] = (b.m, b.w, b.l, b.h)
+    if hide_values:
+        extra[VALUES_HIDDEN_OPTION] = True
     new_view = ViewOptions(
         visible_terms=frozenset(preset.terms),
         mode=preset.view,
@@ -304,7 +311,6 @@ class LessonTab:
             self.panel.dock_above(readouts)
         else:
             self.panel.dock_left()
-        self.panel.set_width(READOUT_WIDTH)
         self.check_button.on_click(self._on_check)
         self.choice_buttons.on_click(self._on_choice)
         self.hint_button.on_click(self._on_hint)
@@ -402,8 +408,9 @@ class LessonTab:
                 # also marks the lesson as the student's current one (not exploring)
                 self._save(lambda: self.store.set_position(sid, lesson.lesson_id, index))
             preset = self.instance.preset if self.instance is not None else step.preset
+            hide = self._must_hide(step)
             with self.session.batch():
-                self.session.apply(lambda s: apply_preset_to_state(s, preset))
+                self.session.apply(lambda s: apply_preset_to_state(s, preset, hide_values=hide))
                 self._render_step(step, record.last_answer if record else "")
                 self._refresh_list()
             if record is not None and record.last_answer and self.instance is not None:
@@ -419,7 +426,7 @@ class LessonTab:
                 self._save(lambda: self.store.set_lesson_active(sid, False))
             with self.session.batch():
                 self.panel.visible = False
-                self._show_readouts(True)
+                self._show_values()
                 self.back_button.visible = self.lesson is not None
 
     def _select_in_chooser(self, lesson: Lesson) -> None:
@@ -518,7 +525,8 @@ class LessonTab:
                 self._save(lambda: self.store.record_reveal(sid, lesson_id, index))
                 with self.session.batch():
                     self._render_solution()
-                    self._show_readouts(True)
+                    self._show_values()
+                    self.exercise_html.content = self._exercise_block(step)
                     self._refresh_header(step)
                     self._refresh_list()
 
@@ -582,7 +590,8 @@ class LessonTab:
                 self.feedback_html.content = self._feedback_block(feedback.status, feedback.html)
                 if step is not None:
                     if self.solved:
-                        self._show_readouts(True)
+                        self._show_values()
+                        self.exercise_html.content = self._exercise_block(step)
                     self._refresh_header(step)
                 self._refresh_list()
 
@@ -604,25 +613,18 @@ class LessonTab:
             return None
         return self.lesson.steps[self.step_index]
 
-    def _show_readouts(self, visible: bool) -> None:
-        """Show or hide the torque/matrix readouts, keeping the lesson panel on the left.
+    def _must_hide(self, step: Step) -> bool:
+        return _hides_answer(step) and not (self.solved or self.revealed)
 
-        The lesson panel is split above the readouts while both show. Before the
-        readouts are hidden it is docked to the left edge by itself: a split against
-        a hidden panel would make the browser move it to the right.
-        """
-        readouts = getattr(self.session, "readouts", None)
-        if readouts is None:
-            return
-        if visible:
-            if not readouts.visible:
-                readouts.visible = True
-            self.panel.dock_above(readouts)
-        else:
-            self.panel.dock_left()
-            if readouts.visible:
-                readouts.visible = False
-        self.panel.set_width(READOUT_WIDTH)  # the column keeps the readouts' width
+    def _show_values(self) -> None:
+        """Let the torque and matrix panels show their numbers again."""
+        self.session.apply(
+            lambda s: (
+                s.replace(view=s.view.with_option(VALUES_HIDDEN_OPTION, False))
+                if s.view.option(VALUES_HIDDEN_OPTION, False)
+                else s
+            )
+        )
 
     def _render_step(self, step: Step, last_answer: str) -> None:
         self._refresh_header(step)
@@ -644,9 +646,6 @@ class LessonTab:
         self.reveal_button.visible = ex is not None and instance is not None
         self._render_hints(step)
         self._render_solution()
-        self._show_readouts(
-            not (ex is not None and _hides_answer(step) and not (self.solved or self.revealed))
-        )
 
     def _render_hints(self, step: Step) -> None:
         ex = step.exercise
@@ -711,7 +710,7 @@ class LessonTab:
             )
         if _hides_answer(step) and not (self.solved or self.revealed):
             parts.append(
-                '<div class="rdl-note">The torque panel is '
+                '<div class="rdl-note">The numbers in the torque and matrix panels are '
                 "hidden until you answer or show the solution.</div>"
             )
         return (
