@@ -43,6 +43,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PANEL_CSS",
+    "VALUES_HIDDEN_OPTION",
     "MatrixPanelView",
     "StateView",
     "TorquePanelView",
@@ -553,10 +554,21 @@ class _HtmlView:
             self._last = content
 
 
+VALUES_HIDDEN_OPTION = "values.hidden"
+"""View option: while True (a lesson exercise asks for one of these numbers), the torque
+and matrix panels show a note instead of their numbers."""
+_VALUES_HIDDEN_HTML = (
+    '<div class="rdl" data-testid="values-hidden"><p>The numbers are hidden while you '
+    "answer the exercise in the lesson.</p></div>"
+)
+
+
 class TorquePanelView(_HtmlView):
     """Per joint: the symbolic τ_i, each term with numbers substituted, and a signed bar."""
 
     def _render(self, state: ArmState, derived: Derived) -> str:
+        if state.view.option(VALUES_HIDDEN_OPTION, False):
+            return _VALUES_HIDDEN_HTML
         return render_torques(state, derived)
 
 
@@ -564,6 +576,8 @@ class MatrixPanelView(_HtmlView):
     """τ = H(q) q̈ + C(q, q̇) + G(q) as numbers, with the entries and the split of C."""
 
     def _render(self, state: ArmState, derived: Derived) -> str:
+        if state.view.option(VALUES_HIDDEN_OPTION, False):
+            return _VALUES_HIDDEN_HTML
         return render_matrices(state, derived)
 
 
