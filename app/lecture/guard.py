@@ -93,6 +93,12 @@ def check_update(message: Any) -> str | None:
     return check_value(updates["value"])
 
 
+def _owns(callback: Any, uuid: object) -> bool:
+    """True when ``callback`` is a GUI handler whose GUI has an input with ``uuid``."""
+    handles = getattr(getattr(callback, "__self__", None), "_gui_input_handle_from_uuid", None)
+    return isinstance(handles, dict) and uuid in handles
+
+
 class MessageGuard:
     """Installs the guards on one viser server and knows which clients present.
 
@@ -100,7 +106,8 @@ class MessageGuard:
     presenter. ``is_presenter(client_id)`` is decided when the websocket opens.
     ``on_input(client_id, uuid)`` is told of every update a client sends to one of
     its own controls that passed the checks, before viser applies it (it runs on
-    the event loop, so it must not block).
+    the event loop, so it must not block). Updates naming a uuid the client does not
+    have are left to viser, which ignores them.
     """
 
     def __init__(
@@ -204,7 +211,7 @@ class MessageGuard:
             if reason is not None:
                 self._report(client_id, type(message).__name__, reason)
                 return
-            if notify and self._on_input is not None:
+            if notify and self._on_input is not None and _owns(callback, message.uuid):
                 try:
                     self._on_input(client_id, message.uuid)
                 except Exception:
@@ -217,10 +224,13 @@ class MessageGuard:
         return guarded
 
     def _gui_update_policy(self, shared: bool) -> Callable[..., str | None]:
-        def policy(client_id: int, message: Any, _callback: Any) -> str | None:
-            if shared and not self.is_presenter(client_id):
+        def policy(client_id: int, message: Any, callback: Any) -> str | None:
+            reason = check_update(message)
+            if reason is not None:
+                return reason
+            if shared and _owns(callback, message.uuid) and not self.is_presenter(client_id):
                 return "students may not change shared controls"
-            return check_update(message)
+            return None
 
         return policy
 

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import logging
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -73,7 +74,7 @@ class Follower:
         """True while the mirror itself changes the session (not the student)."""
         self._apply_lesson = apply_lesson
         self._on_change = on_change
-        self._lesson: LessonPosition | None | bool = False  # False: never applied
+        self._lesson: LessonPosition | bool | None = False  # False: never applied
 
     @property
     def client_id(self) -> int:
@@ -143,6 +144,9 @@ class Mirror:
         self._thread = threading.Thread(target=self._run, name="rdl-lecture-mirror", daemon=True)
         self.applied = 0
         """Follower updates made so far (for tests and the benchmark)."""
+        self.apply_wall_s = 0.0
+        self.apply_cpu_s = 0.0
+        """Time spent in follower updates: wall clock and this thread's CPU."""
 
     def start(self) -> None:
         """Start the worker thread."""
@@ -201,6 +205,16 @@ class Mirror:
         with self._cond:
             self._cond.notify_all()
 
+    def stats(self) -> str:
+        """One line: follower updates so far and their mean wall and CPU time."""
+        n = self.applied
+        if n == 0:
+            return "lecture mirror: no follower updates yet"
+        return (
+            f"lecture mirror: {n} follower updates, {1e3 * self.apply_wall_s / n:.2f} ms wall "
+            f"and {1e3 * self.apply_cpu_s / n:.2f} ms CPU each"
+        )
+
     def followers(self) -> list[Follower]:
         """The followers known now (following or not)."""
         with self._cond:
@@ -235,9 +249,12 @@ class Mirror:
                 snapshot = self._snapshot  # the newest, not the one we woke for
             if not follower.wants(snapshot):
                 continue
+            wall, cpu = time.perf_counter(), time.thread_time()
             try:
                 if follower.apply(snapshot):
                     self.applied += 1
+                    self.apply_wall_s += time.perf_counter() - wall
+                    self.apply_cpu_s += time.thread_time() - cpu
             except Exception:  # one broken session must not stop the lecture
                 log.exception("mirroring into client %s failed", follower.client_id)
                 follower.applied_version = snapshot.version

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import os
 import socket
 import sys
+import threading
+import time
 from pathlib import Path
 from typing import Any
 
@@ -46,6 +49,9 @@ def start_lecture(app: Any) -> Lecture:
     )
     lecture.install()
     app.lecture = lecture
+    interval = os.environ.get("RDL_LECTURE_STATS")
+    if interval:
+        _report_stats(lecture, float(interval))
     if config.verbose:
         lines = [
             f"Lecture “{name}”: polls are saved in {db_path}",
@@ -61,3 +67,17 @@ def start_lecture(app: Any) -> Lecture:
             )
         print("\n".join(lines), file=sys.stdout, flush=True)
     return lecture
+
+
+def _report_stats(lecture: Lecture, interval_s: float) -> None:
+    """Print the mirror's counters every ``interval_s`` seconds (``RDL_LECTURE_STATS``)."""
+
+    def loop() -> None:
+        last = -1
+        while True:
+            time.sleep(max(0.5, interval_s))
+            if lecture.mirror.applied != last:
+                last = lecture.mirror.applied
+                print(lecture.mirror.stats(), file=sys.stderr, flush=True)
+
+    threading.Thread(target=loop, name="rdl-lecture-stats", daemon=True).start()

@@ -1,0 +1,174 @@
+"""Helpers for the lecture tests (no tests here): raw clients, servers, page reading.
+
+- ``LectureClient``: a raw websocket client (tests/browser_support.RawViserClient)
+  that connects to any websocket path (the presenter key travels in the path) and
+  answers local-storage requests from a dict, as a browser would.
+- ``lecture_app``: an in-process lecture server on 127.0.0.1 (``app.lecture`` set).
+- ``lecture_process``: the real ``python -m app --lecture`` subprocess, with its
+  presenter URL read from what it prints.
+- ``state_in``: the ``data-testid="state"`` element of a raw client, decoded.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import html
+import json
+import re
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+from browser_support import AppProcess, RawViserClient, start_app
+
+from app.config import AppConfig
+from app.server import LabApp, start
+
+PRESENTER_LINE = re.compile(r"Presenter opens \(keep this link private\): (\S+)")
+STUDENT_LINE = re.compile(r"Students open: (\S+)")
+WARM_UP_S = 240.0
+
+
+class LectureClient(RawViserClient):
+    """A raw viser client at ``ws://127.0.0.1:PORT<path>`` with a fake local storage."""
+
+    def __init__(self, port: int, path: str = "/", *, storage: dict[str, str] | None = None):
+        self.storage: dict[str, str] = dict(storage or {})
+        super().__init__(f"http://127.0.0.1:{port}{path}")
+
+    def _track(self, message: dict[str, Any]) -> None:
+        super()._track(message)
+        kind = message.get("type")
+        if kind == "LocalStorageGetItemRequestMessage":
+            reply = {
+                "type": "LocalStorageGetItemResponseMessage",
+                "value": self.storage.get(message["key"]),
+                "error": None,
+                "request_uuid": message["request_uuid"],
+            }
+            # The reader thread must not block on a send of its own: a thread does it.
+            import threading
+
+            threading.Thread(target=self.send, args=(reply,), daemon=True).start()
+        elif kind == "LocalStorageSetItemMessage":
+            self.storage[message["key"]] = message["value"]
+
+    def html_with(self, test_id: str, timeout: float = 30.0) -> str:
+        """The current content of the HTML element holding ``data-testid=test_id``."""
+        needle = f'data-testid="{test_id}"'
+        deadline = time.monotonic() + timeout
+        while True:
+            found = self.html_containing(needle)
+            if found:
+                return found[0]
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"no element {needle}")
+            time.sleep(0.02)
+
+    def wait_html(self, test_id: str, predicate: Any, timeout: float = 30.0) -> str:
+        """Wait until the element's HTML satisfies ``predicate``; return it."""
+        deadline = time.monotonic() + timeout
+        content = ""
+        while time.monotonic() < deadline:
+            with contextlib.suppress(TimeoutError):
+                content = self.html_with(test_id, timeout=0.5)
+                if predicate(content):
+                    return content
+            time.sleep(0.02)
+        raise TimeoutError(f"{test_id} never matched; last: {content[:300]}")
+
+    def labels(self) -> list[str]:
+        """Labels of every GUI element this client was given."""
+        with self._lock:
+            return [str(p["label"]) for p in self.gui.values() if isinstance(p.get("label"), str)]
+
+    def props(self, uuid: str) -> dict[str, Any]:
+        """The latest props of one GUI element."""
+        with self._lock:
+            return dict(self.gui.get(uuid, {}))
+
+    def click(self, label_start: str) -> None:
+        """Press a button: what a browser sends."""
+        self.set_value(self.uuid_for_label(label_start), True)
+
+
+def attribute(content: str, name: str) -> str:
+    """One attribute of the first tag in ``content`` that has it (unescaped)."""
+    match = re.search(rf'{name}="([^"]*)"', content)
+    if match is None:
+        raise LookupError(f"no {name} in {content[:200]}")
+    return html.unescape(match.group(1))
+
+
+def state_in(client: RawViserClient, timeout: float = 30.0) -> dict[str, Any]:
+    """The client's ``data-testid="state"`` element as q, qd, qdd (SI) and params."""
+    deadline = time.monotonic() + timeout
+    while True:
+        found = client.html_containing('data-testid="state"')
+        if found:
+            content = found[0]
+            return {
+                key: json.loads(attribute(content, f"data-{key}"))
+                for key in ("q", "qd", "qdd", "params")
+            }
+        if time.monotonic() > deadline:
+            raise TimeoutError("no state element")
+        time.sleep(0.02)
+
+
+def wait_until(condition: Any, timeout: float = 30.0, message: str = "condition") -> None:
+    """Poll ``condition()`` until true."""
+    deadline = time.monotonic() + timeout
+    while not condition():
+        if time.monotonic() > deadline:
+            raise TimeoutError(f"{message} not met within {timeout} s")
+        time.sleep(0.02)
+
+
+@contextlib.contextmanager
+def lecture_app(
+    db: Path, *, features: tuple[str, ...] | None = None, name: str = "test lecture"
+) -> Iterator[LabApp]:
+    """An in-process lecture server on 127.0.0.1 (port chosen by the OS)."""
+    config = AppConfig(
+        host="127.0.0.1",
+        port=0,
+        verbose=False,
+        lecture=True,
+        lecture_db=str(db),
+        lecture_name=name,
+        features=features,
+    )
+    app = start(config)
+    try:
+        assert app.wait_ready(WARM_UP_S), "the app did not warm up"
+        assert not app.feature_errors, app.feature_errors
+        assert getattr(app, "lecture", None) is not None
+        yield app
+    finally:
+        lecture = getattr(app, "lecture", None)
+        if lecture is not None:
+            lecture.stop()
+        app.stop()
+
+
+def presenter_path(url: str) -> str:
+    """The websocket path inside a presenter URL (``/presenter/<key>``)."""
+    match = re.search(r"\?websocket=ws://[^/]+(/\S+)$", url)
+    assert match, url
+    return match.group(1)
+
+
+@contextlib.contextmanager
+def lecture_process(*args: str) -> Iterator[tuple[AppProcess, str]]:
+    """The real server in lecture mode; yields it and its presenter URL."""
+    with start_app("--lecture", *args, timeout=WARM_UP_S) as app:
+        deadline = time.monotonic() + WARM_UP_S
+        while PRESENTER_LINE.search(app.text()) is None:
+            if time.monotonic() > deadline or app.proc.poll() is not None:
+                raise RuntimeError(f"no presenter URL printed:\n{app.text()}")
+            time.sleep(0.05)
+        match = PRESENTER_LINE.search(app.text())
+        assert match is not None
+        yield app, match.group(1)
