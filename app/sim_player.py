@@ -18,7 +18,7 @@ caller's lock), computed with ``ChunkRequest.compute()`` (pure, may run outside 
 lock) and added with ``accept()``. ``advance(seconds)`` moves the playhead.
 
 Energy bookkeeping: E = T + V (``app.physics.energy``), W = the work of the motors,
-the integral of tau . qd over time (a third-order three-point rule on the samples).
+the integral of tau . qd over time (a fourth-order rule on the samples).
 Energy balance says E - E0 = W, so the shown drift
 
     drift = (E - E0 - W) / max(|E0|, T_max)
@@ -428,21 +428,31 @@ def torque_law(params: ArmParams, settings: SimSettings) -> TorqueFunction | Non
 def cumulative_work(power: np.ndarray, dt: float, start: float = 0.0) -> np.ndarray:
     """start + the integral of ``power`` (samples every dt) from the first sample to each.
 
-    Each interval uses the three-point rule through its neighbour, exact for quadratics:
-    h/12 (5 f_k + 8 f_k+1 - f_k+2), and h/12 (-f_k-1 + 8 f_k + 5 f_k+1) for the last one.
+    Each interval uses the cubic through four neighbouring samples (exact for cubics,
+    fourth order overall): h/24 (-f_k-1 + 13 f_k + 13 f_k+1 - f_k+2) inside, and the
+    one-sided h/24 (9 f_0 + 19 f_1 - 5 f_2 + f_3) and its mirror image at the two ends,
+    so a chunk needs no samples from its neighbours. Fewer than four samples: the
+    three-point rule, or the trapezoid for two.
     """
     f = np.asarray(power, dtype=np.float64)
     n = len(f) - 1
-    out = np.empty(n + 1)
+    out = np.empty(max(n + 1, 0))
+    if n < 0:
+        return out
     out[0] = start
-    if n <= 0:
-        return out[:1] if n == 0 else out[:0]
-    if n == 1:
-        out[1] = start + 0.5 * dt * (f[0] + f[1])
+    if n == 0:
         return out
     pieces = np.empty(n)
-    pieces[: n - 1] = dt / 12.0 * (5.0 * f[: n - 1] + 8.0 * f[1:n] - f[2 : n + 1])
-    pieces[n - 1] = dt / 12.0 * (-f[n - 2] + 8.0 * f[n - 1] + 5.0 * f[n])
+    if n == 1:
+        pieces[0] = 0.5 * dt * (f[0] + f[1])
+    elif n == 2:
+        pieces[0] = dt / 12.0 * (5.0 * f[0] + 8.0 * f[1] - f[2])
+        pieces[1] = dt / 12.0 * (-f[0] + 8.0 * f[1] + 5.0 * f[2])
+    else:
+        h = dt / 24.0
+        pieces[0] = h * (9.0 * f[0] + 19.0 * f[1] - 5.0 * f[2] + f[3])
+        pieces[1 : n - 1] = h * (-f[: n - 2] + 13.0 * f[1 : n - 1] + 13.0 * f[2:n] - f[3:])
+        pieces[n - 1] = h * (f[n - 3] - 5.0 * f[n - 2] + 19.0 * f[n - 1] + 9.0 * f[n])
     out[1:] = start + np.cumsum(pieces)
     return out
 
@@ -767,7 +777,7 @@ class SimPlayer:
         self.accept(request, request.compute())
 
     def _chunk_steps(self) -> int:
-        return max(2, round(CHUNK_S / self.dt))
+        return max(3, round(CHUNK_S / self.dt))
 
     def advance(self, seconds: float) -> int:
         """Move the playhead forward by ``seconds`` of simulated time (fractions carry over).

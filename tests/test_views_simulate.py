@@ -322,11 +322,30 @@ def test_plot_data_for_the_page_with_a_marker_at_now() -> None:
     assert e1[i] == pytest.approx(sm.error[0] / DEG) and e2[i] == pytest.approx(sm.error[1] / DEG)  # type: ignore[index]
 
 
-def test_cumulative_work_is_exact_for_quadratics() -> None:
-    t = np.linspace(0.0, 2.0, 41)
-    f = 3 * t**2 - 2 * t + 1
-    np.testing.assert_allclose(cumulative_work(f, 0.05, 1.5), 1.5 + t**3 - t**2 + t, atol=1e-12)
+def test_cumulative_work_is_exact_for_cubics() -> None:
+    for n in (4, 5, 41):
+        t = np.linspace(0.0, 2.0, n)
+        f = 4 * t**3 + 3 * t**2 - 2 * t + 1
+        want = 1.5 + t**4 + t**3 - t**2 + t
+        np.testing.assert_allclose(cumulative_work(f, t[1], 1.5), want, atol=1e-12)
+    t = np.array([0.0, 0.5, 1.0])  # three samples: exact for quadratics
+    np.testing.assert_allclose(cumulative_work(3 * t**2 + 1, 0.5), t**3 + t, atol=1e-14)
     np.testing.assert_allclose(cumulative_work(np.array([1.0, 3.0]), 0.5), [0.0, 1.0])
+    assert cumulative_work(np.array([2.0]), 0.1, 7.0).tolist() == [7.0]
+
+
+def test_the_work_integral_converges_at_fourth_order() -> None:
+    """PD control: E - E0 - W shrinks about 16x per halving of dt."""
+    worst = []
+    for dt in (2e-3, 1e-3):
+        s = SimSettings(mode="pd", dt=dt)
+        player = SimPlayer(P, s, Q0, QD0)
+        balance = 0.0
+        for _ in range(8):
+            player.advance(0.25)
+            balance = max(balance, abs(player.sample().balance))
+        worst.append(balance)
+    assert worst[0] / worst[1] > 10.0
 
 
 def test_wrapped_angles() -> None:

@@ -99,9 +99,10 @@ STEP_S = 0.01
 _MAX_FRAME_S = 0.1  # a late frame moves at most this much wall time forward
 
 GHOST_PATHS = ("/sim/ghost/link1", "/sim/ghost/link2", "/sim/ghost/label")
-_GHOST_COLOUR = (95, 160, 230)
-_GHOST_OPACITY = 0.38
-_GHOST_Z = 0.07  # in front of the arm, so it shows even where the two coincide
+_GHOST_COLOUR = (150, 105, 215)  # violet: no term uses it
+_GHOST_OPACITY = 0.45
+_GHOST_Z = -0.008  # each ghost link sits just behind its link ...
+_GHOST_WIDEN = 1.8  # ... and wider, so a halo shows round the arm where the two coincide
 
 _PLAY, _PAUSE = "Play", "Pause"
 _STEP, _BACK = f"Step +{STEP_S * 1e3:g} ms", "Back to t = 0"
@@ -188,6 +189,7 @@ class GhostArm:
                 opacity=_GHOST_OPACITY,
                 cast_shadow=False,
                 receive_shadow=False,
+                scale=(1.0, _GHOST_WIDEN, 1.0),
                 position=previous.position
                 if previous is not None
                 else (0.0, 0.0, meshes.LINK_Z[i - 1] + _GHOST_Z),
@@ -417,6 +419,7 @@ class SimulateFeature:
                 scales=_scales(page),
                 axes=({"label": "t (s)"}, {"size": 52}),
                 legend={"live": False},
+                padding=(10, 16, 0, 0),
                 aspect=1.55,
             )
         self.plots["error"] = gui.add_uplot(
@@ -426,6 +429,7 @@ class SimulateFeature:
             scales=_scales(page),
             axes=({"label": "t (s)"}, {"size": 52}),
             legend={"live": False},
+            padding=(10, 16, 0, 0),
             aspect=1.9,
             visible=False,
         )
@@ -574,6 +578,7 @@ class SimulateFeature:
                     self._fail(f"the simulation stopped: {exc}")
                     return
             self._push(charts=True)
+            self._fill_later()
 
     def play(self) -> None:
         """Start (or go on) playing; a run that stopped by itself starts again at t = 0."""
@@ -587,14 +592,23 @@ class SimulateFeature:
             if player.halted is not None:
                 player.restart()
             self.message = ""
+            self._halt()  # a filler still computing ahead gives way
             self.playing = True
             self._push(charts=True)
-            stop = threading.Event()
-            thread = threading.Thread(
-                target=self._run, args=(stop,), name="rdl-simulate", daemon=True
-            )
-            self._stop, self._thread = stop, thread
-            thread.start()
+            self._start_thread(self._run)
+
+    def _start_thread(self, target: Callable[[threading.Event], None]) -> None:
+        stop = threading.Event()
+        thread = threading.Thread(target=target, args=(stop,), name="rdl-simulate", daemon=True)
+        self._stop, self._thread = stop, thread
+        thread.start()
+
+    def _fill_later(self) -> None:
+        """While paused, compute the rest of the plot page in the background."""
+        player = self.player
+        if not self.playing and player is not None and player.request() is not None:
+            self._halt()
+            self._start_thread(self._run_filler)
 
     def pause(self) -> None:
         """Stop playing (the thread ends by itself); the playhead stays."""
@@ -603,6 +617,7 @@ class SimulateFeature:
                 self._halt()
                 self._draw_status()
                 self._draw_charts()
+                self._fill_later()
 
     def _toggle(self) -> None:
         if self.playing:
@@ -624,6 +639,7 @@ class SimulateFeature:
                 return
             self.message = player.halted or ""
             self._push(charts=True)
+            self._fill_later()
 
     def back_to_start(self) -> None:
         """Pause and go back to t = 0 of this run (its initial state, current settings)."""
@@ -639,6 +655,7 @@ class SimulateFeature:
                 return
             self.message = ""
             self._push(charts=True)
+            self._fill_later()
 
     def _halt(self) -> None:
         """Signal the thread to end (never waits: it may be waiting for the lock we hold)."""
@@ -676,23 +693,41 @@ class SimulateFeature:
                     self._halt()
                     break
 
-    def _fill(self, stop: threading.Event) -> None:
-        """Compute one chunk ahead, outside the lock, if the player wants one."""
+    def _run_filler(self, stop: threading.Event) -> None:
+        """Paused: compute chunk after chunk up to the end of the page, redrawing the plots."""
+        session = self._session
+        count = 0
+        while self._fill(stop):
+            count += 1
+            if count % 4 == 0:
+                with session.lock:
+                    if stop.is_set() or session.closed:
+                        return
+                    with session.batch():
+                        self._draw_charts()
+        with session.lock:
+            if count and not stop.is_set() and not session.closed:
+                with session.batch():
+                    self._draw_charts()
+
+    def _fill(self, stop: threading.Event) -> bool:
+        """Compute one chunk ahead, outside the lock, if the player wants one (True if so)."""
         session = self._session
         with session.lock:
             player = self.player
-            if stop.is_set() or player is None:
-                return
+            if stop.is_set() or player is None or session.closed:
+                return False
             request = player.request()
         if request is None:
-            return
+            return False
         try:
             rows = request.compute()
         except ValueError:
-            return  # the frame that reaches it computes again and reports the error
+            return False  # the frame that reaches it computes again and reports the error
         with session.lock:
             if self.player is player and not stop.is_set():
-                player.accept(request, rows)
+                return player.accept(request, rows)
+        return False
 
     def _tick(self, elapsed: float) -> None:
         player = self.player
@@ -792,8 +827,8 @@ class SimulateFeature:
             '<div class="rdl-sim"><div class="h">Energy</div>'
             f"<table>{body}</table>"
             f'<div class="n">E_ref = max(|E₀|, largest T so far) = {_num(scale)} J. '
-            "V = 0 with both centroids level with joint 1. E − E₀ = W holds exactly; "
-            "the drift is the integrator's error.</div>"
+            "V = 0 with both centroids level with joint 1. Exactly, E − E₀ = W; the "
+            "drift is the numerical error of RK4 and of the integral W.</div>"
         )
         if self.settings.mode == "computed":
             energy_html += self._tracking_html(sample)
@@ -831,10 +866,6 @@ class SimulateFeature:
                 self.plots[f"tau{joint}"].data = _blank(8)
             self.plots["error"].data = _blank(4)
             return
-        if not self.playing and self.settings.mode == "trajectory":
-            # inverse dynamics of a chosen q(t) is cheap: show the whole page while paused
-            while (request := player.request()) is not None:
-                player.accept(request, request.compute())
         page = player.page()
         if page != self._page:
             for handle in self.plots.values():
