@@ -1,0 +1,171 @@
+"""The mirror worker without viser: newest state wins, stalest follower first, detach."""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import pytest
+
+from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror
+from app.state import ArmState
+
+
+class FakeSession:
+    """What the mirror uses of a Session: lock, closed, client id, set_state, batch."""
+
+    def __init__(self, client_id: int, *, delay: float = 0.0, fail: bool = False) -> None:
+        self.lock = threading.RLock()
+        self.closed = False
+        self.client = type("Client", (), {"client_id": client_id})()
+        self.state = ArmState.default()
+        self.applied: list[ArmState] = []
+        self.delay = delay
+        self.fail = fail
+
+    def set_state(self, state: ArmState) -> bool:
+        if self.fail:
+            raise RuntimeError("a broken view")
+        time.sleep(self.delay)
+        changed = state != self.state
+        self.state = state
+        self.applied.append(state)
+        return changed
+
+    @contextlib.contextmanager
+    def batch(self) -> Iterator[None]:
+        with self.lock:
+            yield
+
+
+def state_at(q1: float) -> ArmState:
+    return ArmState.default().with_joint("q1", q1)
+
+
+@pytest.fixture
+def mirror() -> Iterator[Mirror]:
+    m = Mirror(LectureSnapshot(ArmState.default(), None, 0))
+    m.start()
+    yield m
+    m.stop()
+
+
+def wait_until(condition: Any, timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not condition():
+        assert time.monotonic() < deadline, "timed out"
+        time.sleep(0.005)
+
+
+def test_a_new_follower_gets_the_current_state_at_once(mirror: Mirror) -> None:
+    mirror.publish(state_at(0.7))
+    session = FakeSession(1)
+    mirror.add(Follower(session))
+    wait_until(lambda: session.state == state_at(0.7))
+
+
+def test_a_lagging_follower_skips_to_the_newest_state(mirror: Mirror) -> None:
+    slow = FakeSession(1, delay=0.05)
+    follower = Follower(slow)
+    mirror.add(follower)
+    wait_until(lambda: follower.applied_version == 0)
+    for k in range(1, 41):
+        mirror.publish(state_at(0.01 * k))
+    wait_until(lambda: slow.state == state_at(0.40))
+    assert len(slow.applied) < 10  # 40 changes, only a few redraws
+    assert slow.applied[-1] == state_at(0.40)
+    assert follower.applied_version == mirror.snapshot.version
+
+
+def test_the_stalest_follower_is_served_first() -> None:
+    mirror = Mirror(LectureSnapshot(ArmState.default(), None, 0))  # swept by hand below
+    order: list[int] = []
+    sessions = [FakeSession(i) for i in range(3)]
+    followers = [Follower(s) for s in sessions]
+    for f in followers:
+        mirror.add(f)
+    for k in range(1, 6):
+        mirror.publish(state_at(0.1 * k))  # version 5
+    followers[0].applied_version = 4  # nearly up to date
+    followers[1].applied_version = 2
+    followers[2].applied_version = -1  # never updated
+    original = Follower.apply
+
+    def spy(self: Follower, snapshot: LectureSnapshot) -> bool:
+        order.append(self.client_id)
+        return original(self, snapshot)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(Follower, "apply", spy)
+        assert mirror._sweep()
+    assert order == [2, 1, 0]
+    assert all(s.state == state_at(0.5) for s in sessions)
+
+
+def test_detached_followers_are_left_alone_and_refollow_catches_up(mirror: Mirror) -> None:
+    session = FakeSession(1)
+    flips: list[bool] = []
+    follower = Follower(session, on_change=flips.append)
+    mirror.add(follower)
+    wait_until(lambda: follower.applied_version == 0)
+    assert follower.set_following(False)
+    assert not follower.set_following(False)  # no change, no callback
+    mirror.publish(state_at(0.3))
+    mirror.publish(state_at(0.4))
+    time.sleep(0.1)
+    assert session.state == ArmState.default()
+    assert follower.set_following(True)
+    mirror.poke()
+    wait_until(lambda: session.state == state_at(0.4))
+    assert flips == [False, True]
+
+
+def test_lesson_positions_are_applied_only_when_they_change(mirror: Mirror) -> None:
+    calls: list[LessonPosition | None] = []
+    session = FakeSession(1)
+    follower = Follower(session, apply_lesson=lambda _s, pos: calls.append(pos))
+    mirror.add(follower)
+    wait_until(lambda: follower.applied_version == 0)
+    step = LessonPosition("02_newton_euler", 3)
+    mirror.publish(state_at(0.1), step)
+    mirror.publish(state_at(0.2), step)
+    wait_until(lambda: session.state == state_at(0.2))
+    assert calls == [None, step]
+    follower.forget_lesson()
+    mirror.publish(state_at(0.3))
+    wait_until(lambda: session.state == state_at(0.3))
+    assert calls == [None, step, step]
+
+
+def test_publishing_the_same_thing_twice_is_one_version(mirror: Mirror) -> None:
+    first = mirror.publish(state_at(0.5))
+    assert mirror.publish(state_at(0.5)) is first
+    assert mirror.publish(lesson=None) is first
+    assert mirror.publish(lesson=LessonPosition("x", 0)).version == first.version + 1
+
+
+def test_one_broken_session_does_not_stop_the_others(mirror: Mirror) -> None:
+    broken, fine = FakeSession(1, fail=True), FakeSession(2)
+    mirror.add(Follower(broken))
+    mirror.add(Follower(fine))
+    mirror.publish(state_at(0.9))
+    wait_until(lambda: fine.state == state_at(0.9))
+    mirror.publish(state_at(1.1))
+    wait_until(lambda: fine.state == state_at(1.1))
+
+
+def test_closed_and_removed_followers_are_skipped(mirror: Mirror) -> None:
+    gone, removed = FakeSession(1), FakeSession(2)
+    f_removed = Follower(removed)
+    mirror.add(Follower(gone))
+    mirror.add(f_removed)
+    wait_until(lambda: len(gone.applied) == 1 and len(removed.applied) == 1)
+    gone.closed = True
+    mirror.remove(f_removed)
+    mirror.publish(state_at(0.25))
+    time.sleep(0.1)
+    assert len(gone.applied) == 1 and len(removed.applied) == 1
+    assert mirror.followers() == [next(f for f in mirror.followers())]
