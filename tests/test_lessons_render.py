@@ -84,3 +84,9 @@ def test_matrix_brackets_are_drawn_by_css_not_a_math_font() -> None:
     assert html.count('<mtable class="rdl-mat-sq">') == 1
     assert html.count('<mtable class="rdl-mat-rd">') == 1
     assert "&#x0005B;" not in html and "[" not in html and "(" not in html
+
+
+def test_bold_symbols_use_unicode_bold_letters() -> None:
+    html = math_html(r"\boldsymbol{\omega} \times (\mathbf{I}\,\boldsymbol{\omega})")
+    assert html.count("\U0001d74e") == 2  # MATHEMATICAL BOLD ITALIC SMALL OMEGA
+    assert 'mathvariant="bold-italic"' not in html

@@ -171,8 +171,24 @@ _PARAM_LATEX: dict[str, tuple[str, str]] = {
 
 
 def givens_html(preset: Preset, exercise: NumericExercise) -> str:
-    """A compact table of the state (degrees and radians) and the arm's parameters."""
+    """The numbers the exercise needs, as a compact table: Example 1's box for a box
+    quantity, else the state (degrees and radians) and the arm's parameters."""
     rows: list[str] = []
+    if _q.QUANTITIES[exercise.quantity].source == "box" and preset.box is not None:
+        b = preset.box
+        cells = [
+            f"<td>{math_html(latex)}</td>"
+            for latex in (
+                rf"m = {_fmt(b.m)}\,\mathrm{{kg}}",
+                rf"w = {_fmt(b.w)}\,\text{{m}}",
+                rf"l = {_fmt(b.l)}\,\text{{m}}",
+                rf"h = {_fmt(b.h)}\,\text{{m}}",
+            )
+        ]
+        return (
+            '<table data-testid="exercise-givens" style="border-collapse:collapse;'
+            'font-size:0.92em;margin:0.3em 0;"><tr>' + "".join(cells) + "</tr></table>"
+        )
     cells = []
     for j, value in enumerate(preset.q, start=1):
         latex = rf"\theta_{{{j}}} = {_fmt(value / DEG)}^{{\circ}} = {_fmt(value)}\,\mathrm{{rad}}"

@@ -123,7 +123,7 @@ def math_html(latex: str, display: bool = False) -> str:
         detail = str(exc) or type(exc).__name__
         raise RenderError(f"math ${_short(latex)}$ could not be converted ({detail})") from exc
     _check_mathml(mathml, latex)
-    return _matrix_brackets(mathml)
+    return _bold_letters(_matrix_brackets(mathml))
 
 
 _MATRIX = re.compile(
@@ -145,6 +145,37 @@ MATRIX_CSS = (
     "</style>"
 )
 """CSS that draws matrix brackets (put it once on the page that shows lesson math)."""
+
+
+_STYLED_MI = re.compile(r'<mi mathvariant="(bold|bold-italic)">(&#x[0-9A-Fa-f]+;|[A-Za-z])</mi>')
+# First code point of each alphabet in Unicode's Mathematical Alphanumeric Symbols.
+_ALPHABETS = {
+    "bold": {"A": 0x1D400, "a": 0x1D41A, "Α": 0x1D6A8, "α": 0x1D6C2},
+    "bold-italic": {"A": 0x1D468, "a": 0x1D482, "Α": 0x1D71C, "α": 0x1D736},
+}
+
+
+def _styled(char: str, style: str) -> str | None:
+    code = ord(char)
+    table = _ALPHABETS[style]
+    for first, size in (("A", 26), ("a", 26), ("Α", 25), ("α", 25)):
+        start = ord(first)
+        if start <= code < start + size:
+            return chr(table[first] + code - start)
+    return None
+
+
+def _bold_letters(mathml: str) -> str:
+    """Browsers ignore mathvariant="bold" on <mi>: use the bold letters of Unicode instead
+    (\\boldsymbol{\\omega} would otherwise show a plain omega)."""
+
+    def repl(m: re.Match[str]) -> str:
+        raw = m.group(2)
+        char = chr(int(raw[3:-1], 16)) if raw.startswith("&#x") else raw
+        styled = _styled(char, m.group(1))
+        return m.group(0) if styled is None else f"<mi>{styled}</mi>"
+
+    return _STYLED_MI.sub(repl, mathml)
 
 
 def _matrix_brackets(mathml: str) -> str:

@@ -212,11 +212,16 @@ def _step_done(record: Any) -> bool:
 
 
 def _hides_answer(step: Step) -> bool:
-    """True when the torque/free-body readouts would show the exercise's answer."""
+    """True when the torque or matrix panel would show the exercise's answer.
+
+    (The free-body numbers appear only in the free-body view, which numeric exercises
+    do not use: the loader refuses it.)"""
     ex = step.exercise
     if isinstance(ex, NumericExercise):
-        return QUANTITIES[ex.quantity].source in ("terms", "wrenches")
-    return isinstance(ex, ChoiceExercise)
+        return QUANTITIES[ex.quantity].source == "terms"
+    if isinstance(ex, ChoiceExercise):
+        return any(QUANTITIES[o.quantity].source == "terms" for o in ex.options)
+    return False
 
 
 def apply_preset_to_state(state: Any, preset: Preset, *, hide_values: bool = False) -> Any:

@@ -163,13 +163,14 @@ class InertiaBoxView:
         """Show the box in ``inertia_box`` mode (and draw it again if its size changed)."""
         box = state.view.option(BOX_OPTION)
         show = state.view.mode == INERTIA_MODE and box is not None
-        if show and box != self._box:
+        changed = show and box != self._box
+        if changed:
             self._draw_box(box)
             self._box = box
         if show != self._shown:
             self.frame.visible = show
-            if show:
-                self._aim_camera(box)
-            else:
+            if not show:
                 self._restore_camera()
             self._shown = show
+        if show and (changed or previous is None or previous.view.mode != INERTIA_MODE):
+            self._aim_camera(box)
