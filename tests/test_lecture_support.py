@@ -34,7 +34,7 @@ class LectureClient(RawViserClient):
     """A raw viser client at ``ws://127.0.0.1:PORT<path>`` with a fake local storage."""
 
     def __init__(self, port: int, path: str = "/", *, storage: dict[str, str] | None = None):
-        self.storage: dict[str, str] = dict(storage or {})
+        self.storage: dict[str, str] = storage if storage is not None else {}
         super().__init__(f"http://127.0.0.1:{port}{path}")
 
     def _track(self, message: dict[str, Any]) -> None:
@@ -87,6 +87,17 @@ class LectureClient(RawViserClient):
         """The latest props of one GUI element."""
         with self._lock:
             return dict(self.gui.get(uuid, {}))
+
+    def uuid_of(self, label: str, timeout: float = 30.0) -> str:
+        """The uuid of the GUI element labelled exactly ``label``."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            with self._lock:
+                for uuid, props in self.gui.items():
+                    if props.get("label") == label:
+                        return uuid
+            time.sleep(0.02)
+        raise LookupError(f"no GUI element labelled {label!r}")
 
     def click(self, label_start: str) -> None:
         """Press a button: what a browser sends."""
