@@ -627,3 +627,20 @@ def test_frames_create_no_nodes_and_touch_few_handles(
     assert counter.calls == 0
     assert f.ghost.handles == handles
     assert f.player is not None and f.player.time > 1.0
+
+
+def test_speed_scales_the_frame_time_and_hidden_terms_leave_the_plots(browser: Browser) -> None:
+    f, session = browser.feature, browser.session
+    browser.send("speed (× real time)", 0.5)
+    browser.wait(lambda: f.settings.speed == 0.5)
+    f.step()
+    with session.lock, session.batch():
+        start = f.player.index  # type: ignore[union-attr]
+        f._tick(0.1)  # one frame that took 0.1 s of wall time
+        assert f.player.index - start == 50  # type: ignore[union-attr]
+    shown = [s.get("show", True) for s in f.plots["tau1"].series[1:6]]
+    assert shown == [True] * 5
+    session.apply(lambda s: s.replace(view=s.view.with_term("coriolis", False)))
+    series = {s["label"]: s.get("show", True) for s in f.plots["tau2"].series}
+    assert series["Coriolis"] is False and series["inertial"] is True
+    assert f.player is not None  # hiding a term does not stop a run

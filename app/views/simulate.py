@@ -407,8 +407,8 @@ class SimulateFeature:
         gui.add_html(
             '<div class="rdl-sim"><div class="n">Joint torques over time, split into the five '
             "terms (eqs. 11-13) in their colours; black: the total τ. The dashed line is the "
-            f"current time. A page shows {PAGE_S:g} s; hidden terms (Show tab) are left out."
-            "</div></div>"
+            f"current time. A page shows {PAGE_S:g} s; hidden terms (Show tab) are left out. "
+            "Press Play or Step in the Simulate tab to draw them.</div></div>"
         )
         page = (0.0, PAGE_S)
         for joint in (1, 2):
