@@ -25,7 +25,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from app.lessons import quantities as _q
-from app.lessons.expr import Expr, ExpressionError, parse_expression
+from app.lessons.expr import Expr, ExpressionError, parse_expression, symbol_latex
 from app.lessons.model import (
     ChoiceExercise,
     Exercise,
@@ -370,26 +370,7 @@ def _safe_eval(node: Expr, env: dict[str, float]) -> float | None:
 
 
 def _pretty_names(names: Sequence[str]) -> str:
-    return ", ".join(math_html(_LATEX_SYMBOL.get(n, n)) for n in sorted(names))
-
-
-_LATEX_SYMBOL: dict[str, str] = {
-    "m1": "m_{1}",
-    "m2": "m_{2}",
-    "l1": "l_{1}",
-    "l2": "l_{2}",
-    "lc1": "l_{c1}",
-    "lc2": "l_{c2}",
-    "I1": "I_{1}",
-    "I2": "I_{2}",
-    "g": "g",
-    "theta1": r"\theta_{1}",
-    "theta2": r"\theta_{2}",
-    "dtheta1": r"\dot{\theta}_{1}",
-    "dtheta2": r"\dot{\theta}_{2}",
-    "ddtheta1": r"\ddot{\theta}_{1}",
-    "ddtheta2": r"\ddot{\theta}_{2}",
-}
+    return ", ".join(math_html(symbol_latex(n)) for n in sorted(names))
 
 
 def _check_symbolic(ex: SymbolicExercise, answer: str) -> Feedback:

@@ -38,6 +38,7 @@ __all__ = [
     "Expr",
     "ExpressionError",
     "parse_expression",
+    "symbol_latex",
 ]
 
 MAX_LENGTH = 300
@@ -109,6 +110,11 @@ _LATEX_NAMES: dict[str, str] = {
     "ddtheta2": r"\ddot{\theta}_{2}",
     "pi": r"\pi",
 }
+
+
+def symbol_latex(name: str) -> str:
+    """How a symbol name is typeset, e.g. ``lc2`` -> ``l_{c2}``."""
+    return _LATEX_NAMES.get(name, name)
 
 
 class ExpressionError(ValueError):
@@ -286,7 +292,7 @@ class Sym(Expr):
         return float(env[self.name])
 
     def to_latex(self) -> str:
-        return _LATEX_NAMES.get(self.name, self.name)
+        return symbol_latex(self.name)
 
     def names(self) -> frozenset[str]:
         return frozenset() if self.name == "pi" else frozenset({self.name})
