@@ -55,6 +55,7 @@ def test_install_reports_broken_lessons_the_same_way_and_loads_the_rest(
     monkeypatch.setenv("RDL_PROGRESS_DB", str(tmp_path / "p.sqlite3"))
     app = FakeApp(lesson="nope")
     lesson_tab.install(app)
+    app.lessons_loader.join(120)
     err = capsys.readouterr().err
     assert "lesson error: lessons/02_broken.toml: step 1: title: missing" in err
     assert "There is no lesson called “nope”" in err
@@ -126,6 +127,8 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
     )
     try:
         assert app.wait_ready(120)
+        app.lessons_loader.join(120)  # the lessons load after the server is ready
+        assert not app.lessons_loader.is_alive()
         yield app
     finally:
         app.stop()

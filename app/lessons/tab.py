@@ -166,14 +166,25 @@ def build_catalogue(
 
 
 def install(app: Any) -> None:
-    """Feature entry point: load the lessons once and attach the tab to every browser."""
-    catalogue = build_catalogue(lesson=getattr(app.config, "lesson", None))
-    for error in catalogue.errors:
-        print(f"lesson error: {error}", file=sys.stderr, flush=True)
-    for notice in catalogue.notices:
-        print(f"warning: {notice}", file=sys.stderr, flush=True)
-    app.lessons = catalogue
-    app.on_session(lambda session: attach(session, catalogue))
+    """Feature entry point: load the lessons once, then attach the tab to every browser.
+
+    Loading runs the symbolic derivation (seconds), so it happens on its own thread
+    (``app.lessons_loader``) and does not hold up the server: browsers that are
+    already connected get their lesson tab as soon as it is done.
+    """
+
+    def load() -> None:
+        catalogue = build_catalogue(lesson=getattr(app.config, "lesson", None))
+        for error in catalogue.errors:
+            print(f"lesson error: {error}", file=sys.stderr, flush=True)
+        for notice in catalogue.notices:
+            print(f"warning: {notice}", file=sys.stderr, flush=True)
+        app.lessons = catalogue
+        app.on_session(lambda session: attach(session, catalogue))
+
+    loader = threading.Thread(target=load, name="rdl-lessons", daemon=True)
+    app.lessons_loader = loader
+    loader.start()
 
 
 _TABS: dict[int, LessonTab] = {}
