@@ -942,6 +942,7 @@ class SimulateFeature:
         key = (state.q, state.qd, state.qdd, state.params)
         moved = self._known is not None and key != self._known
         self._known = key
+        had_run = self.player is not None
         if moved:
             was_playing = self.playing
             self._halt()
@@ -954,8 +955,9 @@ class SimulateFeature:
             for joint in (1, 2):
                 self.plots[f"tau{joint}"].series = _torque_series(joint, hidden)
         if moved or previous is None:
-            self._draw_status()
-            self._draw_charts()
+            self._draw_status()  # the energy of the new state, t = 0
+            if had_run or previous is None:  # the plots of the old run go
+                self._draw_charts()
             reference = reference_of(self.settings) if self.settings.mode == "computed" else None
             self.ghost.show(
                 state.params,
