@@ -49,7 +49,8 @@ class LabApp:
         self._hooks: list[Callable[[Session], None]] = []
         self._gone: set[int] = set()
         self._lock = threading.Lock()
-        self._ready = threading.Event()
+        self._core_ready = threading.Event()  # sessions can be built
+        self._ready = threading.Event()  # ... and every feature is installed
         self._warm_up_error: BaseException | None = None
 
     # ------------------------------------------------------------------ public API
@@ -76,7 +77,12 @@ class LabApp:
         return hook
 
     def wait_ready(self, timeout: float | None = _WARM_UP_TIMEOUT_S) -> bool:
-        """Block until the session modules and features are loaded."""
+        """Block until the session modules are loaded and every feature is installed.
+
+        Browsers do not wait for the features: a session is built as soon as the
+        core modules are loaded, and a feature installed later reaches the sessions
+        that already exist through ``on_session``.
+        """
         return self._ready.wait(timeout)
 
     def stop(self) -> None:
@@ -100,6 +106,7 @@ class LabApp:
             import app.views.scene  # noqa: F401
             from app.features import DEFAULT_FEATURES, load_feature
 
+            self._core_ready.set()
             specs = self.config.features if self.config.features is not None else DEFAULT_FEATURES
             for spec in specs:
                 try:
@@ -114,6 +121,7 @@ class LabApp:
             self._warm_up_error = exc
             log.exception("start-up failed")
         finally:
+            self._core_ready.set()
             self._ready.set()
 
     def _run_hook(self, hook: Callable[[Session], None], session: Session) -> None:
@@ -123,7 +131,7 @@ class LabApp:
             log.exception("session hook %r failed", hook)
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        if not self._ready.wait(_WARM_UP_TIMEOUT_S) or self._warm_up_error is not None:
+        if not self._core_ready.wait(_WARM_UP_TIMEOUT_S) or self._warm_up_error is not None:
             client.gui.add_markdown(
                 "**Robot Dynamics Lab could not start.** See the terminal for the error."
             )
@@ -131,19 +139,22 @@ class LabApp:
         from app.session import Session
 
         session = Session(client, config=self.config, app=self)
-        with self._lock:
-            hooks = list(self._hooks)
-        for hook in hooks:
-            self._run_hook(hook, session)
-        with self._lock:
-            late = self._hooks[len(hooks) :]  # registered while this session was built
-        for hook in late:
-            self._run_hook(hook, session)
-        with self._lock:
-            gone = client.client_id in self._gone
-            self._gone.discard(client.client_id)
-            if not gone:
-                self.sessions[client.client_id] = session
+        done = 0
+        while True:
+            # Run every hook registered so far, then register the session in the same
+            # critical section that finds no more hooks: a hook registered after that
+            # reaches this session through on_session's replay, so none is missed.
+            with self._lock:
+                pending = self._hooks[done:]
+                if not pending:
+                    gone = client.client_id in self._gone
+                    self._gone.discard(client.client_id)
+                    if not gone:
+                        self.sessions[client.client_id] = session
+                    break
+            for hook in pending:
+                self._run_hook(hook, session)
+            done += len(pending)
         if gone:  # the browser left while its session was being built
             session.close()
 

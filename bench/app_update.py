@@ -171,7 +171,8 @@ def main() -> int:
     one_wall, one_cpu = statistics.median(minimal), statistics.median(minimal_cpu)
     print(f"baseline torque_terms call:             median {median_ms(bare):.4f} ms")
     print(
-        f"baseline one-value update: wall median {1e3 * one_wall:.3f} ms, CPU {1e3 * one_cpu:.3f} ms"
+        f"baseline one-value update: wall median {1e3 * one_wall:.3f} ms, "
+        f"CPU {1e3 * one_cpu:.3f} ms"
     )
     print(f"ratio app / one-value update: wall {statistics.median(total) / one_wall:.1f}x, "
           f"CPU {statistics.median(cpu_s) / one_cpu:.1f}x")  # fmt: skip

@@ -12,7 +12,13 @@ from app.physics import ArmParams, torque_terms
 from app.state import TERMS, ArmState, ViewOptions, recompute
 from app.views.controls import error_html
 from app.views.mathml import fmt
-from app.views.panels import bar_scale, render_matrices, render_state, render_torques
+from app.views.panels import (
+    MATRIX_DEFINITIONS,
+    bar_scale,
+    render_matrices,
+    render_state,
+    render_torques,
+)
 
 
 class _Collect(HTMLParser):
@@ -114,7 +120,8 @@ def test_matrix_panel_shows_h_c_g_and_tau_as_numbers() -> None:
         assert fmt(float(value), 3).lstrip("−") in words
     for value in t.total:
         assert fmt(float(value), 3).lstrip("−") in words
-    assert "Christoffel" in words
+    assert "Christoffel" in "".join(_parse(MATRIX_DEFINITIONS).text)
+    assert "−63.0°" in words  # θ2 = −1.1 rad, with a true minus sign
 
 
 @pytest.mark.parametrize(

@@ -24,7 +24,6 @@ from app.views.mathml import (
     DDOT,
     DOT,
     MINUS,
-    coeff,
     fmt,
     math_block,
     math_inline,
@@ -58,7 +57,12 @@ PANEL_CSS = """
 .rdl{font-family:inherit;font-size:14px;line-height:1.35;color:#1d1d22;padding:4px 12px 10px 12px}
 .rdl math{font-family:"STIX Two Math","Cambria Math","Latin Modern Math","DejaVu Math TeX Gyre",
  math;font-size:1.12em}
-.rdl-joint{margin:2px 0 14px 0}
+.rdl-top{padding-bottom:0}
+.rdl-bottom{padding-top:0;margin-bottom:8px}
+.rdl-numeric{margin:0 0 4px 0;overflow-x:auto;overflow-y:hidden}
+.rdl-numeric math{font-size:1.02em}
+.rdl-entries{font-size:13px;border-collapse:collapse;margin:2px 0}
+.rdl-entries td{padding:1px 10px 1px 0;font-variant-numeric:tabular-nums}
 .rdl-head{display:flex;justify-content:space-between;align-items:baseline;
  border-bottom:1px solid #d5d5db;padding-bottom:2px;margin-bottom:4px}
 .rdl-head b{font-size:15px}
@@ -66,18 +70,18 @@ PANEL_CSS = """
 .rdl-formula{margin:6px 0 8px 0;overflow-x:auto;overflow-y:hidden}
 .rdl-formula math{font-size:1.2em}
 .rdl-t{border-bottom:3px solid var(--c);padding:0 1px}
-.rdl-ledger{width:100%;border-collapse:collapse;table-layout:fixed}
-.rdl-ledger td{padding:2px 2px 0 2px;vertical-align:middle;white-space:nowrap;overflow:hidden}
-.rdl-name{width:100px;font-size:13.5px}
+.rdl-row{display:grid;grid-template-columns:100px 1fr 78px;align-items:center;height:21px;
+ white-space:nowrap}
+.rdl-name{font-size:13.5px;overflow:hidden}
 .rdl-sw{display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:6px;
  background:var(--c);vertical-align:-1px}
-.rdl-sub td{padding:0 2px 5px 19px;font-size:13px;color:#333}
-.rdl-val{width:76px;text-align:right;font-variant-numeric:tabular-nums;font-weight:600;
- font-size:14.5px}
+.rdl-sub{padding:0 2px 5px 19px;font-size:13px;color:#333;height:18px;white-space:nowrap;
+ overflow:hidden}
+.rdl-val{text-align:right;font-variant-numeric:tabular-nums;font-weight:600;font-size:14.5px}
 .rdl-track{position:relative;height:12px;background:#eeeef2;border-radius:2px;margin:0 4px}
 .rdl-zero{position:absolute;left:50%;top:-3px;bottom:-3px;width:1px;background:#777}
 .rdl-fill{position:absolute;top:0;bottom:0;background:var(--c);border-radius:1px}
-.rdl-total td{border-top:1px solid #b9b9c2;font-weight:700;padding-top:4px}
+.rdl-total{border-top:1px solid #b9b9c2;font-weight:700;padding-top:3px;height:24px}
 .rdl-dim{opacity:.18}
 .rdl-note{font-size:12px;color:#555;margin:4px 0 0 0}
 .rdl-mat{margin:6px 0 10px 0;overflow-x:auto;overflow-y:hidden}
@@ -101,22 +105,6 @@ def _short(value: float) -> str:
     if text in ("-0", ""):
         text = "0"
     return text.replace("-", MINUS)
-
-
-def _rate(value: float, power: int = 1) -> str:
-    """A joint rate as MathML, bracketed when negative or squared-negative."""
-    text = _short(value)
-    if text.startswith(MINUS) or (power > 1 and text.startswith(MINUS)):
-        base = row(mo("("), mo(MINUS), mn(text[1:]), mo(")"))
-    else:
-        base = mn(text)
-    if power == 1:
-        return base
-    return f"<msup>{base}{mn(str(power))}</msup>"
-
-
-def _times() -> str:
-    return mo("×")
 
 
 def _chip(term: str, content: str, dim: bool) -> str:
@@ -170,46 +158,68 @@ def _formula(joint: int, hidden: frozenset[str]) -> str:
     return math_block(*parts)
 
 
-@cache
-def _term_label(joint: int, term: str) -> str:
-    """The symbolic term alone, e.g. −h θ̇2², for the ledger rows."""
-    sign, body = _TERM_SYMBOLS[(joint, term)]
-    return (mo(MINUS) if sign == MINUS else "") + body
+# The ledger's per-term lines are plain HTML, not MathML: a browser lays MathML out
+# several times slower, and these lines change on every update. The symbolic
+# formulas above them (MathML) only change when a term is shown or hidden.
+_HTML_THETA = {0: "θ", 1: "θ\u0307", 2: "θ\u0308"}
+
+
+def _ht(joint: int, dots: int, power: int = 1) -> str:
+    text = f"{_HTML_THETA[dots]}<sub>{joint}</sub>"
+    return text + (f"<sup>{power}</sup>" if power > 1 else "")
+
+
+_TERM_HTML: dict[tuple[int, str], str] = {
+    (1, "inertial"): f"<i>H</i><sub>11</sub>{_ht(1, 2)}",
+    (1, "coupling"): f"<i>H</i><sub>12</sub>{_ht(2, 2)}",
+    (1, "centripetal"): f"−<i>h</i>{_ht(2, 1, 2)}",
+    (1, "coriolis"): f"−2<i>h</i>{_ht(1, 1)}{_ht(2, 1)}",
+    (1, "gravity"): "<i>G</i><sub>1</sub>",
+    (2, "inertial"): f"<i>H</i><sub>22</sub>{_ht(2, 2)}",
+    (2, "coupling"): f"<i>H</i><sub>21</sub>{_ht(1, 2)}",
+    (2, "centripetal"): f"<i>h</i>{_ht(1, 1, 2)}",
+    (2, "coriolis"): "0",
+    (2, "gravity"): "<i>G</i><sub>2</sub>",
+}
+
+
+def _hnum(value: float, digits: int = 3) -> str:
+    """A factor in a product: negative values in brackets, (−0.255)."""
+    text = fmt(value, digits)
+    return f"({text})" if text.startswith(MINUS) else text
+
+
+def _hrate(value: float, power: int = 1) -> str:
+    text = _short(value)
+    base = f"({text})" if text.startswith(MINUS) else text
+    return base + (f"<sup>{power}</sup>" if power > 1 else "")
 
 
 def _substitution(joint: int, term: str, state: ArmState, derived: Derived) -> str:
-    """The term with today's numbers, e.g. H11 θ̈1 = 2.118 × 0.5."""
+    """The term with today's numbers as HTML, e.g. H11 θ̈1 = 2.118 × 0.5."""
     H = derived.terms.H.tolist()
     h = derived.h
     qd1, qd2 = state.qd
     qdd1, qdd2 = state.qdd
+    x = " × "
     if joint == 1:
-        if term == "inertial":
-            rhs = row(coeff(H[0][0]), _times(), _rate(qdd1))
-        elif term == "coupling":
-            rhs = row(coeff(H[0][1]), _times(), _rate(qdd2))
-        elif term == "centripetal":
-            rhs = row(mo(MINUS), coeff(h), _times(), _rate(qd2, 2))
-        elif term == "coriolis":
-            rhs = row(mo(MINUS), mn("2"), _times(), coeff(h), _times(), _rate(qd1), _times())
-            rhs = row(rhs, _rate(qd2))
-        else:
-            rhs = num(float(derived.terms.G[0]))
+        rhs = {
+            "inertial": lambda: _hnum(H[0][0]) + x + _hrate(qdd1),
+            "coupling": lambda: _hnum(H[0][1]) + x + _hrate(qdd2),
+            "centripetal": lambda: "−" + _hnum(h) + x + _hrate(qd2, 2),
+            "coriolis": lambda: "−2" + x + _hnum(h) + x + _hrate(qd1) + x + _hrate(qd2),
+            "gravity": lambda: fmt(float(derived.terms.G[0])),
+        }[term]()
     else:
-        if term == "inertial":
-            rhs = row(coeff(H[1][1]), _times(), _rate(qdd2))
-        elif term == "coupling":
-            rhs = row(coeff(H[1][0]), _times(), _rate(qdd1))
-        elif term == "centripetal":
-            rhs = row(coeff(h), _times(), _rate(qd1, 2))
-        elif term == "coriolis":
-            return (
-                math_inline(mn("0"))
-                + f" (no {math_inline(theta(1, 1), theta(2, 1))} product at joint 2)"
-            )
-        else:
-            rhs = num(float(derived.terms.G[1]))
-    return math_inline(_term_label(joint, term), mo("="), rhs)
+        if term == "coriolis":
+            return f"0 (no {_ht(1, 1)}{_ht(2, 1)} product at joint 2)"
+        rhs = {
+            "inertial": lambda: _hnum(H[1][1]) + x + _hrate(qdd2),
+            "coupling": lambda: _hnum(H[1][0]) + x + _hrate(qdd1),
+            "centripetal": lambda: _hnum(h) + x + _hrate(qd1, 2),
+            "gravity": lambda: fmt(float(derived.terms.G[1])),
+        }[term]()
+    return f"{_TERM_HTML[(joint, term)]} = {rhs}"
 
 
 def _bar(value: float, scale: float) -> str:
@@ -223,52 +233,98 @@ def _bar(value: float, scale: float) -> str:
 
 def _value_cell(joint: int, term: str, value: float) -> str:
     return (
-        f'<td class="rdl-val" data-testid="tau{joint}-{term}" data-value="{value!r}">'
-        f"{fmt(value, 3, sign=True)}</td>"
+        f'<span class="rdl-val" data-testid="tau{joint}-{term}" data-value="{value!r}">'
+        f"{fmt(value, 3, sign=True)}</span>"
     )
+
+
+def hidden_terms(state: ArmState) -> frozenset[str]:
+    """The term keys the user has switched off."""
+    return frozenset(t for t in TERMS if not state.view.shows(t))
+
+
+def torque_scale(state: ArmState, derived: Derived) -> float:
+    """One bar scale for both joints, over every shown term and the totals."""
+    hidden = hidden_terms(state)
+    return bar_scale(
+        [
+            derived.term(j, t)
+            for j in (1, 2)
+            for t in (*TERMS, "total")
+            if t == "total" or t not in hidden
+        ]
+    )
+
+
+@cache
+def render_formula(joint: int, hidden: frozenset[str]) -> str:
+    """Joint i's heading and symbolic formula (eq. 11 or 12): static MathML, cached."""
+    return (
+        '<div class="rdl rdl-top">'
+        f'<div class="rdl-head"><b>Joint {joint}</b>'
+        f"<span>torque of motor {joint} on link {joint}, {_UNIT_TORQUE}</span></div>"
+        f'<div class="rdl-formula">{_formula(joint, hidden)}</div></div>'
+    )
+
+
+def _numeric_formula(joint: int, derived: Derived, hidden: frozenset[str]) -> str:
+    """τ_i = the five values, signed and coloured, = the total (MathML)."""
+    parts = [sym("τ", str(joint)), mo("=")]
+    for k, term in enumerate(t for t in TERMS if (joint, t) != (2, "coriolis")):
+        value = derived.term(joint, term)
+        text = fmt(value, 3)
+        negative = text.startswith(MINUS)
+        if k > 0 or negative:
+            parts.append(mo(MINUS if negative else "+"))
+        magnitude = text[1:] if negative else text
+        parts.append(_chip(term, f"<mn>{magnitude}</mn>", term in hidden))
+    parts += [mo("="), f"<mn><b>{fmt(derived.term(joint, 'total'), 3)}</b></mn>"]
+    return math_block(*parts)
+
+
+def render_ledger(joint: int, state: ArmState, derived: Derived, scale: float) -> str:
+    """Joint i's numbers: τ_i with values substituted, then one row per term and the total."""
+    hidden = hidden_terms(state)
+    out = [
+        '<div class="rdl rdl-bottom">',
+        f'<div class="rdl-numeric">{_numeric_formula(joint, derived, hidden)}</div>',
+    ]
+    for term in TERMS:
+        value = derived.term(joint, term)
+        style = f"--c:{TERM_COLOURS[term]}" + (";display:none" if term in hidden else "")
+        out.append(
+            f'<div class="rdl-term" style="{style}"><div class="rdl-row">'
+            f'<span class="rdl-name"><span class="rdl-sw"></span>{TERM_TITLES[term]}</span>'
+            f"{_bar(value, scale)}{_value_cell(joint, term, value)}</div>"
+            f'<div class="rdl-sub">{_substitution(joint, term, state, derived)}</div></div>'
+        )
+    total = derived.term(joint, "total")
+    out.append(
+        '<div class="rdl-row rdl-total" style="--c:#000000">'
+        f'<span class="rdl-name"><span class="rdl-sw"></span>total τ<sub>{joint}</sub></span>'
+        f"{_bar(total, scale)}{_value_cell(joint, 'total', total)}</div>"
+    )
+    if joint == 2:
+        notes = [f"Bars: half width = {scale:g} {_UNIT_TORQUE}."]
+        if hidden:
+            names = ", ".join(TERM_TITLES[t] for t in TERMS if t in hidden)
+            notes.append(f"Hidden: {names} (still counted in τ).")
+        notes.append(
+            "Velocity terms split with the symmetric Christoffel symbols h<sub>ijk</sub> "
+            "(lecture eq. 13); see Matrices."
+        )
+        out.append('<div class="rdl-note">' + " ".join(notes) + "</div>")
+    out.append("</div>")
+    return "".join(out)
 
 
 def render_torques(state: ArmState, derived: Derived) -> str:
-    """The torque panel: per joint, the formula, then a ledger row per term and the total."""
-    hidden = frozenset(t for t in TERMS if not state.view.shows(t))
-    values = {(j, t): derived.term(j, t) for j in (1, 2) for t in (*TERMS, "total")}
-    scale = bar_scale([v for (j, t), v in values.items() if t == "total" or t not in hidden])
-    out = ['<div class="rdl">']
-    for joint in (1, 2):
-        out.append('<div class="rdl-joint">')
-        out.append(
-            f'<div class="rdl-head"><b>Joint {joint}</b>'
-            f"<span>torque of motor {joint} on link {joint}, {_UNIT_TORQUE}</span></div>"
-        )
-        out.append(f'<div class="rdl-formula">{_formula(joint, hidden)}</div>')
-        out.append('<table class="rdl-ledger">')
-        for term in TERMS:
-            value = values[(joint, term)]
-            style = f"--c:{TERM_COLOURS[term]}" + (";display:none" if term in hidden else "")
-            out.append(
-                f'<tbody style="{style}"><tr><td class="rdl-name"><span class="rdl-sw"></span>'
-                f"{TERM_TITLES[term]}</td><td>{_bar(value, scale)}</td>"
-                f"{_value_cell(joint, term, value)}</tr>"
-                f'<tr class="rdl-sub"><td colspan="3">'
-                f"{_substitution(joint, term, state, derived)}</td></tr></tbody>"
-            )
-        total = values[(joint, "total")]
-        out.append(
-            '<tbody class="rdl-total" style="--c:#000000"><tr><td class="rdl-name">'
-            f'<span class="rdl-sw"></span>total {math_inline(sym("τ", str(joint)))}</td>'
-            f"<td>{_bar(total, scale)}</td>{_value_cell(joint, 'total', total)}"
-            "</tr></tbody></table></div>"
-        )
-    notes = [f"Bars: half width = {scale:g} {_UNIT_TORQUE}."]
-    if hidden:
-        names = ", ".join(TERM_TITLES[t] for t in TERMS if t in hidden)
-        notes.append(f"Hidden: {names} (still counted in τ).")
-    notes.append(
-        "Velocity terms split with the symmetric Christoffel symbols h<sub>ijk</sub> "
-        "(lecture eq. 13); see Matrices."
+    """The whole torque panel as one string (formulas and ledgers of both joints)."""
+    hidden = hidden_terms(state)
+    scale = torque_scale(state, derived)
+    return "".join(
+        render_formula(j, hidden) + render_ledger(j, state, derived, scale) for j in (1, 2)
     )
-    out.append('<div class="rdl-note">' + " ".join(notes) + "</div></div>")
-    return "".join(out)
 
 
 # ------------------------------------------------------------------ matrix panel
@@ -487,19 +543,16 @@ def render_matrices(state: ArmState, derived: Derived) -> str:
     p = state.params
     q1, q2 = state.q
     values = (
-        f"{H[0, 0]:.4f} kg·m²",
-        f"{H[0, 1]:.4f} kg·m²",
-        f"{H[1, 1]:.4f} kg·m²",
-        f"{derived.h:.4f} kg·m²",
-        f"{t.G[0]:.3f} N·m",
-        f"{t.G[1]:.3f} N·m",
+        ("H<sub>11</sub>", f"{fmt(H[0, 0], 4)} kg·m²"),
+        ("H<sub>12</sub> = H<sub>21</sub>", f"{fmt(H[0, 1], 4)} kg·m²"),
+        ("H<sub>22</sub>", f"{fmt(H[1, 1], 4)} kg·m²"),
+        ("h", f"{fmt(derived.h, 4)} kg·m²"),
+        ("G<sub>1</sub>", f"{fmt(t.G[0], 3)} N·m"),
+        ("G<sub>2</sub>", f"{fmt(t.G[1], 3)} N·m"),
     )
-    defs = "".join(
-        f"<div>{math_inline(lhs, mo('='), rhs)} = {html.escape(v.replace('-', MINUS))}</div>"
-        for (lhs, rhs), v in zip(_DEFINITIONS, values, strict=True)
-    )
+    entries = "".join(f"<tr><td>{name}</td><td>{value}</td></tr>" for name, value in values)
     return (
-        '<div class="rdl">'
+        '<div class="rdl rdl-top">'
         '<div class="rdl-h3">Matrix form</div>'
         f'<div class="rdl-mat">{_MATRIX_SYMBOLIC}</div>'
         '<div class="rdl-note">With the numbers (gravity in green):</div>'
@@ -509,11 +562,19 @@ def render_matrices(state: ArmState, derived: Derived) -> str:
         f'<div class="rdl-mat">{line4}</div>'
         '<div class="rdl-note">Diagonal of H: inertial (blue); off-diagonal: coupling (pink). '
         "τ, C, G in N·m; H in kg·m²; q̈ in rad/s². "
-        f"Now θ1 = {math.degrees(q1):.1f}°, θ2 = {math.degrees(q2):.1f}°, "
+        f"Now θ1 = {fmt(math.degrees(q1), 1)}°, θ2 = {fmt(math.degrees(q2), 1)}°, "
         f"g = {p.g:g} m/s².</div>"
-        f'<div class="rdl-h3">Entries (eqs. 11–12)</div><div class="rdl-defs">{defs}</div>'
-        f"{_STATIC_MATRIX_NOTES}</div>"
+        f'<table class="rdl-entries">{entries}</table></div>'
     )
+
+
+MATRIX_DEFINITIONS = (
+    '<div class="rdl rdl-bottom"><div class="rdl-h3">The entries (eqs. 11–12)</div>'
+    '<div class="rdl-defs">'
+    + "".join(f"<div>{math_inline(lhs, mo('='), rhs)}</div>" for lhs, rhs in _DEFINITIONS)
+    + f"</div>{_STATIC_MATRIX_NOTES}</div>"
+)
+"""The symbolic entries of H, h and G and how C is split: static, sent once."""
 
 
 # ------------------------------------------------------------------ state element
@@ -563,21 +624,39 @@ _VALUES_HIDDEN_HTML = (
 )
 
 
-class TorquePanelView(_HtmlView):
-    """Per joint: the symbolic τ_i, each term with numbers substituted, and a signed bar."""
+class TorquePanelView:
+    """Per joint: the symbolic τ_i (MathML, redrawn only when the shown terms change),
+    then τ_i with numbers, each term's value, substitution and signed bar."""
 
-    def _render(self, state: ArmState, derived: Derived) -> str:
-        if state.view.option(VALUES_HIDDEN_OPTION, False):
-            return _VALUES_HIDDEN_HTML
-        return render_torques(state, derived)
+    def __init__(self, gui: viser.GuiApi) -> None:
+        self._formulas = []
+        self._ledgers = []
+        for _joint in (1, 2):
+            self._formulas.append(gui.add_html(""))
+            self._ledgers.append(gui.add_html(""))
+        self._last: dict[int, str] = {}
+
+    def _put(self, handle: Any, content: str) -> None:
+        if self._last.get(id(handle)) != content:
+            handle.content = content
+            self._last[id(handle)] = content
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
+        hidden = hidden_terms(state)
+        scale = torque_scale(state, derived)
+        for joint in (1, 2):
+            self._put(self._formulas[joint - 1], render_formula(joint, hidden))
+            self._put(self._ledgers[joint - 1], render_ledger(joint, state, derived, scale))
 
 
 class MatrixPanelView(_HtmlView):
-    """τ = H(q) q̈ + C(q, q̇) + G(q) as numbers, with the entries and the split of C."""
+    """τ = H(q) q̈ + C(q, q̇) + G(q) as numbers, then (static) the entries and the split of C."""
+
+    def __init__(self, gui: viser.GuiApi) -> None:
+        super().__init__(gui)
+        self.definitions = gui.add_html(MATRIX_DEFINITIONS)
 
     def _render(self, state: ArmState, derived: Derived) -> str:
-        if state.view.option(VALUES_HIDDEN_OPTION, False):
-            return _VALUES_HIDDEN_HTML
         return render_matrices(state, derived)
 
 

@@ -1,18 +1,27 @@
 """The 3D scene of one browser: the arm to scale, the world frame, gravity and the angles.
 
 World frame W: x right, y up, z out of the screen; the camera looks from +z. Nodes
-are created once under stable paths and then only moved:
+are created once under stable paths and then only moved. The tree follows the
+arm's kinematic chain, so a joint angle is one orientation update of one frame:
 
-    /world/grid  /world/axes  /world/axes/x  /world/axes/y  /world/base
+    /world/grid  /world/axes (+ /x, /y labels)  /world/base
     /world/gravity  /world/gravity_label
-    /arm/link1  /arm/link2  /arm/joint1  /arm/joint2  /arm/com1  /arm/com2
-    /arm/com1/label  /arm/com2/label
-    /angles/theta1  /angles/theta1/label  /angles/theta2  /angles/theta2/label
-    /angles/theta2_ref
+    /arm/joint1                           joint 1 at the origin (fixed)
+    /arm/link1                            frame of link 1: rotated by θ1 about z
+      /arm/link1/body                     the link's mesh, joint 1 to joint 2 along +x
+      /arm/link1/com1  (+ /label "C1")    centroid C1 at (lc1, 0)
+      /arm/link1/joint2                   joint 2 at (l1, 0)
+      /arm/link1/theta2_ref               dashed continuation of link 1 past joint 2
+      /arm/link1/theta2  (+ /label)       arc of θ2, measured from link 1
+      /arm/link1/link2                    frame of link 2: at (l1, 0), rotated by θ2
+        /arm/link1/link2/body             link 2's mesh
+        /arm/link1/link2/com2  (+ /label) centroid C2 at (lc2, 0)
+    /angles/theta1  (+ /label)            arc of θ1, measured from the x axis
 
 A link's mesh is re-created only when its length changes ("changing l1 redraws
-link 1"); everything else is a position, orientation, text or visibility update.
-Positions come from ``Derived.links`` (the physics core), never recomputed here.
+link 1"); everything else is a position, orientation, text or visibility update,
+and only values that changed are sent. tests/test_app_scene.py checks that the
+composed frames put joint 2 and C1, C2 where ``app.physics.link_wrenches`` does.
 """
 
 from __future__ import annotations
@@ -28,7 +37,10 @@ from app.views import meshes
 if TYPE_CHECKING:
     import viser
 
-__all__ = ["ARC_SEGMENTS", "ArmSceneView", "wxyz_about_z"]
+__all__ = ["ARC_SEGMENTS", "LINK1", "LINK2", "ArmSceneView", "wxyz_about_z"]
+
+LINK1 = "/arm/link1"
+LINK2 = "/arm/link1/link2"
 
 ARC_SEGMENTS = 40  # segments per angle arc (fixed, so every update has the same size)
 _ARC_Z = 0.075  # arcs and their labels are drawn in front of both links
@@ -70,7 +82,11 @@ def _arc_points(radius: float, start: float, sweep: float) -> np.ndarray:
 
 
 class ArmSceneView:
-    """Draws the arm of one browser; create once per session, then ``update`` per change."""
+    """Draws the arm of one browser; create once per session, then ``update`` per change.
+
+    ``handles`` maps each path above to its viser handle (features may toggle
+    ``visible`` on them, e.g. the free-body view hides the assembled link 2).
+    """
 
     def __init__(self, scene: viser.SceneApi, state: ArmState) -> None:
         self._scene = scene
@@ -79,8 +95,13 @@ class ArmSceneView:
         self._last: dict[tuple[str, str], Any] = {}
         scene.set_up_direction("+y")
         scene.configure_default_lights(cast_shadow=False)
-        self._build_static(state)
+        self._build_static()
         self._build_links(state.params.l1, state.params.l2)
+
+    @property
+    def handles(self) -> dict[str, Any]:
+        """Path -> viser handle of every node this view owns."""
+        return self._handles
 
     # ------------------------------------------------------------------ building
 
@@ -97,7 +118,12 @@ class ArmSceneView:
         self._handles[name] = handle
         return handle
 
-    def _build_static(self, state: ArmState) -> None:
+    def _label(self, name: str, text: str, **kwargs: Any) -> Any:
+        handle = self._scene.add_label(name, text, **kwargs)
+        self._handles[name] = handle
+        return handle
+
+    def _build_static(self) -> None:
         scene = self._scene
         h = self._handles
         h["/world/grid"] = scene.add_grid(
@@ -119,59 +145,42 @@ class ArmSceneView:
             origin_radius=0.001,
             position=(0.0, 0.0, -0.02),
         )
-        h["/world/axes/x"] = scene.add_label(
-            "/world/axes/x", "x", position=(0.27, -0.02, 0.0), anchor="center-left"
-        )
-        h["/world/axes/y"] = scene.add_label(
-            "/world/axes/y", "y", position=(-0.02, 0.27, 0.0), anchor="bottom-center"
-        )
+        self._label("/world/axes/x", "x", position=(0.27, -0.02, 0.0), anchor="center-left")
+        self._label("/world/axes/y", "y", position=(-0.02, 0.27, 0.0), anchor="bottom-center")
         self._mesh(
             "/world/base", meshes.base_mesh(), _BASE_COLOUR, position=(0.0, 0.0, meshes.BASE_Z)
         )
-        self._mesh(
-            "/arm/joint1",
-            meshes.joint_mesh(0.042, 0.08),
-            _JOINT_COLOUR,
-            position=(0.0, 0.0, 0.0),
-        )
-        self._mesh(
-            "/arm/joint2",
-            meshes.joint_mesh(0.036, 0.1),
-            _JOINT_COLOUR,
-            position=(0.0, 0.0, 0.018),
-        )
+        self._mesh("/arm/joint1", meshes.joint_mesh(0.042, 0.08), _JOINT_COLOUR)
+        h[LINK1] = scene.add_frame(LINK1, show_axes=False)
+        h[LINK2] = scene.add_frame(LINK2, show_axes=False)
+        self._mesh(f"{LINK1}/joint2", meshes.joint_mesh(0.036, 0.1), _JOINT_COLOUR)
         com = meshes.centroid_mesh()
-        for i in (1, 2):
-            self._mesh(f"/arm/com{i}", com, _COM_COLOUR)
-            h[f"/arm/com{i}/label"] = scene.add_label(
-                f"/arm/com{i}/label",
+        for i, frame in ((1, LINK1), (2, LINK2)):
+            self._mesh(f"{frame}/com{i}", com, _COM_COLOUR)
+            self._label(
+                f"{frame}/com{i}/label",
                 f"C{i}",
                 position=(0.0, 0.075, 0.03),
                 anchor="center-center",
             )
         zero_arc = _arc_points(0.1, 0.0, 0.0)
-        for i in (1, 2):
-            h[f"/angles/theta{i}"] = scene.add_line_segments(
-                f"/angles/theta{i}",
+        for i, name in ((1, "/angles/theta1"), (2, f"{LINK1}/theta2")):
+            h[name] = scene.add_line_segments(
+                name,
                 zero_arc,
                 _ANGLE_COLOURS[i - 1],
                 thickness=2.5,
                 thickness_units="screen",
                 position=(0.0, 0.0, _ARC_Z),
             )
-            h[f"/angles/theta{i}/label"] = scene.add_label(
-                f"/angles/theta{i}/label",
-                f"θ{i}",
-                position=(0.0, 0.0, 0.0),
-                anchor="center-center",
-            )
+            self._label(f"{name}/label", f"θ{i}", anchor="center-center")
         # Dashed continuation of link 1 beyond joint 2: theta2 is measured from it.
         dashes = np.array(
             [[[0.02 + 0.05 * k, 0.0, 0.0], [0.045 + 0.05 * k, 0.0, 0.0]] for k in range(6)],
             dtype=np.float32,
         )
-        h["/angles/theta2_ref"] = scene.add_line_segments(
-            "/angles/theta2_ref",
+        h[f"{LINK1}/theta2_ref"] = scene.add_line_segments(
+            f"{LINK1}/theta2_ref",
             dashes,
             (110, 110, 118),
             thickness=1.5,
@@ -186,7 +195,7 @@ class ArmSceneView:
             head_length=0.06,
             position=_GRAVITY_AT,
         )
-        h["/world/gravity_label"] = scene.add_label(
+        self._label(
             "/world/gravity_label",
             "g",
             position=(_GRAVITY_AT[0] + 0.04, _GRAVITY_AT[1] - 0.12, 0.0),
@@ -195,18 +204,16 @@ class ArmSceneView:
 
     def _build_links(self, l1: float, l2: float) -> None:
         old = self._lengths or (None, None)
-        for i, length in ((1, l1), (2, l2)):
+        for i, length, frame in ((1, l1, LINK1), (2, l2, LINK2)):
             if old[i - 1] == length:
                 continue
-            handle = self._handles.get(f"/arm/link{i}")
-            pose = (
-                {"position": handle.position, "wxyz": handle.wxyz}
-                if handle is not None
-                else {"position": (0.0, 0.0, meshes.LINK_Z[i - 1])}
+            name = f"{frame}/body"
+            self._mesh(
+                name,
+                meshes.link_mesh(length),
+                _LINK_COLOURS[i - 1],
+                position=(0.0, 0.0, meshes.LINK_Z[i - 1]),
             )
-            self._mesh(f"/arm/link{i}", meshes.link_mesh(length), _LINK_COLOURS[i - 1], **pose)
-            for key in [k for k in self._last if k[0] == f"/arm/link{i}"]:
-                del self._last[key]  # a new node: nothing was set on it yet
         self._lengths = (l1, l2)
 
     # ------------------------------------------------------------------ updating
@@ -225,68 +232,51 @@ class ArmSceneView:
         self._last[slot] = marker
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
-        """Move every node to match ``derived``; re-create a link only if its length changed."""
+        """Pose the two link frames, the centroids and the angle arcs for ``state``."""
         p = state.params
-        h = self._handles
         if self._lengths != (p.l1, p.l2):
             self._build_links(p.l1, p.l2)
         if previous is None:
             self._last.clear()
-        link1, link2 = derived.links
-        phi1, phi2 = derived.phi
         q1, q2 = state.q
-        j2x, j2y = float(link2.p_joint[0]), float(link2.p_joint[1])
         put = self._set
 
-        put("/arm/link1", "wxyz", wxyz_about_z(phi1))
-        put("/arm/link2", "position", (j2x, j2y, meshes.LINK_Z[1]))
-        put("/arm/link2", "wxyz", wxyz_about_z(phi2))
-        put("/arm/joint2", "position", (j2x, j2y, 0.018))
-        for i, link, phi, q in ((1, link1, phi1, q1), (2, link2, phi2, q2)):
-            c = link.p_com
+        # The chain: link 1 turns by θ1 about joint 1; link 2 sits at (l1, 0) in
+        # link 1's frame and turns by θ2 about joint 2 (θ2 is relative, eqs. 9a-9d).
+        put(LINK1, "wxyz", wxyz_about_z(q1))
+        put(LINK2, "position", (p.l1, 0.0, 0.0))
+        put(LINK2, "wxyz", wxyz_about_z(q2))
+        put(f"{LINK1}/joint2", "position", (p.l1, 0.0, 0.018))
+        for i, frame, lc, q in ((1, LINK1, p.lc1, q1), (2, LINK2, p.lc2, q2)):
             z_front = meshes.LINK_Z[i - 1] + meshes.LINK_THICKNESS / 2.0
-            put(f"/arm/com{i}", "position", (float(c[0]), float(c[1]), z_front))
+            put(f"{frame}/com{i}", "position", (lc, 0.0, z_front))
             # The label goes on the side of the link away from its angle arc.
             side = 1.0 if q >= 0.0 else -1.0
-            put(
-                f"/arm/com{i}/label",
-                "position",
-                (-side * 0.075 * math.sin(phi), side * 0.075 * math.cos(phi), 0.03),
-            )
+            put(f"{frame}/com{i}/label", "position", (0.0, side * 0.075, 0.03))
 
-        # Angle arcs: theta1 from the x axis at joint 1, theta2 from link 1 at joint 2.
+        # Angle arcs: θ1 from the x axis at joint 1, θ2 from link 1 at joint 2.
         r1 = min(0.3, max(0.1, 0.35 * p.l1))
         r2 = min(0.25, max(0.08, 0.3 * min(p.l1, p.l2)))
-        if self._last.get(("/angles/theta1", "points"), _UNSET) != (r1, q1):
-            put("/angles/theta1", "points", _arc_points(r1, 0.0, q1), key=(r1, q1))
-        if self._last.get(("/angles/theta2", "points"), _UNSET) != (r2, phi1, q2):
-            put("/angles/theta2", "points", _arc_points(r2, phi1, q2), key=(r2, phi1, q2))
-        put("/angles/theta2", "position", (j2x, j2y, _ARC_Z))
-        label_r1, label_r2 = r1 + 0.07, r2 + 0.07
-        mid1, mid2 = q1 / 2.0, phi1 + q2 / 2.0
-        put(
-            "/angles/theta1/label",
-            "position",
-            (label_r1 * math.cos(mid1), label_r1 * math.sin(mid1), 0.0),
-        )
-        put(
-            "/angles/theta2/label",
-            "position",
-            (label_r2 * math.cos(mid2), label_r2 * math.sin(mid2), 0.0),
-        )
-        put("/angles/theta1/label", "text", f"θ1 = {math.degrees(q1):.0f}°")
-        put("/angles/theta2/label", "text", f"θ2 = {math.degrees(q2):.0f}°")
-        put("/angles/theta2_ref", "position", (j2x, j2y, _ARC_Z))
-        put("/angles/theta2_ref", "wxyz", wxyz_about_z(phi1))
-        put("/angles/theta2_ref", "scale", max(0.6, min(1.2, 4.0 * r2)))
+        for name, radius, q in (("/angles/theta1", r1, q1), (f"{LINK1}/theta2", r2, q2)):
+            if self._last.get((name, "points"), _UNSET) != (radius, q):
+                put(name, "points", _arc_points(radius, 0.0, q), key=(radius, q))
+            label_r, mid = radius + 0.07, q / 2.0
+            put(
+                f"{name}/label", "position", (label_r * math.cos(mid), label_r * math.sin(mid), 0.0)
+            )
+            put(f"{name}/label", "text", f"θ{name[-1]} = {math.degrees(q):.0f}°")
+        put(f"{LINK1}/theta2", "position", (p.l1, 0.0, _ARC_Z))
+        put(f"{LINK1}/theta2_ref", "position", (p.l1, 0.0, _ARC_Z))
+        put(f"{LINK1}/theta2_ref", "scale", max(0.6, min(1.2, 4.0 * r2)))
 
         if previous is None or previous.params.g != p.g:
-            h["/world/gravity"].visible = p.g > 0.0
-            label = h["/world/gravity_label"]
-            label.text = f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)"
+            self._handles["/world/gravity"].visible = p.g > 0.0
+            self._handles["/world/gravity_label"].text = (
+                f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)"
+            )
 
         # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
         # the assembled link 2 and its angle would sit on top of it, so hide them.
         exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
-        for name in ("/arm/link2", "/arm/com2", "/angles/theta2", "/angles/theta2_ref"):
-            h[name].visible = not exploded
+        for name in (LINK2, f"{LINK1}/theta2", f"{LINK1}/theta2_ref"):
+            put(name, "visible", not exploded)
