@@ -643,6 +643,11 @@ class TorquePanelView:
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
         hidden = hidden_terms(state)
+        if state.view.option(VALUES_HIDDEN_OPTION, False):  # a lesson exercise asks for them
+            for joint in (1, 2):
+                self._put(self._formulas[joint - 1], render_formula(joint, hidden))
+                self._put(self._ledgers[joint - 1], _VALUES_HIDDEN_HTML if joint == 1 else "")
+            return
         scale = torque_scale(state, derived)
         for joint in (1, 2):
             self._put(self._formulas[joint - 1], render_formula(joint, hidden))
@@ -657,6 +662,8 @@ class MatrixPanelView(_HtmlView):
         self.definitions = gui.add_html(MATRIX_DEFINITIONS)
 
     def _render(self, state: ArmState, derived: Derived) -> str:
+        if state.view.option(VALUES_HIDDEN_OPTION, False):
+            return _VALUES_HIDDEN_HTML
         return render_matrices(state, derived)
 
 
