@@ -124,9 +124,8 @@ def test_walk_a_lesson_answer_right_and_wrong_and_reload(
         _next(page)
     assert _step(page) == 5
     assert page.get_by_test_id("exercise").get_attribute("data-kind") == "numeric"
-    # While it is unanswered the torque panel, which would give it away, hides its numbers.
-    page.get_by_test_id("values-hidden").first.wait_for(state="visible")
-    assert page.get_by_test_id("tau2-total").count() == 0
+    # A question about a force leaves the torque numbers on show (they do not give it away).
+    page.get_by_test_id("tau2-total").wait_for(state="visible")
     state = _wait_state(page, lambda s: s["qd"] == [0.0, 0.0] and s["qdd"] == [0.0, 0.0])
     p = state["params"]
     assert "m_{2}" not in _givens(page)  # rendered, not raw LaTeX
@@ -137,7 +136,6 @@ def test_walk_a_lesson_answer_right_and_wrong_and_reload(
     status, text = _submit(page, f"{p['m2'] * p['g']:.4f}")
     assert status == "correct", text
     assert "Right" in text
-    page.get_by_test_id("tau2-total").wait_for(state="visible")  # the numbers are back
     assert page.get_by_test_id("lesson-progress").get_attribute("data-solved") == "1"
     page.screenshot(path=str(shots / "step5_right.png"))
 

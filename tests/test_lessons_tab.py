@@ -261,3 +261,33 @@ def test_no_local_storage_still_gives_a_working_tab(lab: Any, monkeypatch: Any) 
         assert tab.active and tab.lesson.lesson_id == "01_why_dynamics"
     finally:
         client.close()
+
+
+def test_torque_numbers_hide_while_a_torque_exercise_is_open(lab: Any) -> None:
+    from app.views.panels import VALUES_HIDDEN_OPTION
+
+    client, session, tab = _connect(lab, new_student_id())
+    try:
+        _eventually(lambda: tab.student_id is not None and tab.active)
+        lesson4 = next(x for x in lab.lessons.lessons if x.name == "free_body_diagram")
+        last = len(lesson4.steps) - 1
+        tab.open_lesson(lesson4, last)
+        assert tab.instance is not None and tab.instance.exercise.quantity == "tau2"
+        assert session.state.view.option(VALUES_HIDDEN_OPTION) is True
+        _eventually(lambda: bool(client.html_containing('data-testid="values-hidden"')))
+        assert not client.html_containing('data-testid="tau2-total"')
+        # The student's own arm: tau2 = m2 g lc2 cos(theta1 + theta2) at rest, by hand.
+        s = session.state
+        p = s.params
+        tau2 = p.m2 * p.g * p.lc2 * math.cos(s.q[0] + s.q[1])
+        client.set_value(client.uuid_for_label("Your answer"), f"{tau2:.5f}")
+        client.set_value(client.uuid_for_label("Check"), True)
+        _eventually(lambda: tab.solved)
+        _eventually(lambda: not session.state.view.option(VALUES_HIDDEN_OPTION, False))
+        _eventually(lambda: bool(client.html_containing('data-testid="tau2-total"')))
+        # Leaving the lesson never leaves the numbers hidden.
+        tab.go_to(0)
+        tab.go_to(last)  # solved: stays visible
+        assert not session.state.view.option(VALUES_HIDDEN_OPTION, False)
+    finally:
+        client.close()
