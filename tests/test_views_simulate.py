@@ -458,7 +458,7 @@ def browser(lab: LabApp) -> Iterator[Browser]:
     try:
         yield b
     finally:
-        b.feature.pause()
+        b.feature.close()  # ends and joins its thread before the socket goes
         b.client.close()
 
 

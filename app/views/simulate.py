@@ -107,12 +107,12 @@ _GHOST_WIDEN = 1.8  # ... and wider, so a halo shows round the arm where the two
 _PLAY, _PAUSE = "Play", "Pause"
 _STEP, _BACK = f"Step +{STEP_S * 1e3:g} ms", "Back to t = 0"
 
-_DROP_LABELS = {
-    "inertial": "no inertial  H_ii q̈_i",
-    "coupling": "no coupling  H_ij q̈_j",
-    "centripetal": "no centripetal  h_ijj q̇_j²",
-    "coriolis": "no Coriolis  h_ijk q̇_j q̇_k",
-    "gravity": "no gravity  G_i",
+_DROP_HINTS = {
+    "inertial": "H_ii q̈_i: the joint's own inertia",
+    "coupling": "H_ij q̈_j: the other joint's acceleration",
+    "centripetal": "h_ijj q̇_j²: squares of the joint rates",
+    "coriolis": "h_ijk q̇_j q̇_k (j ≠ k): products of the joint rates",
+    "gravity": "G_i: the weights",
 }
 
 SIM_CSS = """
@@ -364,7 +364,9 @@ class SimulateFeature:
             )
             for term in TERMS:
                 box = gui.add_checkbox(
-                    _DROP_LABELS[term], term in s.drop, hint=f"Model without the {term} term"
+                    f"no {TERM_TITLES[term]}",
+                    term in s.drop,
+                    hint=f"The controller's model leaves out {_DROP_HINTS[term]}",
                 )
                 box.on_update(self._drop_callback(term))
                 self.drops[term] = box
