@@ -64,7 +64,9 @@ def _wait(page: Any, predicate: Any, timeout: float = 20.0) -> dict[str, Any]:
 
 
 def _open_simulate(page: Any) -> None:
-    page.get_by_role("tab", name="Simulate").click()
+    tab = page.get_by_role("tab", name="Simulate")
+    tab.wait_for(timeout=120_000)  # features add their tabs after the default UI
+    tab.click()
     page.get_by_role("tab", name="τ(t) plots").click()
     page.get_by_test_id("sim-time").wait_for(state="attached", timeout=20_000)
 
