@@ -14,6 +14,7 @@ from __future__ import annotations
 import contextlib
 import html
 import json
+import os
 import re
 import time
 from collections.abc import Iterator
@@ -172,8 +173,32 @@ def presenter_path(url: str) -> str:
 
 
 @contextlib.contextmanager
-def lecture_process(*args: str) -> Iterator[tuple[AppProcess, str]]:
-    """The real server in lecture mode; yields it and its presenter URL."""
+def lecture_process(
+    *args: str, progress_db: Path | None = None
+) -> Iterator[tuple[AppProcess, str]]:
+    """The real server in lecture mode; yields it and its presenter URL.
+
+    ``progress_db`` keeps the lessons' progress store out of the user's data
+    directory (``RDL_PROGRESS_DB``); by default a file next to the poll file.
+    """
+    db_arg = args[args.index("--lecture-db") + 1] if "--lecture-db" in args else None
+    if progress_db is None and db_arg is not None:
+        progress_db = Path(db_arg).with_name("progress.sqlite3")
+    old = os.environ.get("RDL_PROGRESS_DB")
+    if progress_db is not None:
+        os.environ["RDL_PROGRESS_DB"] = str(progress_db)
+    try:
+        with _lecture_process(*args) as running:
+            yield running
+    finally:
+        if old is None:
+            os.environ.pop("RDL_PROGRESS_DB", None)
+        else:
+            os.environ["RDL_PROGRESS_DB"] = old
+
+
+@contextlib.contextmanager
+def _lecture_process(*args: str) -> Iterator[tuple[AppProcess, str]]:
     with start_app("--lecture", *args, timeout=WARM_UP_S) as app:
         deadline = time.monotonic() + WARM_UP_S
         while PRESENTER_LINE.search(app.text()) is None:

@@ -42,6 +42,7 @@ log = logging.getLogger(__name__)
 
 Mode = Literal["follow", "explore"]
 IDENTITY_TIMEOUT_S = 5.0
+LESSON_POLL_S = 0.2
 _BANNER_DELAY_S = 0.3
 
 
@@ -87,6 +88,11 @@ class Lecture:
         self._camera: dict[str, Any] | None = None
         self._banner_timer: threading.Timer | None = None
         self._questions: list[LessonQuestion] | None = None
+        self._stopped = threading.Event()
+        self._positions: dict[int, LessonPosition | None] = {}
+        self._watcher = threading.Thread(
+            target=self._watch_lessons, name="rdl-lecture-lessons", daemon=True
+        )
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -95,9 +101,11 @@ class Lecture:
         self.guard.install()
         self.mirror.start()
         self.app.on_session(self.join)
+        self._watcher.start()
 
     def stop(self) -> None:
         """Stop the mirror and the workers, close the poll file."""
+        self._stopped.set()
         self.mirror.stop()
         self.executor.shutdown(wait=False, cancel_futures=True)
         self.store.close()
@@ -143,6 +151,7 @@ class Lecture:
         with self._lock:
             self.students.pop(client_id, None)
             self.presenters.pop(client_id, None)
+            self._positions.pop(client_id, None)
             follower = self._followers.pop(client_id, None)
         if follower is not None:
             self.mirror.remove(follower)
@@ -158,6 +167,29 @@ class Lecture:
             return  # a second presenter window being brought in step
         position = lessons_link.position_of(session)
         self.mirror.publish(state, position, source=session.client.client_id)
+
+    def _watch_lessons(self) -> None:
+        """Publish a presenter's lesson step as soon as it changes.
+
+        A step change does not always change the arm (two steps may share a preset),
+        so the presenters' lesson tabs are looked at a few times a second as well.
+        """
+        while not self._stopped.wait(LESSON_POLL_S):
+            with self._lock:
+                presenters = list(self.presenters.values())
+            for panel in presenters:
+                session = panel.session
+                client_id = session.client.client_id
+                follower = self._followers.get(client_id)
+                if follower is None or follower.mirroring or follower.applied_version < 0:
+                    continue  # not yet given the lecture's state: nothing to publish
+                position = lessons_link.position_of(session)
+                known = client_id in self._positions
+                if known and self._positions[client_id] == position:
+                    continue
+                self._positions[client_id] = position
+                if known:
+                    self.mirror.publish(session.state, position, source=client_id)
 
     def apply_lesson(self, session: Any, position: LessonPosition | None) -> None:
         """Mirror hook: open the presenter's lesson step in a follower's lesson tab."""
