@@ -42,6 +42,7 @@ def lesson_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[AppProce
 
 def _open(context: Any, url: str) -> Any:
     page = context.new_page()
+    page.set_default_timeout(90_000)  # the machine may be busy: be patient, not flaky
     page.goto(url)
     page.get_by_test_id("lesson-step").wait_for(timeout=90_000)
     page.get_by_test_id("state").wait_for(state="attached", timeout=60_000)
