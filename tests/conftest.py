@@ -7,6 +7,8 @@
   returned once the panels are there; closed after the test.
 - ``new_app_page``: a factory for more pages in one test (``new_app_page()``).
 - ``artifacts_dir``: where tests save screenshots (``$RDL_ARTIFACTS`` or test-artifacts/).
+- (autouse) ``RDL_PROGRESS_DB`` points at a tmp file, so no test writes lesson progress
+  into the user's data directory.
 
 Helpers (slider lookup, key presses paired with state changes, reading the test
 hooks, a raw websocket client) are in tests/browser_support.py.
@@ -21,6 +23,20 @@ from typing import Any
 
 import pytest
 from browser_support import REPO_ROOT, AppProcess, launch_browser, open_app, start_app
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _progress_store_in_tmp(tmp_path_factory: pytest.TempPathFactory) -> Iterator[None]:
+    """Every server a test starts keeps lesson progress under tmp, not in the user's data."""
+    old = os.environ.get("RDL_PROGRESS_DB")
+    os.environ["RDL_PROGRESS_DB"] = str(tmp_path_factory.mktemp("rdl") / "progress.sqlite3")
+    try:
+        yield
+    finally:
+        if old is None:
+            os.environ.pop("RDL_PROGRESS_DB", None)
+        else:
+            os.environ["RDL_PROGRESS_DB"] = old
 
 
 @pytest.fixture(scope="session")
