@@ -440,9 +440,9 @@ def _sympy_equivalent(tree: Expr, ex: SymbolicExercise) -> bool:
     """sympy's verdict that the answer equals the expected expression."""
     import sympy
 
-    from app.lessons.loader import _symbols
+    from app.lessons.loader import arm_symbols
 
-    answer = tree.to_sympy(_symbols())
+    answer = tree.to_sympy(arm_symbols())
     difference = sympy.expand(sympy.expand_trig(answer - ex.expected))
     if difference == 0:
         return True

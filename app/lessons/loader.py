@@ -61,6 +61,7 @@ else:  # pragma: no cover - exercised on Python 3.10 only
 __all__ = [
     "LessonError",
     "LessonLoadError",
+    "arm_symbols",
     "find_lesson",
     "lesson_files",
     "load_all",
@@ -239,7 +240,8 @@ def _closed_form() -> dict[str, Any]:
 
 
 @lru_cache(maxsize=1)
-def _symbols() -> dict[str, Any]:
+def arm_symbols() -> dict[str, Any]:
+    """The sympy symbols of the core by name (m1 ... ddtheta2), for answers and targets."""
     from app.physics.symbolic import SYMBOLS
 
     if isinstance(SYMBOLS, Mapping):
@@ -829,7 +831,7 @@ def _symbolic(
         return None
     import sympy
 
-    table = _symbols()
+    table = arm_symbols()
     expected = forms[target]
     names = frozenset(str(s) for s in expected.free_symbols)
     missing = sorted(names - set(symbols))
