@@ -41,6 +41,7 @@ def test_wheel_install_ships_lessons_and_assets(tmp_path: Path) -> None:
         p.name for p in (REPO_ROOT / "lessons").glob("*.toml")
     )
     assert (assets / "README.md").is_file()
+    assert (assets / "screenshot.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
     script = venv / "bin" / "robot-dynamics-lab"
     helped = subprocess.run(
