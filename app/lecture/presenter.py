@@ -94,20 +94,23 @@ class PresenterPanel:
 
     def _build_poll_controls(self, gui: Any) -> None:
         with gui.add_folder("Poll: predict, then reveal"):
-            options = [TYPED, *(q.title for q in self._questions)]
-            self.source = gui.add_dropdown("Question", options, initial_value=options[0])
-            self.question = gui.add_text("Question text", "", hint="Used for a typed question")
-            self.options_text = gui.add_text(
-                "Options", "", multiline=True, hint="One option per line (2 to 8)"
-            )
-            self.correct = gui.add_dropdown(
-                "Correct answer", ("none", *LETTERS), initial_value="none"
-            )
-            self.poll_error = gui.add_html("", visible=False)
-            self.ask_button = gui.add_button("Ask the class")
+            # What is going on first (the histogram is what gets projected), then
+            # the buttons for the open poll, then the next question.
+            self.poll_html = gui.add_html("")
             self.reveal_button = gui.add_button("Reveal the answer", disabled=True)
             self.close_button = gui.add_button("Close the poll", disabled=True)
-            self.poll_html = gui.add_html("")
+            with gui.add_folder("Next question"):
+                options = [TYPED, *(q.title for q in self._questions)]
+                self.source = gui.add_dropdown("Question", options, initial_value=options[0])
+                self.question = gui.add_text("Question text", "", hint="Used for a typed question")
+                self.options_text = gui.add_text(
+                    "Options", "", multiline=True, hint="One option per line (2 to 8)"
+                )
+                self.correct = gui.add_dropdown(
+                    "Correct answer", ("none", *LETTERS), initial_value="none"
+                )
+                self.poll_error = gui.add_html("", visible=False)
+                self.ask_button = gui.add_button("Ask the class")
             self.download_button = gui.add_button("Download answers (CSV)")
         self.source.on_update(self._on_source)
         self.ask_button.on_click(self._on_ask)

@@ -1,11 +1,11 @@
 """Projector mode for the presenter's own browser: large type, thick lines, high contrast.
 
 Only the presenter's client is restyled (the projected screen); students keep the
-ordinary look. The GUI gets a style sheet (bigger root font size, black text,
-stronger borders) and a wider control panel; in the 3D scene every label is
-drawn bigger and every line and arrow thicker. The originals are remembered and
-put back when the mode is switched off. Nodes that views create later are styled
-on the next ``refresh``.
+ordinary look. The GUI gets a style sheet (a bigger root font size, the torque and
+matrix panels zoomed by 1.25, black text, stronger sliders) and wider panels; in
+the 3D scene every label is drawn bigger and every line and arrow thicker. The
+originals are remembered and put back when the mode is switched off. Nodes that
+views create later are styled on the next ``refresh``.
 """
 
 from __future__ import annotations
@@ -14,6 +14,9 @@ from typing import Any
 
 __all__ = ["PROJECTOR_CSS", "Projector"]
 
+CONTROL_WIDTH_PX = 440  # the control panel (viser's "medium" preset is 320 px)
+ORDINARY_CONTROL_WIDTH_PX = 320
+READOUT_ZOOM = 1.25  # the torque and matrix panels, and their width with them
 LABEL_SCALE = 1.7
 LINE_SCALE = 2.4
 ARROW_SHAFT_SCALE = 2.2
@@ -30,6 +33,9 @@ body,.mantine-Text-root,.mantine-InputWrapper-label,label{color:#000 !important}
 .mantine-Button-root{font-weight:700 !important}
 table td,table th{color:#000 !important}
 .rdl-hist .rdl-bar{height:20px !important}
+.rdl{zoom:1.25}
+.rdl-sub,.rdl-head span{color:#000 !important}
+.rdl-track{background:#d0d0d8 !important}
 </style>"""
 
 
@@ -50,17 +56,20 @@ class Projector:
                 return
             self.on = on
             gui = session.gui
+            readouts = getattr(session, "readouts", None)
             if on:
                 self._css = gui.add_html(PROJECTOR_CSS, order=-2000.0)
-                gui.configure_theme(control_width="large", show_share_button=False, show_logo=False)
+                gui.main_panel.set_width(CONTROL_WIDTH_PX)
+                if readouts is not None:
+                    readouts.set_width(round(_readout_width() * READOUT_ZOOM))
                 self.refresh()
             else:
                 if self._css is not None:
                     self._css.remove()
                     self._css = None
-                gui.configure_theme(
-                    control_width="medium", show_share_button=False, show_logo=False
-                )
+                gui.main_panel.set_width(ORDINARY_CONTROL_WIDTH_PX)
+                if readouts is not None:
+                    readouts.set_width(_readout_width())
                 self._restore()
 
     def refresh(self) -> None:
@@ -98,3 +107,9 @@ def _prop(handle: Any, name: str) -> Any:
     if props is None or not hasattr(props, name):
         return None
     return getattr(props, name)
+
+
+def _readout_width() -> int:
+    from app.session import READOUT_WIDTH
+
+    return int(READOUT_WIDTH)
