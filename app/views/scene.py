@@ -61,6 +61,20 @@ def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
     return (math.cos(angle / 2.0), 0.0, 0.0, math.sin(angle / 2.0))
 
 
+def _grid_lines(half: float, cell: float, section: float) -> tuple[np.ndarray, np.ndarray]:
+    """Segments (N, 2, 3) and colours (N, 2, 3) of a square grid in the x-y plane."""
+    n = round(half / cell)
+    ticks = np.arange(-n, n + 1) * cell
+    every = round(section / cell)
+    segments, colours = [], []
+    for k, t in zip(range(-n, n + 1), ticks, strict=True):
+        colour = (204, 204, 210) if k % every == 0 else (232, 232, 236)
+        segments.append(((t, -half, 0.0), (t, half, 0.0)))
+        segments.append(((-half, t, 0.0), (half, t, 0.0)))
+        colours += [(colour, colour), (colour, colour)]
+    return np.asarray(segments, dtype=np.float32), np.asarray(colours, dtype=np.uint8)
+
+
 def _arc_points(radius: float, start: float, sweep: float) -> np.ndarray:
     """Line segments (ARC_SEGMENTS + 2, 2, 3) of an arc from ``start`` over ``sweep``
     (rad, about +z, centred on the origin), ending in a two-stroke arrowhead."""
@@ -126,16 +140,16 @@ class ArmSceneView:
     def _build_static(self) -> None:
         scene = self._scene
         h = self._handles
-        h["/world/grid"] = scene.add_grid(
+        # The grid as plain line segments: viser's grid node shades every pixel of the
+        # canvas, which made each frame (and so each slider move) far slower under
+        # software WebGL; lines cost only the pixels they cover.
+        points, colours = _grid_lines(half=3.0, cell=0.1, section=0.5)
+        h["/world/grid"] = scene.add_line_segments(
             "/world/grid",
-            width=6.0,
-            height=6.0,
-            plane="xy",
-            cell_size=0.1,
-            section_size=0.5,
-            cell_color=(234, 234, 238),
-            section_color=(204, 204, 210),
-            shadow_opacity=0.0,
+            points,
+            colours,
+            thickness=1.0,
+            thickness_units="screen",
             position=(0.0, 0.0, -0.12),
         )
         h["/world/axes"] = scene.add_frame(
