@@ -77,7 +77,11 @@ def test_hidden_terms_keep_their_hooks_but_are_not_displayed() -> None:
     text = render_torques(state, recompute(state))
     parsed = _parse(text)
     hidden_bodies = [
-        a for t, a in parsed.tags if t == "tbody" and "display:none" in (a["style"] or "")
+        a
+        for t, a in parsed.tags
+        if t == "div"
+        and "rdl-term" in (a.get("class") or "")
+        and "display:none" in (a.get("style") or "")
     ]
     assert len(hidden_bodies) == 2  # one centripetal row per joint
     assert all("#E69F00" in (a["style"] or "") for a in hidden_bodies)

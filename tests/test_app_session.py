@@ -161,7 +161,7 @@ def test_panel_values_follow_the_state_and_the_physics(lab: LabApp) -> None:
         core = torque_terms(ArmParams(**state.params.as_dict()), state.q, state.qd, state.qdd)
 
         def shown_matches() -> bool:
-            values = values_from_html(client.html_containing('data-testid="tau1-total"'))
+            values = values_from_html(client.html_containing('data-testid="tau'))
             return bool(values) and all(
                 values[f"tau{i}-{t}"] == float(getattr(core, t)[i - 1])
                 for i in (1, 2)
