@@ -43,6 +43,7 @@ log = logging.getLogger(__name__)
 Mode = Literal["follow", "explore"]
 IDENTITY_TIMEOUT_S = 5.0
 LESSON_POLL_S = 0.2
+TRIM_DELAY_S = 3.0
 _BANNER_DELAY_S = 0.3
 
 
@@ -87,6 +88,7 @@ class Lecture:
         self._followers: dict[int, Follower] = {}
         self._camera: dict[str, Any] | None = None
         self._banner_timer: threading.Timer | None = None
+        self._trim_timer: threading.Timer | None = None
         self._questions: list[LessonQuestion] | None = None
         self._stopped = threading.Event()
         self._positions: dict[int, LessonPosition | None] = {}
@@ -157,6 +159,7 @@ class Lecture:
             self.mirror.remove(follower)
         self.polls.forget(panel.session)
         self._banners_changed()
+        self._trim_later()
 
     # ------------------------------------------------------------------ publishing
 
@@ -291,6 +294,20 @@ class Lecture:
         if student is not None:
             student.input(widget_uuid)
 
+    def _trim_later(self) -> None:
+        """Once students stop leaving for a few seconds, hand freed memory back.
+
+        Hundreds of sessions come and go in a lecture; their memory is freed, but
+        glibc keeps the pages (and its per-thread arenas fragment), so the process
+        would keep the high-water mark for the rest of the lecture.
+        """
+        with self._lock:
+            if self._trim_timer is not None:
+                self._trim_timer.cancel()
+            self._trim_timer = threading.Timer(TRIM_DELAY_S, _malloc_trim)
+            self._trim_timer.daemon = True
+            self._trim_timer.start()
+
     # ------------------------------------------------------------------ banners
 
     def counts(self) -> tuple[int, int]:
@@ -360,6 +377,25 @@ class Lecture:
     def export_csv(self) -> str:
         """Every answer of this lecture as CSV text."""
         return self.store.export_csv_text([self.name])
+
+
+def _malloc_trim() -> None:
+    """Return free heap memory to the system (glibc only; elsewhere nothing happens)."""
+    import ctypes
+    import ctypes.util
+    import gc
+
+    gc.collect()
+    name = ctypes.util.find_library("c")
+    if not name:
+        return
+    try:
+        libc = ctypes.CDLL(name)
+        trim = libc.malloc_trim
+    except (OSError, AttributeError):
+        return
+    trim.argtypes = [ctypes.c_size_t]
+    trim(0)
 
 
 def _logged(fn: Any) -> None:
