@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+import io
 import math
 import time
 from collections.abc import Iterator
 
 import numpy as np
 import pytest
+import trimesh
 from browser_support import RawViserClient
 
 from app.config import AppConfig
@@ -15,6 +17,7 @@ from app.physics import ArmParams, link_wrenches
 from app.server import LabApp, start
 from app.session import Session
 from app.state import ArmState
+from app.views import meshes
 from app.views.scene import LINK1, LINK2
 
 
@@ -73,15 +76,45 @@ def test_frames_put_joint2_and_centroids_where_the_physics_does(
 ) -> None:
     session.set_state(ArmState(q=q, qd=(0.4, -0.2), qdd=(0.0, 1.0), params=params))
     link1, link2 = link_wrenches(params, q, (0.4, -0.2), (0.0, 1.0))
+    # Link 1's frame carries joint 2 at (l1, 0) and C1 at (lc1, 0); link 2's frame
+    # has its origin at joint 2, C2 at (lc2, 0) and the tip at (l2, 0).
     np.testing.assert_allclose(
-        _world(session, f"{LINK1}/joint2")[:2], link2.p_joint[:2], atol=1e-12
+        _world(session, LINK1, (params.l1, 0, 0))[:2], link2.p_joint[:2], atol=1e-12
     )
     np.testing.assert_allclose(_world(session, LINK2)[:2], link2.p_joint[:2], atol=1e-12)
-    np.testing.assert_allclose(_world(session, f"{LINK1}/com1")[:2], link1.p_com[:2], atol=1e-12)
-    np.testing.assert_allclose(_world(session, f"{LINK2}/com2")[:2], link2.p_com[:2], atol=1e-12)
-    # The tip: link 2's far end, l2 along link 2's own x axis.
-    tip = _world(session, LINK2, (params.l2, 0.0, 0.0))
-    np.testing.assert_allclose(tip[:2], link2.p_end[:2], atol=1e-12)
+    np.testing.assert_allclose(
+        _world(session, LINK1, (params.lc1, 0, 0))[:2], link1.p_com[:2], atol=1e-12
+    )
+    np.testing.assert_allclose(
+        _world(session, LINK2, (params.lc2, 0, 0))[:2], link2.p_com[:2], atol=1e-12
+    )
+    np.testing.assert_allclose(
+        _world(session, LINK2, (params.l2, 0, 0))[:2], link2.p_end[:2], atol=1e-12
+    )
+
+
+def _part_centre(mesh: trimesh.Trimesh, rgb: tuple[int, int, int]) -> np.ndarray:
+    """Centre of the vertices drawn in one colour (the colours are stored linear)."""
+    linear = np.array([round(255 * (c / 255.0) ** 2.2) for c in rgb])
+    mask = np.all(mesh.visual.vertex_colors[:, :3] == linear, axis=1)
+    assert mask.any()
+    vertices = mesh.vertices[mask]
+    return (vertices.min(axis=0) + vertices.max(axis=0)) / 2.0
+
+
+def test_link_meshes_put_centroid_and_joint2_at_their_places() -> None:
+    link1 = meshes.link1_assembly(0.9, 0.35)
+    np.testing.assert_allclose(
+        _part_centre(link1, meshes.CENTROID_COLOUR)[:2], (0.35, 0.0), atol=1e-9
+    )
+    np.testing.assert_allclose(_part_centre(link1, meshes.JOINT_COLOUR)[:2], (0.9, 0.0), atol=1e-9)
+    bar = _part_centre(link1, meshes.LINK_COLOURS[0])
+    np.testing.assert_allclose(bar[:2], (0.45, 0.0), atol=1e-9)  # from joint 1 to joint 2
+    link2 = meshes.link2_assembly(0.5, 0.5)
+    np.testing.assert_allclose(
+        _part_centre(link2, meshes.CENTROID_COLOUR)[:2], (0.5, 0.0), atol=1e-9
+    )
+    np.testing.assert_allclose(link2.bounds[1][0], 0.5 + meshes.LINK_WIDTH / 2.0, atol=1e-9)
 
 
 def test_changing_l1_redraws_link1_only(session: Session) -> None:
@@ -92,24 +125,26 @@ def test_changing_l1_redraws_link1_only(session: Session) -> None:
     new1 = handles[f"{LINK1}/body"]
     assert new1 is not body1
     assert handles[f"{LINK2}/body"] is body2
-    assert float(np.max(new1.vertices[:, 0])) == pytest.approx(1.25 + 0.03)  # rounded end
-    assert float(np.max(body2.vertices[:, 0])) == pytest.approx(0.6 + 0.03)
+    glb = trimesh.load(io.BytesIO(new1.glb_data), file_type="glb", force="mesh")
+    # The far end is joint 2's pin (radius 36 mm), centred at x = l1.
+    assert float(glb.bounds[1][0]) == pytest.approx(1.25 + 0.036)
     # Moving a joint re-creates nothing.
     session.update(q=(0.1, 0.2))
     assert handles[f"{LINK1}/body"] is new1
+    assert handles[f"{LINK2}/body"] is body2
 
 
 def test_gravity_arrow_follows_g(session: Session) -> None:
     session.set_state(ArmState.default())
     handles = session.scene_view.handles
-    assert handles["/world/gravity"].visible
+    with_g = len(handles["/world/lines"].points)
     session.update(params=ArmState.default().params.replace(g=0.0))
-    assert not handles["/world/gravity"].visible
+    assert len(handles["/world/lines"].points) == with_g - 3  # the arrow's three strokes
     assert handles["/world/gravity_label"].text == "g = 0 (no gravity)"
 
 
 def test_angle_labels_show_the_angles_in_degrees(session: Session) -> None:
     session.set_state(ArmState.default().replace(q=(math.radians(-40.0), math.radians(125.0))))
     handles = session.scene_view.handles
-    assert handles["/angles/theta1/label"].text == "θ1 = -40°"
-    assert handles[f"{LINK1}/theta2/label"].text == "θ2 = 125°"
+    assert handles["/world/theta1_label"].text == "θ1 = -40°"
+    assert handles[f"{LINK1}/theta2_label"].text == "θ2 = 125°"

@@ -1,8 +1,8 @@
 """Meshes of the arm, drawn to scale from the parameters (trimesh primitives).
 
 Each builder returns a ``trimesh.Trimesh`` in the part's own frame; the scene view
-sends vertices and faces with ``add_mesh_simple`` (one draw call per part, plain
-standard material, no shadows). trimesh takes about a second to import, so this
+sends the assemblies (parts that move together, coloured per vertex) as binary
+glTF, one draw call each, without shadows. trimesh takes about a second to import, so this
 module is imported after the server is already answering (see app/server.py).
 
 Frames: a link lies along +x from its joint (x = 0) to its far end (x = l), in the
@@ -10,6 +10,9 @@ x-y plane of the arm, with its thickness along z.
 """
 
 from __future__ import annotations
+
+import json
+import struct
 
 import numpy as np
 import trimesh
@@ -73,3 +76,86 @@ def base_mesh(size: float = 0.12) -> trimesh.Trimesh:
     ground = trimesh.creation.box(extents=(2.8 * size, 0.25 * size, 0.05))
     ground.apply_translation((0.0, -1.5 * size - 0.125 * size, 0.0))
     return _join([prism, ground])
+
+
+# --------------------------------------------------------------------------- assemblies
+# Under software WebGL every draw call has a noticeable fixed cost, and the whole
+# scene is drawn again after every slider move. So the parts that move together
+# are merged into one mesh each, coloured per vertex: the base with joint 1, link 1
+# with C1 and joint 2, link 2 with C2.
+
+LINK_COLOURS = ((150, 162, 178), (196, 180, 152))
+JOINT_COLOUR = (55, 58, 66)
+BASE_COLOUR = (120, 120, 128)
+CENTROID_COLOUR = (25, 25, 25)
+JOINT2_Z = 0.018  # joint 2's pin spans both links
+CENTROID_RADIUS = 0.02
+
+
+def _coloured(mesh: trimesh.Trimesh, rgb: tuple[int, int, int]) -> trimesh.Trimesh:
+    # glTF vertex colours are linear; convert from sRGB so the colours look as chosen.
+    linear = [round(255 * (c / 255.0) ** 2.2) for c in rgb]
+    mesh.visual = trimesh.visual.ColorVisuals(
+        mesh, vertex_colors=np.tile([*linear, 255], (len(mesh.vertices), 1))
+    )
+    return mesh
+
+
+def _placed(mesh: trimesh.Trimesh, at: tuple[float, float, float]) -> trimesh.Trimesh:
+    mesh.apply_translation(at)
+    return mesh
+
+
+def base_assembly() -> trimesh.Trimesh:
+    """The pedestal (behind the arm) and the pin of joint 1, in the world frame."""
+    return _join(
+        [
+            _coloured(_placed(base_mesh(), (0.0, 0.0, BASE_Z)), BASE_COLOUR),
+            _coloured(joint_mesh(0.042, 0.08), JOINT_COLOUR),
+        ]
+    )
+
+
+def link1_assembly(l1: float, lc1: float) -> trimesh.Trimesh:
+    """Link 1 in its own frame: the bar, C1 at (lc1, 0) and the pin of joint 2 at (l1, 0)."""
+    front = LINK_Z[0] + LINK_THICKNESS / 2.0
+    return _join(
+        [
+            _coloured(_placed(link_mesh(l1), (0.0, 0.0, LINK_Z[0])), LINK_COLOURS[0]),
+            _coloured(_placed(centroid_mesh(CENTROID_RADIUS), (lc1, 0.0, front)), CENTROID_COLOUR),
+            _coloured(_placed(joint_mesh(0.036, 0.1), (l1, 0.0, JOINT2_Z)), JOINT_COLOUR),
+        ]
+    )
+
+
+def link2_assembly(l2: float, lc2: float) -> trimesh.Trimesh:
+    """Link 2 in its own frame (origin at joint 2): the bar and C2 at (lc2, 0)."""
+    front = LINK_Z[1] + LINK_THICKNESS / 2.0
+    return _join(
+        [
+            _coloured(_placed(link_mesh(l2), (0.0, 0.0, LINK_Z[1])), LINK_COLOURS[1]),
+            _coloured(_placed(centroid_mesh(CENTROID_RADIUS), (lc2, 0.0, front)), CENTROID_COLOUR),
+        ]
+    )
+
+
+def glb_bytes(mesh: trimesh.Trimesh) -> bytes:
+    """The mesh as binary glTF with normals, vertex colours and a matte material.
+
+    trimesh writes no material for vertex-coloured meshes, and glTF's default one is
+    fully metallic (dark without an environment map), so a dielectric material is
+    added to the JSON chunk.
+    """
+    data = mesh.export(file_type="glb", include_normals=True)
+    assert isinstance(data, bytes)
+    json_length = struct.unpack_from("<I", data, 12)[0]
+    doc = json.loads(data[20 : 20 + json_length])
+    doc["materials"] = [{"pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.65}}]
+    for m in doc["meshes"]:
+        for primitive in m["primitives"]:
+            primitive["material"] = 0
+    text = json.dumps(doc, separators=(",", ":")).encode()
+    text += b" " * (-len(text) % 4)  # chunks are 4-byte aligned
+    rest = data[20 + json_length :]
+    body = struct.pack("<I4s", len(text), b"JSON") + text + rest
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body

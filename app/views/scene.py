@@ -4,22 +4,24 @@ World frame W: x right, y up, z out of the screen; the camera looks from +z. Nod
 are created once under stable paths and then only moved. The tree follows the
 arm's kinematic chain, so a joint angle is one orientation update of one frame:
 
-    /world/grid  /world/axes (+ /x, /y labels)  /world/base
-    /world/gravity  /world/gravity_label
-    /arm/joint1                           joint 1 at the origin (fixed)
-    /arm/link1                            frame of link 1: rotated by θ1 about z
-      /arm/link1/body                     the link's mesh, joint 1 to joint 2 along +x
-      /arm/link1/com1  (+ /label "C1")    centroid C1 at (lc1, 0)
-      /arm/link1/joint2                   joint 2 at (l1, 0)
-      /arm/link1/theta2_ref               dashed continuation of link 1 past joint 2
-      /arm/link1/theta2  (+ /label)       arc of θ2, measured from link 1
-      /arm/link1/link2                    frame of link 2: at (l1, 0), rotated by θ2
-        /arm/link1/link2/body             link 2's mesh
-        /arm/link1/link2/com2  (+ /label) centroid C2 at (lc2, 0)
-    /angles/theta1  (+ /label)            arc of θ1, measured from the x axis
+    /world/grid                      grid lines, 0.1 m cells, 0.5 m sections
+    /world/lines                     x and y axes, the gravity arrow, θ1's arc
+    /world/base                      pedestal and joint 1's pin (one mesh)
+    /world/x_label  /world/y_label  /world/gravity_label  /world/theta1_label
+    /arm/link1                       frame of link 1: rotated by θ1 about z
+      /arm/link1/body                link 1, C1 at (lc1, 0), joint 2's pin at (l1, 0)
+      /arm/link1/lines               θ2's arc at joint 2 and link 1's dashed continuation
+      /arm/link1/c1_label  /arm/link1/theta2_label
+      /arm/link1/link2               frame of link 2: at (l1, 0), rotated by θ2
+        /arm/link1/link2/body        link 2 and C2 at (lc2, 0)
+        /arm/link1/link2/c2_label
 
-A link's mesh is re-created only when its length changes ("changing l1 redraws
-link 1"); everything else is a position, orientation, text or visibility update,
+Draw calls are few on purpose: under software WebGL each one has a fixed cost and
+the whole scene is drawn again after every slider move. Parts that move together
+are one mesh (coloured per vertex), and all lines of a frame are one node.
+
+A link's mesh is re-created only when its length or centroid changes ("changing
+l1 redraws link 1"); everything else is a pose, points, text or visibility update,
 and only values that changed are sent. tests/test_app_scene.py checks that the
 composed frames put joint 2 and C1, C2 where ``app.physics.link_wrenches`` does.
 """
@@ -43,17 +45,21 @@ LINK1 = "/arm/link1"
 LINK2 = "/arm/link1/link2"
 
 ARC_SEGMENTS = 40  # segments per angle arc (fixed, so every update has the same size)
-_ARC_Z = 0.075  # arcs and their labels are drawn in front of both links
+ARC_Z = 0.075  # arcs and their labels are drawn in front of both links
 
-_LINK_COLOURS = ((150, 162, 178), (196, 180, 152))
-_JOINT_COLOUR = (55, 58, 66)
-_BASE_COLOUR = (120, 120, 128)
-_COM_COLOUR = (25, 25, 25)
-_ANGLE_COLOURS = ((70, 70, 78), (70, 70, 78))
+_ARC_COLOUR = (60, 60, 68)
+_DASH_COLOUR = (140, 140, 150)
+_X_COLOUR = (205, 45, 45)
+_Y_COLOUR = (45, 150, 45)
 _GRAVITY_COLOUR = (0, 158, 115)  # the gravity term's colour (#009E73)
-_GRAVITY_AT = (-0.7, 1.0, 0.0)  # top left of the initial view
+_GRAVITY_AT = (-0.7, 1.0)  # top left of the initial view
+_GRAVITY_LENGTH = 0.3
+_AXIS_LENGTH = 0.25
 _UNSET = object()
 _ARC_T = np.linspace(0.0, 1.0, ARC_SEGMENTS + 1)
+
+Segments = list[tuple[tuple[float, float, float], tuple[float, float, float]]]
+Colours = list[tuple[int, int, int]]
 
 
 def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
@@ -64,10 +70,10 @@ def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
 def _grid_lines(half: float, cell: float, section: float) -> tuple[np.ndarray, np.ndarray]:
     """Segments (N, 2, 3) and colours (N, 2, 3) of a square grid in the x-y plane."""
     n = round(half / cell)
-    ticks = np.arange(-n, n + 1) * cell
     every = round(section / cell)
     segments, colours = [], []
-    for k, t in zip(range(-n, n + 1), ticks, strict=True):
+    for k in range(-n, n + 1):
+        t = k * cell
         colour = (204, 204, 210) if k % every == 0 else (232, 232, 236)
         segments.append(((t, -half, 0.0), (t, half, 0.0)))
         segments.append(((-half, t, 0.0), (half, t, 0.0)))
@@ -75,24 +81,72 @@ def _grid_lines(half: float, cell: float, section: float) -> tuple[np.ndarray, n
     return np.asarray(segments, dtype=np.float32), np.asarray(colours, dtype=np.uint8)
 
 
-def _arc_points(radius: float, start: float, sweep: float) -> np.ndarray:
-    """Line segments (ARC_SEGMENTS + 2, 2, 3) of an arc from ``start`` over ``sweep``
-    (rad, about +z, centred on the origin), ending in a two-stroke arrowhead."""
-    t = start + sweep * _ARC_T
-    pts = np.stack([radius * np.cos(t), radius * np.sin(t), np.zeros_like(t)], axis=1)
-    segs = np.empty((ARC_SEGMENTS + 2, 2, 3), dtype=np.float32)
-    segs[:ARC_SEGMENTS, 0] = pts[:-1]
-    segs[:ARC_SEGMENTS, 1] = pts[1:]
-    # Arrowhead at the end, pointing along the direction of increasing angle.
-    end = pts[-1]
+def _arc(cx: float, cy: float, radius: float, sweep: float) -> Segments:
+    """An arc from angle 0 over ``sweep`` (rad, about +z) around (cx, cy), at z = ARC_Z,
+    ending in a two-stroke arrowhead that points the way the angle grows."""
+    t = sweep * _ARC_T
+    xs = (cx + radius * np.cos(t)).tolist()
+    ys = (cy + radius * np.sin(t)).tolist()
+    z = ARC_Z
+    out: Segments = [((xs[k], ys[k], z), (xs[k + 1], ys[k + 1], z)) for k in range(ARC_SEGMENTS)]
+    end = float(t[-1])
     direction = 1.0 if sweep >= 0 else -1.0
-    tangent = direction * np.array([-math.sin(t[-1]), math.cos(t[-1]), 0.0])
-    radial = np.array([math.cos(t[-1]), math.sin(t[-1]), 0.0])
+    tx, ty = -direction * math.sin(end), direction * math.cos(end)
+    rx, ry = math.cos(end), math.sin(end)
     head = min(0.045, 0.5 * abs(sweep) * radius + 1e-6)
-    for k, side in enumerate((1.0, -1.0)):
-        segs[ARC_SEGMENTS + k, 0] = end
-        segs[ARC_SEGMENTS + k, 1] = end - head * tangent + side * 0.5 * head * radial
-    return segs
+    for side in (1.0, -1.0):
+        tip = (xs[-1], ys[-1], z)
+        out.append(
+            (
+                tip,
+                (
+                    tip[0] - head * tx + side * 0.5 * head * rx,
+                    tip[1] - head * ty + side * 0.5 * head * ry,
+                    z,
+                ),
+            )
+        )
+    return out
+
+
+def _as_arrays(segments: Segments, colours: Colours) -> tuple[np.ndarray, np.ndarray]:
+    points = np.asarray(segments, dtype=np.float32)
+    rgb = np.repeat(np.asarray(colours, dtype=np.uint8)[:, None, :], 2, axis=1)
+    return points, rgb
+
+
+def world_lines(q1: float, radius: float, g: float) -> tuple[np.ndarray, np.ndarray]:
+    """The world frame's lines: x and y axes, gravity's arrow (if g > 0), θ1's arc."""
+    a = _AXIS_LENGTH
+    segments: Segments = [
+        ((0.0, 0.0, -0.02), (a, 0.0, -0.02)),
+        ((0.0, 0.0, -0.02), (0.0, a, -0.02)),
+    ]
+    colours: Colours = [_X_COLOUR, _Y_COLOUR]
+    if g > 0.0:
+        x, y = _GRAVITY_AT
+        tip = (x, y - _GRAVITY_LENGTH, 0.0)
+        segments += [
+            ((x, y, 0.0), tip),
+            (tip, (x - 0.025, y - _GRAVITY_LENGTH + 0.05, 0.0)),
+            (tip, (x + 0.025, y - _GRAVITY_LENGTH + 0.05, 0.0)),
+        ]
+        colours += [_GRAVITY_COLOUR] * 3
+    arc = _arc(0.0, 0.0, radius, q1)
+    return _as_arrays(segments + arc, colours + [_ARC_COLOUR] * len(arc))
+
+
+def link1_lines(l1: float, q2: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """In link 1's frame: θ2's arc at joint 2 and the dashed continuation of link 1."""
+    reach = radius + 0.12
+    dashes: Segments = []
+    k = 0
+    while 0.02 + 0.05 * k + 0.025 <= reach:
+        x0 = l1 + 0.02 + 0.05 * k
+        dashes.append(((x0, 0.0, ARC_Z), (x0 + 0.025, 0.0, ARC_Z)))
+        k += 1
+    arc = _arc(l1, 0.0, radius, q2)
+    return _as_arrays(dashes + arc, [_DASH_COLOUR] * len(dashes) + [_ARC_COLOUR] * len(arc))
 
 
 class ArmSceneView:
@@ -104,13 +158,13 @@ class ArmSceneView:
 
     def __init__(self, scene: viser.SceneApi, state: ArmState) -> None:
         self._scene = scene
-        self._lengths: tuple[float, float] | None = None
+        self._bodies: dict[str, tuple[float, float]] = {}
         self._handles: dict[str, Any] = {}
         self._last: dict[tuple[str, str], Any] = {}
         scene.set_up_direction("+y")
         scene.configure_default_lights(cast_shadow=False)
         self._build_static()
-        self._build_links(state.params.l1, state.params.l2)
+        self._build_bodies(state)
 
     @property
     def handles(self) -> dict[str, Any]:
@@ -119,21 +173,24 @@ class ArmSceneView:
 
     # ------------------------------------------------------------------ building
 
-    def _mesh(self, name: str, mesh: Any, color: tuple[int, int, int], **pose: Any) -> Any:
-        handle = self._scene.add_mesh_simple(
-            name,
-            np.asarray(mesh.vertices, dtype=np.float32),
-            np.asarray(mesh.faces, dtype=np.uint32),
-            color=color,
-            cast_shadow=False,
-            receive_shadow=False,
-            **pose,
+    def _glb(self, name: str, mesh: Any) -> Any:
+        handle = self._scene.add_glb(
+            name, meshes.glb_bytes(mesh), cast_shadow=False, receive_shadow=False
         )
         self._handles[name] = handle
+        for key in [k for k in self._last if k[0] == name]:
+            del self._last[key]  # a new node: nothing was set on it yet
         return handle
 
     def _label(self, name: str, text: str, **kwargs: Any) -> Any:
         handle = self._scene.add_label(name, text, **kwargs)
+        self._handles[name] = handle
+        return handle
+
+    def _lines(self, name: str, points: np.ndarray, colours: np.ndarray, **kwargs: Any) -> Any:
+        handle = self._scene.add_line_segments(
+            name, points, colours, thickness_units="screen", **kwargs
+        )
         self._handles[name] = handle
         return handle
 
@@ -144,91 +201,37 @@ class ArmSceneView:
         # canvas, which made each frame (and so each slider move) far slower under
         # software WebGL; lines cost only the pixels they cover.
         points, colours = _grid_lines(half=3.0, cell=0.1, section=0.5)
-        h["/world/grid"] = scene.add_line_segments(
-            "/world/grid",
-            points,
-            colours,
-            thickness=1.0,
-            thickness_units="screen",
-            position=(0.0, 0.0, -0.12),
-        )
-        h["/world/axes"] = scene.add_frame(
-            "/world/axes",
-            axes_length=0.25,
-            axes_radius=0.006,
-            origin_radius=0.001,
-            position=(0.0, 0.0, -0.02),
-        )
-        self._label("/world/axes/x", "x", position=(0.27, -0.02, 0.0), anchor="center-left")
-        self._label("/world/axes/y", "y", position=(-0.02, 0.27, 0.0), anchor="bottom-center")
-        self._mesh(
-            "/world/base", meshes.base_mesh(), _BASE_COLOUR, position=(0.0, 0.0, meshes.BASE_Z)
-        )
-        self._mesh("/arm/joint1", meshes.joint_mesh(0.042, 0.08), _JOINT_COLOUR)
-        h[LINK1] = scene.add_frame(LINK1, show_axes=False)
-        h[LINK2] = scene.add_frame(LINK2, show_axes=False)
-        self._mesh(f"{LINK1}/joint2", meshes.joint_mesh(0.036, 0.1), _JOINT_COLOUR)
-        com = meshes.centroid_mesh()
-        for i, frame in ((1, LINK1), (2, LINK2)):
-            self._mesh(f"{frame}/com{i}", com, _COM_COLOUR)
-            self._label(
-                f"{frame}/com{i}/label",
-                f"C{i}",
-                position=(0.0, 0.075, 0.03),
-                anchor="center-center",
-            )
-        zero_arc = _arc_points(0.1, 0.0, 0.0)
-        for i, name in ((1, "/angles/theta1"), (2, f"{LINK1}/theta2")):
-            h[name] = scene.add_line_segments(
-                name,
-                zero_arc,
-                _ANGLE_COLOURS[i - 1],
-                thickness=2.5,
-                thickness_units="screen",
-                position=(0.0, 0.0, _ARC_Z),
-            )
-            self._label(f"{name}/label", f"θ{i}", anchor="center-center")
-        # Dashed continuation of link 1 beyond joint 2: theta2 is measured from it.
-        dashes = np.array(
-            [[[0.02 + 0.05 * k, 0.0, 0.0], [0.045 + 0.05 * k, 0.0, 0.0]] for k in range(6)],
-            dtype=np.float32,
-        )
-        h[f"{LINK1}/theta2_ref"] = scene.add_line_segments(
-            f"{LINK1}/theta2_ref",
-            dashes,
-            (110, 110, 118),
-            thickness=1.5,
-            thickness_units="screen",
-        )
-        h["/world/gravity"] = scene.add_arrows(
-            "/world/gravity",
-            np.array([[[0.0, 0.0, 0.0], [0.0, -0.3, 0.0]]], dtype=np.float32),
-            _GRAVITY_COLOUR,
-            shaft_radius=0.008,
-            head_radius=0.025,
-            head_length=0.06,
-            position=_GRAVITY_AT,
-        )
+        self._lines("/world/grid", points, colours, thickness=1.0, position=(0.0, 0.0, -0.12))
+        points, colours = world_lines(0.0, 0.1, 9.81)
+        self._lines("/world/lines", points, colours, thickness=2.5)
+        self._glb("/world/base", meshes.base_assembly())
+        a = _AXIS_LENGTH
+        self._label("/world/x_label", "x", position=(a + 0.02, -0.02, 0.0), anchor="center-left")
+        self._label("/world/y_label", "y", position=(-0.02, a + 0.02, 0.0), anchor="bottom-center")
+        gx, gy = _GRAVITY_AT
         self._label(
             "/world/gravity_label",
             "g",
-            position=(_GRAVITY_AT[0] + 0.04, _GRAVITY_AT[1] - 0.12, 0.0),
+            position=(gx + 0.04, gy - 0.12, 0.0),
             anchor="center-left",
         )
+        self._label("/world/theta1_label", "θ1", anchor="center-center")
+        h[LINK1] = scene.add_frame(LINK1, show_axes=False)
+        points, colours = link1_lines(0.8, 0.0, 0.1)
+        self._lines(f"{LINK1}/lines", points, colours, thickness=2.5)
+        self._label(f"{LINK1}/theta2_label", "θ2", anchor="center-center")
+        self._label(f"{LINK1}/c1_label", "C1", anchor="center-center")
+        h[LINK2] = scene.add_frame(LINK2, show_axes=False)
+        self._label(f"{LINK2}/c2_label", "C2", anchor="center-center")
 
-    def _build_links(self, l1: float, l2: float) -> None:
-        old = self._lengths or (None, None)
-        for i, length, frame in ((1, l1, LINK1), (2, l2, LINK2)):
-            if old[i - 1] == length:
-                continue
-            name = f"{frame}/body"
-            self._mesh(
-                name,
-                meshes.link_mesh(length),
-                _LINK_COLOURS[i - 1],
-                position=(0.0, 0.0, meshes.LINK_Z[i - 1]),
-            )
-        self._lengths = (l1, l2)
+    def _build_bodies(self, state: ArmState) -> None:
+        p = state.params
+        wanted = {f"{LINK1}/body": (p.l1, p.lc1), f"{LINK2}/body": (p.l2, p.lc2)}
+        builders = {f"{LINK1}/body": meshes.link1_assembly, f"{LINK2}/body": meshes.link2_assembly}
+        for name, (length, centroid) in wanted.items():
+            if self._bodies.get(name) != (length, centroid):
+                self._glb(name, builders[name](length, centroid))
+                self._bodies[name] = (length, centroid)
 
     # ------------------------------------------------------------------ updating
 
@@ -245,13 +248,25 @@ class ArmSceneView:
         setattr(self._handles[name], attr, value)
         self._last[slot] = marker
 
+    def _set_lines(self, name: str, key: Any, make: Any) -> None:
+        if self._last.get((name, "points"), _UNSET) == key:
+            return
+        points, colours = make()
+        handle = self._handles[name]
+        if handle.points.shape != points.shape:
+            handle.colors = colours  # viser checks shapes, so colours first when both change
+            handle.points = points
+        else:
+            handle.points = points
+            handle.colors = colours
+        self._last[(name, "points")] = key
+
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
-        """Pose the two link frames, the centroids and the angle arcs for ``state``."""
+        """Pose the two link frames and redraw the angle arcs and labels for ``state``."""
         p = state.params
-        if self._lengths != (p.l1, p.l2):
-            self._build_links(p.l1, p.l2)
         if previous is None:
             self._last.clear()
+        self._build_bodies(state)
         q1, q2 = state.q
         put = self._set
 
@@ -260,37 +275,33 @@ class ArmSceneView:
         put(LINK1, "wxyz", wxyz_about_z(q1))
         put(LINK2, "position", (p.l1, 0.0, 0.0))
         put(LINK2, "wxyz", wxyz_about_z(q2))
-        put(f"{LINK1}/joint2", "position", (p.l1, 0.0, 0.018))
+
+        # Centroid labels: on the side of each link away from its angle arc.
         for i, frame, lc, q in ((1, LINK1, p.lc1, q1), (2, LINK2, p.lc2, q2)):
-            z_front = meshes.LINK_Z[i - 1] + meshes.LINK_THICKNESS / 2.0
-            put(f"{frame}/com{i}", "position", (lc, 0.0, z_front))
-            # The label goes on the side of the link away from its angle arc.
             side = 1.0 if q >= 0.0 else -1.0
-            put(f"{frame}/com{i}/label", "position", (0.0, side * 0.075, 0.03))
+            front = meshes.LINK_Z[i - 1] + meshes.LINK_THICKNESS + 0.02
+            put(f"{frame}/c{i}_label", "position", (lc, side * 0.075, front))
 
         # Angle arcs: θ1 from the x axis at joint 1, θ2 from link 1 at joint 2.
         r1 = min(0.3, max(0.1, 0.35 * p.l1))
         r2 = min(0.25, max(0.08, 0.3 * min(p.l1, p.l2)))
-        for name, radius, q in (("/angles/theta1", r1, q1), (f"{LINK1}/theta2", r2, q2)):
-            if self._last.get((name, "points"), _UNSET) != (radius, q):
-                put(name, "points", _arc_points(radius, 0.0, q), key=(radius, q))
-            label_r, mid = radius + 0.07, q / 2.0
-            put(
-                f"{name}/label", "position", (label_r * math.cos(mid), label_r * math.sin(mid), 0.0)
-            )
-            put(f"{name}/label", "text", f"θ{name[-1]} = {math.degrees(q):.0f}°")
-        put(f"{LINK1}/theta2", "position", (p.l1, 0.0, _ARC_Z))
-        put(f"{LINK1}/theta2_ref", "position", (p.l1, 0.0, _ARC_Z))
-        put(f"{LINK1}/theta2_ref", "scale", max(0.6, min(1.2, 4.0 * r2)))
-
-        if previous is None or previous.params.g != p.g:
-            self._handles["/world/gravity"].visible = p.g > 0.0
-            self._handles["/world/gravity_label"].text = (
-                f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)"
-            )
+        self._set_lines("/world/lines", (q1, r1, p.g > 0.0), lambda: world_lines(q1, r1, p.g))
+        self._set_lines(f"{LINK1}/lines", (p.l1, q2, r2), lambda: link1_lines(p.l1, q2, r2))
+        for name, symbol, cx, radius, q in (
+            ("/world/theta1_label", "θ1", 0.0, r1, q1),
+            (f"{LINK1}/theta2_label", "θ2", p.l1, r2, q2),
+        ):
+            at = radius + 0.07
+            put(name, "position", (cx + at * math.cos(q / 2.0), at * math.sin(q / 2.0), ARC_Z))
+            put(name, "text", f"{symbol} = {math.degrees(q):.0f}°")
+        put(
+            "/world/gravity_label",
+            "text",
+            f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)",
+        )
 
         # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
         # the assembled link 2 and its angle would sit on top of it, so hide them.
         exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
-        for name in (LINK2, f"{LINK1}/theta2", f"{LINK1}/theta2_ref"):
+        for name in (LINK2, f"{LINK1}/lines", f"{LINK1}/theta2_label"):
             put(name, "visible", not exploded)
