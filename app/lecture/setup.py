@@ -14,7 +14,9 @@ from app.lecture.keys import new_key, presenter_url, shown_host, student_url
 from app.lecture.lecture import Lecture
 from app.lecture.store import PollStore, default_db_path, default_lecture_name
 
-__all__ = ["lan_addresses", "start_lecture"]
+__all__ = ["SWITCH_INTERVAL_S", "lan_addresses", "start_lecture"]
+
+SWITCH_INTERVAL_S = 0.0005
 
 
 def lan_addresses() -> list[str]:
@@ -49,6 +51,12 @@ def start_lecture(app: Any) -> Lecture:
     )
     lecture.install()
     app.lecture = lecture
+    # The mirror thread and viser's event loop hand the GIL to each other twice per
+    # follower update (each redraw wakes the loop). With CPython's default 5 ms
+    # switch interval the mirror often waited the full interval for the loop to
+    # give it back; 0.5 ms cut the p95 follower latency of bench/lecture_load.py
+    # by about a third. A lecture server is all short callbacks, so little is lost.
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
     interval = os.environ.get("RDL_LECTURE_STATS")
     if interval:
         _report_stats(lecture, float(interval))

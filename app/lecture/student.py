@@ -14,7 +14,6 @@ Test hooks: ``data-testid="lecture-status"`` (``data-following`` is 1 or 0) and
 
 from __future__ import annotations
 
-import html
 from typing import TYPE_CHECKING, Any
 
 from app.lecture.mirror import Follower
@@ -106,7 +105,3 @@ class StudentPanel:
     def close(self) -> None:
         """The browser left."""
         self.lecture.leave(self)
-
-    def describe(self) -> str:
-        """One line for logs."""
-        return html.escape(f"student {self.session.client.client_id}")
