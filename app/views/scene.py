@@ -4,7 +4,7 @@ World frame W: x right, y up, z out of the screen; the camera looks from +z. Nod
 are created once under stable paths and then only moved. The tree follows the
 arm's kinematic chain, so a joint angle is one orientation update of one frame:
 
-    /world/grid                      grid lines, 0.1 m cells, 0.5 m sections
+    /world/grid                      grid lines, 0.2 m cells, 1 m sections
     /world/lines                     x and y axes, the gravity arrow, θ1's arc
     /world/base                      pedestal and joint 1's pin (one mesh)
     /world/x_label  /world/y_label  /world/gravity_label  /world/theta1_label
@@ -200,7 +200,9 @@ class ArmSceneView:
         # The grid as plain line segments: viser's grid node shades every pixel of the
         # canvas, which made each frame (and so each slider move) far slower under
         # software WebGL; lines cost only the pixels they cover.
-        points, colours = _grid_lines(half=3.0, cell=0.1, section=0.5)
+        # 0.2 m cells and 1 m sections: every line costs frame time, and a link's
+        # length still reads off the grid (the default l1 = 0.8 m spans four cells).
+        points, colours = _grid_lines(half=2.0, cell=0.2, section=1.0)
         self._lines("/world/grid", points, colours, thickness=1.0, position=(0.0, 0.0, -0.12))
         points, colours = world_lines(0.0, 0.1, 9.81)
         self._lines("/world/lines", points, colours, thickness=2.5)
