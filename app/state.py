@@ -333,20 +333,36 @@ class Derived:
 
     - ``terms``: the five-term split, H, C, G and τ (``app.physics.torque_terms``).
     - ``links``: the free-body diagrams of links 1 and 2 (``app.physics.link_wrenches``);
-      they also carry the positions p_joint, p_end, p_com in the world frame.
+      they also carry the positions p_joint, p_end, p_com in the world frame. Worked
+      out on first use, since only the free-body views need them.
     - ``phi``: absolute link angles (θ1, θ1 + θ2) in rad, from the world x axis.
     - ``h``: the coefficient h = m2 l1 lc2 sin θ2 of eqs. (11)-(12), in kg·m², read
       from the core as the centripetal torque at joint 2 for θ̇ = (1, 0) rad/s, q̈ = 0.
     """
 
     terms: TorqueTerms
-    links: tuple[LinkWrench, LinkWrench]
     phi: tuple[float, float]
     h: float
+    inputs: tuple[ArmParams, tuple[float, float], tuple[float, float], tuple[float, float]] = field(
+        repr=False
+    )
+
+    @functools.cached_property
+    def links(self) -> tuple[LinkWrench, LinkWrench]:
+        """Free-body diagrams of links 1 and 2 (lecture eqs. 1-10), from ``inputs``."""
+        return link_wrenches(*self.inputs)
+
+    @functools.cached_property
+    def _values(self) -> dict[tuple[int, str], float]:
+        out: dict[tuple[int, str], float] = {}
+        for name in (*TERMS, "total"):
+            first, second = getattr(self.terms, name).tolist()
+            out[(1, name)], out[(2, name)] = first, second
+        return out
 
     def term(self, joint: int, name: str) -> float:
         """Term ``name`` (a TERMS key or "total") at joint 1 or 2, in N·m."""
-        return float(getattr(self.terms, name)[joint - 1])
+        return self._values[(joint, name)]
 
 
 def recompute(state: ArmState) -> Derived:
@@ -363,9 +379,13 @@ def _recompute(
     params: ArmParams, q: tuple[float, float], qd: tuple[float, float], qdd: tuple[float, float]
 ) -> Derived:
     terms = torque_terms(params, q, qd, qdd)
-    links = link_wrenches(params, q, qd, qdd)
     probe = torque_terms(params, q, _UNIT_QD1, _ZERO)
-    return Derived(terms=terms, links=links, phi=(q[0], q[0] + q[1]), h=float(probe.centripetal[1]))
+    return Derived(
+        terms=terms,
+        phi=(q[0], q[0] + q[1]),
+        h=float(probe.centripetal[1]),
+        inputs=(params, q, qd, qdd),
+    )
 
 
 _UNIT_QD1 = (1.0, 0.0)

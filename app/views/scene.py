@@ -251,15 +251,13 @@ class ArmSceneView:
         self._last[slot] = marker
 
     def _set_lines(self, name: str, key: Any, make: Any) -> None:
+        """Send new points (and colours, only if they changed) when ``key`` changed."""
         if self._last.get((name, "points"), _UNSET) == key:
             return
         points, colours = make()
         handle = self._handles[name]
-        if handle.points.shape != points.shape:
-            handle.colors = colours  # viser checks shapes, so colours first when both change
-            handle.points = points
-        else:
-            handle.points = points
+        handle.points = points
+        if not np.array_equal(handle.colors, colours):
             handle.colors = colours
         self._last[(name, "points")] = key
 
