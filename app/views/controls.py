@@ -237,6 +237,9 @@ class ControlsView:
                 if not _close(float(handle.value), shown):
                     handle.value = round(shown, 9)
                 self._clear_error(key)
+            if previous is not None and previous.params == state.params:
+                if previous.view.visible_terms == state.view.visible_terms:
+                    return  # a joint moved: the boxes and toggles stay as they are
             params = state.params.as_dict()
             before = previous.params.as_dict() if previous is not None else None
             for name, handle in self.numbers.items():

@@ -13,13 +13,16 @@ Test hooks (kept exactly):
 
 from __future__ import annotations
 
+import functools
 import html
 import json
 import math
+from collections.abc import Callable
 from functools import cache
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, TypeVar
 
-from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
+from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived, recompute
+from app.views import wire
 from app.views.mathml import (
     DDOT,
     DOT,
@@ -36,6 +39,8 @@ from app.views.mathml import (
     sym,
     theta,
 )
+
+_T = TypeVar("_T")
 
 if TYPE_CHECKING:
     import viser
@@ -598,6 +603,15 @@ def render_state(state: ArmState) -> str:
 # ------------------------------------------------------------------ the views
 
 
+def _shared(render: Callable[[ArmState], _T]) -> Callable[[ArmState], _T]:
+    """``render(state, ...)`` remembered for the last few states, for every browser at once.
+
+    The panels are functions of the state alone (derived = recompute(state)), so
+    sessions showing the same state -- a lecture's followers -- render it once.
+    """
+    return functools.lru_cache(maxsize=16)(render)
+
+
 class _HtmlView:
     """A view that owns one HTML handle and re-renders it when its content changes."""
 
@@ -611,7 +625,7 @@ class _HtmlView:
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
         content = self._render(state, derived)
         if content != self._last:
-            self.handle.content = content
+            wire.set_content(self.handle, content)
             self._last = content
 
 
@@ -624,34 +638,39 @@ _VALUES_HIDDEN_HTML = (
 )
 
 
+@_shared
+def _torque_contents(state: ArmState) -> tuple[str, str, str, str]:
+    """Formula and ledger of joints 1 and 2 for ``state``."""
+    hidden = hidden_terms(state)
+    formulas = (render_formula(1, hidden), render_formula(2, hidden))
+    if state.view.option(VALUES_HIDDEN_OPTION, False):  # a lesson exercise asks for them
+        return (formulas[0], _VALUES_HIDDEN_HTML, formulas[1], "")
+    derived = recompute(state)
+    scale = torque_scale(state, derived)
+    return (
+        formulas[0],
+        render_ledger(1, state, derived, scale),
+        formulas[1],
+        render_ledger(2, state, derived, scale),
+    )
+
+
 class TorquePanelView:
     """Per joint: the symbolic τ_i (MathML, redrawn only when the shown terms change),
     then τ_i with numbers, each term's value, substitution and signed bar."""
 
     def __init__(self, gui: viser.GuiApi) -> None:
-        self._formulas = []
-        self._ledgers = []
+        self._handles = []
         for _joint in (1, 2):
-            self._formulas.append(gui.add_html(""))
-            self._ledgers.append(gui.add_html(""))
-        self._last: dict[int, str] = {}
-
-    def _put(self, handle: Any, content: str) -> None:
-        if self._last.get(id(handle)) != content:
-            handle.content = content
-            self._last[id(handle)] = content
+            self._handles.append(gui.add_html(""))  # formula
+            self._handles.append(gui.add_html(""))  # ledger
+        self._last: list[str | None] = [None] * 4
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
-        hidden = hidden_terms(state)
-        if state.view.option(VALUES_HIDDEN_OPTION, False):  # a lesson exercise asks for them
-            for joint in (1, 2):
-                self._put(self._formulas[joint - 1], render_formula(joint, hidden))
-                self._put(self._ledgers[joint - 1], _VALUES_HIDDEN_HTML if joint == 1 else "")
-            return
-        scale = torque_scale(state, derived)
-        for joint in (1, 2):
-            self._put(self._formulas[joint - 1], render_formula(joint, hidden))
-            self._put(self._ledgers[joint - 1], render_ledger(joint, state, derived, scale))
+        for k, content in enumerate(_torque_contents(state)):
+            if self._last[k] is not content and self._last[k] != content:
+                wire.set_content(self._handles[k], content)
+                self._last[k] = content
 
 
 class MatrixPanelView(_HtmlView):
@@ -662,13 +681,21 @@ class MatrixPanelView(_HtmlView):
         self.definitions = gui.add_html(MATRIX_DEFINITIONS)
 
     def _render(self, state: ArmState, derived: Derived) -> str:
-        if state.view.option(VALUES_HIDDEN_OPTION, False):
-            return _VALUES_HIDDEN_HTML
-        return render_matrices(state, derived)
+        return _matrix_content(state)
 
 
 class StateView(_HtmlView):
     """The ``data-testid="state"`` element."""
 
     def _render(self, state: ArmState, derived: Derived) -> str:
-        return render_state(state)
+        return _state_content(state)
+
+
+_state_content = _shared(render_state)
+
+
+@_shared
+def _matrix_content(state: ArmState) -> str:
+    if state.view.option(VALUES_HIDDEN_OPTION, False):
+        return _VALUES_HIDDEN_HTML
+    return render_matrices(state, recompute(state))

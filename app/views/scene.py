@@ -28,13 +28,14 @@ composed frames put joint 2 and C1, C2 where ``app.physics.link_wrenches`` does.
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from app.state import ArmState, Derived
-from app.views import meshes
+from app.views import meshes, wire
 
 if TYPE_CHECKING:
     import viser
@@ -112,9 +113,12 @@ def _arc(cx: float, cy: float, radius: float, sweep: float) -> Segments:
 def _as_arrays(segments: Segments, colours: Colours) -> tuple[np.ndarray, np.ndarray]:
     points = np.asarray(segments, dtype=np.float32)
     rgb = np.repeat(np.asarray(colours, dtype=np.uint8)[:, None, :], 2, axis=1)
+    points.flags.writeable = False  # the line builders below share their results
+    rgb.flags.writeable = False
     return points, rgb
 
 
+@functools.lru_cache(maxsize=16)
 def world_lines(q1: float, radius: float, g: float) -> tuple[np.ndarray, np.ndarray]:
     """The world frame's lines: x and y axes, gravity's arrow (if g > 0), θ1's arc."""
     a = _AXIS_LENGTH
@@ -133,9 +137,10 @@ def world_lines(q1: float, radius: float, g: float) -> tuple[np.ndarray, np.ndar
         ]
         colours += [_GRAVITY_COLOUR] * 3
     arc = _arc(0.0, 0.0, radius, q1)
-    return _as_arrays(segments + arc, colours + [_ARC_COLOUR] * len(arc))
+    return _as_arrays(segments + arc, colours + [_ARC_COLOUR] * len(arc))  # cached: read-only
 
 
+@functools.lru_cache(maxsize=16)
 def link1_lines(l1: float, q2: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
     """In link 1's frame: θ2's arc at joint 2 and the dashed continuation of link 1."""
     reach = radius + 0.12
@@ -240,14 +245,20 @@ class ArmSceneView:
     def _set(self, name: str, attr: str, value: Any, key: Any = None) -> None:
         """Set ``handle.attr = value`` unless the same value (or ``key``) was set last time.
 
-        viser compares poses with numpy on every assignment; a plain tuple compare
-        here skips the unchanged ones cheaply.
+        A plain compare here skips unchanged values cheaply; changed ones go through
+        ``app.views.wire`` (viser's generic setters cost tens of µs per write).
         """
         marker = value if key is None else key
         slot = (name, attr)
         if self._last.get(slot, _UNSET) == marker:
             return
-        setattr(self._handles[name], attr, value)
+        handle = self._handles[name]
+        if attr in ("wxyz", "position"):
+            wire.set_pose(handle, attr, value)
+        elif attr == "visible":
+            wire.set_visible(handle, bool(value))
+        else:
+            wire.set_prop(handle, attr, value)
         self._last[slot] = marker
 
     def _set_lines(self, name: str, key: Any, make: Any) -> None:
@@ -257,8 +268,10 @@ class ArmSceneView:
         points, colours = make()
         handle = self._handles[name]
         handle.points = points
-        if not np.array_equal(handle.colors, colours):
-            handle.colors = colours
+        if self._last.get((name, "colors")) is not colours:
+            if not np.array_equal(handle.colors, colours):
+                handle.colors = colours
+            self._last[(name, "colors")] = colours
         self._last[(name, "points")] = key
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:

@@ -41,6 +41,7 @@ Test hooks (``data-testid``, ``data-value`` in SI): ``sim-time`` (s), ``sim-stat
 
 from __future__ import annotations
 
+import functools
 import html
 import logging
 import math
@@ -74,6 +75,7 @@ from app.sim_player import (
     validate_input,
 )
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
+from app.views import wire
 from app.views.controls import error_html
 
 __all__ = [
@@ -144,6 +146,45 @@ def _sci(value: float) -> str:
 
 def _attr(value: object) -> str:
     return html.escape(repr(value), quote=True)
+
+
+@functools.lru_cache(maxsize=16)
+def _energy_table(
+    kinetic: float,
+    potential: float,
+    e0: float,
+    work: float,
+    scale: float,
+    drift: float,
+    balance: float,
+) -> str:
+    """The energy table (J) without its closing tag; the same numbers give the same
+    string, so a lecture's followers share one rendering."""
+    total = kinetic + potential
+    rows = [
+        ("kinetic T", "sim-energy-kinetic", kinetic, "J"),
+        ("potential V", "sim-energy-potential", potential, "J"),
+        ("total E = T + V", "sim-energy-total", total, "J"),
+        ("E at t = 0, E₀", "sim-energy-initial", e0, "J"),
+        ("motor work W = ∫ τ·q̇ dt", "sim-energy-work", work, "J"),
+    ]
+    body = "".join(
+        f'<tr><td>{name}</td><td class="v" data-testid="{tid}" data-value="{_attr(v)}">'
+        f"{_num(v)}</td><td>{unit}</td></tr>"
+        for name, tid, v, unit in rows
+    )
+    body += (
+        f'<tr><td>drift (E − E₀ − W) / E_ref</td><td class="v" data-testid="sim-energy-drift"'
+        f' data-value="{_attr(drift)}" data-scale="{_attr(scale)}"'
+        f' data-balance="{_attr(balance)}">{_sci(drift)}</td><td>(relative)</td></tr>'
+    )
+    return (
+        '<div class="rdl-sim"><div class="h">Energy</div>'
+        f"<table>{body}</table>"
+        f'<div class="n">E_ref = max(|E₀|, largest T so far) = {_num(scale)} J. '
+        "V = 0 with both centroids level with joint 1. Exactly, E − E₀ = W; the "
+        "drift is the numerical error of RK4 and of the integral W.</div>"
+    )
 
 
 def _wxyz(angle: float) -> tuple[float, float, float, float]:
@@ -773,7 +814,7 @@ class SimulateFeature:
 
     def _set_html(self, name: str, handle: Any, content: str) -> None:
         if self._shown.get(name) != content:
-            handle.content = content
+            wire.set_content(handle, content)
             self._shown[name] = content
 
     def _draw_status(self, sample: Sample | None = None) -> None:
@@ -807,31 +848,7 @@ class SimulateFeature:
         out.append("</div>")
         self._set_html("status", self.status, "".join(out))
 
-        total = kinetic + potential
-        rows = [
-            ("kinetic T", "sim-energy-kinetic", kinetic, "J"),
-            ("potential V", "sim-energy-potential", potential, "J"),
-            ("total E = T + V", "sim-energy-total", total, "J"),
-            ("E at t = 0, E₀", "sim-energy-initial", e0, "J"),
-            ("motor work W = ∫ τ·q̇ dt", "sim-energy-work", work, "J"),
-        ]
-        body = "".join(
-            f'<tr><td>{name}</td><td class="v" data-testid="{tid}" data-value="{_attr(v)}">'
-            f"{_num(v)}</td><td>{unit}</td></tr>"
-            for name, tid, v, unit in rows
-        )
-        body += (
-            f'<tr><td>drift (E − E₀ − W) / E_ref</td><td class="v" data-testid="sim-energy-drift"'
-            f' data-value="{_attr(drift)}" data-scale="{_attr(scale)}"'
-            f' data-balance="{_attr(balance)}">{_sci(drift)}</td><td>(relative)</td></tr>'
-        )
-        energy_html = (
-            '<div class="rdl-sim"><div class="h">Energy</div>'
-            f"<table>{body}</table>"
-            f'<div class="n">E_ref = max(|E₀|, largest T so far) = {_num(scale)} J. '
-            "V = 0 with both centroids level with joint 1. Exactly, E − E₀ = W; the "
-            "drift is the numerical error of RK4 and of the integral W.</div>"
-        )
+        energy_html = _energy_table(kinetic, potential, e0, work, scale, drift, balance)
         if self.settings.mode == "computed":
             energy_html += self._tracking_html(sample)
         energy_html += "</div>"

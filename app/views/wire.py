@@ -1,0 +1,83 @@
+"""Quick writes to viser handles for the values the views change on every update.
+
+viser's property setters are general: each write looks up type hints, casts, compares
+with numpy and then queues its message, about 35-60 µs per write in viser 1.1.1
+(bench/app_update.py shows the effect). One slider move changes a dozen values, and
+in a lecture that is repeated for every following student, so the views write
+through these functions instead. Each one stores the value on the handle exactly as
+viser's setter does and queues the same message, and does nothing when the value is
+unchanged; nothing else is skipped. Anything not covered here (slider values, which
+also run callbacks; arrays) goes through viser's own setter.
+
+tests/test_views_wire.py checks every function against viser's setter: the same
+stored value and the same queued messages.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from viser import _messages
+
+__all__ = ["set_content", "set_pose", "set_prop", "set_visible"]
+
+
+def _alive(handle: Any, name: str) -> Any:
+    impl = handle._impl
+    if impl.removed:
+        raise RuntimeError(f"Cannot assign to {name!r} on a removed {type(handle).__name__}.")
+    return impl
+
+
+def set_content(handle: Any, content: str) -> None:
+    """``handle.content = content`` for a GUI HTML (or markdown) handle."""
+    impl = _alive(handle, "content")
+    if impl.props.content == content:
+        return
+    impl.props.content = content
+    impl.gui_api._websock_interface.queue_message(
+        _messages.GuiUpdateMessage(impl.uuid, {"content": content})
+    )
+
+
+def set_prop(handle: Any, name: str, value: str | float | bool) -> None:
+    """``handle.<name> = value`` for a scene node's plain (str, number, bool) prop, e.g. text."""
+    impl = _alive(handle, name)
+    if getattr(impl.props, name) == value:
+        return
+    setattr(impl.props, name, value)
+    impl.api._queue_scene_message(_messages.SceneNodeUpdateMessage(impl.name, {name: value}))
+
+
+def set_pose(handle: Any, name: str, value: tuple[float, ...]) -> None:
+    """``handle.wxyz = value`` (name "wxyz", 4 floats) or ``handle.position = value`` (3).
+
+    viser skips a pose that is numerically unchanged (``np.allclose``); so does this.
+    """
+    if name not in ("wxyz", "position"):
+        raise ValueError(f"set_pose sets wxyz or position (got {name!r})")
+    impl = _alive(handle, name)
+    current = impl.wxyz if name == "wxyz" else impl.position
+    floats = tuple(float(x) for x in value)
+    if len(floats) != len(current):
+        raise ValueError(f"{name} needs {len(current)} numbers (got {len(floats)})")
+    if all(
+        abs(a - b) <= 1e-8 + 1e-5 * abs(b) for a, b in zip(floats, current.tolist(), strict=True)
+    ):
+        return
+    current[:] = floats
+    message: Any
+    if name == "wxyz":
+        message = _messages.SetOrientationMessage(impl.name, floats)  # type: ignore[arg-type]
+    else:
+        message = _messages.SetPositionMessage(impl.name, floats)  # type: ignore[arg-type]
+    impl.api._queue_scene_message(message)
+
+
+def set_visible(handle: Any, visible: bool) -> None:
+    """``handle.visible = visible`` for a scene node."""
+    impl = _alive(handle, "visible")
+    if impl.visible == visible:
+        return
+    impl.api._queue_scene_message(_messages.SetSceneNodeVisibilityMessage(impl.name, visible))
+    impl.visible = visible
