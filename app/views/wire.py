@@ -58,13 +58,14 @@ def set_pose(handle: Any, name: str, value: tuple[float, ...]) -> None:
         raise ValueError(f"set_pose sets wxyz or position (got {name!r})")
     impl = _alive(handle, name)
     current = impl.wxyz if name == "wxyz" else impl.position
-    floats = tuple(float(x) for x in value)
+    floats = tuple(map(float, value))
     if len(floats) != len(current):
         raise ValueError(f"{name} needs {len(current)} numbers (got {len(floats)})")
-    if all(
-        abs(a - b) <= 1e-8 + 1e-5 * abs(b) for a, b in zip(floats, current.tolist(), strict=True)
-    ):
-        return
+    for a, b in zip(floats, current.tolist(), strict=True):
+        if abs(a - b) > 1e-8 + 1e-5 * abs(b):
+            break
+    else:
+        return  # numerically unchanged
     current[:] = floats
     message: Any
     if name == "wxyz":
