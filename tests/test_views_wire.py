@@ -49,8 +49,16 @@ def queued(server: viser.ViserServer) -> Iterator[list[Any]]:
 
 def _payload(message: Any) -> tuple[str, dict[str, Any]]:
     """Message type and fields, without the field naming the target."""
+
+    def plain(value: Any) -> Any:
+        if isinstance(value, np.ndarray):
+            return ("array", str(value.dtype), value.shape, value.tobytes())
+        if isinstance(value, dict):
+            return {k: plain(v) for k, v in value.items()}
+        return value
+
     fields = {
-        f.name: getattr(message, f.name)
+        f.name: plain(getattr(message, f.name))
         for f in dataclasses.fields(message)
         if f.name not in ("name", "uuid")
     }
@@ -166,3 +174,27 @@ def test_bad_writes_are_refused_like_viser(server: viser.ViserServer) -> None:
         wire.set_content(html, "y")
     with pytest.raises(RuntimeError, match="removed"):
         html.content = "y"  # viser refuses the same write
+
+
+def test_set_points_matches_viser(server: viser.ViserServer, queued: list[Any]) -> None:
+    start = np.zeros((3, 2, 3), dtype=np.float32)
+    colours = np.full((3, 2, 3), 200, dtype=np.uint8)
+    a = server.scene.add_line_segments("/wire_test/lines_a", start, colours)
+    b = server.scene.add_line_segments("/wire_test/lines_b", start, colours)
+    moved = np.arange(18, dtype=np.float32).reshape(3, 2, 3)
+    moved.flags.writeable = False  # as the scene's cached line builders return them
+    values = [moved, moved.copy(), moved + 1.0, start]
+    sent = _compare(
+        queued,
+        a,
+        b,
+        values,
+        lambda h, v: setattr(h, "points", v),
+        wire.set_points,
+        lambda h: h.points,
+    )
+    assert sent == 3
+    b.points[0, 0, 0] = 0.5  # the stored copy is the handle's own, not the caller's array
+    assert moved[0, 0, 0] == 0.0
+    with pytest.raises(ValueError, match="float32"):
+        wire.set_points(b, np.zeros((3, 2, 3)))

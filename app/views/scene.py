@@ -267,7 +267,10 @@ class ArmSceneView:
             return
         points, colours = make()
         handle = self._handles[name]
-        handle.points = points
+        if points.shape == handle.points.shape:
+            wire.set_points(handle, points)
+        else:  # a new number of segments (gravity switched on or off): viser's own path
+            handle.points = points
         if self._last.get((name, "colors")) is not colours:
             if not np.array_equal(handle.colors, colours):
                 handle.colors = colours

@@ -149,6 +149,14 @@ def _attr(value: object) -> str:
 
 
 @functools.lru_cache(maxsize=16)
+def _rest_energy(
+    params: ArmParams, q: tuple[float, float], qd: tuple[float, float]
+) -> tuple[float, float]:
+    """(T, V) in J of the arm at rest in the playback sense (no run yet)."""
+    return energy(params, q, qd)
+
+
+@functools.lru_cache(maxsize=16)
 def _energy_table(
     kinetic: float,
     potential: float,
@@ -319,6 +327,7 @@ class SimulateFeature:
         self.settings = SimSettings()
         self.player: SimPlayer | None = None
         self.playing = False
+        self._button_playing: bool | None = None  # what the Play button shows
         self.message = ""
         self.frames = 0
         self._thread: threading.Thread | None = None
@@ -823,7 +832,7 @@ class SimulateFeature:
             sample = player.sample()
         state = self._session.state
         if sample is None:
-            kinetic, potential = energy(state.params, state.q, state.qd)
+            kinetic, potential = _rest_energy(state.params, state.q, state.qd)
             t, work, e0, scale, drift, balance = 0.0, 0.0, kinetic + potential, 0.0, 0.0, 0.0
             scale = max(abs(e0), kinetic)
         else:
@@ -941,9 +950,13 @@ class SimulateFeature:
             self._writing = False
 
     def _draw_play_button(self) -> None:
+        playing = bool(self.playing)
+        if self._button_playing is playing:
+            return  # drawn already (this runs on every update of every session)
+        self._button_playing = playing
         label, icon, colour = (
             (_PAUSE, viser.Icon.PLAYER_PAUSE, "orange")
-            if self.playing
+            if playing
             else (_PLAY, viser.Icon.PLAYER_PLAY, "green")
         )
         if self.play_button.label != label:

@@ -17,9 +17,10 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
 from viser import _messages
 
-__all__ = ["set_content", "set_pose", "set_prop", "set_visible"]
+__all__ = ["set_content", "set_points", "set_pose", "set_prop", "set_visible"]
 
 
 def _alive(handle: Any, name: str) -> Any:
@@ -73,6 +74,23 @@ def set_pose(handle: Any, name: str, value: tuple[float, ...]) -> None:
     else:
         message = _messages.SetPositionMessage(impl.name, floats)  # type: ignore[arg-type]
     impl.api._queue_scene_message(message)
+
+
+def set_points(handle: Any, points: np.ndarray) -> None:
+    """``handle.points = points`` for line segments: float32 (N, 2, 3), sent when changed.
+
+    The array is stored as a copy, as viser does; the message carries ``points``
+    itself, so pass an array nobody writes to afterwards (the scene's line builders
+    return read-only ones).
+    """
+    impl = _alive(handle, "points")
+    if points.dtype != np.float32 or points.ndim != 3 or points.shape[1:] != (2, 3):
+        raise ValueError(f"points must be float32 (N, 2, 3) (got {points.dtype} {points.shape})")
+    current = impl.props.points
+    if current.shape == points.shape and np.array_equal(current, points):
+        return
+    impl.props.points = points.copy()
+    impl.api._queue_scene_message(_messages.SceneNodeUpdateMessage(impl.name, {"points": points}))
 
 
 def set_visible(handle: Any, visible: bool) -> None:
