@@ -332,6 +332,20 @@ async def wait_idle(server: Server, limit_s: float = 240.0, busy: float = 0.15) 
     return time.perf_counter() - t0
 
 
+_STATS = re.compile(r"lecture mirror: (\d+) follower updates, ([\d.]+) ms wall and ([\d.]+) ms CPU")
+
+
+def _mirror_totals(output: list[str]) -> tuple[int, float, float]:
+    """(updates, wall s, CPU s) summed over all follower updates so far, from the last
+    counter line the server printed (``RDL_LECTURE_STATS``)."""
+    for line in reversed(output):
+        match = _STATS.search(line)
+        if match:
+            n = int(match.group(1))
+            return n, n * float(match.group(2)) / 1e3, n * float(match.group(3)) / 1e3
+    return 0, 0.0, 0.0
+
+
 async def settle_rss(server: Server, seconds: float = 6.0) -> float:
     await asyncio.sleep(seconds)
     return server.rss_mib()
@@ -366,13 +380,31 @@ async def run_n(n: int, args: argparse.Namespace, deadline: float) -> dict[str, 
             students = await connect_students(server, n, 600)
             connect_s = time.perf_counter() - t_connect
             rss_connected = server.rss_mib()
+            # The students' pages are built on the server's worker threads after they
+            # connect; drive once that is done, as a presenter starts once the room is in.
+            settle_s = await wait_idle(server, limit_s=120.0, busy=0.3)
             for s in students:
                 s.recording = True
             seconds = args.seconds if rnd == 0 else 5.0
+            before = _mirror_totals(server.output)
             d = await drive(server, presenter, seconds, args.rate, -150.0 + 0.1 * (rnd + 1))
+            await asyncio.sleep(2.5)  # the server prints its counters every 2 s
             if rnd == 0:
-                stats = [line for line in server.output if line.startswith("lecture mirror:")]
-                result["mirror"] = stats[-1].strip() if stats else "lecture mirror: (no counters)"
+                result["settle_s"] = settle_s
+                after_drive = _mirror_totals(server.output)
+                updates = after_drive[0] - before[0]
+                if updates > 0:
+                    wall_ms = 1e3 * (after_drive[1] - before[1]) / updates
+                    cpu_ms = 1e3 * (after_drive[2] - before[2]) / updates
+                    per_update = 1e3 * d.cpu_s / updates
+                    result["mirror"] = (
+                        f"during the drive the mirror made {updates} follower updates "
+                        f"({updates / d.wall_s:.0f}/s), {wall_ms:.2f} ms wall and {cpu_ms:.2f} ms "
+                        f"CPU each in the mirror thread; server CPU per follower update "
+                        f"{per_update:.2f} ms (all threads)"
+                    )
+                else:
+                    result["mirror"] = "lecture mirror: no follower updates during the drive"
                 received = sum(len(s.values) for s in students) / n / d.wall_s
                 result["updates_per_student_s"] = received
                 lat, missed = latencies(d.sent, students)
@@ -392,7 +424,8 @@ async def run_n(n: int, args: argparse.Namespace, deadline: float) -> dict[str, 
             rss_after.append(await settle_rss(server))
             print(
                 f"  N={n} round {rnd + 1}: connected in {connect_s:.1f} s, "
-                f"RSS connected {rss_connected:.0f} MiB, after leaving {rss_after[-1]:.0f} MiB",
+                f"settled in {settle_s:.1f} s, RSS connected {rss_connected:.0f} MiB, "
+                f"after leaving {rss_after[-1]:.0f} MiB",
                 flush=True,
             )
         result["rss_after"] = rss_after

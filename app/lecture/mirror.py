@@ -211,8 +211,8 @@ class Mirror:
         if n == 0:
             return "lecture mirror: no follower updates yet"
         return (
-            f"lecture mirror: {n} follower updates, {1e3 * self.apply_wall_s / n:.2f} ms wall "
-            f"and {1e3 * self.apply_cpu_s / n:.2f} ms CPU each"
+            f"lecture mirror: {n} follower updates, {1e3 * self.apply_wall_s / n:.4f} ms wall "
+            f"and {1e3 * self.apply_cpu_s / n:.4f} ms CPU each"
         )
 
     def followers(self) -> list[Follower]:
