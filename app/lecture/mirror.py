@@ -258,4 +258,8 @@ class Mirror:
             except Exception:  # one broken session must not stop the lecture
                 log.exception("mirroring into client %s failed", follower.client_id)
                 follower.applied_version = snapshot.version
+            # Hand the GIL to viser's event loop, so that it sends this follower's
+            # window now; otherwise windows queue up behind the next followers' redraws
+            # (back to back at N = 200: p50 301 -> 204 ms, p95 750 -> 442 ms).
+            time.sleep(0)
         return True
