@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import dataclasses
 import io
+import json
 import math
 import time
 from collections.abc import Iterator
@@ -18,7 +20,15 @@ from app.server import LabApp, start
 from app.session import Session
 from app.state import ArmState
 from app.views import meshes
-from app.views.scene import LINK1, LINK2
+from app.views.scene import (
+    ARC_STEP,
+    LINK1,
+    LINK2,
+    arc_segments,
+    link1_lines,
+    scene_lines,
+    world_lines,
+)
 
 
 @pytest.fixture(scope="module")
@@ -148,3 +158,90 @@ def test_angle_labels_show_the_angles_in_degrees(session: Session) -> None:
     handles = session.scene_view.handles
     assert handles["/world/theta1_label"].text == "θ1 = -40°"
     assert handles[f"{LINK1}/theta2_label"].text == "θ2 = 125°"
+
+
+def _arc_strokes(points: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
+    """The segments of ``points`` whose both ends lie on the circle (the arc, not its head)."""
+    r = np.hypot(points[:, :, 0] - centre[0], points[:, :, 1] - centre[1])
+    return points[np.all(np.abs(r - radius) < 2e-7, axis=1)]
+
+
+@pytest.mark.parametrize("q", [(0.0, 0.0), (0.7, -1.9), (-2.8, 3.0), (math.pi, 2 * math.pi)])
+def test_theta2_arc_sits_at_joint2_from_link1_to_link2(q: tuple[float, float]) -> None:
+    """θ2's arc, sent in world coordinates, is centred on joint 2 (from the physics) and
+    sweeps from link 1's direction θ1 to link 2's direction θ1 + θ2 (eqs. 9a-9d)."""
+    params = ArmParams.default()
+    _link1, link2 = link_wrenches(params, q, (0.0, 0.0), (0.0, 0.0))
+    r1, r2 = 0.28, 0.18
+    points, colours = scene_lines(q[0], r1, params.g, (params.l1, q[1], r2))
+    assert points.shape[1:] == (2, 3) and colours.shape == (*points.shape[:2], 3)
+    arc = _arc_strokes(points, link2.p_joint, r2)
+    assert len(arc) == arc_segments(q[1])
+    start = arc[0, 0, :2] - link2.p_joint[:2]
+    end = arc[-1, 1, :2] - link2.p_joint[:2]
+    np.testing.assert_allclose(start, r2 * np.array([math.cos(q[0]), math.sin(q[0])]), atol=1e-6)
+    q12 = q[0] + q[1]
+    np.testing.assert_allclose(end, r2 * np.array([math.cos(q12), math.sin(q12)]), atol=1e-6)
+    # The world part is unchanged: the same axes, arrow and θ1 arc come first.
+    world, _ = world_lines(q[0], r1, params.g)
+    np.testing.assert_array_equal(points[: len(world)], world)
+    assert len(points) == len(world) + len(link1_lines(params.l1, q[1], r2)[0])
+    # Without link 1's part (the exploded free-body view) only the world lines remain.
+    alone, _ = scene_lines(q[0], r1, params.g, None)
+    np.testing.assert_array_equal(alone, world)
+
+
+@pytest.mark.parametrize("sweep", [0.0, 1e-4, 0.3, -1.0, math.pi / 2, -math.pi, 2 * math.pi])
+def test_angle_arcs_stay_on_their_circle_with_few_segments(sweep: float) -> None:
+    """Each straight segment is within 1.2 mm of the true circle (r = 0.3 m, the largest
+    radius) and the arc covers exactly the sweep; one segment per 10 degrees at most."""
+    radius = 0.3
+    points, _ = world_lines(sweep, radius, 0.0)
+    arc = _arc_strokes(points, np.zeros(3), radius)
+    n = len(arc)
+    assert n == max(1, math.ceil(abs(sweep) / ARC_STEP - 1e-9))
+    assert n <= 36 or abs(sweep) > 2 * math.pi
+    np.testing.assert_allclose(arc[1:, 0], arc[:-1, 1])  # one connected polyline
+    mid = (arc[:, 0, :2] + arc[:, 1, :2]) / 2.0
+    assert float(np.max(radius - np.hypot(mid[:, 0], mid[:, 1]))) < 1.2e-3
+    angles = np.unwrap(np.arctan2(arc[:, 1, 1], arc[:, 1, 0]))
+    assert float(angles[-1]) == pytest.approx(sweep, abs=1e-6)
+
+
+def test_exploded_view_drops_link1_lines_and_keeps_them_otherwise(session: Session) -> None:
+    state = ArmState.default()
+    session.set_state(state)
+    lines = session.scene_view.handles["/world/lines"]
+    assembled = len(lines.points)
+    view = dataclasses.replace(state.view, mode="fbd").with_option("fbd.exploded", True)
+    session.set_state(state.replace(view=view))
+    r1 = min(0.3, max(0.1, 0.35 * state.params.l1))
+    world, _ = world_lines(state.q[0], r1, state.params.g)
+    assert len(lines.points) == len(world) < assembled
+    session.set_state(state)
+    assert len(lines.points) == assembled
+
+
+def test_grid_is_one_unlit_mesh_of_strips_on_the_cells() -> None:
+    mesh = meshes.grid_mesh(half=2.0, cell=0.2, section=1.0)
+    assert len(mesh.faces) == 2 * 2 * 21  # two triangles per line, 21 lines each way
+    strips = mesh.vertices.reshape(-1, 4, 3)
+    centres = strips.mean(axis=1)
+    spans = strips.max(axis=1) - strips.min(axis=1)
+    along_y = spans[:, 1] > spans[:, 0]  # vertical lines: constant x
+    xs = np.sort(centres[along_y, 0])
+    np.testing.assert_allclose(xs, np.linspace(-2.0, 2.0, 21), atol=1e-9)
+    np.testing.assert_allclose(spans[along_y, 0], meshes.GRID_LINE_WIDTH, atol=1e-9)
+    np.testing.assert_allclose(spans[along_y, 1], 4.0 + 0.0, atol=meshes.GRID_LINE_WIDTH)
+    # Section lines (every 1 m) are darker than cell lines.
+    linear = mesh.visual.vertex_colors[::4, :3].astype(int)
+    section = np.isclose(np.abs(centres[:, 0] * along_y + centres[:, 1] * ~along_y) % 1.0, 0.0)
+    dark = [round(255 * (c / 255.0) ** 2.2) for c in meshes.GRID_COLOURS[1]]
+    light = [round(255 * (c / 255.0) ** 2.2) for c in meshes.GRID_COLOURS[0]]
+    assert (linear[section] == dark).all() and (linear[~section] == light).all()
+    glb = meshes.glb_bytes(mesh, unlit=True)
+    doc = json.loads(glb[20 : 20 + int.from_bytes(glb[12:16], "little")])
+    assert doc["materials"][0]["extensions"] == {"KHR_materials_unlit": {}}
+    assert "KHR_materials_unlit" in doc["extensionsUsed"]
+    back = trimesh.load(io.BytesIO(glb), file_type="glb", force="mesh")
+    assert len(back.faces) == len(mesh.faces)

@@ -19,11 +19,15 @@ import trimesh
 
 __all__ = [
     "BASE_Z",
+    "GRID_COLOURS",
+    "GRID_LINE_WIDTH",
     "LINK_THICKNESS",
     "LINK_WIDTH",
     "LINK_Z",
     "base_mesh",
     "centroid_mesh",
+    "glb_bytes",
+    "grid_mesh",
     "joint_mesh",
     "link_mesh",
 ]
@@ -139,18 +143,59 @@ def link2_assembly(l2: float, lc2: float) -> trimesh.Trimesh:
     )
 
 
-def glb_bytes(mesh: trimesh.Trimesh) -> bytes:
+GRID_COLOURS = ((232, 232, 236), (204, 204, 210))  # cell lines, section lines
+GRID_LINE_WIDTH = 0.005  # m: about one pixel at the initial zoom
+
+
+def grid_mesh(
+    half: float, cell: float, section: float, width: float = GRID_LINE_WIDTH
+) -> trimesh.Trimesh:
+    """A square grid in the x-y plane as thin flat strips (two triangles per line).
+
+    Strips rather than viser line segments: under software WebGL every line segment
+    is an instance with a fixed cost in every frame, while a mesh of any number of
+    strips is one plain draw call. Section lines lie 1 mm in front of cell lines so
+    the crossings do not flicker.
+    """
+    n = round(half / cell)
+    every = round(section / cell)
+    w = width / 2.0
+    vertices: list[tuple[float, float, float]] = []
+    colours: list[tuple[int, int, int]] = []
+    for k in range(-n, n + 1):
+        t = k * cell
+        major = k % every == 0
+        z = 0.001 if major else 0.0
+        rgb = GRID_COLOURS[1 if major else 0]
+        for x0, y0, x1, y1 in ((t - w, -half, t + w, half), (-half, t - w, half, t + w)):
+            vertices += [(x0, y0, z), (x1, y0, z), (x1, y1, z), (x0, y1, z)]
+            colours += [rgb] * 4
+    quads = np.arange(len(vertices), dtype=np.int64).reshape(-1, 4)
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    mesh = trimesh.Trimesh(np.asarray(vertices), faces, process=False)
+    linear = [[round(255 * (c / 255.0) ** 2.2) for c in rgb] + [255] for rgb in colours]
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.asarray(linear))
+    return mesh
+
+
+def glb_bytes(mesh: trimesh.Trimesh, *, unlit: bool = False) -> bytes:
     """The mesh as binary glTF with normals, vertex colours and a matte material.
 
     trimesh writes no material for vertex-coloured meshes, and glTF's default one is
     fully metallic (dark without an environment map), so a dielectric material is
-    added to the JSON chunk.
+    added to the JSON chunk. ``unlit`` shows the vertex colours as they are
+    (KHR_materials_unlit) on both sides of each face, for flat drawings such as the
+    grid.
     """
-    data = mesh.export(file_type="glb", include_normals=True)
+    data = mesh.export(file_type="glb", include_normals=not unlit)
     assert isinstance(data, bytes)
     json_length = struct.unpack_from("<I", data, 12)[0]
     doc = json.loads(data[20 : 20 + json_length])
     doc["materials"] = [{"pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.65}}]
+    if unlit:
+        doc["materials"][0]["extensions"] = {"KHR_materials_unlit": {}}
+        doc["materials"][0]["doubleSided"] = True
+        doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), "KHR_materials_unlit"})
     for m in doc["meshes"]:
         for primitive in m["primitives"]:
             primitive["material"] = 0

@@ -4,21 +4,28 @@ World frame W: x right, y up, z out of the screen; the camera looks from +z. Nod
 are created once under stable paths and then only moved. The tree follows the
 arm's kinematic chain, so a joint angle is one orientation update of one frame:
 
-    /world/grid                      grid lines, 0.2 m cells, 1 m sections
-    /world/lines                     x and y axes, the gravity arrow, θ1's arc
+    /world/grid                      grid, 0.2 m cells, 1 m sections (one unlit mesh)
+    /world/lines                     x and y axes, the gravity arrow, θ1's arc, and (in
+                                     world coordinates) θ2's arc at joint 2 with link 1's
+                                     dashed continuation
     /world/base                      pedestal and joint 1's pin (one mesh)
     /world/x_label  /world/y_label  /world/gravity_label  /world/theta1_label
     /arm/link1                       frame of link 1: rotated by θ1 about z
       /arm/link1/body                link 1, C1 at (lc1, 0), joint 2's pin at (l1, 0)
-      /arm/link1/lines               θ2's arc at joint 2 and link 1's dashed continuation
       /arm/link1/c1_label  /arm/link1/theta2_label
       /arm/link1/link2               frame of link 2: at (l1, 0), rotated by θ2
         /arm/link1/link2/body        link 2 and C2 at (lc2, 0)
         /arm/link1/link2/c2_label
 
-Draw calls are few on purpose: under software WebGL each one has a fixed cost and
-the whole scene is drawn again after every slider move. Parts that move together
-are one mesh (coloured per vertex), and all lines of a frame are one node.
+What a frame costs under software WebGL (SwiftShader), and viser keeps drawing
+frames for a quarter of a second after every scene update, so this is paid several
+times per slider move: a plain draw call is cheap (tens of microseconds), but every
+*instance* of an instanced draw costs about as much as a draw call of its own, and
+viser draws each line segment and each label as one instance. So parts that move
+together are one mesh (coloured per vertex); every line is in one node, with the
+angle arcs and link 1's dashes sent in world coordinates (they change with θ1 or θ2
+anyway); arcs get one segment per 10 degrees of sweep; and the grid is one unlit
+mesh of thin strips rather than 42 line segments.
 
 A link's mesh is re-created only when its length or centroid changes ("changing
 l1 redraws link 1"); everything else is a pose, points, text or visibility update,
@@ -39,12 +46,26 @@ from app.views import meshes
 if TYPE_CHECKING:
     import viser
 
-__all__ = ["ARC_SEGMENTS", "LINK1", "LINK2", "ArmSceneView", "wxyz_about_z"]
+__all__ = [
+    "ARC_SEGMENTS",
+    "ARC_STEP",
+    "LINK1",
+    "LINK2",
+    "ArmSceneView",
+    "arc_segments",
+    "link1_lines",
+    "scene_lines",
+    "world_lines",
+    "wxyz_about_z",
+]
 
 LINK1 = "/arm/link1"
 LINK2 = "/arm/link1/link2"
 
-ARC_SEGMENTS = 40  # segments per angle arc (fixed, so every update has the same size)
+ARC_SEGMENTS = 40  # at most this many segments per angle arc
+ARC_STEP = math.pi / 18.0  # one segment per 10 degrees of sweep: off a true circle by
+# under 1.2 mm at the largest radius (0.3 m), a quarter of a pixel at the initial zoom.
+# Under software WebGL each segment is an instance that costs frame time.
 ARC_Z = 0.075  # arcs and their labels are drawn in front of both links
 
 _ARC_COLOUR = (60, 60, 68)
@@ -56,7 +77,6 @@ _GRAVITY_AT = (-0.7, 1.0)  # top left of the initial view
 _GRAVITY_LENGTH = 0.3
 _AXIS_LENGTH = 0.25
 _UNSET = object()
-_ARC_T = np.linspace(0.0, 1.0, ARC_SEGMENTS + 1)
 
 Segments = list[tuple[tuple[float, float, float], tuple[float, float, float]]]
 Colours = list[tuple[int, int, int]]
@@ -67,28 +87,20 @@ def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
     return (math.cos(angle / 2.0), 0.0, 0.0, math.sin(angle / 2.0))
 
 
-def _grid_lines(half: float, cell: float, section: float) -> tuple[np.ndarray, np.ndarray]:
-    """Segments (N, 2, 3) and colours (N, 2, 3) of a square grid in the x-y plane."""
-    n = round(half / cell)
-    every = round(section / cell)
-    segments, colours = [], []
-    for k in range(-n, n + 1):
-        t = k * cell
-        colour = (204, 204, 210) if k % every == 0 else (232, 232, 236)
-        segments.append(((t, -half, 0.0), (t, half, 0.0)))
-        segments.append(((-half, t, 0.0), (half, t, 0.0)))
-        colours += [(colour, colour), (colour, colour)]
-    return np.asarray(segments, dtype=np.float32), np.asarray(colours, dtype=np.uint8)
+def arc_segments(sweep: float) -> int:
+    """How many straight segments draw an arc of ``sweep`` rad (1 to ARC_SEGMENTS)."""
+    return max(1, min(ARC_SEGMENTS, math.ceil(abs(sweep) / ARC_STEP - 1e-9)))
 
 
 def _arc(cx: float, cy: float, radius: float, sweep: float) -> Segments:
     """An arc from angle 0 over ``sweep`` (rad, about +z) around (cx, cy), at z = ARC_Z,
     ending in a two-stroke arrowhead that points the way the angle grows."""
-    t = sweep * _ARC_T
+    n = arc_segments(sweep)
+    t = np.linspace(0.0, sweep, n + 1)
     xs = (cx + radius * np.cos(t)).tolist()
     ys = (cy + radius * np.sin(t)).tolist()
     z = ARC_Z
-    out: Segments = [((xs[k], ys[k], z), (xs[k + 1], ys[k + 1], z)) for k in range(ARC_SEGMENTS)]
+    out: Segments = [((xs[k], ys[k], z), (xs[k + 1], ys[k + 1], z)) for k in range(n)]
     end = float(t[-1])
     direction = 1.0 if sweep >= 0 else -1.0
     tx, ty = -direction * math.sin(end), direction * math.cos(end)
@@ -149,6 +161,22 @@ def link1_lines(l1: float, q2: float, radius: float) -> tuple[np.ndarray, np.nda
     return _as_arrays(dashes + arc, [_DASH_COLOUR] * len(dashes) + [_ARC_COLOUR] * len(arc))
 
 
+def scene_lines(
+    q1: float, r1: float, g: float, link1: tuple[float, float, float] | None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Every 2.5 px line in the world frame: ``world_lines`` and, unless ``link1`` is
+    None, ``link1_lines(*link1)`` turned by θ1 about z (link 1's frame, eq. 9a)."""
+    points, colours = world_lines(q1, r1, g)
+    if link1 is None:
+        return points, colours
+    local, local_colours = link1_lines(*link1)
+    c, s = math.cos(q1), math.sin(q1)
+    turned = local.copy()
+    turned[..., 0] = c * local[..., 0] - s * local[..., 1]
+    turned[..., 1] = s * local[..., 0] + c * local[..., 1]
+    return np.concatenate([points, turned]), np.concatenate([colours, local_colours])
+
+
 class ArmSceneView:
     """Draws the arm of one browser; create once per session, then ``update`` per change.
 
@@ -173,9 +201,13 @@ class ArmSceneView:
 
     # ------------------------------------------------------------------ building
 
-    def _glb(self, name: str, mesh: Any) -> Any:
+    def _glb(self, name: str, mesh: Any, *, unlit: bool = False, **kwargs: Any) -> Any:
         handle = self._scene.add_glb(
-            name, meshes.glb_bytes(mesh), cast_shadow=False, receive_shadow=False
+            name,
+            meshes.glb_bytes(mesh, unlit=unlit),
+            cast_shadow=False,
+            receive_shadow=False,
+            **kwargs,
         )
         self._handles[name] = handle
         for key in [k for k in self._last if k[0] == name]:
@@ -197,13 +229,17 @@ class ArmSceneView:
     def _build_static(self) -> None:
         scene = self._scene
         h = self._handles
-        # The grid as plain line segments: viser's grid node shades every pixel of the
-        # canvas, which made each frame (and so each slider move) far slower under
-        # software WebGL; lines cost only the pixels they cover.
-        # 0.2 m cells and 1 m sections: every line costs frame time, and a link's
-        # length still reads off the grid (the default l1 = 0.8 m spans four cells).
-        points, colours = _grid_lines(half=2.0, cell=0.2, section=1.0)
-        self._lines("/world/grid", points, colours, thickness=1.0, position=(0.0, 0.0, -0.12))
+        # The grid as one unlit mesh of thin strips: viser's grid node shades every
+        # pixel of the canvas, and line segments are one instance each, both of which
+        # made each frame (and so each slider move) slower under software WebGL.
+        # 0.2 m cells and 1 m sections: a link's length reads off the grid (the
+        # default l1 = 0.8 m spans four cells).
+        self._glb(
+            "/world/grid",
+            meshes.grid_mesh(half=2.0, cell=0.2, section=1.0),
+            unlit=True,
+            position=(0.0, 0.0, -0.12),
+        )
         points, colours = world_lines(0.0, 0.1, 9.81)
         self._lines("/world/lines", points, colours, thickness=2.5)
         self._glb("/world/base", meshes.base_assembly())
@@ -219,8 +255,6 @@ class ArmSceneView:
         )
         self._label("/world/theta1_label", "θ1", anchor="center-center")
         h[LINK1] = scene.add_frame(LINK1, show_axes=False)
-        points, colours = link1_lines(0.8, 0.0, 0.1)
-        self._lines(f"{LINK1}/lines", points, colours, thickness=2.5)
         self._label(f"{LINK1}/theta2_label", "θ2", anchor="center-center")
         self._label(f"{LINK1}/c1_label", "C1", anchor="center-center")
         h[LINK2] = scene.add_frame(LINK2, show_axes=False)
@@ -285,8 +319,15 @@ class ArmSceneView:
         # Angle arcs: θ1 from the x axis at joint 1, θ2 from link 1 at joint 2.
         r1 = min(0.3, max(0.1, 0.35 * p.l1))
         r2 = min(0.25, max(0.08, 0.3 * min(p.l1, p.l2)))
-        self._set_lines("/world/lines", (q1, r1, p.g > 0.0), lambda: world_lines(q1, r1, p.g))
-        self._set_lines(f"{LINK1}/lines", (p.l1, q2, r2), lambda: link1_lines(p.l1, q2, r2))
+        # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
+        # the assembled link 2 and its angle would sit on top of it, so hide them.
+        exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
+        link1 = None if exploded else (p.l1, q2, r2)
+        self._set_lines(
+            "/world/lines",
+            (q1, r1, p.g > 0.0, link1),
+            lambda: scene_lines(q1, r1, p.g, link1),
+        )
         for name, symbol, cx, radius, q in (
             ("/world/theta1_label", "θ1", 0.0, r1, q1),
             (f"{LINK1}/theta2_label", "θ2", p.l1, r2, q2),
@@ -300,8 +341,5 @@ class ArmSceneView:
             f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)",
         )
 
-        # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
-        # the assembled link 2 and its angle would sit on top of it, so hide them.
-        exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
-        for name in (LINK2, f"{LINK1}/lines", f"{LINK1}/theta2_label"):
+        for name in (LINK2, f"{LINK1}/theta2_label"):
             put(name, "visible", not exploded)
