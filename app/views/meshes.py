@@ -24,6 +24,7 @@ __all__ = [
     "LINK_THICKNESS",
     "LINK_WIDTH",
     "LINK_Z",
+    "ROUND_SECTIONS",
     "base_mesh",
     "centroid_mesh",
     "glb_bytes",
@@ -36,6 +37,10 @@ LINK_WIDTH = 0.06  # m, across the link in the arm's plane
 LINK_THICKNESS = 0.03  # m, along z
 LINK_Z = (0.0, 0.036)  # drawing depth of links 1 and 2: link 2 sits in front of link 1
 BASE_Z = -0.05  # the pedestal sits behind link 1
+# Round parts: 16 sides keep a 42 mm pin within 0.8 mm of a true circle (a sixth of
+# a pixel at the initial zoom). Under software WebGL every triangle costs frame time,
+# and the whole scene is drawn again in every frame after a slider move.
+ROUND_SECTIONS = 16
 
 
 def _join(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
@@ -51,7 +56,7 @@ def link_mesh(length: float) -> trimesh.Trimesh:
     radius = LINK_WIDTH / 2.0
     bar = trimesh.creation.box(extents=(length, LINK_WIDTH, LINK_THICKNESS))
     bar.apply_translation((length / 2.0, 0.0, 0.0))
-    near = trimesh.creation.cylinder(radius=radius, height=LINK_THICKNESS, sections=24)
+    near = trimesh.creation.cylinder(radius=radius, height=LINK_THICKNESS, sections=ROUND_SECTIONS)
     far = near.copy()
     far.apply_translation((length, 0.0, 0.0))
     return _join([bar, near, far])
@@ -59,12 +64,14 @@ def link_mesh(length: float) -> trimesh.Trimesh:
 
 def joint_mesh(radius: float, height: float) -> trimesh.Trimesh:
     """A joint pin: a cylinder about the joint axis z, centred on z = 0."""
-    return trimesh.creation.cylinder(radius=float(radius), height=float(height), sections=32)
+    return trimesh.creation.cylinder(
+        radius=float(radius), height=float(height), sections=ROUND_SECTIONS
+    )
 
 
 def centroid_mesh(radius: float = 0.02) -> trimesh.Trimesh:
-    """A small sphere marking a centroid C_i."""
-    return trimesh.creation.icosphere(subdivisions=2, radius=float(radius))
+    """A small sphere marking a centroid C_i (80 faces: it is about 8 px across)."""
+    return trimesh.creation.icosphere(subdivisions=1, radius=float(radius))
 
 
 def base_mesh(size: float = 0.12) -> trimesh.Trimesh:
