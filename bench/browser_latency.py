@@ -15,7 +15,10 @@ backlog of merged updates cannot hide: every sample is one press, one change.
   message).
 
 Usage: python bench/browser_latency.py [--presses N] [--rounds R]
-Targets: app / minimal <= 1.5 at 5% pixels and <= 1.75 at full size (medians).
+Targets: app / minimal <= 1.5 at 5% pixels and <= 1.75 at full size: the ratio of
+the pooled medians (every press of every round) decides. The median of the
+per-round ratios is printed beside it: on a busy machine one noisy round moves the
+pooled ratio less than it moves a single round, and the two should agree.
 """
 
 from __future__ import annotations
@@ -146,7 +149,7 @@ def measure(context: Any, url: str, mode: str, query: str, presses: int) -> list
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presses", type=int, default=20, help="per page and round")
-    parser.add_argument("--rounds", type=int, default=4)
+    parser.add_argument("--rounds", type=int, default=6)
     args = parser.parse_args()
 
     from playwright.sync_api import sync_playwright
@@ -184,6 +187,7 @@ def main() -> int:
         p90_mine = statistics.quantiles(results[("app", size)], n=10)[-1]
         ratio = mine / base
         per_round = ", ".join(f"{x:.2f}" for x in round_ratios[size])
+        per_round += f" (median {statistics.median(round_ratios[size]):.2f})"
         target = TARGETS[size]
         verdict = "PASS" if ratio <= target else "FAIL"
         ok = ok and ratio <= target
