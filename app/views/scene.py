@@ -36,6 +36,7 @@ composed frames put joint 2 and C1, C2 where ``app.physics.link_wrenches`` does.
 from __future__ import annotations
 
 import math
+from functools import cache
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -78,9 +79,6 @@ _GRAVITY_LENGTH = 0.3
 _AXIS_LENGTH = 0.25
 _UNSET = object()
 
-Segments = list[tuple[tuple[float, float, float], tuple[float, float, float]]]
-Colours = list[tuple[int, int, int]]
-
 
 def wxyz_about_z(angle: float) -> tuple[float, float, float, float]:
     """Unit quaternion (w, x, y, z) of a rotation by ``angle`` (rad) about +z."""
@@ -92,73 +90,94 @@ def arc_segments(sweep: float) -> int:
     return max(1, min(ARC_SEGMENTS, math.ceil(abs(sweep) / ARC_STEP - 1e-9)))
 
 
-def _arc(cx: float, cy: float, radius: float, sweep: float) -> Segments:
+def _arc(cx: float, cy: float, radius: float, sweep: float) -> np.ndarray:
     """An arc from angle 0 over ``sweep`` (rad, about +z) around (cx, cy), at z = ARC_Z,
-    ending in a two-stroke arrowhead that points the way the angle grows."""
+    ending in a two-stroke arrowhead that points the way the angle grows.
+
+    Segments (arc_segments(sweep) + 2, 2, 3), float32: the arc, then the two strokes.
+    """
     n = arc_segments(sweep)
     t = np.linspace(0.0, sweep, n + 1)
-    xs = (cx + radius * np.cos(t)).tolist()
-    ys = (cy + radius * np.sin(t)).tolist()
-    z = ARC_Z
-    out: Segments = [((xs[k], ys[k], z), (xs[k + 1], ys[k + 1], z)) for k in range(n)]
-    end = float(t[-1])
+    xs = cx + radius * np.cos(t)
+    ys = cy + radius * np.sin(t)
+    out = np.empty((n + 2, 2, 3), dtype=np.float32)
+    out[:, :, 2] = ARC_Z
+    out[:n, 0, 0], out[:n, 0, 1] = xs[:-1], ys[:-1]
+    out[:n, 1, 0], out[:n, 1, 1] = xs[1:], ys[1:]
     direction = 1.0 if sweep >= 0 else -1.0
-    tx, ty = -direction * math.sin(end), direction * math.cos(end)
-    rx, ry = math.cos(end), math.sin(end)
+    tx, ty = -direction * math.sin(sweep), direction * math.cos(sweep)
+    rx, ry = math.cos(sweep), math.sin(sweep)
     head = min(0.045, 0.5 * abs(sweep) * radius + 1e-6)
-    for side in (1.0, -1.0):
-        tip = (xs[-1], ys[-1], z)
-        out.append(
-            (
-                tip,
-                (
-                    tip[0] - head * tx + side * 0.5 * head * rx,
-                    tip[1] - head * ty + side * 0.5 * head * ry,
-                    z,
-                ),
-            )
-        )
+    tip_x, tip_y = float(xs[-1]), float(ys[-1])
+    out[n:, 0, 0], out[n:, 0, 1] = tip_x, tip_y
+    for k, side in enumerate((1.0, -1.0)):
+        out[n + k, 1, 0] = tip_x - head * tx + side * 0.5 * head * rx
+        out[n + k, 1, 1] = tip_y - head * ty + side * 0.5 * head * ry
     return out
 
 
-def _as_arrays(segments: Segments, colours: Colours) -> tuple[np.ndarray, np.ndarray]:
-    points = np.asarray(segments, dtype=np.float32)
-    rgb = np.repeat(np.asarray(colours, dtype=np.uint8)[:, None, :], 2, axis=1)
-    return points, rgb
+def _frozen(array: np.ndarray) -> np.ndarray:
+    array.setflags(write=False)
+    return array
 
 
-def world_lines(q1: float, radius: float, g: float) -> tuple[np.ndarray, np.ndarray]:
-    """The world frame's lines: x and y axes, gravity's arrow (if g > 0), θ1's arc."""
-    a = _AXIS_LENGTH
-    segments: Segments = [
-        ((0.0, 0.0, -0.02), (a, 0.0, -0.02)),
-        ((0.0, 0.0, -0.02), (0.0, a, -0.02)),
-    ]
-    colours: Colours = [_X_COLOUR, _Y_COLOUR]
-    if g > 0.0:
-        x, y = _GRAVITY_AT
-        tip = (x, y - _GRAVITY_LENGTH, 0.0)
-        segments += [
-            ((x, y, 0.0), tip),
-            (tip, (x - 0.025, y - _GRAVITY_LENGTH + 0.05, 0.0)),
-            (tip, (x + 0.025, y - _GRAVITY_LENGTH + 0.05, 0.0)),
-        ]
-        colours += [_GRAVITY_COLOUR] * 3
-    arc = _arc(0.0, 0.0, radius, q1)
-    return _as_arrays(segments + arc, colours + [_ARC_COLOUR] * len(arc))
+_AXES = _frozen(
+    np.array(
+        [
+            ((0.0, 0.0, -0.02), (_AXIS_LENGTH, 0.0, -0.02)),
+            ((0.0, 0.0, -0.02), (0.0, _AXIS_LENGTH, -0.02)),
+        ],
+        dtype=np.float32,
+    )
+)
+_GX, _GY = _GRAVITY_AT
+_GRAVITY_ARROW = _frozen(
+    np.array(
+        [
+            ((_GX, _GY, 0.0), (_GX, _GY - _GRAVITY_LENGTH, 0.0)),
+            ((_GX, _GY - _GRAVITY_LENGTH, 0.0), (_GX - 0.025, _GY - _GRAVITY_LENGTH + 0.05, 0.0)),
+            ((_GX, _GY - _GRAVITY_LENGTH, 0.0), (_GX + 0.025, _GY - _GRAVITY_LENGTH + 0.05, 0.0)),
+        ],
+        dtype=np.float32,
+    )
+)
 
 
-def link1_lines(l1: float, q2: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """In link 1's frame: θ2's arc at joint 2 and the dashed continuation of link 1."""
+@cache
+def _colours(runs: tuple[tuple[tuple[int, int, int], int], ...]) -> np.ndarray:
+    """Colours (N, 2, 3) uint8 for runs of (colour, number of segments)."""
+    rgb = [colour for colour, count in runs for _ in range(count)]
+    flat = np.asarray(rgb, dtype=np.uint8).reshape(-1, 3)
+    return _frozen(np.repeat(flat[:, None, :], 2, axis=1))
+
+
+@cache
+def _dashes(l1: float, radius: float) -> np.ndarray:
+    """Link 1's dashed continuation beyond joint 2, in link 1's frame."""
     reach = radius + 0.12
-    dashes: Segments = []
+    dashes = []
     k = 0
     while 0.02 + 0.05 * k + 0.025 <= reach:
         x0 = l1 + 0.02 + 0.05 * k
         dashes.append(((x0, 0.0, ARC_Z), (x0 + 0.025, 0.0, ARC_Z)))
         k += 1
+    return _frozen(np.asarray(dashes, dtype=np.float32).reshape(-1, 2, 3))
+
+
+def world_lines(q1: float, radius: float, g: float) -> tuple[np.ndarray, np.ndarray]:
+    """The world frame's lines: x and y axes, gravity's arrow (if g > 0), θ1's arc."""
+    arc = _arc(0.0, 0.0, radius, q1)
+    parts = [_AXES, _GRAVITY_ARROW, arc] if g > 0.0 else [_AXES, arc]
+    runs = ((_X_COLOUR, 1), (_Y_COLOUR, 1), (_GRAVITY_COLOUR, 3 if g > 0.0 else 0))
+    return np.concatenate(parts), _colours((*runs, (_ARC_COLOUR, len(arc))))
+
+
+def link1_lines(l1: float, q2: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """In link 1's frame: θ2's arc at joint 2 and the dashed continuation of link 1."""
+    dashes = _dashes(l1, radius)
     arc = _arc(l1, 0.0, radius, q2)
-    return _as_arrays(dashes + arc, [_DASH_COLOUR] * len(dashes) + [_ARC_COLOUR] * len(arc))
+    colours = _colours(((_DASH_COLOUR, len(dashes)), (_ARC_COLOUR, len(arc))))
+    return np.concatenate([dashes, arc]), colours
 
 
 def scene_lines(
