@@ -19,11 +19,16 @@ import trimesh
 
 __all__ = [
     "BASE_Z",
+    "GRID_COLOURS",
+    "GRID_LINE_WIDTH",
     "LINK_THICKNESS",
     "LINK_WIDTH",
     "LINK_Z",
+    "ROUND_SECTIONS",
     "base_mesh",
     "centroid_mesh",
+    "glb_bytes",
+    "grid_mesh",
     "joint_mesh",
     "link_mesh",
 ]
@@ -32,6 +37,10 @@ LINK_WIDTH = 0.06  # m, across the link in the arm's plane
 LINK_THICKNESS = 0.03  # m, along z
 LINK_Z = (0.0, 0.036)  # drawing depth of links 1 and 2: link 2 sits in front of link 1
 BASE_Z = -0.05  # the pedestal sits behind link 1
+# Round parts: 16 sides keep a 42 mm pin within 0.8 mm of a true circle (a sixth of
+# a pixel at the initial zoom). Under software WebGL every triangle costs frame time,
+# and the whole scene is drawn again in every frame after a slider move.
+ROUND_SECTIONS = 16
 
 
 def _join(parts: list[trimesh.Trimesh]) -> trimesh.Trimesh:
@@ -47,7 +56,7 @@ def link_mesh(length: float) -> trimesh.Trimesh:
     radius = LINK_WIDTH / 2.0
     bar = trimesh.creation.box(extents=(length, LINK_WIDTH, LINK_THICKNESS))
     bar.apply_translation((length / 2.0, 0.0, 0.0))
-    near = trimesh.creation.cylinder(radius=radius, height=LINK_THICKNESS, sections=24)
+    near = trimesh.creation.cylinder(radius=radius, height=LINK_THICKNESS, sections=ROUND_SECTIONS)
     far = near.copy()
     far.apply_translation((length, 0.0, 0.0))
     return _join([bar, near, far])
@@ -55,12 +64,14 @@ def link_mesh(length: float) -> trimesh.Trimesh:
 
 def joint_mesh(radius: float, height: float) -> trimesh.Trimesh:
     """A joint pin: a cylinder about the joint axis z, centred on z = 0."""
-    return trimesh.creation.cylinder(radius=float(radius), height=float(height), sections=32)
+    return trimesh.creation.cylinder(
+        radius=float(radius), height=float(height), sections=ROUND_SECTIONS
+    )
 
 
 def centroid_mesh(radius: float = 0.02) -> trimesh.Trimesh:
-    """A small sphere marking a centroid C_i."""
-    return trimesh.creation.icosphere(subdivisions=2, radius=float(radius))
+    """A small sphere marking a centroid C_i (80 faces: it is about 8 px across)."""
+    return trimesh.creation.icosphere(subdivisions=1, radius=float(radius))
 
 
 def base_mesh(size: float = 0.12) -> trimesh.Trimesh:
@@ -139,18 +150,59 @@ def link2_assembly(l2: float, lc2: float) -> trimesh.Trimesh:
     )
 
 
-def glb_bytes(mesh: trimesh.Trimesh) -> bytes:
+GRID_COLOURS = ((232, 232, 236), (204, 204, 210))  # cell lines, section lines
+GRID_LINE_WIDTH = 0.005  # m: about one pixel at the initial zoom
+
+
+def grid_mesh(
+    half: float, cell: float, section: float, width: float = GRID_LINE_WIDTH
+) -> trimesh.Trimesh:
+    """A square grid in the x-y plane as thin flat strips (two triangles per line).
+
+    Strips rather than viser line segments: under software WebGL every line segment
+    is an instance with a fixed cost in every frame, while a mesh of any number of
+    strips is one plain draw call. Section lines lie 1 mm in front of cell lines so
+    the crossings do not flicker.
+    """
+    n = round(half / cell)
+    every = round(section / cell)
+    w = width / 2.0
+    vertices: list[tuple[float, float, float]] = []
+    colours: list[tuple[int, int, int]] = []
+    for k in range(-n, n + 1):
+        t = k * cell
+        major = k % every == 0
+        z = 0.001 if major else 0.0
+        rgb = GRID_COLOURS[1 if major else 0]
+        for x0, y0, x1, y1 in ((t - w, -half, t + w, half), (-half, t - w, half, t + w)):
+            vertices += [(x0, y0, z), (x1, y0, z), (x1, y1, z), (x0, y1, z)]
+            colours += [rgb] * 4
+    quads = np.arange(len(vertices), dtype=np.int64).reshape(-1, 4)
+    faces = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    mesh = trimesh.Trimesh(np.asarray(vertices), faces, process=False)
+    linear = [[round(255 * (c / 255.0) ** 2.2) for c in rgb] + [255] for rgb in colours]
+    mesh.visual = trimesh.visual.ColorVisuals(mesh, vertex_colors=np.asarray(linear))
+    return mesh
+
+
+def glb_bytes(mesh: trimesh.Trimesh, *, unlit: bool = False) -> bytes:
     """The mesh as binary glTF with normals, vertex colours and a matte material.
 
     trimesh writes no material for vertex-coloured meshes, and glTF's default one is
     fully metallic (dark without an environment map), so a dielectric material is
-    added to the JSON chunk.
+    added to the JSON chunk. ``unlit`` shows the vertex colours as they are
+    (KHR_materials_unlit) on both sides of each face, for flat drawings such as the
+    grid.
     """
-    data = mesh.export(file_type="glb", include_normals=True)
+    data = mesh.export(file_type="glb", include_normals=not unlit)
     assert isinstance(data, bytes)
     json_length = struct.unpack_from("<I", data, 12)[0]
     doc = json.loads(data[20 : 20 + json_length])
     doc["materials"] = [{"pbrMetallicRoughness": {"metallicFactor": 0.0, "roughnessFactor": 0.65}}]
+    if unlit:
+        doc["materials"][0]["extensions"] = {"KHR_materials_unlit": {}}
+        doc["materials"][0]["doubleSided"] = True
+        doc["extensionsUsed"] = sorted({*doc.get("extensionsUsed", []), "KHR_materials_unlit"})
     for m in doc["meshes"]:
         for primitive in m["primitives"]:
             primitive["material"] = 0
