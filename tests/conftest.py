@@ -39,6 +39,18 @@ def _progress_store_in_tmp(tmp_path_factory: pytest.TempPathFactory) -> Iterator
             os.environ["RDL_PROGRESS_DB"] = old
 
 
+@pytest.fixture(scope="module")
+def server() -> Iterator[Any]:
+    """A bare viser server on 127.0.0.1 (a free port), for tests of views and handles."""
+    import viser
+
+    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
+    try:
+        yield s
+    finally:
+        s.stop()
+
+
 @pytest.fixture(scope="session")
 def app_server() -> Iterator[AppProcess]:
     with start_app() as app:

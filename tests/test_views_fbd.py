@@ -71,15 +71,6 @@ class CountingScene:
 
 
 @pytest.fixture(scope="module")
-def server() -> Iterator[viser.ViserServer]:
-    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        yield s
-    finally:
-        s.stop()
-
-
-@pytest.fixture(scope="module")
 def scene(server: viser.ViserServer) -> CountingScene:
     return CountingScene(server.scene)
 

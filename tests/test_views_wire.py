@@ -20,15 +20,6 @@ import viser
 from app.views import wire
 
 
-@pytest.fixture(scope="module")
-def server() -> Iterator[viser.ViserServer]:
-    s = viser.ViserServer(host="127.0.0.1", port=0, verbose=False)
-    try:
-        yield s
-    finally:
-        s.stop()
-
-
 @pytest.fixture
 def queued(server: viser.ViserServer) -> Iterator[list[Any]]:
     """Every message queued on the server while the test runs."""
