@@ -604,7 +604,7 @@ def render_state(state: ArmState) -> str:
 
 
 def _shared(render: Callable[[ArmState], _T]) -> Callable[[ArmState], _T]:
-    """``render(state, ...)`` remembered for the last few states, for every browser at once.
+    """``render(state)`` remembered for the last few states, for every browser at once.
 
     The panels are functions of the state alone (derived = recompute(state)), so
     sessions showing the same state -- a lecture's followers -- render it once.
