@@ -7,7 +7,9 @@ in a lecture that is repeated for every following student, so the views write
 through these functions instead. Each one stores the value on the handle exactly as
 viser's setter does and queues the same message, and does nothing when the value is
 unchanged; nothing else is skipped. Anything not covered here (slider values, which
-also run callbacks; arrays) goes through viser's own setter.
+also run callbacks; colours; points of a new shape) goes through viser's own setter.
+These functions read viser's handle internals, which is why pyproject.toml pins viser
+below 1.2.
 
 tests/test_views_wire.py checks every function against viser's setter: the same
 stored value and the same queued messages.
