@@ -183,6 +183,17 @@ class Session:
             raise ValueError(f"where must be one of {sorted(self._tab_groups)} (got {where!r})")
         return group.add_tab(label, icon)
 
+    def has_unsent(self) -> bool:
+        """True while messages queued for this browser have not been sent yet.
+
+        (viser's per-client buffer drops each message once its window goes out.)
+        """
+        try:
+            buffer = self.client._websock_connection.get_message_buffer()
+            return bool(buffer.message_from_id)
+        except AttributeError:  # a stand-in client (tests) or another viser version
+            return False
+
     def on_close(self, callback: Callable[[], None]) -> None:
         """Run ``callback()`` once when the browser disconnects."""
         self._close_callbacks.append(callback)

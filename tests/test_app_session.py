@@ -7,6 +7,7 @@ handle ids, share-URL requests), so the server-side validation is tested directl
 from __future__ import annotations
 
 import html
+import json
 import math
 import time
 from collections.abc import Iterator
@@ -249,3 +250,23 @@ def test_disconnect_closes_the_session(lab: LabApp) -> None:
     assert client_id not in lab.sessions
     assert session.closed
     assert session.set_state(session.state.replace(qd=(0.0, 0.0))) is False
+
+
+def test_has_unsent_tells_when_a_redraw_has_left_the_server(lab: LabApp) -> None:
+    client, session = _connect(lab)
+    try:
+        deadline = time.monotonic() + 20
+        while session.has_unsent() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not session.has_unsent()  # the first page went out
+        with session.client.atomic():  # held back: queued, not sent
+            session.update(q=(0.25, -0.5))
+            assert session.has_unsent()
+        deadline = time.monotonic() + 20
+        while session.has_unsent() and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert not session.has_unsent()
+        expected = html.escape(json.dumps([0.25, -0.5]), quote=True)
+        client.wait_for(lambda: bool(client.html_containing(f'data-q="{expected}"')))
+    finally:
+        client.close()

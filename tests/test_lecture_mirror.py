@@ -169,3 +169,50 @@ def test_closed_and_removed_followers_are_skipped(mirror: Mirror) -> None:
     time.sleep(0.1)
     assert len(gone.applied) == 1 and len(removed.applied) == 1
     assert mirror.followers() == [next(f for f in mirror.followers())]
+
+
+class QueueingSession(FakeSession):
+    """A session whose messages take a few looks to leave the server."""
+
+    def __init__(self, client_id: int, looks_until_sent: int) -> None:
+        super().__init__(client_id)
+        self.looks_until_sent = looks_until_sent
+        self.looks = 0
+        self.drawn_while_queued = 0
+
+    def set_state(self, state: ArmState) -> bool:
+        if self.looks < self.looks_until_sent:
+            self.drawn_while_queued += 1
+        self.looks = 0  # a new redraw queues new messages
+        return super().set_state(state)
+
+    def has_unsent(self) -> bool:
+        self.looks += 1
+        return self.looks <= self.looks_until_sent
+
+
+def test_the_mirror_waits_for_each_followers_window_before_the_next(mirror: Mirror) -> None:
+    sessions = [QueueingSession(k, looks_until_sent=3) for k in range(4)]
+    for session in sessions:
+        mirror.add(Follower(session))
+    for k in range(1, 6):
+        mirror.publish(state_at(0.1 * k))
+    final = state_at(0.5)
+    wait_until(lambda: all(s.applied and s.applied[-1] == final for s in sessions))
+    for session in sessions:
+        # every redraw after the first found the previous one sent
+        assert session.drawn_while_queued <= 1
+        assert session.looks > 3
+
+
+def test_wait_sent_gives_up_on_a_socket_that_never_drains() -> None:
+    class Stuck(FakeSession):
+        looks = 0
+
+        def has_unsent(self) -> bool:
+            self.looks += 1
+            return True
+
+    session = Stuck(7)
+    Follower(session).wait_sent(0.01)
+    assert session.looks >= 2  # it looked, slept, looked again, then returned

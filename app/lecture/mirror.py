@@ -29,6 +29,10 @@ __all__ = ["Follower", "LectureSnapshot", "LessonPosition", "Mirror"]
 
 log = logging.getLogger(__name__)
 
+SEND_WAIT_S = 0.05
+"""The longest the mirror waits for one follower's window to go out (a slow socket)."""
+SEND_POLL_S = 0.0002
+
 
 @dataclass(frozen=True)
 class LessonPosition:
@@ -114,6 +118,15 @@ class Follower:
                 self.mirroring = False
             self.applied_version = snapshot.version
             return True
+
+    def wait_sent(self, timeout_s: float) -> None:
+        """Wait (at most ``timeout_s``) until the session's queued messages have gone out."""
+        check = getattr(self.session, "has_unsent", None)
+        if not callable(check):
+            return
+        deadline = time.perf_counter() + timeout_s
+        while check() and time.perf_counter() < deadline:
+            time.sleep(SEND_POLL_S)
 
     def set_following(self, following: bool) -> bool:
         """Follow or detach; returns True when that changed something."""
@@ -258,8 +271,10 @@ class Mirror:
             except Exception:  # one broken session must not stop the lecture
                 log.exception("mirroring into client %s failed", follower.client_id)
                 follower.applied_version = snapshot.version
-            # Hand the GIL to viser's event loop, so that it sends this follower's
-            # window now; otherwise windows queue up behind the next followers' redraws
-            # (back to back at N = 200: p50 301 -> 204 ms, p95 750 -> 442 ms).
-            time.sleep(0)
+            # Let viser's event loop send this follower's window before the next redraw.
+            # Otherwise windows pile up, and the loop works through a batch of hundreds
+            # of them before it reads the presenter's next message (measured at N = 200:
+            # half a second of sweep latency, plus 120 ms before a presenter change was
+            # even published).
+            follower.wait_sent(SEND_WAIT_S)
         return True
