@@ -48,6 +48,10 @@ import viser
 import zstandard
 
 REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests"))
+
+from browser_support import camera_message  # noqa: E402
+
 HOST = "127.0.0.1"
 SUBPROTOCOL = f"viser-v{viser.__version__}"
 PAGE = os.sysconf("SC_PAGE_SIZE")
@@ -57,18 +61,7 @@ STATUS_MARK = 'data-testid="lecture-status"'
 ARGS_RATE = [20.0]
 _PRESENTER = re.compile(r"Presenter opens[^:]*: http://([\d.]+):(\d+)/\?websocket=ws://[^/]+(/\S+)")
 
-_CAMERA = {
-    "type": "ViewerCameraMessage",
-    "wxyz": (1.0, 0.0, 0.0, 0.0),
-    "position": (0.0, 0.0, 5.0),
-    "fov": 0.7,
-    "near": 0.01,
-    "far": 1000.0,
-    "image_height": 800,
-    "image_width": 1280,
-    "look_at": (0.0, 0.0, 0.0),
-    "up_direction": (0.0, 1.0, 0.0),
-}
+_CAMERA = camera_message()
 
 
 # ----------------------------------------------------------------------------- server

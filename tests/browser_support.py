@@ -296,6 +296,25 @@ def png_pixel_std(png: bytes) -> float:
 # ----------------------------------------------------------------------------- raw websocket
 
 
+def camera_message(**changes: Any) -> dict[str, Any]:
+    """viser's ViewerCameraMessage as a browser sends it (a 1280 x 800 view from +z),
+    with ``changes`` applied (e.g. ``position=(1.0, 0.5, 4.0)``)."""
+    message: dict[str, Any] = {
+        "type": "ViewerCameraMessage",
+        "wxyz": (1.0, 0.0, 0.0, 0.0),
+        "position": (0.0, 0.0, 5.0),
+        "fov": 0.7,
+        "near": 0.01,
+        "far": 1000.0,
+        "image_height": 800,
+        "image_width": 1280,
+        "look_at": (0.0, 0.0, 0.0),
+        "up_direction": (0.0, 1.0, 0.0),
+    }
+    message.update(changes)
+    return message
+
+
 class RawViserClient:
     """A websocket client speaking viser's protocol, without a browser.
 
@@ -394,20 +413,7 @@ class RawViserClient:
 
     def send_camera(self) -> None:
         """The camera message a browser sends first; the server then creates the client."""
-        self.send(
-            {
-                "type": "ViewerCameraMessage",
-                "wxyz": (1.0, 0.0, 0.0, 0.0),
-                "position": (0.0, 0.0, 5.0),
-                "fov": 0.7,
-                "near": 0.01,
-                "far": 1000.0,
-                "image_height": 800,
-                "image_width": 1280,
-                "look_at": (0.0, 0.0, 0.0),
-                "up_direction": (0.0, 1.0, 0.0),
-            }
-        )
+        self.send(camera_message())
 
     def set_value(self, uuid: str, value: Any) -> None:
         """What a browser sends when a widget changes: GuiUpdateMessage {value}."""

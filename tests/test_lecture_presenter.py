@@ -15,6 +15,7 @@ from collections.abc import Iterator
 from typing import Any
 
 import pytest
+from browser_support import camera_message
 from test_lecture_support import (
     LectureClient,
     attribute,
@@ -127,18 +128,7 @@ def test_the_csv_download_reaches_the_presenter_only(
 def test_send_my_camera_view_moves_following_students_cameras(
     app: LabApp, presenter: LectureClient, student: LectureClient
 ) -> None:
-    camera = {
-        "type": "ViewerCameraMessage",
-        "wxyz": (1.0, 0.0, 0.0, 0.0),
-        "position": (1.25, 0.5, 4.0),
-        "fov": 0.6,
-        "near": 0.01,
-        "far": 1000.0,
-        "image_height": 800,
-        "image_width": 1280,
-        "look_at": (0.25, 0.25, 0.0),
-        "up_direction": (0.0, 1.0, 0.0),
-    }
+    camera = camera_message(position=(1.25, 0.5, 4.0), fov=0.6, look_at=(0.25, 0.25, 0.0))
     presenter.send(camera)
     session = _presenter_session(app)
     wait_until(lambda: tuple(session.client.camera.position) == (1.25, 0.5, 4.0), 20)

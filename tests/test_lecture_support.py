@@ -51,9 +51,19 @@ class LectureClient(RawViserClient):
             # The reader thread must not block on a send of its own: a thread does it.
             import threading
 
-            threading.Thread(target=self.send, args=(reply,), daemon=True).start()
+            threading.Thread(target=self._reply, args=(reply,), daemon=True).start()
         elif kind == "LocalStorageSetItemMessage":
             self.storage[message["key"]] = message["value"]
+
+    def _reply(self, message: dict[str, Any]) -> None:
+        """Answer the server, unless this client was closed meanwhile (a closed tab
+        answers nothing either)."""
+        from websockets.exceptions import ConnectionClosed
+
+        try:
+            self.send(message)
+        except ConnectionClosed:
+            pass
 
     def html_with(self, test_id: str, timeout: float = 30.0) -> str:
         """The current content of the HTML element holding ``data-testid=test_id``."""
