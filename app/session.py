@@ -27,6 +27,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import threading
+import time
 from collections.abc import Callable, Iterator
 from typing import TYPE_CHECKING, Any, Literal
 
@@ -69,6 +70,8 @@ class Session:
         self._drawn: ArmState | None = None
         self._views: list[View] = []
         self._close_callbacks: list[Callable[[], None]] = []
+        self._capture: list[Any] | None = None  # messages of a one_window() block
+        self._sent: threading.Event | None = None  # the last one_window() send
         self._tab_groups: dict[str, Any] = {}
         self.controls: Any = None
         if build_ui:
@@ -138,8 +141,53 @@ class Session:
     def batch(self) -> Iterator[None]:
         """Group GUI/scene updates into one atomic message, flushed at the end."""
         with self.lock:
-            with self.client.atomic():
+            with self._atomic():
                 yield
+            self._flush()
+
+    @contextlib.contextmanager
+    def one_window(self) -> Iterator[None]:
+        """Send everything drawn inside the block as one pre-encoded window.
+
+        For the lecture's mirror, which redraws many followers in turn: it skips
+        viser's per-message buffering (app.views.window explains how order is kept).
+        ``wait_sent`` then waits for that window. Do not wait inside the block for a
+        reply from the browser: nothing is sent before the block ends.
+        """
+        from app.views import window
+
+        with self.lock:
+            if self._capture is not None:  # nested: the outer block sends
+                yield
+                return
+            with window.captured(self.client) as messages:
+                self._capture = messages
+                try:
+                    yield
+                finally:
+                    self._capture = None
+            if messages is not None:
+                self._sent = window.send_window(self.client, messages)
+
+    def wait_sent(self, timeout_s: float, poll_s: float = 0.0002) -> bool:
+        """Wait (at most ``timeout_s``) until what was queued for this browser has gone
+        out; returns False on time-out."""
+        deadline = time.perf_counter() + timeout_s
+        sent = self._sent
+        if sent is not None and not sent.wait(timeout_s):
+            return False
+        while self.has_unsent():
+            if time.perf_counter() >= deadline:
+                return False
+            time.sleep(poll_s)
+        return True
+
+    def _atomic(self) -> contextlib.AbstractContextManager[Any]:
+        # Inside one_window() everything is one window already.
+        return contextlib.nullcontext() if self._capture is not None else self.client.atomic()
+
+    def _flush(self) -> None:
+        if self._capture is None:
             self.client.flush()
 
     def _guard(self, view: object, fn: Callable[[], Any]) -> None:
@@ -150,11 +198,11 @@ class Session:
 
     def _draw(self, previous: ArmState | None) -> None:
         state, derived = self._state, self._derived
-        with self.client.atomic():
+        with self._atomic():
             for view in self._views:
                 self._guard(view, lambda v=view: v.update(state, derived, previous))  # type: ignore[misc]
         self._drawn = state
-        self.client.flush()
+        self._flush()
 
     # ------------------------------------------------------------------ extending
 
@@ -165,9 +213,9 @@ class Session:
         with self.lock:
             self._views.append(view)
             if draw and not self.closed:
-                with self.client.atomic():
+                with self._atomic():
                     self._guard(view, lambda: view.update(self._state, self._derived, None))
-                self.client.flush()
+                self._flush()
         return view
 
     def remove_view(self, view: View) -> None:
