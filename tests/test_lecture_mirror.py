@@ -205,6 +205,33 @@ def test_the_mirror_waits_for_each_followers_window_before_the_next(mirror: Mirr
         assert session.looks > 3
 
 
+def test_the_mirror_draws_the_next_follower_while_one_window_is_on_the_way(
+    mirror: Mirror,
+) -> None:
+    """Pipelined by one: drawing follower k+1 waits for k-1's window, not for k's."""
+    sessions = [QueueingSession(k, looks_until_sent=3) for k in range(6)]
+    in_flight: list[int] = []
+
+    def unsent_others(me: QueueingSession) -> int:
+        return sum(1 for s in sessions if s is not me and s.applied and s.looks < 3)
+
+    for session in sessions:
+        draw = session.set_state
+
+        def watched(state: ArmState, me: QueueingSession = session, draw: Any = draw) -> bool:
+            in_flight.append(unsent_others(me))
+            return bool(draw(state))
+
+        session.set_state = watched  # type: ignore[method-assign]
+        mirror.add(Follower(session))
+    for k in range(1, 4):
+        mirror.publish(state_at(0.1 * k))
+    final = state_at(0.1 * 3)
+    wait_until(lambda: all(s.applied and s.applied[-1] == final for s in sessions))
+    assert max(in_flight) <= 1  # never more than the previous follower's window
+    assert 1 in in_flight  # and the mirror did draw while one was on the way
+
+
 def test_wait_sent_gives_up_on_a_socket_that_never_drains() -> None:
     class Stuck(FakeSession):
         looks = 0

@@ -9,13 +9,17 @@ time its own session changes. One worker thread brings the followers up to date:
 - the followers that are furthest behind go first, so no student is always last;
 - each follower is changed through its session's ordinary path
   (``Session.set_state``), so its scene, sliders and panels agree with each other
-  and it can detach from exactly what it was shown.
+  and it can detach from exactly what it was shown; a state change goes out as one
+  pre-encoded window (``Session.one_window``, app/views/window.py);
+- the next follower is drawn while the previous one's window is written, and not
+  before the one before that has gone out, so the event loop never falls behind.
 
 Nothing here imports viser; ``Follower`` only needs a session-like object.
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import threading
 import time
@@ -113,7 +117,9 @@ class Follower:
                         self._lesson = lesson
                         session.set_state(snapshot.state)
                 else:
-                    session.set_state(snapshot.state)  # one atomic redraw, one flush
+                    window = getattr(session, "one_window", None)
+                    with window() if callable(window) else contextlib.nullcontext():
+                        session.set_state(snapshot.state)  # one redraw, one window
             finally:
                 self.mirroring = False
             self.applied_version = snapshot.version
@@ -121,6 +127,10 @@ class Follower:
 
     def wait_sent(self, timeout_s: float) -> None:
         """Wait (at most ``timeout_s``) until the session's queued messages have gone out."""
+        wait = getattr(self.session, "wait_sent", None)
+        if callable(wait):
+            wait(timeout_s, SEND_POLL_S)
+            return
         check = getattr(self.session, "has_unsent", None)
         if not callable(check):
             return
@@ -255,6 +265,7 @@ class Mirror:
             if self._stopped:
                 return False
         stale.sort(key=lambda f: f.applied_version)
+        sending: Follower | None = None  # drawn, its window possibly still on the way
         for follower in stale:
             with self._cond:
                 if self._stopped:
@@ -271,10 +282,14 @@ class Mirror:
             except Exception:  # one broken session must not stop the lecture
                 log.exception("mirroring into client %s failed", follower.client_id)
                 follower.applied_version = snapshot.version
-            # Let viser's event loop send this follower's window before the next redraw.
-            # Otherwise windows pile up, and the loop works through a batch of hundreds
-            # of them before it reads the presenter's next message (measured at N = 200:
-            # half a second of sweep latency, plus 120 ms before a presenter change was
-            # even published).
-            follower.wait_sent(SEND_WAIT_S)
+            # Let viser's event loop send the previous follower's window before drawing
+            # the next one (it writes this one meanwhile). Otherwise windows pile up, and
+            # the loop works through a batch of hundreds of them before it reads the
+            # presenter's next message (measured at N = 200: half a second of sweep
+            # latency, plus 120 ms before a presenter change was even published).
+            if sending is not None:
+                sending.wait_sent(SEND_WAIT_S)
+            sending = follower
+        if sending is not None:
+            sending.wait_sent(SEND_WAIT_S)
         return True
