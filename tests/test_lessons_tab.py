@@ -253,12 +253,43 @@ def test_choice_exercise_over_the_wire(lab: Any) -> None:
 
 
 def test_no_local_storage_still_gives_a_working_tab(lab: Any, monkeypatch: Any) -> None:
-    monkeypatch.setattr(lesson_tab, "_LOCAL_STORAGE_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(lesson_tab, "_LOCAL_STORAGE_TIMEOUTS_S", (0.25, 0.25))
     client, _session, tab = _connect(lab, False)
     try:
         _eventually(lambda: tab.student_id is not None)
         _eventually(lambda: bool(client.html_containing("blocks local storage")))
         assert tab.active and tab.lesson.lesson_id == "01_why_dynamics"
+    finally:
+        client.close()
+
+
+def test_a_browser_that_answers_late_keeps_its_student_id(lab: Any, monkeypatch: Any) -> None:
+    """The first request times out unanswered (a busy browser); the second is answered."""
+    monkeypatch.setattr(lesson_tab, "_LOCAL_STORAGE_TIMEOUTS_S", (0.3, 20.0))
+    sid = new_student_id()
+    lab.lessons.store.set_position(sid, "01_why_dynamics", 2)
+    client, _session, tab = _connect(lab, False)
+    try:
+
+        def requests() -> list[dict[str, Any]]:
+            return [
+                m
+                for m in list(client.messages)
+                if m.get("type") == "LocalStorageGetItemRequestMessage"
+            ]
+
+        _eventually(lambda: len(requests()) == 2)
+        assert tab.student_id is None  # still asking, no new id yet
+        client.send(
+            {
+                "type": "LocalStorageGetItemResponseMessage",
+                "value": sid,
+                "error": None,
+                "request_uuid": requests()[1]["request_uuid"],
+            }
+        )
+        _eventually(lambda: tab.student_id == sid and tab.step_index == 2)
+        assert tab.active and not client.html_containing("blocks local storage")
     finally:
         client.close()
 

@@ -74,7 +74,10 @@ log = logging.getLogger(__name__)
 
 STORAGE_KEY = "rdl-student"
 """The browser local-storage key that holds the student id."""
-_LOCAL_STORAGE_TIMEOUT_S = 10.0
+_LOCAL_STORAGE_TIMEOUTS_S = (10.0, 30.0)
+"""How long to wait for the browser's stored student id: ask, then ask once more. A
+browser still busy building a heavy page (a loaded machine) can take over 10 s, and
+giving up means a new id, so the student's saved place would be lost."""
 _LETTERS = "ABCDEFGH"
 _NAV = ("◀ Previous", "Next ▶")
 
@@ -345,15 +348,19 @@ class LessonTab:
         """Find this browser's student id (local storage), then restore where it was."""
         client = self.session.client
         sid: str | None = None
-        try:
-            stored = client.local_storage.get_item(STORAGE_KEY, timeout=_LOCAL_STORAGE_TIMEOUT_S)
+        for attempt, timeout_s in enumerate(_LOCAL_STORAGE_TIMEOUTS_S, start=1):
+            try:
+                stored = client.local_storage.get_item(STORAGE_KEY, timeout=timeout_s)
+            except (RuntimeError, TimeoutError) as exc:
+                if self.session.closed:
+                    return
+                if attempt == len(_LOCAL_STORAGE_TIMEOUTS_S):
+                    log.warning("local storage unavailable: %s", exc)
+                    self._storage_ok = False
+                continue
             if is_valid_student_id(stored):
                 sid = stored
-        except (RuntimeError, TimeoutError) as exc:
-            if self.session.closed:
-                return
-            log.warning("local storage unavailable: %s", exc)
-            self._storage_ok = False
+            break
         if sid is None:
             sid = new_student_id()
             if self._storage_ok:
