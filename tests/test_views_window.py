@@ -93,7 +93,14 @@ def viser_window(messages: list[Any]) -> bytes:
         assert len(sent) == 1
         return sent[0]
 
-    return asyncio.run(run())
+    # On a thread of its own: the browser tests' Playwright leaves an event loop
+    # running on the main thread, and asyncio.run() refuses to nest.
+    out: list[bytes] = []
+    worker = threading.Thread(target=lambda: out.append(asyncio.run(run())))
+    worker.start()
+    worker.join(20)
+    assert out, "viser's producer sent nothing"
+    return out[0]
 
 
 def test_a_window_is_the_bytes_viser_would_send(connected: tuple[RawViserClient, Session]) -> None:
