@@ -160,14 +160,16 @@ class Session:
             if self._capture is not None:  # nested: the outer block sends
                 yield
                 return
-            with window.captured(self.client) as messages:
-                self._capture = messages
-                try:
+            messages: list[Any] | None = None
+            try:
+                with window.captured(self.client) as messages:
+                    self._capture = messages
                     yield
-                finally:
-                    self._capture = None
-            if messages is not None:
-                self._sent = window.send_window(self.client, messages)
+            finally:
+                self._capture = None
+                # Even after an error: the handles already hold what was drawn.
+                if messages is not None:
+                    self._sent = window.send_window(self.client, messages)
 
     def wait_sent(self, timeout_s: float, poll_s: float = 0.0002) -> bool:
         """Wait (at most ``timeout_s``) until what was queued for this browser has gone

@@ -192,6 +192,20 @@ def test_nested_windows_send_once(connected: tuple[RawViserClient, Session]) -> 
     client.wait_for(lambda: bool(client.html_containing('data-q="[0.55, 0.5]"')))
 
 
+def test_what_was_drawn_before_an_error_still_goes_out(
+    connected: tuple[RawViserClient, Session],
+) -> None:
+    client, session = connected
+    with pytest.raises(RuntimeError, match="on purpose"), session.one_window():
+        session.update(q=(0.45, -0.25))
+        raise RuntimeError("on purpose")
+    assert session.wait_sent(5.0)
+    client.wait_for(lambda: bool(client.html_containing('data-q="[0.45, -0.25]"')))
+    with session.one_window():  # and the next window is an ordinary one
+        session.update(q=(0.5, -0.25))
+    client.wait_for(lambda: bool(client.html_containing('data-q="[0.5, -0.25]"')))
+
+
 def test_a_gone_client_or_a_stand_in_loses_nothing_else(lab: LabApp) -> None:
     client = RawViserClient(lab.url)
     deadline = time.monotonic() + 30
