@@ -19,6 +19,8 @@ Extension points for features (free-body arrows, lessons, simulation, lecture mo
 - ``session.state`` / ``session.derived``: read the current values.
 - ``session.apply(fn)`` / ``session.set_state(state)`` / ``session.reset()``: change it.
 - ``session.batch()``: group widget updates made outside a redraw into one message.
+- ``session.one_window()`` / ``session.wait_sent(timeout)``: send a redraw as one
+  pre-encoded window and wait for it (the lecture mirror; app/views/window.py).
 - ``session.on_close(fn)``: run ``fn()`` when the browser goes away.
 """
 
