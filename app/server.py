@@ -52,6 +52,10 @@ class LabApp:
         self._core_ready = threading.Event()  # sessions can be built
         self._ready = threading.Event()  # ... and every feature is installed
         self._warm_up_error: BaseException | None = None
+        self.exercise_hold: Callable[[Session], tuple[str, int, str] | None] | None = None
+        """Set by a feature that asks a lesson exercise itself (the lecture's polls):
+        for a session, the (lesson id, 0-based step, note HTML) whose exercise its
+        lesson tab keeps closed now, or None. Tabs re-read it in ``refresh_hold()``."""
 
     # ------------------------------------------------------------------ public API
 

@@ -7,6 +7,7 @@ import re
 
 import pytest
 
+from app.lecture import polls
 from app.lecture.polls import histogram_html, lesson_questions, poll_card_html, typed_poll
 from app.lecture.qr import qr_matrix, qr_svg
 from app.lecture.store import Poll
@@ -118,3 +119,17 @@ def test_the_qr_svg_draws_exactly_the_qr_modules() -> None:
     for ox, oy in ((0, 0), (n - 7, 0), (0, n - 7)):
         ring = {(ox + i, oy) for i in range(7)} | {(ox, oy + i) for i in range(7)}
         assert ring <= expected
+
+
+def test_lesson_math_reads_linearly_in_the_csv() -> None:
+    lessons, _errors = load_all(data_dir("lessons"))
+    texts = {o.text for q in lesson_questions(lessons) for o in q.options()}
+    assert "the centripetal term at joint 1, −hθ̇_2^2" in texts
+    assert "Coriolis, −2hθ̇_1θ̇_2" in texts
+    fraction = (
+        "<p>so <math><mfrac><mrow><mi>a</mi><mo>+</mo><mi>b</mi></mrow><mn>2</mn></mfrac>"
+        "<msubsup><mi>x</mi><mi>i</mi><mn>2</mn></msubsup><mo>&lt;</mo></math> holds</p>"
+    )
+    assert polls._text_of(fraction) == "so (a+b)/2x_i^2< holds"
+    # Markup that is not XML (an HTML entity) falls back to the bare text.
+    assert polls._text_of(fraction.replace("&lt;", "&nbsp;")) == "so a+b2xi2 holds"

@@ -95,11 +95,34 @@ def test_a_lesson_question_opens_its_step_for_everybody(
 
     card = student.wait_html("poll-card", lambda c: f'data-poll="{poll.poll_id}"' in c)
     assert question.exercise.prompt_html in card
+    # The CSV's question column holds the question itself, its math written out.
+    assert poll.question_text.startswith("With θ̇_1=θ̇_2=0 and θ̈_1=θ̈_2=0, which")
+
+    # While the poll is open the lesson's own exercise is closed on both screens (one
+    # place to answer, no feedback before the reveal), and the presenter's panel, which
+    # the room may see, does not give the answer away.
+    for client in (presenter, student):
+        client.html_with("exercise-held", timeout=30)
+    assert "correct answer" not in presenter.html_with("poll-status").replace(
+        "the correct answer shows when you reveal it", ""
+    )
+    pick = student.uuid_of("Pick one")
+    wait_until(lambda: student.props(pick).get("visible") is False, 30, "choices hidden")
     right = LETTERS[question.exercise.correct_index]
+    student.set_value(pick, right)  # sent anyway, as a crafted page could
+    time.sleep(0.5)
+    assert student.html_containing('data-testid="exercise-held"')
+    assert not student.html_containing('data-testid="exercise-feedback"')
+
     student.set_value(student.uuid_of("Answer"), right)
     wait_until(lambda: app.lecture.polls.counts()[question.exercise.correct_index] == 1, 30)
     presenter.click("Reveal the answer")
     student.wait_html("poll-card", lambda c: "Right!" in c)
+    status = presenter.wait_html("poll-status", lambda c: 'data-status="revealed"' in c)
+    assert f"correct answer: {right}" in status
+    # After the reveal the lesson's exercise is open again.
+    wait_until(lambda: not student.html_containing('data-testid="exercise-held"'), 30, "held")
+    wait_until(lambda: student.props(pick).get("visible") is True, 30, "choices back")
     presenter.click("Close the poll")
     student.wait_html("poll-card", lambda c: 'data-poll="none"' in c)
 

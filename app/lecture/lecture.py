@@ -20,6 +20,7 @@ Following rules (docs/lecture.md):
 
 from __future__ import annotations
 
+import html
 import logging
 import threading
 import time
@@ -30,7 +31,7 @@ from typing import Any, Literal
 from app.lecture import lessons_link
 from app.lecture.guard import MessageGuard
 from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror
-from app.lecture.polls import LessonQuestion, PollBoard, lesson_questions
+from app.lecture.polls import LessonQuestion, PollBoard, lesson_questions, lesson_step
 from app.lecture.presenter import PresenterPanel
 from app.lecture.store import PollStore
 from app.lecture.student import StudentPanel
@@ -52,6 +53,16 @@ class _PresenterFollower(Follower):
 
     def wants(self, snapshot: LectureSnapshot | None) -> bool:
         return super().wants(snapshot) and (snapshot is None or snapshot.source != self.client_id)
+
+
+_STUDENT_HOLD = (
+    "This question is the class poll now: answer it in the poll card. The lesson's own "
+    "check, hints and solution come back after the reveal."
+)
+_PRESENTER_HOLD = (
+    "The class answers this question as a poll now. The lesson's check, hints and "
+    "solution come back after you reveal the answer or close the poll."
+)
 
 
 class Lecture:
@@ -80,7 +91,11 @@ class Lecture:
         self.mirror = Mirror(LectureSnapshot(ArmState.default(), None, 0))
         self.executor = ThreadPoolExecutor(max_workers=4, thread_name_prefix="rdl-lecture")
         self.polls = PollBoard(
-            store, store.lecture(name), identify=self.identify, schedule=self._submit
+            store,
+            store.lecture(name),
+            identify=self.identify,
+            schedule=self._submit,
+            on_change=self._polls_changed,
         )
         self._lock = threading.RLock()
         self.students: dict[int, StudentPanel] = {}
@@ -101,6 +116,7 @@ class Lecture:
     def install(self) -> None:
         """Guard the server, start the mirror and give every browser its panel."""
         self.guard.install()
+        self.app.exercise_hold = self.exercise_hold
         self.mirror.start()
         self.app.on_session(self.join)
         self._watcher.start()
@@ -203,6 +219,25 @@ class Lecture:
         with session.lock:
             lessons_link.apply_position(session, LessonPosition(lesson_id, step))
             self.publish(session, session.state)
+
+    def exercise_hold(self, session: Any) -> tuple[str, int, str] | None:
+        """``app.exercise_hold``: while a poll asks a lesson step, that step's exercise
+        stays closed in every lesson tab (one place to answer, no early feedback)."""
+        poll = self.polls.current
+        if poll is None or not poll.accepting:
+            return None
+        asked = lesson_step(poll)
+        if asked is None:
+            return None
+        note = _PRESENTER_HOLD if session.client.client_id in self.presenters else _STUDENT_HOLD
+        return asked[0], asked[1], f"<strong>Class poll.</strong> {html.escape(note)}"
+
+    def _polls_changed(self, poll: Any) -> None:
+        with self._lock:
+            sessions = [p.session for p in self.presenters.values()]
+            sessions += [s.session for s in self.students.values()]
+        for session in sessions:
+            self._submit(lambda s=session: lessons_link.refresh_hold(s))
 
     def lesson_questions(self) -> list[LessonQuestion]:
         """The multiple-choice exercises of the loaded lessons (computed once)."""

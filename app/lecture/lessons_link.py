@@ -4,7 +4,7 @@ The lecture mirrors *where* the presenter is in the lessons (lesson id and step)
 the lessons tab of each browser does the rest (text, exercise, preset). Only the
 tab's public names are used: ``tab_of(session)``, and on a tab ``lesson``,
 ``step_index``, ``active``, ``lessons``, ``open_lesson(lesson, step)``,
-``go_to(step)`` and ``explore()``. Without the lessons feature every function
+``go_to(step)``, ``explore()`` and ``refresh_hold()``. Without the lessons feature every function
 here does nothing and the lecture mirrors the arm alone.
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 
 from app.lecture.mirror import LessonPosition
 
-__all__ = ["apply_position", "catalogue_lessons", "position_of", "tab_for"]
+__all__ = ["apply_position", "catalogue_lessons", "position_of", "refresh_hold", "tab_for"]
 
 log = logging.getLogger(__name__)
 
@@ -66,6 +66,14 @@ def apply_position(session: Any, position: LessonPosition | None) -> None:
         tab.go_to(position.step)
     else:
         tab.open_lesson(lesson, position.step)
+
+
+def refresh_hold(session: Any) -> None:
+    """Let the session's lesson tab re-read ``app.exercise_hold`` (a poll changed)."""
+    tab = tab_for(session)
+    refresh = getattr(tab, "refresh_hold", None)
+    if callable(refresh):
+        refresh()
 
 
 def catalogue_lessons(app: Any) -> Sequence[Any]:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import functools
 import html
 import logging
+import re
 import threading
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -39,6 +40,8 @@ __all__ = [
     "PollView",
     "histogram_html",
     "lesson_questions",
+    "lesson_source",
+    "lesson_step",
     "poll_card_html",
     "typed_poll",
 ]
@@ -149,6 +152,11 @@ class LessonQuestion:
     step: int
     exercise: ChoiceExercise
 
+    @property
+    def question_text(self) -> str:
+        """The prompt as plain text (the CSV's question column)."""
+        return _text_of(self.exercise.prompt_html)
+
     def options(self) -> tuple[PollOption, ...]:
         """The exercise's options (lesson HTML; the plain text is the HTML's text)."""
         return tuple(
@@ -157,12 +165,55 @@ class LessonQuestion:
 
 
 def _text_of(fragment: str) -> str:
-    """Readable plain text of a lesson HTML fragment (for the CSV and the dropdown)."""
-    import re
+    """Readable plain text of a lesson HTML fragment (for the CSV and the dropdown).
 
-    text = re.sub(r"<annotation[^>]*>.*?</annotation>", "", fragment, flags=re.S)
+    Math is written out linearly: a dot or two over a symbol become combining
+    accents (θ̇, θ̈), subscripts ``_``, superscripts ``^`` and fractions ``( )/( )``.
+    """
+    text = _MATH.sub(lambda m: html.escape(_math_text(m.group(0)), quote=False), fragment)
     text = re.sub(r"<[^>]+>", "", text)
     return " ".join(html.unescape(text).split())
+
+
+_MATH = re.compile(r"<math\b.*?</math>", re.S)
+_ACCENTS = {"\u02d9": "\u0307", ".": "\u0307", "\u00a8": "\u0308", "..": "\u0308"}
+
+
+def _math_text(source: str) -> str:
+    import xml.etree.ElementTree as ET
+
+    try:
+        root = ET.fromstring(source)  # MathML here is XML (numeric character references)
+    except ET.ParseError:
+        return html.unescape(re.sub(r"<[^>]+>", "", source))
+
+    def text(node: ET.Element) -> str:
+        tag = node.tag.rsplit("}", 1)[-1]
+        parts = [text(child) for child in node]
+        if tag in ("mi", "mn", "mo", "mtext", "ms"):
+            return (node.text or "").strip()
+        if tag == "annotation":
+            return ""
+        if tag == "msub" and len(parts) == 2:
+            return f"{parts[0]}_{_group(parts[1])}"
+        if tag == "msup" and len(parts) == 2:
+            return f"{parts[0]}^{_group(parts[1])}"
+        if tag == "msubsup" and len(parts) == 3:
+            return f"{parts[0]}_{_group(parts[1])}^{_group(parts[2])}"
+        if tag == "mover" and len(parts) == 2:
+            accent = _ACCENTS.get(parts[1])
+            return parts[0] + accent if accent else f"{parts[0]}{parts[1]}"
+        if tag == "mfrac" and len(parts) == 2:
+            return f"{_group(parts[0])}/{_group(parts[1])}"
+        if tag == "msqrt":
+            return f"sqrt({''.join(parts)})"
+        return "".join(parts)
+
+    return text(root)
+
+
+def _group(part: str) -> str:
+    return part if len(part) <= 1 or part.isalnum() else f"({part})"
 
 
 def lesson_questions(lessons: Sequence[Lesson]) -> list[LessonQuestion]:
@@ -179,6 +230,20 @@ def lesson_questions(lessons: Sequence[Lesson]) -> list[LessonQuestion]:
                 title = f"{lesson.number}.{k + 1} {step.title}"
                 out.append(LessonQuestion(title, lesson.lesson_id, k, step.exercise))
     return out
+
+
+_LESSON_SOURCE = re.compile(r"lesson (\S+) step ([1-9][0-9]*)")
+
+
+def lesson_source(lesson_id: str, step: int) -> str:
+    """The ``source`` of a poll that asks lesson ``lesson_id``'s step ``step`` (0-based)."""
+    return f"lesson {lesson_id} step {step + 1}"
+
+
+def lesson_step(poll: Poll) -> tuple[str, int] | None:
+    """The (lesson id, 0-based step) a poll asks, or None for a typed question."""
+    found = _LESSON_SOURCE.fullmatch(poll.source)
+    return None if found is None else (found.group(1), int(found.group(2)) - 1)
 
 
 def typed_poll(
@@ -282,8 +347,10 @@ class PollBoard:
         *,
         identify: Callable[[Any], str],
         schedule: Callable[[Callable[[], None]], None] | None = None,
+        on_change: Callable[[Poll | None], None] | None = None,
     ) -> None:
         self.store = store
+        self._on_change = on_change  # called after a poll is asked, revealed or closed
         self.lecture_id = lecture_id
         self._identify = identify
         self._schedule = schedule or (lambda fn: fn())
@@ -413,6 +480,8 @@ class PollBoard:
         for view in views:
             self._schedule(functools.partial(self._refresh_student, view, poll))
         self._presenters_changed(now=True)
+        if self._on_change is not None:
+            self._on_change(poll)
 
     def _presenters_changed(self, *, now: bool = False) -> None:
         if now:

@@ -21,7 +21,7 @@ import html
 import logging
 from typing import TYPE_CHECKING, Any
 
-from app.lecture.polls import LETTERS, POLL_CSS, histogram_html, typed_poll
+from app.lecture.polls import LETTERS, POLL_CSS, histogram_html, lesson_source, typed_poll
 from app.lecture.projector import Projector
 from app.lecture.qr import qr_svg
 from app.lecture.student import STUDENT_CSS
@@ -181,9 +181,9 @@ class PresenterPanel:
                 if found is None:
                     raise ValueError(f"Question: {choice!r} is not a lesson question")
                 ex = found.exercise
-                text, question_html = choice, ex.prompt_html
+                text, question_html = found.question_text, ex.prompt_html
                 options, index = found.options(), ex.correct_index
-                source = f"lesson {found.lesson_id} step {found.step + 1}"
+                source = lesson_source(found.lesson_id, found.step)
                 self.lecture.show_lesson_step(self.session, found.lesson_id, found.step)
         except ValueError as exc:
             self._show_error(str(exc))
@@ -222,14 +222,18 @@ class PresenterPanel:
                 self.close_button.disabled = True
                 return
             counts = board.counts()
-            correct = "none" if poll.correct_index is None else LETTERS[poll.correct_index]
+            if poll.correct_index is None:
+                correct = "no correct answer"
+            elif poll.accepting:  # the room may see this screen: not before the reveal
+                correct = "the correct answer shows when you reveal it"
+            else:
+                correct = f"correct answer: {LETTERS[poll.correct_index]}"
             state = "open: answers come in" if poll.accepting else "revealed"
             self.poll_html.content = (
                 f'<div class="rdl-poll" data-testid="poll-status" data-status="{poll.status}" '
                 f'data-poll="{poll.poll_id}">'
                 f'<div class="rdl-q">{poll.question_html}</div>'
-                f'<div class="rdl-muted">Poll {poll.poll_id}, {state}; correct answer: '
-                f"{correct}</div>"
+                f'<div class="rdl-muted">Poll {poll.poll_id}, {state}; {correct}</div>'
                 f"{histogram_html(poll, counts, show_correct=poll.revealed)}</div>"
             )
             self.reveal_button.disabled = not poll.accepting or poll.correct_index is None

@@ -284,6 +284,7 @@ class LessonTab:
         self.revealed = False
         self.solved = False
         self._token = 0  # bumps on every step change; stale async results are dropped
+        self._held: tuple[str, int, str] | None = None  # as last drawn: see refresh_hold
         self._storage_ok = True
         gui = session.gui
         with session.lock:
@@ -436,8 +437,58 @@ class LessonTab:
                 self.session.apply(lambda s: apply_preset_to_state(s, preset, hide_values=hide))
                 self._render_step(step, record.last_answer if record else "")
                 self._refresh_list()
-            if record is not None and record.last_answer and self.instance is not None:
+            if (
+                record is not None
+                and record.last_answer
+                and self.instance is not None
+                and not self._is_held()
+            ):
                 self._check_async(record.last_answer, self._token, save=False)
+
+    def refresh_hold(self) -> None:
+        """Redraw the open step if whether its exercise is held has changed.
+
+        While a lecture poll asks a step's exercise (``app.exercise_hold``, see
+        app.server.LabApp), that step's answer box, choices, hints and solution are
+        hidden here, clicks on them are refused, and the hold's note stands in their
+        place, so no feedback gives the answer away before the reveal.
+        """
+        with self.lock:
+            held = self._hold()
+            if held == self._held:
+                return
+            touched = {self._held[:2] if self._held else None, held[:2] if held else None}
+            self._held = held
+            if self.lesson is None or (self.lesson.lesson_id, self.step_index) not in touched:
+                return
+            step = self._step()
+            assert step is not None
+            sid = self.student_id
+            record = self.store.answer(sid, self.lesson.lesson_id, self.step_index) if sid else None
+            last = record.last_answer if record else ""
+            with self.session.batch():
+                self._render_step(step, last)
+            if not self._is_held() and last and self.instance is not None:
+                self._check_async(last, self._token, save=False)
+
+    def _hold(self) -> tuple[str, int, str] | None:
+        provider = getattr(getattr(self.session, "app", None), "exercise_hold", None)
+        if not callable(provider):
+            return None
+        try:
+            held = provider(self.session)
+        except Exception:
+            log.exception("exercise_hold failed")
+            return None
+        return None if held is None else (str(held[0]), int(held[1]), str(held[2]))
+
+    def _is_held(self) -> bool:
+        held = self._hold()
+        return (
+            held is not None
+            and self.lesson is not None
+            and held[:2] == (self.lesson.lesson_id, self.step_index)
+        )
 
     def explore(self) -> None:
         """Leave the lesson panel (the state stays as it is); the lesson can be resumed."""
@@ -505,10 +556,14 @@ class LessonTab:
         self._guarded(self.explore)
 
     def _on_check(self, _event: Any) -> None:
+        if self._is_held():
+            return  # a class poll asks this now
         text = str(self.answer_text.value)[:1000]
         self._guarded(lambda: self._check_async(text, self._token, save=True))
 
     def _on_choice(self, event: Any) -> None:
+        if self._is_held():
+            return  # a class poll asks this now
         value = str(event.target.value)
         ex = self.instance.exercise if self.instance is not None else None
         if not isinstance(ex, ChoiceExercise):
@@ -519,6 +574,9 @@ class LessonTab:
         self._guarded(lambda: self._check_async(str(letters.index(value)), self._token, save=True))
 
     def _on_hint(self, _event: Any) -> None:
+        if self._is_held():
+            return  # a class poll asks this now
+
         def run() -> None:
             with self.lock:
                 step = self._step()
@@ -536,6 +594,9 @@ class LessonTab:
         self._guarded(run)
 
     def _on_reveal(self, _event: Any) -> None:
+        if self._is_held():
+            return  # a class poll asks this now
+
         def run() -> None:
             with self.lock:
                 step = self._step()
@@ -595,8 +656,8 @@ class LessonTab:
         self, feedback: Feedback, instance: ExerciseInstance, answer: str, token: int, save: bool
     ) -> None:
         with self.lock:
-            if token != self._token or self.lesson is None:
-                return  # the student has moved on
+            if token != self._token or self.lesson is None or self._is_held():
+                return  # the student has moved on, or a class poll asks this now
             sid = self.student_id
             assert sid is not None
             lesson_id, index = instance.lesson_id, instance.step_index
@@ -656,7 +717,10 @@ class LessonTab:
         )
         ex = step.exercise
         instance = self.instance
-        kind = ex.kind if ex is not None else ""
+        hold = self._hold()
+        self._held = hold
+        held = ex is not None and self._is_held()
+        kind = "" if ex is None or held else ex.kind
         self.exercise_html.content = self._exercise_block(step) if ex is not None else ""
         self.answer_text.visible = kind in ("numeric", "symbolic")
         self.check_button.visible = kind in ("numeric", "symbolic")
@@ -664,9 +728,17 @@ class LessonTab:
         if isinstance(ex, ChoiceExercise):
             self.choice_buttons.options = tuple(_LETTERS[: len(ex.options)])
         self.choice_buttons.visible = kind == "choice"
-        self.feedback_html.content = ""
-        self.hint_button.visible = bool(ex is not None and ex.hints_html)
-        self.reveal_button.visible = ex is not None and instance is not None
+        self.feedback_html.content = (
+            f'<div class="rdl-fb" data-testid="exercise-held">{hold[2]}</div>'
+            if held and hold is not None
+            else ""
+        )
+        self.hint_button.visible = bool(kind and ex is not None and ex.hints_html)
+        self.reveal_button.visible = bool(kind) and instance is not None
+        if held:
+            self.hints_html.content = ""
+            self.solution_html.content = ""
+            return
         self._render_hints(step)
         self._render_solution()
 
