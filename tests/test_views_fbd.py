@@ -220,8 +220,13 @@ def test_drawn_vectors_equal_link_wrenches(
             true_sweep = 0.5 * math.pi * mz / nmq
             if MIN_SWEEP < abs(true_sweep) < MAX_SWEEP:
                 assert sweep / (0.5 * math.pi) * nmq == pytest.approx(mz, rel=1e-4)
+            # The link frame's pose is sent only when it moves beyond np.allclose's
+            # default tolerance (viser's rule, kept by app.views.wire.set_pose), and
+            # this view is reused across examples: compare with that tolerance.
             np.testing.assert_allclose(
-                to_world(frame, centre)[:2], (application_point(w, name) + shift)[:2], atol=1e-9
+                to_world(frame, centre)[:2],
+                (application_point(w, name) + shift)[:2],
+                atol=1e-6,  # as for the arrows' tails above
             )
             text = view.label(f"/fbd/link{k + 1}/{name}").text
             assert text.startswith(fbd_label(k + 1, name) + " ") and text.endswith(" N·m")
