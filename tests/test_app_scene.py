@@ -25,6 +25,7 @@ from app.views.scene import (
     LINK1,
     LINK2,
     arc_segments,
+    arm_label_places,
     link1_lines,
     scene_lines,
     world_lines,
@@ -101,6 +102,41 @@ def test_frames_put_joint2_and_centroids_where_the_physics_does(
     np.testing.assert_allclose(
         _world(session, LINK2, (params.l2, 0, 0))[:2], link2.p_end[:2], atol=1e-12
     )
+
+
+@pytest.mark.parametrize(
+    ("q", "params"),
+    [
+        ((0.5, 0.8), ArmParams.default()),
+        ((-2.2, -1.4), ArmParams.default().replace(l1=1.3, lc1=0.2, l2=0.4, lc2=0.4, g=0.0)),
+    ],
+)
+def test_arm_label_places_are_where_the_scene_puts_its_labels(
+    session: Session, q: tuple[float, float], params: ArmParams
+) -> None:
+    """The free-body view lays its labels out around these places, so they must be true."""
+    session.set_state(ArmState(q=q, qd=(0.0, 0.0), qdd=(0.0, 0.0), params=params))
+    paths = (
+        "/world/x_label",
+        "/world/y_label",
+        "/world/gravity_label",
+        f"{LINK1}/c1_label",
+        f"{LINK2}/c2_label",
+        "/world/theta1_label",
+        f"{LINK1}/theta2_label",
+    )
+    places = arm_label_places(params, q)
+    assert len(places) == len(paths)
+    handles = session.scene_view.handles
+    for path, (x, y, anchor, text) in zip(paths, places, strict=True):
+        np.testing.assert_allclose(_world(session, path)[:2], (x, y), atol=1e-12, err_msg=path)
+        assert handles[path].anchor == anchor, path
+        assert handles[path].text == text, path
+    # By hand, for the first case: C1 sits 0.075 m to the left of link 1 at lc1.
+    if q == (0.5, 0.8):
+        c1 = places[3]
+        assert math.isclose(c1[0], 0.4 * math.cos(0.5) - 0.075 * math.sin(0.5), abs_tol=1e-12)
+        assert places[5][3] == "θ1 = 29°" and places[6][3] == "θ2 = 46°"
 
 
 def _part_centre(mesh: trimesh.Trimesh, rgb: tuple[int, int, int]) -> np.ndarray:

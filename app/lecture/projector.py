@@ -71,6 +71,8 @@ class Projector:
                 if readouts is not None:
                     readouts.set_width(_readout_width())
                 self._restore()
+            # Lay the free-body labels out again for their new size.
+            session.redraw()
 
     def refresh(self) -> None:
         """Style scene nodes created since the mode was switched on (cheap when none)."""

@@ -56,6 +56,7 @@ from app.views.arrows import (
     rotate_z,
     wxyz_about_z,
 )
+from app.views.scene import arm_label_places
 
 __all__ = [
     "EXPLODED_OPTION",
@@ -117,6 +118,7 @@ _EXPLODE_GAP = 0.22
 _ARC_RADIUS = {"n_in": 0.085, "n_out": 0.125, "inertial_torque": 0.06}
 _ARC_START = {"n_in": -0.5 * math.pi, "n_out": 0.5 * math.pi, "inertial_torque": 0.5 * math.pi}
 """Where each arc (and its label) starts, in the link's frame: below or above the link."""
+_LABEL_FONT_SCALE = 0.8  # viser font_screen_scale of this view's labels
 _DEFAULT_M_PER_PX = 2 * 5.2 * math.tan(0.35) / 800  # the app's opening camera, 800 px high
 _Z_LIFT = 0.1  # arrows lie just in front of the arm (the camera looks from +z)
 
@@ -444,7 +446,7 @@ class _Arrow(_Labelled):
             head_length=(0.028 if thin else 0.05) * size,
             visible=False,
         )
-        self.label = scene.add_label(path + "/label", "", font_screen_scale=0.8)
+        self.label = scene.add_label(path + "/label", "", font_screen_scale=_LABEL_FONT_SCALE)
         self.pad = 0.02 * size
         self.label_at = label_at
         self.points = np.zeros((1, 2, 3), dtype=np.float32)
@@ -500,7 +502,7 @@ class _Arc(_Labelled):
             thickness=0.0075 * size,
             visible=False,
         )
-        self.label = scene.add_label(path + "/label", "", font_screen_scale=0.8)
+        self.label = scene.add_label(path + "/label", "", font_screen_scale=_LABEL_FONT_SCALE)
         self.pad = 0.025 * size
         self.want: Point = (0.0, 0.0, 0.0)
         self.anchor = "center-left"
@@ -744,7 +746,7 @@ class FbdView:
                     continue
                 arc.draw(scales.drawn_sweep(mz), f"{fbd_label(i, name)} {_fmt(mz)} N·m", phi)
             frames.append((origin, phi))
-        self._layout_fbd(links, frames, max_f, max_m)
+        self._layout_fbd(links, frames, max_f, max_m, (state.q[0], state.q[1]))
         self._draw_legend(self.legend, scales, p)
         self.fbd_html = fbd_panel_html(links, scales)
 
@@ -754,6 +756,7 @@ class FbdView:
         frames: list[tuple[Point, float]],
         max_f: float,
         max_m: float,
+        q: tuple[float, float] | None = None,
     ) -> None:
         """Move the labels of visible arrows clear of each other, forces first."""
         items: list[tuple[_Arrow | _Arc, Point, float]] = []
@@ -773,50 +776,45 @@ class FbdView:
                     wx, wy, _ = rotate_z(phi, node.want)
                     boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
                     items.append((node, origin, phi))
-        m = self._m_per_px()
-        shifts = layout_labels(boxes, m, self._obstacles(links, m, self._params))
+        m = self._m_per_px() * self._label_scale()
+        shifts = layout_labels(boxes, m, self._obstacles(links, m, self._params, q))
         for (node, _origin, phi), (dx, dy) in zip(items, shifts, strict=True):
             shift = rotate_z(-phi, (dx, dy, 0.0)) if dx or dy else (0.0, 0.0, 0.0)
             node.commit(shift, 0.3 * m)
 
     @staticmethod
     def _obstacles(
-        links: tuple[LinkWrench, ...], m: float, p: ArmParams | None = None
+        links: tuple[LinkWrench, ...],
+        m: float,
+        p: ArmParams | None = None,
+        q: tuple[float, float] | None = None,
     ) -> list[tuple[float, float, float, float]]:
-        """Boxes to keep labels off: joints and centroids, and the arm view's own labels.
+        """Boxes to keep labels off: joints and centroids, and the arm view's own labels
+        (axes, g, C_i, the angles; app.views.scene.arm_label_places says where).
 
-        The arm view's labels (C_i, the angles, g) are placed as app.views.scene places
-        them; if that layout changes, only the tidiness of this one suffers.
+        ``m`` is metres per pixel for this view's labels; the arm view's are drawn
+        at font scale 1.0 against these 0.8, so their boxes are a quarter bigger.
         """
         out = []
         for w in links:
             for pt in (w.p_joint, w.p_com):
                 x, y = float(pt[0]), float(pt[1])
                 out.append((x - 6 * m, y - 6 * m, x + 6 * m, y + 6 * m))
-            cx, cy = float(w.p_com[0]), float(w.p_com[1])
-            out.append(label_box(cx, cy - 0.05, "top-center", 2, m))
-            out.append(label_box(cx, cy + 0.05, "bottom-center", 2, m))
-        if p is not None:
-            phi1 = math.atan2(float(links[0].p_end[1]), float(links[0].p_end[0]))
-            v2 = links[1].p_end - links[1].p_joint
-            q2 = math.atan2(float(v2[1]), float(v2[0])) - phi1
-            q2 = math.atan2(math.sin(q2), math.cos(q2))
-            r1 = min(0.3, max(0.1, 0.35 * p.l1)) + 0.07
-            r2 = min(0.25, max(0.08, 0.3 * min(p.l1, p.l2))) + 0.07
-            j2 = links[1].p_joint
-            a1, a2 = phi1 / 2.0, phi1 + q2 / 2.0
-            out.append(label_box(r1 * math.cos(a1), r1 * math.sin(a1), "center-center", 10, m))
-            out.append(
-                label_box(
-                    float(j2[0]) + r2 * math.cos(a2),
-                    float(j2[1]) + r2 * math.sin(a2),
-                    "center-center",
-                    11,
-                    m,
-                )
-            )
-            out.append(label_box(-0.66, 0.88, "center-left", 14, m))  # "g = 9.81 m/s²"
+        if p is not None and q is not None:
+            big = m / _LABEL_FONT_SCALE
+            for x, y, anchor, text in arm_label_places(p, q):
+                out.append(label_box(x, y, anchor, len(text), big))
         return out
+
+    def _label_scale(self) -> float:
+        """How much bigger than created this view's labels are drawn now (projector mode)."""
+        for arrow in self.arrows.values():
+            scale = getattr(getattr(arrow.label, "_impl", None), "props", None)
+            value = getattr(scale, "font_screen_scale", None)
+            if isinstance(value, (int, float)) and value > 0:
+                return float(value) / _LABEL_FONT_SCALE
+            break
+        return 1.0
 
     def _m_per_px(self) -> float:
         """Metres per screen pixel in the arm's plane, from the browser's camera if known."""
@@ -904,8 +902,10 @@ class FbdView:
             if ok:
                 drawn.append(node)
         boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
-        m = self._m_per_px()
-        shifts = layout_labels(boxes, m, self._obstacles(derived.links, m, state.params))
+        m = self._m_per_px() * self._label_scale()
+        shifts = layout_labels(
+            boxes, m, self._obstacles(derived.links, m, state.params, (state.q[0], state.q[1]))
+        )
         for node, (dx, dy) in zip(drawn, shifts, strict=True):
             node.commit((dx, dy, 0.0), 0.3 * m)
         self._draw_legend(self.interp_legend, scales, state.params)

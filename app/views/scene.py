@@ -48,13 +48,19 @@ from app.views import meshes, wire
 if TYPE_CHECKING:
     import viser
 
+    from app.physics import ArmParams
+
 __all__ = [
+    "ANGLE_LABEL_GAP_M",
     "ARC_SEGMENTS",
     "ARC_STEP",
+    "C_LABEL_SIDE_M",
     "LINK1",
     "LINK2",
     "ArmSceneView",
+    "angle_radii",
     "arc_segments",
+    "arm_label_places",
     "link1_lines",
     "scene_lines",
     "world_lines",
@@ -203,6 +209,66 @@ def scene_lines(
     return _frozen(points), colours
 
 
+C_LABEL_SIDE_M = 0.075
+"""How far a centroid label C_i sits beside its link (on the side away from its arc)."""
+ANGLE_LABEL_GAP_M = 0.07
+"""How far outside its arc an angle label sits."""
+
+
+def angle_radii(p: ArmParams) -> tuple[float, float]:
+    """Radii (m) of the θ1 arc at joint 1 and the θ2 arc at joint 2."""
+    return min(0.3, max(0.1, 0.35 * p.l1)), min(0.25, max(0.08, 0.3 * min(p.l1, p.l2)))
+
+
+def _c_label_side(q: float) -> float:
+    return C_LABEL_SIDE_M if q >= 0.0 else -C_LABEL_SIDE_M
+
+
+def _angle_text(symbol: str, q: float) -> str:
+    return f"{symbol} = {math.degrees(q):.0f}°"
+
+
+def _gravity_text(g: float) -> str:
+    return f"g = {g:.2f} m/s²" if g > 0.0 else "g = 0 (no gravity)"
+
+
+def _fixed_label_places() -> tuple[tuple[float, float, str, str], ...]:
+    a = _AXIS_LENGTH
+    gx, gy = _GRAVITY_AT
+    return (
+        (a + 0.02, -0.02, "center-left", "x"),
+        (-0.02, a + 0.02, "bottom-center", "y"),
+        (gx + 0.04, gy - 0.12, "center-left", "g"),
+    )
+
+
+def arm_label_places(p: ArmParams, q: tuple[float, float]) -> list[tuple[float, float, str, str]]:
+    """Where this view's labels sit in the world's x-y plane: (x, y, anchor, text).
+
+    The same places ``ArmSceneView`` gives them (axes, g, C1, C2, θ1, θ2), for views
+    that lay their own labels out around them (app.views.fbd).
+    """
+    q1, q2 = q
+    c1, s1 = math.cos(q1), math.sin(q1)
+    c12, s12 = math.cos(q1 + q2), math.sin(q1 + q2)
+    jx, jy = p.l1 * c1, p.l1 * s1
+    r1, r2 = angle_radii(p)
+    out = [(x, y, anchor, text) for x, y, anchor, text in _fixed_label_places()]
+    out[2] = (out[2][0], out[2][1], out[2][2], _gravity_text(p.g))
+    d1, d2 = _c_label_side(q1), _c_label_side(q2)
+    out.append((p.lc1 * c1 - d1 * s1, p.lc1 * s1 + d1 * c1, "center-center", "C1"))
+    out.append((jx + p.lc2 * c12 - d2 * s12, jy + p.lc2 * s12 + d2 * c12, "center-center", "C2"))
+    a1, a2 = r1 + ANGLE_LABEL_GAP_M, r2 + ANGLE_LABEL_GAP_M
+    out.append(
+        (a1 * math.cos(q1 / 2), a1 * math.sin(q1 / 2), "center-center", _angle_text("θ1", q1))
+    )
+    h = q1 + q2 / 2
+    out.append(
+        (jx + a2 * math.cos(h), jy + a2 * math.sin(h), "center-center", _angle_text("θ2", q2))
+    )
+    return out
+
+
 class ArmSceneView:
     """Draws the arm of one browser; create once per session, then ``update`` per change.
 
@@ -269,16 +335,12 @@ class ArmSceneView:
         points, colours = world_lines(0.0, 0.1, 9.81)
         self._lines("/world/lines", points, colours, thickness=2.5)
         self._glb("/world/base", meshes.base_assembly())
-        a = _AXIS_LENGTH
-        self._label("/world/x_label", "x", position=(a + 0.02, -0.02, 0.0), anchor="center-left")
-        self._label("/world/y_label", "y", position=(-0.02, a + 0.02, 0.0), anchor="bottom-center")
-        gx, gy = _GRAVITY_AT
-        self._label(
-            "/world/gravity_label",
-            "g",
-            position=(gx + 0.04, gy - 0.12, 0.0),
-            anchor="center-left",
-        )
+        for name, (x, y, anchor, text) in zip(
+            ("/world/x_label", "/world/y_label", "/world/gravity_label"),
+            _fixed_label_places(),
+            strict=True,
+        ):
+            self._label(name, text, position=(x, y, 0.0), anchor=anchor)
         self._label("/world/theta1_label", "θ1", anchor="center-center")
         h[LINK1] = scene.add_frame(LINK1, show_axes=False)
         self._label(f"{LINK1}/theta2_label", "θ2", anchor="center-center")
@@ -349,13 +411,11 @@ class ArmSceneView:
 
         # Centroid labels: on the side of each link away from its angle arc.
         for i, frame, lc, q in ((1, LINK1, p.lc1, q1), (2, LINK2, p.lc2, q2)):
-            side = 1.0 if q >= 0.0 else -1.0
             front = meshes.LINK_Z[i - 1] + meshes.LINK_THICKNESS + 0.02
-            put(f"{frame}/c{i}_label", "position", (lc, side * 0.075, front))
+            put(f"{frame}/c{i}_label", "position", (lc, _c_label_side(q), front))
 
         # Angle arcs: θ1 from the x axis at joint 1, θ2 from link 1 at joint 2.
-        r1 = min(0.3, max(0.1, 0.35 * p.l1))
-        r2 = min(0.25, max(0.08, 0.3 * min(p.l1, p.l2)))
+        r1, r2 = angle_radii(p)
         # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
         # the assembled link 2 and its angle would sit on top of it, so hide them.
         exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
@@ -369,14 +429,10 @@ class ArmSceneView:
             ("/world/theta1_label", "θ1", 0.0, r1, q1),
             (f"{LINK1}/theta2_label", "θ2", p.l1, r2, q2),
         ):
-            at = radius + 0.07
+            at = radius + ANGLE_LABEL_GAP_M
             put(name, "position", (cx + at * math.cos(q / 2.0), at * math.sin(q / 2.0), ARC_Z))
-            put(name, "text", f"{symbol} = {math.degrees(q):.0f}°")
-        put(
-            "/world/gravity_label",
-            "text",
-            f"g = {p.g:.2f} m/s²" if p.g > 0.0 else "g = 0 (no gravity)",
-        )
+            put(name, "text", _angle_text(symbol, q))
+        put("/world/gravity_label", "text", _gravity_text(p.g))
 
         for name in (LINK2, f"{LINK1}/theta2_label"):
             put(name, "visible", not exploded)
