@@ -167,6 +167,8 @@ def test_explore_freely_releases_the_class_and_follow_me_brings_it_back(
     presenter.set_value(group, "Explore freely")
     wait_until(lambda: not follows(app, student), 20, "class released")
     assert app.lecture.mode == "explore"
+    # The presenter's buttons say which mode is on.
+    wait_until(lambda: presenter.props(group).get("label") == "Students: explore", 20, "label")
     held = state_in(student)
     moved = move_presenter(presenter, app, -75.0)
     time.sleep(0.5)
@@ -176,6 +178,7 @@ def test_explore_freely_releases_the_class_and_follow_me_brings_it_back(
     wait_until(lambda: follows(app, student), 20, "class follows")
     wait_until(lambda: state_in(student)["q"] == list(moved.q), 20, "caught up")
     assert app.lecture.mode == "follow"
+    wait_until(lambda: presenter.props(group).get("label") == "Students: follow me", 20, "label")
 
 
 # ----------------------------------------------------------------------------- attacks

@@ -35,6 +35,13 @@ __all__ = ["MODE_OPTIONS", "TYPED", "PresenterPanel"]
 log = logging.getLogger(__name__)
 
 MODE_OPTIONS = ("Follow me", "Explore freely")
+
+
+def _mode_label(mode: str) -> str:
+    """The class-mode buttons' label: it names the mode that is on."""
+    return "Students: follow me" if mode == "follow" else "Students: explore"
+
+
 TYPED = "Type a question"
 _ORDER = -1000.0
 _ERROR_STYLE = (
@@ -81,7 +88,7 @@ class PresenterPanel:
             '<div class="rdl-lec" data-following="1">Your sliders, tabs and lesson steps '
             "are what the following students see.</div>"
         )
-        self.mode_buttons = gui.add_button_group("Students", MODE_OPTIONS)
+        self.mode_buttons = gui.add_button_group(_mode_label(self.lecture.mode), MODE_OPTIONS)
         self.mode_buttons.on_click(self._on_mode)
         self.camera_button = gui.add_button(
             "Send my camera view", hint="Give every following student your current 3D view"
@@ -205,8 +212,12 @@ class PresenterPanel:
     # ------------------------------------------------------------------ redrawing
 
     def refresh_banner(self, students: int, following: int) -> None:
-        """Show the class size and how many follow."""
-        self.banner.content = _banner_html(students, following, self.lecture.mode)
+        """Show the class size and how many follow, and the class mode by its buttons."""
+        mode = self.lecture.mode
+        self.banner.content = _banner_html(students, following, mode)
+        label = _mode_label(mode)
+        if self.mode_buttons.label != label:
+            self.mode_buttons.label = label
 
     def refresh_poll(self) -> None:
         """Redraw the poll status and the live histogram."""
