@@ -633,8 +633,8 @@ VALUES_HIDDEN_OPTION = "values.hidden"
 """View option: while True (a lesson exercise asks for one of these numbers), the torque
 and matrix panels show a note instead of their numbers."""
 _VALUES_HIDDEN_HTML = (
-    '<div class="rdl" data-testid="values-hidden"><p>The numbers are hidden while you '
-    "answer the exercise in the lesson.</p></div>"
+    '<div class="rdl" data-testid="values-hidden"><p>The numbers are hidden until you '
+    "solve the lesson's exercise or show its solution.</p></div>"
 )
 
 
