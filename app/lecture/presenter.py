@@ -35,13 +35,6 @@ __all__ = ["MODE_OPTIONS", "TYPED", "PresenterPanel"]
 log = logging.getLogger(__name__)
 
 MODE_OPTIONS = ("Follow me", "Explore freely")
-
-
-def _mode_label(mode: str) -> str:
-    """The class-mode buttons' label: it names the mode that is on."""
-    return "Students: follow me" if mode == "follow" else "Students: explore"
-
-
 TYPED = "Type a question"
 _ORDER = -1000.0
 _ERROR_STYLE = (
@@ -61,6 +54,11 @@ def _banner_html(students: int, following: int, mode: str) -> str:
         f"<b>You are presenting.</b> {students} student{'' if students == 1 else 's'} "
         f"connected: {what}.</div>"
     )
+
+
+def _mode_label(mode: str) -> str:
+    """The class-mode buttons' label: it names the mode that is on."""
+    return "Students: follow me" if mode == "follow" else "Students: explore"
 
 
 class PresenterPanel:

@@ -468,7 +468,7 @@ class LessonTab:
             last = record.last_answer if record else ""
             with self.session.batch():
                 self._render_step(step, last)
-            if not self._is_held() and last and self.instance is not None:
+            if not self._holds_here(held) and last and self.instance is not None:
                 self._check_async(last, self._token, save=False)
 
     def _hold(self) -> tuple[str, int, str] | None:
@@ -482,13 +482,16 @@ class LessonTab:
             return None
         return None if held is None else (str(held[0]), int(held[1]), str(held[2]))
 
-    def _is_held(self) -> bool:
-        held = self._hold()
+    def _holds_here(self, hold: tuple[str, int, str] | None) -> bool:
+        """True when ``hold`` names the step that is open."""
         return (
-            held is not None
+            hold is not None
             and self.lesson is not None
-            and held[:2] == (self.lesson.lesson_id, self.step_index)
+            and hold[:2] == (self.lesson.lesson_id, self.step_index)
         )
+
+    def _is_held(self) -> bool:
+        return self._holds_here(self._hold())
 
     def explore(self) -> None:
         """Leave the lesson panel (the state stays as it is); the lesson can be resumed."""
@@ -717,9 +720,8 @@ class LessonTab:
         )
         ex = step.exercise
         instance = self.instance
-        hold = self._hold()
-        self._held = hold
-        held = ex is not None and self._is_held()
+        hold = self._held = self._hold()
+        held = ex is not None and self._holds_here(hold)
         kind = "" if ex is None or held else ex.kind
         self.exercise_html.content = self._exercise_block(step) if ex is not None else ""
         self.answer_text.visible = kind in ("numeric", "symbolic")
