@@ -8,32 +8,32 @@ STEPS: tuple[tuple[str, str, str], ...] = (
     (
         "(1)",
         "Newton for link i with D'Alembert's inertial force -m_i vdot_ci: the coupling forces from both neighbours, the weight and the inertial force balance.",
-        "m_{i} \\mathbf{g} - m_{i} \\dot{\\mathbf{v}}_{ci} - \\mathbf{f}_{i,i+1} + \\mathbf{f}_{i-1,i} = 0",
+        "\\mathbf{f}_{i-1,i} - \\mathbf{f}_{i,i+1} + m_{i} \\mathbf{g} - m_{i} \\dot{\\mathbf{v}}_{ci} = 0",
     ),
     (
         "(3)",
         "Euler for link i, moments about its centroid C_i: coupling moments, moments of the two coupling forces, and the inertial torque -I w_dot - w x (I w).",
-        "- \\mathbf{I}_{i} \\dot{\\boldsymbol{\\omega}}_{i} - \\mathbf{N}_{i,i+1} + \\mathbf{N}_{i-1,i} - \\boldsymbol{\\omega}_{i} \\times \\left(\\mathbf{I}_{i} \\boldsymbol{\\omega}_{i}\\right) + \\left(- \\mathbf{r}_{i,Ci}\\right) \\times \\left(- \\mathbf{f}_{i,i+1}\\right) - \\left(\\mathbf{r}_{i,Ci} + \\mathbf{r}_{i-1,i}\\right) \\times \\mathbf{f}_{i-1,i} = 0",
+        "\\mathbf{N}_{i-1,i} - \\mathbf{N}_{i,i+1} - \\left(\\mathbf{r}_{i-1,i} + \\mathbf{r}_{i,Ci}\\right) \\times \\mathbf{f}_{i-1,i} + \\left(- \\mathbf{r}_{i,Ci}\\right) \\times \\left(- \\mathbf{f}_{i,i+1}\\right) - \\mathbf{I}_{i} \\dot{\\boldsymbol{\\omega}}_{i} - \\boldsymbol{\\omega}_{i} \\times \\left(\\mathbf{I}_{i} \\boldsymbol{\\omega}_{i}\\right) = 0",
     ),
     (
         "(4a)",
         "Eq. (1) for link 1: the base pushes with f_01, link 2 pushes back with -f_12.",
-        "m_{1} \\mathbf{g} - m_{1} \\dot{\\mathbf{v}}_{c1} + \\mathbf{f}_{0,1} - \\mathbf{f}_{1,2} = 0",
+        "\\mathbf{f}_{0,1} - \\mathbf{f}_{1,2} + m_{1} \\mathbf{g} - m_{1} \\dot{\\mathbf{v}}_{c1} = 0",
     ),
     (
         "(4b)",
         "Eq. (3) for link 1. In the plane the gyroscopic term w1 x (I1 w1) vanishes and the inertia is the scalar I1 about z; r_0,c1 runs from joint 1 to C1, r_1,c1 from joint 2 to C1.",
-        "- I_{1} \\dot{\\omega}_{1} + N_{0,1} - N_{1,2} - \\mathbf{r}_{0,c1} \\times \\mathbf{f}_{0,1} + \\mathbf{r}_{1,c1} \\times \\mathbf{f}_{1,2} = 0",
+        "N_{0,1} - N_{1,2} + \\mathbf{r}_{1,c1} \\times \\mathbf{f}_{1,2} - \\mathbf{r}_{0,c1} \\times \\mathbf{f}_{0,1} - I_{1} \\dot{\\omega}_{1} = 0",
     ),
     (
         "(5a)",
         "Eq. (1) for link 2. Its tip is free, so f_23 = 0.",
-        "m_{2} \\mathbf{g} - m_{2} \\dot{\\mathbf{v}}_{c2} + \\mathbf{f}_{1,2} = 0",
+        "\\mathbf{f}_{1,2} + m_{2} \\mathbf{g} - m_{2} \\dot{\\mathbf{v}}_{c2} = 0",
     ),
     (
         "(5b)",
         "Eq. (3) for link 2 with a free tip (f_23 = 0, N_23 = 0); r_1,c2 runs from joint 2 to C2.",
-        "- I_{2} \\dot{\\omega}_{2} + N_{1,2} - \\mathbf{r}_{1,c2} \\times \\mathbf{f}_{1,2} = 0",
+        "N_{1,2} - \\mathbf{r}_{1,c2} \\times \\mathbf{f}_{1,2} - I_{2} \\dot{\\omega}_{2} = 0",
     ),
     (
         "(6)",
@@ -43,32 +43,32 @@ STEPS: tuple[tuple[str, str, str], ...] = (
     (
         "(5a)",
         "Eq. (5a) solved for the force that link 1 exerts on link 2.",
-        "\\mathbf{f}_{1,2} = - m_{2} \\mathbf{g} + m_{2} \\dot{\\mathbf{v}}_{c2}",
+        "\\mathbf{f}_{1,2} = m_{2} \\dot{\\mathbf{v}}_{c2} - m_{2} \\mathbf{g}",
     ),
     (
         "(7)",
         "Into (5b): replace N_12 by tau_2 (eq. 6) and f_12 by (5a). No coupling force or moment is left.",
-        "- I_{2} \\dot{\\omega}_{2} + m_{2} \\left(\\mathbf{r}_{1,c2} \\times \\mathbf{g}\\right) - m_{2} \\left(\\mathbf{r}_{1,c2} \\times \\dot{\\mathbf{v}}_{c2}\\right) + \\tau_{2} = 0",
+        "\\tau_{2} - m_{2} \\left(\\mathbf{r}_{1,c2} \\times \\dot{\\mathbf{v}}_{c2}\\right) + m_{2} \\left(\\mathbf{r}_{1,c2} \\times \\mathbf{g}\\right) - I_{2} \\dot{\\omega}_{2} = 0",
     ),
     (
         "(4a)",
         "Eq. (4a) solved for the force from the base on link 1.",
-        "\\mathbf{f}_{0,1} = - m_{1} \\mathbf{g} + m_{1} \\dot{\\mathbf{v}}_{c1} + \\mathbf{f}_{1,2}",
+        "\\mathbf{f}_{0,1} = \\mathbf{f}_{1,2} - m_{1} \\mathbf{g} + m_{1} \\dot{\\mathbf{v}}_{c1}",
     ),
     (
         "",
         "Into (4b): replace N_01, N_12 by tau_1, tau_2 and f_01 by (4a).",
-        "- I_{1} \\dot{\\omega}_{1} + m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\mathbf{g}\\right) - m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\dot{\\mathbf{v}}_{c1}\\right) + \\tau_{1} - \\tau_{2} - \\mathbf{r}_{0,c1} \\times \\mathbf{f}_{1,2} + \\mathbf{r}_{1,c1} \\times \\mathbf{f}_{1,2} = 0",
+        "\\tau_{1} - \\tau_{2} + \\mathbf{r}_{1,c1} \\times \\mathbf{f}_{1,2} - \\mathbf{r}_{0,c1} \\times \\mathbf{f}_{1,2} + m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\mathbf{g}\\right) - m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\dot{\\mathbf{v}}_{c1}\\right) - I_{1} \\dot{\\omega}_{1} = 0",
     ),
     (
         "",
         "Along link 1, r_1,c1 = r_0,c1 - r_0,1, so the two moments of f_12 combine into -r_0,1 x f_12.",
-        "- I_{1} \\dot{\\omega}_{1} + m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\mathbf{g}\\right) - m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\dot{\\mathbf{v}}_{c1}\\right) + \\tau_{1} - \\tau_{2} - \\mathbf{r}_{0,1} \\times \\mathbf{f}_{1,2} = 0",
+        "\\tau_{1} - \\tau_{2} - \\mathbf{r}_{0,1} \\times \\mathbf{f}_{1,2} + m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\mathbf{g}\\right) - m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\dot{\\mathbf{v}}_{c1}\\right) - I_{1} \\dot{\\omega}_{1} = 0",
     ),
     (
         "(8)",
         "Eliminate f_12 with (5a). Again only joint torques and motion remain.",
-        "- I_{1} \\dot{\\omega}_{1} + m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\mathbf{g}\\right) - m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\dot{\\mathbf{v}}_{c1}\\right) + m_{2} \\left(\\mathbf{r}_{0,1} \\times \\mathbf{g}\\right) - m_{2} \\left(\\mathbf{r}_{0,1} \\times \\dot{\\mathbf{v}}_{c2}\\right) + \\tau_{1} - \\tau_{2} = 0",
+        "\\tau_{1} - \\tau_{2} - m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\dot{\\mathbf{v}}_{c1}\\right) - m_{2} \\left(\\mathbf{r}_{0,1} \\times \\dot{\\mathbf{v}}_{c2}\\right) + m_{1} \\left(\\mathbf{r}_{0,c1} \\times \\mathbf{g}\\right) + m_{2} \\left(\\mathbf{r}_{0,1} \\times \\mathbf{g}\\right) - I_{1} \\dot{\\omega}_{1} = 0",
     ),
     (
         "(9a)",
@@ -98,7 +98,7 @@ STEPS: tuple[tuple[str, str, str], ...] = (
     (
         "(10b)",
         "Velocity of C1: the time derivative of (9a).",
-        "\\mathbf{v}_{c1} = \\left[\\begin{matrix}- \\dot{\\theta}_{1} l_{c1} \\sin{\\left(\\theta_{1} \\right)}\\\\\\dot{\\theta}_{1} l_{c1} \\cos{\\left(\\theta_{1} \\right)}\\\\0\\end{matrix}\\right]",
+        "\\mathbf{v}_{c1} = \\left[\\begin{matrix}- l_{c1} \\dot{\\theta}_{1} \\sin{\\left(\\theta_{1} \\right)}\\\\l_{c1} \\dot{\\theta}_{1} \\cos{\\left(\\theta_{1} \\right)}\\\\0\\end{matrix}\\right]",
     ),
     (
         "(10b)",
@@ -108,72 +108,72 @@ STEPS: tuple[tuple[str, str, str], ...] = (
     (
         "(10c)",
         "Velocity of C2: the time derivative of (9d).",
-        "\\mathbf{v}_{c2} = \\left[\\begin{matrix}- \\dot{\\theta}_{1} l_{1} \\sin{\\left(\\theta_{1} \\right)} - l_{c2} \\left(\\dot{\\theta}_{1} + \\dot{\\theta}_{2}\\right) \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\\\dot{\\theta}_{1} l_{1} \\cos{\\left(\\theta_{1} \\right)} + l_{c2} \\left(\\dot{\\theta}_{1} + \\dot{\\theta}_{2}\\right) \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\0\\end{matrix}\\right]",
+        "\\mathbf{v}_{c2} = \\left[\\begin{matrix}- l_{1} \\dot{\\theta}_{1} \\sin{\\left(\\theta_{1} \\right)} - l_{c2} \\left(\\dot{\\theta}_{1} + \\dot{\\theta}_{2}\\right) \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\l_{1} \\dot{\\theta}_{1} \\cos{\\left(\\theta_{1} \\right)} + l_{c2} \\left(\\dot{\\theta}_{1} + \\dot{\\theta}_{2}\\right) \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\0\\end{matrix}\\right]",
     ),
     (
         "(10c)",
-        "Acceleration of C2, derived again by differentiating (10c) once more; note the cross term -2 lc2 theta1_dot theta2_dot along link 2's normal.",
-        "\\dot{\\mathbf{v}}_{c2} = \\left[\\begin{matrix}- \\ddot{\\theta}_{1} l_{1} \\sin{\\left(\\theta_{1} \\right)} - \\ddot{\\theta}_{1} l_{c2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - \\ddot{\\theta}_{2} l_{c2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - \\dot{\\theta}_{1}^{2} l_{1} \\cos{\\left(\\theta_{1} \\right)} - \\dot{\\theta}_{1}^{2} l_{c2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} - 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} l_{c2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} - \\dot{\\theta}_{2}^{2} l_{c2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\\\ddot{\\theta}_{1} l_{1} \\cos{\\left(\\theta_{1} \\right)} + \\ddot{\\theta}_{1} l_{c2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} + \\ddot{\\theta}_{2} l_{c2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} - \\dot{\\theta}_{1}^{2} l_{1} \\sin{\\left(\\theta_{1} \\right)} - \\dot{\\theta}_{1}^{2} l_{c2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} l_{c2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - \\dot{\\theta}_{2}^{2} l_{c2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\0\\end{matrix}\\right]",
+        "Acceleration of C2, derived again by differentiating (10c) once more; note the cross term -2 lc2 theta1_dot theta2_dot (c12, s12), which lies along link 2 and points from C2 back to joint 2.",
+        "\\dot{\\mathbf{v}}_{c2} = \\left[\\begin{matrix}- l_{1} \\ddot{\\theta}_{1} \\sin{\\left(\\theta_{1} \\right)} - l_{c2} \\ddot{\\theta}_{1} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - l_{c2} \\ddot{\\theta}_{2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - l_{1} \\dot{\\theta}_{1}^{2} \\cos{\\left(\\theta_{1} \\right)} - l_{c2} \\dot{\\theta}_{1}^{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} - l_{c2} \\dot{\\theta}_{2}^{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} - 2 l_{c2} \\dot{\\theta}_{1} \\dot{\\theta}_{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\l_{1} \\ddot{\\theta}_{1} \\cos{\\left(\\theta_{1} \\right)} + l_{c2} \\ddot{\\theta}_{1} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} + l_{c2} \\ddot{\\theta}_{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)} - l_{1} \\dot{\\theta}_{1}^{2} \\sin{\\left(\\theta_{1} \\right)} - l_{c2} \\dot{\\theta}_{1}^{2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - l_{c2} \\dot{\\theta}_{2}^{2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)} - 2 l_{c2} \\dot{\\theta}_{1} \\dot{\\theta}_{2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\0\\end{matrix}\\right]",
     ),
     (
         "(7)",
         "The z component of (7) with (9) and (10) substituted, tidied with trigonometric identities (e.g. c1 c12 + s1 s12 = c2): tau_2 in joint variables.",
-        "\\tau_{2} = I_{2} \\ddot{\\theta}_{1} + I_{2} \\ddot{\\theta}_{2} + \\ddot{\\theta}_{1} l_{1} l_{c2} m_{2} \\cos{\\left(\\theta_{2} \\right)} + \\ddot{\\theta}_{1} l_{c2}^{2} m_{2} + \\ddot{\\theta}_{2} l_{c2}^{2} m_{2} + \\dot{\\theta}_{1}^{2} l_{1} l_{c2} m_{2} \\sin{\\left(\\theta_{2} \\right)} + g l_{c2} m_{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}",
+        "\\tau_{2} = m_{2} l_{c2}^{2} \\ddot{\\theta}_{1} + m_{2} l_{1} l_{c2} \\ddot{\\theta}_{1} \\cos{\\left(\\theta_{2} \\right)} + I_{2} \\ddot{\\theta}_{1} + m_{2} l_{c2}^{2} \\ddot{\\theta}_{2} + I_{2} \\ddot{\\theta}_{2} + m_{2} l_{1} l_{c2} \\dot{\\theta}_{1}^{2} \\sin{\\left(\\theta_{2} \\right)} + m_{2} l_{c2} g \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}",
     ),
     (
         "(8)",
         "The z component of (8) with (9), (10) and tau_2 from (7), tidied the same way: tau_1 in joint variables.",
-        "\\tau_{1} = I_{1} \\ddot{\\theta}_{1} + I_{2} \\ddot{\\theta}_{1} + I_{2} \\ddot{\\theta}_{2} + \\ddot{\\theta}_{1} l_{1}^{2} m_{2} + 2 \\ddot{\\theta}_{1} l_{1} l_{c2} m_{2} \\cos{\\left(\\theta_{2} \\right)} + \\ddot{\\theta}_{1} l_{c1}^{2} m_{1} + \\ddot{\\theta}_{1} l_{c2}^{2} m_{2} + \\ddot{\\theta}_{2} l_{1} l_{c2} m_{2} \\cos{\\left(\\theta_{2} \\right)} + \\ddot{\\theta}_{2} l_{c2}^{2} m_{2} - 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} l_{1} l_{c2} m_{2} \\sin{\\left(\\theta_{2} \\right)} - \\dot{\\theta}_{2}^{2} l_{1} l_{c2} m_{2} \\sin{\\left(\\theta_{2} \\right)} + g l_{1} m_{2} \\cos{\\left(\\theta_{1} \\right)} + g l_{c1} m_{1} \\cos{\\left(\\theta_{1} \\right)} + g l_{c2} m_{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}",
+        "\\tau_{1} = m_{1} l_{c1}^{2} \\ddot{\\theta}_{1} + I_{1} \\ddot{\\theta}_{1} + m_{2} l_{1}^{2} \\ddot{\\theta}_{1} + m_{2} l_{c2}^{2} \\ddot{\\theta}_{1} + 2 m_{2} l_{1} l_{c2} \\ddot{\\theta}_{1} \\cos{\\left(\\theta_{2} \\right)} + I_{2} \\ddot{\\theta}_{1} + m_{2} l_{c2}^{2} \\ddot{\\theta}_{2} + m_{2} l_{1} l_{c2} \\ddot{\\theta}_{2} \\cos{\\left(\\theta_{2} \\right)} + I_{2} \\ddot{\\theta}_{2} - m_{2} l_{1} l_{c2} \\dot{\\theta}_{2}^{2} \\sin{\\left(\\theta_{2} \\right)} - 2 m_{2} l_{1} l_{c2} \\dot{\\theta}_{1} \\dot{\\theta}_{2} \\sin{\\left(\\theta_{2} \\right)} + m_{1} l_{c1} g \\cos{\\left(\\theta_{1} \\right)} + m_{2} l_{1} g \\cos{\\left(\\theta_{1} \\right)} + m_{2} l_{c2} g \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}",
     ),
     (
         "(11a)",
         "Collect tau_1 by joint accelerations and velocity products.",
-        "\\tau_{1} = G_{1} + H_{11} \\ddot{\\theta}_{1} + H_{12} \\ddot{\\theta}_{2} - 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} h - \\dot{\\theta}_{2}^{2} h",
+        "\\tau_{1} = H_{11} \\ddot{\\theta}_{1} + H_{12} \\ddot{\\theta}_{2} - h \\dot{\\theta}_{2}^{2} - 2 h \\dot{\\theta}_{1} \\dot{\\theta}_{2} + G_{1}",
     ),
     (
         "(11b)",
         "Collect tau_2 the same way; theta2_dot enters only through link 2's own motion.",
-        "\\tau_{2} = G_{2} + H_{21} \\ddot{\\theta}_{1} + H_{22} \\ddot{\\theta}_{2} + \\dot{\\theta}_{1}^{2} h",
+        "\\tau_{2} = H_{21} \\ddot{\\theta}_{1} + H_{22} \\ddot{\\theta}_{2} + h \\dot{\\theta}_{1}^{2} + G_{2}",
     ),
     (
         "(12a)",
         "Inertia seen by joint 1: both links about joint 1 (parallel axis).",
-        "H_{11} = I_{1} + I_{2} + l_{c1}^{2} m_{1} + m_{2} \\left(l_{1}^{2} + 2 l_{1} l_{c2} \\cos{\\left(\\theta_{2} \\right)} + l_{c2}^{2}\\right)",
+        "H_{11} = m_{1} l_{c1}^{2} + I_{1} + m_{2} \\left(l_{1}^{2} + l_{c2}^{2} + 2 l_{1} l_{c2} \\cos{\\left(\\theta_{2} \\right)}\\right) + I_{2}",
     ),
-    ("(12b)", "Inertia of link 2 about joint 2.", "H_{22} = I_{2} + l_{c2}^{2} m_{2}"),
+    ("(12b)", "Inertia of link 2 about joint 2.", "H_{22} = m_{2} l_{c2}^{2} + I_{2}"),
     (
         "(12c)",
         "Coupling inertia; H21 comes out the same (H is symmetric).",
-        "H_{12} = I_{2} + m_{2} \\left(l_{1} l_{c2} \\cos{\\left(\\theta_{2} \\right)} + l_{c2}^{2}\\right)",
+        "H_{12} = m_{2} \\left(l_{c2}^{2} + l_{1} l_{c2} \\cos{\\left(\\theta_{2} \\right)}\\right) + I_{2}",
     ),
     (
         "(12d)",
         "The velocity-product coefficient h (units kg m^2).",
-        "h = l_{1} l_{c2} m_{2} \\sin{\\left(\\theta_{2} \\right)}",
+        "h = m_{2} l_{1} l_{c2} \\sin{\\left(\\theta_{2} \\right)}",
     ),
     (
         "(12e)",
         "Gravity torque at joint 1 from both weights.",
-        "G_{1} = g l_{c1} m_{1} \\cos{\\left(\\theta_{1} \\right)} + m_{2} \\left(g l_{1} \\cos{\\left(\\theta_{1} \\right)} + g l_{c2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\right)",
+        "G_{1} = m_{1} l_{c1} g \\cos{\\left(\\theta_{1} \\right)} + m_{2} \\left(l_{1} g \\cos{\\left(\\theta_{1} \\right)} + l_{c2} g \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\right)",
     ),
     (
         "(12f)",
         "Gravity torque at joint 2 from link 2's weight.",
-        "G_{2} = g l_{c2} m_{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}",
+        "G_{2} = m_{2} l_{c2} g \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}",
     ),
     (
         "(11a)",
         "The Coriolis torque at joint 1, read off (11a): -2 h theta1_dot theta2_dot. It carries l1; the printed eq. (19) drops it, which has the units of a force.",
-        "\\tau_{Cor} = - 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} l_{1} l_{c2} m_{2} \\sin{\\left(\\theta_{2} \\right)}",
+        "\\tau_{Cor} = - 2 m_{2} l_{1} l_{c2} \\dot{\\theta}_{1} \\dot{\\theta}_{2} \\sin{\\left(\\theta_{2} \\right)}",
     ),
     (
         "(18)",
         "Coriolis force on link 2: C2 moves at lc2 theta2_dot relative to a frame at joint 2 turning at theta1_dot.",
-        "\\mathbf{f}_{Cor} = \\left[\\begin{matrix}- 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} l_{c2} m_{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\- 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} l_{c2} m_{2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\0\\end{matrix}\\right]",
+        "\\mathbf{f}_{Cor} = \\left[\\begin{matrix}- 2 m_{2} l_{c2} \\dot{\\theta}_{1} \\dot{\\theta}_{2} \\cos{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\- 2 m_{2} l_{c2} \\dot{\\theta}_{1} \\dot{\\theta}_{2} \\sin{\\left(\\theta_{1} + \\theta_{2} \\right)}\\\\0\\end{matrix}\\right]",
     ),
     (
         "(19)",
         "Its moment about joint 1, r_0,c2 x f_Cor. The lever r_0,c2 contains l1, so the torque is -2 m2 l1 lc2 theta1_dot theta2_dot sin(theta2) = -2 h theta1_dot theta2_dot. (Erratum: the printed eq. (19) lacks l1.)",
-        "\\tau_{Cor} = - 2 \\dot{\\theta}_{1} \\dot{\\theta}_{2} l_{1} l_{c2} m_{2} \\sin{\\left(\\theta_{2} \\right)}",
+        "\\tau_{Cor} = - 2 m_{2} l_{1} l_{c2} \\dot{\\theta}_{1} \\dot{\\theta}_{2} \\sin{\\left(\\theta_{2} \\right)}",
     ),
 )

@@ -31,6 +31,7 @@ from functools import lru_cache
 from typing import Any
 
 import sympy as sp
+from sympy.printing.latex import LatexPrinter
 
 __all__ = [
     "SYMBOLS",
@@ -201,18 +202,125 @@ def isolate(eq: sp.Eq, sym: Any) -> Any:
 # --- the steps --------------------------------------------------------------------------
 
 
+_RATES = (ddth1, ddth2, dth1, dth2)
+# Rate monomials (powers of ddth1, ddth2, dth1, dth2) in the order the lecture writes
+# them: accelerations, squares, the mixed product, single rates, then none (gravity).
+_RATE_RANK: dict[tuple[int, ...], int] = {
+    (1, 0, 0, 0): 0,
+    (0, 1, 0, 0): 1,
+    (0, 0, 2, 0): 2,
+    (0, 0, 0, 2): 3,
+    (0, 0, 1, 1): 4,
+    (0, 0, 1, 0): 5,
+    (0, 0, 0, 1): 6,
+    (0, 0, 0, 0): 7,
+}
+_LINK_OF = {m1: 1, l1: 1, lc1: 1, I1: 1, m2: 2, l2: 2, lc2: 2, I2: 2}
+
+
+def _term_key(term: Any) -> tuple[Any, ...]:
+    """Lecture order of the terms of a scalar sum: by the joint rates they carry
+    (eq. 11: theta_ddot 1, theta_ddot 2, squares, theta_dot1 theta_dot2, gravity), then link
+    1 before link 2 (eq. 12a: m1 lc1^2 + I1 + m2(...) + I2), mass terms before I_i, and
+    terms without a cosine before those with one (eq. 12c: lc2^2 + l1 lc2 cos theta2)."""
+    ranks = []
+    for part in sp.Add.make_args(sp.expand(term)):
+        powers = part.as_powers_dict()
+        ranks.append(_RATE_RANK.get(tuple(int(powers.get(r, 0)) for r in _RATES), 8))
+    links = [_LINK_OF[s] for s in term.free_symbols if s in _LINK_OF]
+    has_inertia = int(bool(term.free_symbols & {I1, I2}))
+    has_trig = int(bool(term.atoms(sp.sin, sp.cos)))
+    return (min(ranks), max(links, default=0), has_inertia, has_trig)
+
+
+def _factor_key(factor: Any) -> tuple[int, Any]:
+    """Lecture order of the factors of a product: number, masses, H/h/G, lengths,
+    I_i, g, bracketed sums, joint rates, then sines and cosines (m2 l1 lc2 sin theta2,
+    -2 h theta_dot1 theta_dot2, m1 lc1 g cos theta1)."""
+    base = factor.base if factor.is_Pow else factor
+    if factor.is_Number:
+        rank = 0
+    elif base in (m1, m2):
+        rank = 1
+    elif base in (H11s, H12s, H21s, H22s, hs, G1s, G2s):
+        rank = 2
+    elif base in (l1, l2, lc1, lc2):
+        rank = 3
+    elif base in (I1, I2):
+        rank = 4
+    elif base == g:
+        rank = 5
+    elif base.is_Add:
+        rank = 6
+    elif base in _RATES:
+        rank = 7 + _RATES.index(base)
+    elif isinstance(base, (sp.sin, sp.cos)):
+        rank = 11
+    else:
+        rank = 12
+    return (rank, sp.default_sort_key(factor))
+
+
+class _LecturePrinter(LatexPrinter):
+    """sympy's LaTeX printer with sums and products in the lecture's order.
+
+    ``order`` lists, for a vector equation, the symbols that fix its terms' order on
+    the slide: a term goes where the first listed symbol it contains stands. Other
+    sums use ``_term_key`` and commutative products ``_factor_key``.
+    """
+
+    def __init__(self, order: tuple[Any, ...]) -> None:
+        super().__init__({"symbol_names": TEX_NAMES})
+        self._keys = order
+
+    def _rank(self, term: Any) -> tuple[Any, ...]:
+        hits = [i for i, key in enumerate(self._keys) if term.has(key)]
+        if hits:
+            return (0, min(hits), (), sp.default_sort_key(term))
+        return (1, 0, _term_key(term), sp.default_sort_key(term))
+
+    def _as_ordered_terms(self, expr: Any, order: Any = None) -> list[Any]:
+        return sorted(sp.Add.make_args(expr), key=self._rank)
+
+    def _print_Mul(self, expr: Any) -> str:
+        simple = expr.is_commutative and all(
+            not (f.is_Pow and f.exp.is_negative) and not (f.is_Rational and not f.is_Integer)
+            for f in expr.args
+        )
+        if not simple:
+            return str(super()._print_Mul(expr))
+        coeff, rest = expr.as_coeff_Mul()
+        if coeff.is_negative:
+            return "- " + self._print(-coeff * rest)
+        parts = [] if coeff == 1 else [self._print(coeff)]
+        for factor in sorted(sp.Mul.make_args(rest), key=_factor_key):
+            tex = self._print(factor)
+            parts.append(rf"\left({tex}\right)" if factor.is_Add else tex)
+        return " ".join(parts)
+
+
+def lecture_latex(expr: Any, order: tuple[Any, ...] = ()) -> str:
+    """LaTeX of a derivation expression with its terms in the lecture's order."""
+    return str(_LecturePrinter(order).doprint(expr))
+
+
 @dataclass(frozen=True)
 class Step:
-    """One step of a derivation: lecture label (e.g. "(5b)", or ""), caption, equation."""
+    """One step of a derivation: lecture label (e.g. "(5b)", or ""), caption, equation.
+
+    ``order`` fixes the order of a vector equation's terms as on the slide (see
+    ``_LecturePrinter``); scalar equations need none.
+    """
 
     label: str
     caption: str
     expr: Any
+    order: tuple[Any, ...] = ()
 
     @property
     def latex(self) -> str:
-        """The equation as LaTeX (vector symbols printed in bold)."""
-        return sp.latex(self.expr, symbol_names=TEX_NAMES)
+        """The equation as LaTeX (vector symbols in bold), terms in the lecture's order."""
+        return lecture_latex(self.expr, self.order)
 
 
 def _euler_eq(
@@ -312,8 +420,8 @@ def _clean_polynomial(expr: Any) -> Any:
 def _derive() -> tuple[tuple[Step, ...], dict[str, Any]]:
     steps: list[Step] = []
 
-    def add(label: str, caption: str, expr: Any) -> Any:
-        steps.append(Step(label, caption, expr))
+    def add(label: str, caption: str, expr: Any, order: tuple[Any, ...] = ()) -> Any:
+        steps.append(Step(label, caption, expr, order))
         return expr
 
     # 1. generic link i
@@ -322,12 +430,14 @@ def _derive() -> tuple[tuple[Step, ...], dict[str, Any]]:
         "Newton for link i with D'Alembert's inertial force -m_i vdot_ci: the coupling forces "
         "from both neighbours, the weight and the inertial force balance.",
         _newton_eq(_f_in, _f_out, _m_i, _vdot_ci),
+        (_f_in, _f_out, g_vec, _vdot_ci),
     )
     add(
         "(3)",
         "Euler for link i, moments about its centroid C_i: coupling moments, moments of the "
         "two coupling forces, and the inertial torque -I w_dot - w x (I w).",
         _euler_eq(_N_in, _N_out, _r_prev + _r_ci, _r_ci, _f_in, _f_out, _I_i, _w_i, _wd_i),
+        (_N_in, _N_out, _f_in, _f_out, _wd_i, _w_i, _r_prev, _r_ci),
     )
 
     # 2. the two links. Planar: w x (I w) = 0 because w is along z; I_i becomes a scalar.
@@ -336,6 +446,7 @@ def _derive() -> tuple[tuple[Step, ...], dict[str, Any]]:
         "(4a)",
         "Eq. (1) for link 1: the base pushes with f_01, link 2 pushes back with -f_12.",
         _newton_eq(f01, f12, m1, vdot_c1),
+        (f01, f12, g_vec, vdot_c1),
     )
     e4b_raw = _euler_eq(N01, N12, r0c1, r1c1, f01, f12, I1, w1, wd1)
     e4b = add(
@@ -344,17 +455,20 @@ def _derive() -> tuple[tuple[Step, ...], dict[str, Any]]:
         "inertia is the scalar I1 about z; r_0,c1 runs from joint 1 to C1, r_1,c1 from "
         "joint 2 to C1.",
         sp.Eq(expand_cross(e4b_raw.lhs.xreplace(planar)), 0),
+        (N01, N12, r1c1, f01, wd1),
     )
     e5a = add(
         "(5a)",
         "Eq. (1) for link 2. Its tip is free, so f_23 = 0.",
         sp.Eq(_newton_eq(f12, f23, m2, vdot_c2).lhs.subs(f23, 0), 0),
+        (f12, g_vec, vdot_c2),
     )
     e5b_raw = _euler_eq(N12, N23, r1c2, r2c2, f12, f23, I2, w2, wd2)
     e5b = add(
         "(5b)",
         "Eq. (3) for link 2 with a free tip (f_23 = 0, N_23 = 0); r_1,c2 runs from joint 2 to C2.",
         sp.Eq(expand_cross(e5b_raw.lhs.xreplace(planar).subs({f23: 0, N23: 0})), 0),
+        (N12, f12, wd2),
     )
     joint = {N01: tau1_v, N12: tau2_v}
     add(
@@ -366,20 +480,32 @@ def _derive() -> tuple[tuple[Step, ...], dict[str, Any]]:
 
     # 3. eliminate the coupling forces and moments
     f12_sol = isolate(e5a, f12)
-    add("(5a)", "Eq. (5a) solved for the force that link 1 exerts on link 2.", sp.Eq(f12, f12_sol))
+    add(
+        "(5a)",
+        "Eq. (5a) solved for the force that link 1 exerts on link 2.",
+        sp.Eq(f12, f12_sol),
+        (vdot_c2, g_vec),
+    )
     e7 = add(
         "(7)",
         "Into (5b): replace N_12 by tau_2 (eq. 6) and f_12 by (5a). No coupling force or "
         "moment is left.",
         sp.Eq(expand_cross(e5b.lhs.subs(joint).subs(f12, f12_sol)), 0),
+        (tau2_v, vdot_c2, g_vec, wd2),
     )
     f01_sol = isolate(e4a, f01)
-    add("(4a)", "Eq. (4a) solved for the force from the base on link 1.", sp.Eq(f01, f01_sol))
+    add(
+        "(4a)",
+        "Eq. (4a) solved for the force from the base on link 1.",
+        sp.Eq(f01, f01_sol),
+        (f12, g_vec, vdot_c1),
+    )
     e8_a = expand_cross(e4b.lhs.subs(joint).subs(f01, f01_sol))
     add(
         "",
         "Into (4b): replace N_01, N_12 by tau_1, tau_2 and f_01 by (4a).",
         sp.Eq(e8_a, 0),
+        (tau1_v, tau2_v, r1c1, f12, g_vec, vdot_c1, wd1),
     )
     e8_b = expand_cross(e8_a.subs(r1c1, r0c1 - r01))
     add(
@@ -387,11 +513,13 @@ def _derive() -> tuple[tuple[Step, ...], dict[str, Any]]:
         "Along link 1, r_1,c1 = r_0,c1 - r_0,1, so the two moments of f_12 combine into "
         "-r_0,1 x f_12.",
         sp.Eq(e8_b, 0),
+        (tau1_v, tau2_v, f12, g_vec, vdot_c1, wd1),
     )
     e8 = add(
         "(8)",
         "Eliminate f_12 with (5a). Again only joint torques and motion remain.",
         sp.Eq(expand_cross(e8_b.subs(f12, f12_sol)), 0),
+        (tau1_v, tau2_v, vdot_c1, vdot_c2, r0c1, r01, wd1),
     )
 
     # 4. kinematics, eqs. (9) and (10), derived by differentiating the positions
@@ -465,7 +593,8 @@ def _derive() -> tuple[tuple[Step, ...], dict[str, Any]]:
     add(
         "(10c)",
         "Acceleration of C2, derived again by differentiating (10c) once more; note the "
-        "cross term -2 lc2 theta1_dot theta2_dot along link 2's normal.",
+        "cross term -2 lc2 theta1_dot theta2_dot (c12, s12), which lies along link 2 and "
+        "points from C2 back to joint 2.",
         sp.Eq(vec_sym("vdot_c2", r"\dot{\mathbf{v}}_{c2}"), sp.expand(a_c2)),
     )
 

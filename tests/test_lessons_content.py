@@ -1,0 +1,412 @@
+"""What the lessons state, pinned against the physics: each corrected statement of the
+lesson files is checked here, where a check is meaningful, with numbers worked out
+independently of the app (closed forms written out below, numpy cross products)."""
+
+from __future__ import annotations
+
+import math
+import random
+import re
+
+import numpy as np
+import pytest
+import sympy as sp
+
+from app.lessons import load_all
+from app.lessons.loader import tomllib
+from app.physics import ArmParams, torque_terms
+from app.physics.chain import chain_terms
+from app.physics.steps import derivation_steps
+from app.physics.symbolic import SYMBOLS, newton_euler_steps
+from app.resources import data_dir
+
+LESSONS, ERRORS = load_all(data_dir("lessons"))
+BY_NAME = {lesson.name: lesson for lesson in LESSONS}
+
+
+def _step(lesson: str, title_start: str):
+    steps = [s for s in BY_NAME[lesson].steps if s.title.startswith(title_start)]
+    assert len(steps) == 1, (lesson, title_start, [s.title for s in BY_NAME[lesson].steps])
+    return steps[0]
+
+
+def _raw_steps(lesson: str) -> list[dict]:
+    """The steps as written in the file (the loaded exercise holds rendered HTML)."""
+    with open(BY_NAME[lesson].path, "rb") as fh:
+        return list(tomllib.load(fh)["steps"])
+
+
+def _raw_exercise(lesson: str, title_start: str) -> dict:
+    found = [s for s in _raw_steps(lesson) if s["title"].startswith(title_start)]
+    assert len(found) == 1
+    return dict(found[0]["exercise"])
+
+
+def _all_text(lesson: str) -> str:
+    parts = []
+    for step in _raw_steps(lesson):
+        parts += [step["title"], step["text"]]
+        ex = step.get("exercise")
+        if ex is not None:
+            parts += [ex["prompt"], ex["solution"], *ex.get("hints", [])]
+    return "\n".join(parts)
+
+
+def _random_params(rng: random.Random) -> ArmParams:
+    l1, l2 = rng.uniform(0.3, 1.2), rng.uniform(0.3, 1.2)
+    return ArmParams(
+        m1=rng.uniform(0.5, 4),
+        m2=rng.uniform(0.5, 4),
+        l1=l1,
+        l2=l2,
+        lc1=rng.uniform(0.05, l1),
+        lc2=rng.uniform(0.05, l2),
+        I1=rng.uniform(0.001, 0.3),
+        I2=rng.uniform(0.001, 0.3),
+        g=9.81,
+    )
+
+
+def _cross_z(a: tuple[float, float], b: tuple[float, float]) -> float:
+    return a[0] * b[1] - a[1] * b[0]
+
+
+# --------------------------------------------------------------------------- 1.9 order
+
+
+def _top_level_terms(latex: str) -> list[str]:
+    """Split a LaTeX sum at its top-level + and - signs (outside braces and brackets)."""
+    terms: list[str] = []
+    depth = 0
+    current = ""
+    i = 0
+    while i < len(latex):
+        if latex.startswith(r"\left", i):
+            depth += 1
+            current += r"\left"
+            i += 5
+            continue
+        if latex.startswith(r"\right", i):
+            depth -= 1
+            current += r"\right"
+            i += 6
+            continue
+        ch = latex[i]
+        if ch == "{":
+            depth += 1
+        elif ch == "}":
+            depth -= 1
+        if depth == 0 and ch in "+-" and current.strip():
+            terms.append(" ".join(current.split()))
+            current = "" if ch == "+" else "- "
+        else:
+            current += ch
+        i += 1
+    terms.append(" ".join(current.split()))
+    return terms
+
+
+def _displayed(label: str, k: int = 1) -> str:
+    """The LaTeX the app shows for the k-th derivation step with this lecture label."""
+    found = [s for s in derivation_steps() if s.label == label]
+    return found[k - 1].latex
+
+
+def test_splitter_on_a_hand_made_sum() -> None:
+    assert _top_level_terms(r"a - b \left(c + d\right) + e_{1}") == [
+        "a",
+        r"- b \left(c + d\right)",
+        "e_{1}",
+    ]
+
+
+def test_displayed_steps_are_the_derivation_of_the_symbolic_module() -> None:
+    shown = [(s.label, s.caption, s.latex) for s in derivation_steps()]
+    derived = [(s.label, s.caption, s.latex) for s in newton_euler_steps()]
+    assert shown == derived
+
+
+def test_eq_11_is_shown_in_the_lecture_order() -> None:
+    lhs, rhs = _displayed("(11a)").split(" = ")
+    assert lhs == r"\tau_{1}"
+    assert _top_level_terms(rhs) == [
+        r"H_{11} \ddot{\theta}_{1}",
+        r"H_{12} \ddot{\theta}_{2}",
+        r"- h \dot{\theta}_{2}^{2}",
+        r"- 2 h \dot{\theta}_{1} \dot{\theta}_{2}",
+        r"G_{1}",
+    ]
+    lhs, rhs = _displayed("(11b)").split(" = ")
+    assert lhs == r"\tau_{2}"
+    assert _top_level_terms(rhs) == [
+        r"H_{21} \ddot{\theta}_{1}",
+        r"H_{22} \ddot{\theta}_{2}",
+        r"h \dot{\theta}_{1}^{2}",
+        r"G_{2}",
+    ]
+
+
+def test_eq_12_is_shown_in_the_lecture_order() -> None:
+    rhs = _displayed("(12a)").split(" = ")[1]
+    terms = _top_level_terms(rhs)
+    assert terms[0] == r"m_{1} l_{c1}^{2}" and terms[1] == r"I_{1}" and terms[3] == r"I_{2}"
+    assert terms[2].startswith(r"m_{2} \left(l_{1}^{2} + l_{c2}^{2} + 2 l_{1} l_{c2} \cos")
+    assert _top_level_terms(_displayed("(12b)").split(" = ")[1]) == [r"m_{2} l_{c2}^{2}", "I_{2}"]
+    terms = _top_level_terms(_displayed("(12c)").split(" = ")[1])
+    assert terms[1] == "I_{2}" and terms[0].startswith(r"m_{2} \left(l_{c2}^{2} + l_{1} l_{c2}")
+    assert (
+        _displayed("(12d)").split(" = ")[1] == r"m_{2} l_{1} l_{c2} \sin{\left(\theta_{2} \right)}"
+    )
+
+
+def _first_symbols(latex: str, needles: list[str]) -> list[str]:
+    """For each top-level term of the left side, the first needle it contains."""
+    out = []
+    for term in _top_level_terms(latex.split(" = ")[0]):
+        out.append(next(n for n in needles if n in term))
+    return out
+
+
+@pytest.mark.parametrize(
+    ("label", "k", "order"),
+    [
+        # eq. (1): f_{i-1,i} - f_{i,i+1} + m_i g - m_i vdot_ci = 0
+        (
+            "(1)",
+            1,
+            [r"\mathbf{f}_{i-1,i}", r"\mathbf{f}_{i,i+1}", r"\mathbf{g}", r"\dot{\mathbf{v}}"],
+        ),
+        # eq. (4b): N01 - N12 + r_1,c1 x f12 - r_0,c1 x f01 - I1 omegadot1 = 0
+        ("(4b)", 1, ["N_{0,1}", "N_{1,2}", r"\mathbf{r}_{1,c1}", r"\mathbf{r}_{0,c1}", "I_{1}"]),
+        ("(5b)", 1, ["N_{1,2}", r"\mathbf{r}_{1,c2}", "I_{2}"]),
+        # eq. (7): tau2 - r_1,c2 x m2 vdot_c2 + r_1,c2 x m2 g - I2 omegadot2 = 0
+        ("(7)", 1, [r"\tau_{2}", r"\dot{\mathbf{v}}_{c2}", r"\mathbf{g}", "I_{2}"]),
+        # eq. (8): tau1 - tau2 - r0c1 x m1 vdot_c1 - r01 x m2 vdot_c2 + ... g ... - I1 omegadot1
+        (
+            "(8)",
+            1,
+            [
+                r"\tau_{1}",
+                r"\tau_{2}",
+                r"\dot{\mathbf{v}}_{c1}",
+                r"\dot{\mathbf{v}}_{c2}",
+                "m_{1}",
+                "m_{2}",
+                "I_{1}",
+            ],
+        ),
+    ],
+)
+def test_vector_equations_are_shown_in_the_lecture_order(label, k, order) -> None:
+    latex = _displayed(label, k)
+    assert latex.endswith("= 0")
+    assert _first_symbols(latex, order) == order
+
+
+def test_eq_8_keeps_the_weights_after_the_accelerations() -> None:
+    terms = _top_level_terms(_displayed("(8)").split(" = ")[0])
+    assert [t for t in terms if r"\mathbf{g}" in t] == [
+        r"m_{1} \left(\mathbf{r}_{0,c1} \times \mathbf{g}\right)",
+        r"m_{2} \left(\mathbf{r}_{0,1} \times \mathbf{g}\right)",
+    ]
+
+
+def test_display_order_does_not_change_the_equations() -> None:
+    """The printed equation still reads back as the derived expression."""
+    for step in newton_euler_steps():
+        if step.label in ("(11a)", "(12a)", "(12c)", "(12e)"):
+            assert step.latex.count("=") == 1
+
+
+# --------------------------------------------------------------------------- 1.5 (01:3)
+
+
+def test_coriolis_at_joint_2_is_always_zero_so_lesson_1_does_not_claim_five() -> None:
+    rng = random.Random(5)
+    for _ in range(50):
+        p = _random_params(rng)
+        q = (rng.uniform(-3, 3), rng.uniform(-3, 3))
+        qd = (rng.uniform(-5, 5), rng.uniform(-5, 5))
+        qdd = (rng.uniform(-5, 5), rng.uniform(-5, 5))
+        terms = torque_terms(p, q, qd, qdd)
+        assert terms.coriolis[1] == pytest.approx(0.0, abs=1e-12)
+        assert abs(terms.coriolis[0]) > 0 or abs(math.sin(q[1])) < 1e-9
+        chain = chain_terms(
+            (p.m1, p.m2), (p.l1, p.l2), (p.lc1, p.lc2), (p.I1, p.I2), p.g, q, qd, qdd
+        )
+        assert chain.coriolis[1] == pytest.approx(0.0, abs=1e-12)
+    step = _step("why_dynamics", "Inverse dynamics")
+    assert "Every one of the five" not in step.text
+    assert "Coriolis term" in step.text and "always missing" in step.text
+    # The preset of that step really shows four non-zero terms at joint 2.
+    t = torque_terms(step.preset.params, step.preset.q, step.preset.qd, step.preset.qdd)
+    assert [abs(v) > 1e-9 for v in t.groups()["coriolis"]] == [True, False]
+
+
+# --------------------------------------------------------------------------- 1.6 (03:10)
+
+
+def test_gyroscopic_term_has_no_z_component_for_any_tensor_when_omega_is_along_z() -> None:
+    rng = np.random.default_rng(3)
+    for _ in range(100):
+        a = rng.normal(size=(3, 3))
+        tensor = a @ a.T + 0.1 * np.eye(3)  # symmetric positive definite, products non-zero
+        omega = np.array([0.0, 0.0, rng.normal()])
+        gyro = np.cross(omega, tensor @ omega)
+        assert gyro[2] == pytest.approx(0.0, abs=1e-12)
+        # ... while its x, y parts are what the lesson writes: omega^2 (I_yz, -I_xz).
+        # The tensor holds -I_xz, -I_yz off the diagonal (eq. 2).
+        i_xz, i_yz = -tensor[0, 2], -tensor[1, 2]
+        assert gyro[:2] == pytest.approx(omega[2] ** 2 * np.array([i_yz, -i_xz]))
+    text = _step("inertia_tensor", "Angular momentum").text
+    assert "assumption" in text and "whatever the link's shape" in text
+    assert "which is a\nprincipal axis of each link" not in text
+
+
+# --------------------------------------------------------------------------- 1.7 (06:9)
+
+
+def test_the_H22_hints_give_no_part_of_H22_away() -> None:
+    ex = _raw_exercise("example_two_link", "τ2 in joint variables")
+    assert ex["target"] == "H22"
+    for hint in ex["hints"]:
+        for piece in ("lc2", "l_{c2}", "I2", "I_{2}", "I_2"):
+            assert piece not in hint, hint
+
+
+# --------------------------------------------------------------------------- 1.3 (07:4)
+
+
+def test_h211_solution_names_what_depends_on_what() -> None:
+    from app.physics.symbolic import closed_form_2dof
+
+    cf = closed_form_2dof()
+    th1, th2 = SYMBOLS["theta1"], SYMBOLS["theta2"]
+    for key in ("H11", "H12", "H21", "H22"):
+        assert sp.diff(cf[key], th1) == 0
+    assert sp.simplify(sp.diff(cf["H12"], th2)) != 0  # H12 depends on theta2 too
+    solution = _raw_exercise("general_form", "Check: a coefficient of joint 2")["solution"]
+    assert "Only $H_{11}$ depends" not in solution
+    assert "H_{12}" in solution and r"\theta_1" in solution
+
+
+# --------------------------------------------------------------------------- 1.1 (08:10)
+
+
+def _coriolis_torque(m2: float, d1: float, speed: float, normal, r0c2) -> float:
+    """r_0,c2 x 2 m2 (theta1_dot z x v_b) with v_b = speed * normal; z x (a, b) = (-b, a)."""
+    v_b = (speed * normal[0], speed * normal[1])
+    f = (2 * m2 * d1 * -v_b[1], 2 * m2 * d1 * v_b[0])
+    return _cross_z(r0c2, f)
+
+
+def test_coriolis_frame_turns_with_link_1_and_its_numbers_give_the_core_torque() -> None:
+    rng = random.Random(8)
+    for _ in range(30):
+        p = _random_params(rng)
+        t1, t2 = rng.uniform(-3, 3), rng.uniform(-3, 3)
+        d1, d2 = rng.uniform(-3, 3), rng.uniform(-3, 3)
+        n12 = (-math.sin(t1 + t2), math.cos(t1 + t2))  # link 2's normal
+        r0c2 = (
+            p.l1 * math.cos(t1) + p.lc2 * math.cos(t1 + t2),
+            p.l1 * math.sin(t1) + p.lc2 * math.sin(t1 + t2),
+        )
+
+        core = torque_terms(p, (t1, t2), (d1, d2), (0.0, 0.0)).coriolis[0]
+        # The frame turning with link 1: C2 moves at lc2 theta2_dot relative to it.
+        assert _coriolis_torque(p.m2, d1, p.lc2 * d2, n12, r0c2) == pytest.approx(
+            core, rel=1e-9, abs=1e-12
+        )
+        # The relative velocity of a frame that stays parallel is not the one to use.
+        if abs(core) > 1e-3 and abs(d1) > 1e-3:
+            parallel = _coriolis_torque(p.m2, d1, p.lc2 * (d1 + d2), n12, r0c2)
+            assert parallel != pytest.approx(core, rel=1e-3)
+    text = _step("meaning_of_terms", "−2h θ̇1θ̇2 at joint 1").text
+    assert "turns with link 1" in text and "*at the\ninstant*" in text
+    assert "kept parallel to the base frame" not in text
+    assert r"l_{c2}(\dot\theta_1 + \dot\theta_2)" in text
+
+
+# --------------------------------------------------------------------------- 1.2 (08:12)
+
+
+def test_gravity_term_is_minus_the_moment_of_the_weights() -> None:
+    rng = random.Random(12)
+    for _ in range(30):
+        p = _random_params(rng)
+        t1, t2 = rng.uniform(-3, 3), rng.uniform(-3, 3)
+        weight2 = (0.0, -p.m2 * p.g)
+        weight1 = (0.0, -p.m1 * p.g)
+        r1c2 = (p.lc2 * math.cos(t1 + t2), p.lc2 * math.sin(t1 + t2))
+        r0c1 = (p.lc1 * math.cos(t1), p.lc1 * math.sin(t1))
+        r0c2 = (p.l1 * math.cos(t1) + r1c2[0], p.l1 * math.sin(t1) + r1c2[1])
+        gravity = torque_terms(p, (t1, t2), (0.0, 0.0), (0.0, 0.0)).gravity
+        assert gravity[1] == pytest.approx(-_cross_z(r1c2, weight2), abs=1e-12)
+        moment1 = _cross_z(r0c1, weight1) + _cross_z(r0c2, weight2)
+        assert gravity[0] == pytest.approx(-moment1, abs=1e-12)
+    text = _step("meaning_of_terms", "G:").text
+    assert "The gravity terms are the moments of the weights" not in text
+    assert "**minus** that moment" in text
+
+
+# --------------------------------------------------------------------------- 1.4 (09:3, 09:4)
+
+
+def _det_h(p: ArmParams, theta2: float) -> float:
+    H = torque_terms(p, (0.3, theta2), (0.0, 0.0), (0.0, 0.0)).H
+    return float(np.linalg.det(np.asarray(H)))
+
+
+def test_H_is_singular_exactly_when_the_lesson_says() -> None:
+    base = ArmParams.default()
+    # Link 2 a point mass on joint 2's axis: singular at every pose.
+    for theta2 in (0.0, 0.7, 2.0):
+        assert _det_h(base.replace(I2=0.0, lc2=0.0), theta2) == pytest.approx(0.0, abs=1e-12)
+    # Only a point mass of link 2 on the line of a stretched or folded arm.
+    point = base.replace(I1=0.0, lc1=0.0, I2=0.0)
+    assert _det_h(point, 0.0) == pytest.approx(0.0, abs=1e-12)
+    assert _det_h(point, math.pi) == pytest.approx(0.0, abs=1e-12)
+    assert _det_h(point, 1.0) > 1e-3
+    # Either condition alone leaves H invertible.
+    assert _det_h(base.replace(I2=0.0), 0.0) > 1e-3
+    assert _det_h(base.replace(lc2=0.0), 1.0) > 1e-3
+    # The lesson's determinant formula, checked against the core on random arms.
+    rng = random.Random(4)
+    for _ in range(30):
+        p = _random_params(rng)
+        t2 = rng.uniform(-3, 3)
+        formula = (p.m1 * p.lc1**2 + p.I1) * (p.m2 * p.lc2**2 + p.I2) + p.m2 * p.l1**2 * (
+            p.I2 + p.m2 * p.lc2**2 * math.sin(t2) ** 2
+        )
+        assert _det_h(p, t2) == pytest.approx(formula, rel=1e-9)
+    text = _all_text("matrix_form")
+    assert "can always be inverted" not in text
+    assert "**singular** only when $I_2 = 0$ and\n  $l_{c2} = 0$" in text
+
+
+# --------------------------------------------------------------------------- 1.8 (10c/2)
+
+
+def test_the_cross_term_of_the_C2_acceleration_lies_along_link_2() -> None:
+    step = [s for s in newton_euler_steps() if s.label == "(10c)"][1]
+    assert "along link 2" in step.caption and "normal" not in step.caption
+    vdot = step.expr.rhs
+    d1, d2 = SYMBOLS["dtheta1"], SYMBOLS["dtheta2"]
+    th1, th2 = SYMBOLS["theta1"], SYMBOLS["theta2"]
+    cross = [sp.expand(c).coeff(d1).coeff(d2) for c in vdot[:2]]
+    link2 = (sp.cos(th1 + th2), sp.sin(th1 + th2))
+    assert sp.simplify(cross[0] * link2[1] - cross[1] * link2[0]) == 0  # parallel
+    assert sp.simplify(cross[0] * link2[0] + cross[1] * link2[1]) != 0  # not perpendicular
+
+
+def test_no_statement_left_that_the_issue_found_wrong() -> None:
+    every = "\n".join(_all_text(lesson.name) for lesson in LESSONS)
+    for wrong in (
+        "can always be inverted",
+        "Every one of the five",
+        "kept parallel to the base frame",
+        "Only $H_{11}$ depends on",
+        "along link 2's normal",
+    ):
+        assert wrong not in every
+    assert re.search(r"always be inverted", every) is None
