@@ -25,10 +25,17 @@ from dataclasses import dataclass
 from typing import Literal
 
 from app.lessons import quantities as _q
-from app.lessons.expr import Expr, ExpressionError, parse_expression, symbol_latex
+from app.lessons.expr import (
+    ARM_SYMBOL_NAMES,
+    Expr,
+    ExpressionError,
+    parse_expression,
+    symbol_latex,
+)
 from app.lessons.model import (
     ChoiceExercise,
     Exercise,
+    Mistake,
     NumericExercise,
     Preset,
     Randomize,
@@ -44,9 +51,12 @@ __all__ = [
     "check_answer",
     "decide_choice",
     "instantiate",
+    "numeric_mistake_names",
+    "numeric_mistake_value",
     "parse_number",
     "randomized_preset",
     "solution_html",
+    "symbolic_equal",
 ]
 
 DEG = math.pi / 180.0
@@ -142,6 +152,64 @@ def instantiate(
             lesson_id, step_index, exercise, preset, value, givens_html(preset, exercise)
         )
     return ExerciseInstance(lesson_id, step_index, exercise, preset, None, "")
+
+
+# --------------------------------------------------------------------------- mistakes
+
+_BOX_NAMES = ("box_m", "box_w", "box_l", "box_h")
+
+
+def numeric_mistake_names(preset: Preset) -> tuple[str, ...]:
+    """Names a numeric exercise's ``mistakes`` formula may use at this preset: the arm's
+    symbols, every quantity the preset can give, and the box's m, w, l, h on a box step."""
+    quantities = [
+        name for name, q in _q.QUANTITIES.items() if q.source != "box" or preset.box is not None
+    ]
+    box = _BOX_NAMES if preset.box is not None else ()
+    return (*ARM_SYMBOL_NAMES, *quantities, *box)
+
+
+def _mistake_env(preset: Preset, names: frozenset[str]) -> dict[str, float]:
+    params = preset.params.as_dict()
+    env: dict[str, float] = {name: float(value) for name, value in params.items()}
+    for j in (0, 1):
+        env[f"theta{j + 1}"] = preset.q[j]
+        env[f"dtheta{j + 1}"] = preset.qd[j]
+        env[f"ddtheta{j + 1}"] = preset.qdd[j]
+    if preset.box is not None:
+        b = preset.box
+        env.update(box_m=b.m, box_w=b.w, box_l=b.l, box_h=b.h)
+    wanted = tuple(n for n in names if n in _q.QUANTITIES)
+    env.update(_q.evaluate_quantities(preset, wanted))
+    return env
+
+
+def numeric_mistake_value(mistake: Mistake, preset: Preset) -> float | None:
+    """The number a slip gives at ``preset`` (the student's drawn arm and state);
+    None when it cannot be evaluated there."""
+    return _safe_eval(mistake.tree, _mistake_env(preset, mistake.tree.names()))
+
+
+def symbolic_equal(ex: SymbolicExercise, tree: Expr) -> bool | None:
+    """Whether ``tree`` equals the exercise's target at every test point (floats only);
+    None when it cannot be evaluated at one of them."""
+    for env in _points(ex.symbols):
+        want = float(ex.expected_fn(*(env[s] for s in ex.symbols)))
+        got = _safe_eval(tree, env)
+        if got is None:
+            return None
+        if not math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-12):
+            return False
+    return True
+
+
+def _trees_equal(a: Expr, b: Expr, symbols: tuple[str, ...]) -> bool:
+    for env in _points(symbols):
+        x = _safe_eval(a, env)
+        y = _safe_eval(b, env)
+        if x is None or y is None or not math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-12):
+            return False
+    return True
 
 
 # --------------------------------------------------------------------------- givens
@@ -278,11 +346,17 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
         return _say("invalid", html.escape(str(exc)))
     expected = instance.expected
     assert expected is not None
-    tolerance = max(ex.tolerance_abs, ex.tolerance_rel * abs(expected))
+    tolerance = ex.tolerance(expected)
     name = math_html(quantity.latex)
     unit = html.escape(quantity.unit)
     if abs(value - expected) <= tolerance:
         return _say("correct", f"Right: {name} = {_plain(expected)} {unit}.")
+    for mistake in ex.mistakes:
+        slip = numeric_mistake_value(mistake, instance.preset)
+        if slip is not None and abs(value - slip) <= ex.tolerance(slip):
+            return _say(
+                "wrong", f"Not yet: {html.escape(_plain(value))} {unit}. ", mistake.feedback_html
+            )
     if abs(expected) > tolerance and abs(value + expected) <= tolerance:
         return _say(
             "wrong",
@@ -414,6 +488,9 @@ def _check_symbolic(ex: SymbolicExercise, answer: str) -> Feedback:
         if want != 0.0:
             ratios.append(got / want)
     if not agree:
+        for mistake in ex.mistakes:
+            if _trees_equal(tree, mistake.tree, ex.symbols):
+                return _say("wrong", read_as, mistake.feedback_html)
         if ratios and all(math.isclose(r, -1.0, rel_tol=1e-9) for r in ratios):
             return _say("wrong", read_as, "It is the right expression with the wrong sign.")
         if ratios and all(math.isclose(r, ratios[0], rel_tol=1e-9) for r in ratios):

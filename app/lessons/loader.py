@@ -29,7 +29,7 @@ import math
 import re
 import sys
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 from pathlib import Path
 from typing import Any, TypeVar
@@ -44,6 +44,7 @@ from app.lessons.model import (
     ChoiceOption,
     Exercise,
     Lesson,
+    Mistake,
     NumericExercise,
     Preset,
     Randomize,
@@ -69,6 +70,13 @@ __all__ = [
 ]
 
 _T = TypeVar("_T")
+
+DEFAULT_TOLERANCE_REL = 0.02
+"""A numeric exercise's relative tolerance when the file writes neither tolerance."""
+DEFAULT_TOLERANCE_ABS = 0.01
+"""... and its absolute tolerance then (the two combine as in NumericExercise.tolerance)."""
+MAX_MISTAKES = 20
+"""Most ``mistakes`` entries one exercise may list."""
 
 FILE_NAME = re.compile(r"^(\d{2})_([a-z0-9][a-z0-9_]*)\.toml$")
 DEG = math.pi / 180.0
@@ -554,8 +562,8 @@ def _positive(value: Any) -> float:
 
 _COMMON_EXERCISE_KEYS = ("kind", "prompt", "hints", "solution")
 _KIND_KEYS: dict[str, tuple[str, ...]] = {
-    "numeric": ("quantity", "tolerance_rel", "tolerance_abs", "randomize"),
-    "symbolic": ("target", "symbols"),
+    "numeric": ("quantity", "tolerance_rel", "tolerance_abs", "randomize", "mistakes"),
+    "symbolic": ("target", "symbols", "mistakes"),
     "choice": ("ask", "options"),
 }
 
@@ -622,8 +630,16 @@ def _numeric(
         r.error("exercise.quantity", f"missing; one of {', '.join(_q.QUANTITIES)}")
         return None
     quantity = r.attempt("exercise.quantity", _quantity, raw["quantity"])
-    tol_rel = r.attempt("exercise.tolerance_rel", _tolerance, raw.get("tolerance_rel", 0.02), 0.5)
-    tol_abs = r.attempt("exercise.tolerance_abs", _tolerance, raw.get("tolerance_abs", 0.01), 1e6)
+    # The tolerance that is written is the one used; the defaults apply only when
+    # neither is written (lessons/README.md, "Tolerances").
+    tol_rel: float | None = 0.0
+    tol_abs: float | None = 0.0
+    if "tolerance_rel" not in raw and "tolerance_abs" not in raw:
+        tol_rel, tol_abs = DEFAULT_TOLERANCE_REL, DEFAULT_TOLERANCE_ABS
+    if "tolerance_rel" in raw:
+        tol_rel = r.attempt("exercise.tolerance_rel", _tolerance, raw["tolerance_rel"], 0.5)
+    if "tolerance_abs" in raw:
+        tol_abs = r.attempt("exercise.tolerance_abs", _tolerance, raw["tolerance_abs"], 1e6)
     randomize = None
     if "randomize" in raw:
         randomize = _read_randomize(r, raw["randomize"], preset)
@@ -650,7 +666,7 @@ def _numeric(
         )
         return None
     expected = _q.evaluate_quantities(preset, (quantity,))[quantity]
-    return NumericExercise(
+    exercise = NumericExercise(
         kind="numeric",
         prompt_html=prompt,
         hints_html=hints,
@@ -661,6 +677,70 @@ def _numeric(
         randomize=randomize,
         expected=expected,
     )
+    if "mistakes" not in raw:
+        return exercise
+    from app.lessons.exercises import numeric_mistake_names, numeric_mistake_value
+
+    allowed = numeric_mistake_names(preset)
+    mistakes = _read_mistakes(r, raw["mistakes"], allowed)
+    if mistakes is None:
+        return None
+    tolerance = exercise.tolerance(expected)
+    for index, mistake in enumerate(mistakes):
+        value = numeric_mistake_value(mistake, preset)
+        where = f"exercise.mistakes[{index + 1}].expr"
+        if value is None:
+            r.error(where, f"{mistake.expr!r} cannot be evaluated at the step's preset")
+            return None
+        if abs(value - expected) <= tolerance:
+            r.error(
+                where,
+                f"{mistake.expr!r} gives {value:.6g}, within the tolerance of the right "
+                f"answer {expected:.6g} at the step's preset",
+            )
+            return None
+    return replace(exercise, mistakes=mistakes)
+
+
+def _read_mistakes(r: _Reader, raw: Any, allowed: tuple[str, ...]) -> tuple[Mistake, ...] | None:
+    """``mistakes = [{ expr = "...", feedback = "..." }, ...]``: parsed, not yet checked."""
+    field = "exercise.mistakes"
+    if not isinstance(raw, list) or not raw:
+        r.error(field, 'expected a list of tables such as [{ expr = "...", feedback = "..." }]')
+        return None
+    if len(raw) > MAX_MISTAKES:
+        r.error(field, f"at most {MAX_MISTAKES} mistakes per exercise, got {len(raw)}")
+        return None
+    from app.lessons.expr import ExpressionError, parse_expression
+
+    n_errors = len(r.errors)
+    out: list[Mistake] = []
+    for index, item in enumerate(raw):
+        where = f"{field}[{index + 1}]"
+        if not isinstance(item, dict):
+            r.error(where, f"expected a table with expr and feedback, got {_type_name(item)}")
+            continue
+        r.unknown_keys(where + ".", item, ("expr", "feedback"))
+        for key in ("expr", "feedback"):
+            if key not in item:
+                r.error(f"{where}.{key}", "missing")
+        if "expr" not in item or "feedback" not in item:
+            continue
+        text = r.attempt(where + ".expr", _text, item["expr"])
+        feedback = r.attempt(where + ".feedback", _text, item["feedback"])
+        if text is None or feedback is None:
+            continue
+        try:
+            tree = parse_expression(text, allowed)
+        except ExpressionError as exc:
+            r.error(where + ".expr", str(exc))
+            continue
+        html = r.attempt(where + ".feedback", render_inline, feedback)
+        if html is not None:
+            out.append(Mistake(expr=text, feedback_html=html, tree=tree))
+    if len(r.errors) > n_errors:
+        return None
+    return tuple(out)
 
 
 def _tolerance(value: Any, upper: float) -> float:
@@ -839,7 +919,7 @@ def _symbolic(
         r.error("exercise.symbols", f"{target} needs {missing}, which the list leaves out")
         return None
     fn = sympy.lambdify([table[s] for s in symbols], expected, modules="math")
-    return SymbolicExercise(
+    exercise = SymbolicExercise(
         kind="symbolic",
         prompt_html=prompt,
         hints_html=hints,
@@ -850,7 +930,23 @@ def _symbolic(
         expected_names=names,
         expected=expected,
         expected_fn=fn,
+        expected_srepr=sympy.srepr(expected),
     )
+    if "mistakes" not in raw:
+        return exercise
+    mistakes = _read_mistakes(r, raw["mistakes"], symbols)
+    if mistakes is None:
+        return None
+    from app.lessons.exercises import symbolic_equal
+
+    for index, mistake in enumerate(mistakes):
+        if symbolic_equal(exercise, mistake.tree) is not False:
+            r.error(
+                f"exercise.mistakes[{index + 1}].expr",
+                f"{mistake.expr!r} equals {target} (or cannot be evaluated): it is not a slip",
+            )
+            return None
+    return replace(exercise, mistakes=mistakes)
 
 
 _ASKS = ("zero", "nonzero", "largest", "smallest")

@@ -18,12 +18,14 @@ from app.physics.interpretation import PRESETS
 __all__ = [
     "ALL_TERMS",
     "INTERPRETATION_PRESETS",
+    "ROUND_OFF",
     "VIEWS",
     "BoxSpec",
     "ChoiceExercise",
     "ChoiceOption",
     "Exercise",
     "Lesson",
+    "Mistake",
     "NumericExercise",
     "Preset",
     "Randomize",
@@ -36,6 +38,9 @@ ALL_TERMS: tuple[str, ...] = tuple(TERM_NAMES)
 
 INTERPRETATION_PRESETS: tuple[str, ...] = PRESETS
 """Term-interpretation presets; a step shows one with ``view = "interpretation:<name>"``."""
+
+ROUND_OFF = 1e-9
+"""Smallest tolerance of a numeric exercise (absolute): the core's round-off."""
 
 VIEWS: tuple[str, ...] = (
     "arm",
@@ -95,6 +100,26 @@ class Randomize:
 
 
 @dataclass(frozen=True)
+class Mistake:
+    """A slip the lesson's author expects, and what a student who makes it is told.
+
+    Numeric exercise: ``expr`` is a formula in the arm's symbols (``m1`` ... ``ddtheta2``,
+    at the student's own drawn state), the quantity names (``tau1``, ``coriolis1``,
+    ``H12`` ..., from the core at that state) and, for a box step, ``box_m``,
+    ``box_w``, ``box_l``, ``box_h``; its value is the number the slip gives. An answer
+    within the exercise's tolerance of that value (and not of the right one) gets
+    ``feedback_html``.
+    Symbolic exercise: ``expr`` is a formula in the exercise's symbols; an answer
+    equal to it as a function (at the checker's test points) gets ``feedback_html``.
+    """
+
+    expr: str
+    feedback_html: str
+    tree: Any = field(compare=False, repr=False)
+    """``expr`` read by ``app.lessons.expr.parse_expression``."""
+
+
+@dataclass(frozen=True)
 class NumericExercise:
     """Predict one quantity (e.g. ``tau2``) at the step's state; checked against the core."""
 
@@ -108,6 +133,14 @@ class NumericExercise:
     randomize: Randomize | None
     expected: float
     """The core's value at the base preset (before per-student randomisation)."""
+    mistakes: tuple[Mistake, ...] = ()
+    """Expected slips, checked in order after the right answer (see ``Mistake``)."""
+
+    def tolerance(self, expected: float) -> float:
+        """How far an answer may be from ``expected`` and still count (see lessons/README.md):
+        the larger of ``tolerance_abs`` and ``tolerance_rel * |expected|``, never below
+        ``ROUND_OFF`` so that a right 0 is not refused for the core's round-off."""
+        return max(self.tolerance_abs, self.tolerance_rel * abs(expected), ROUND_OFF)
 
 
 @dataclass(frozen=True)
@@ -126,6 +159,10 @@ class SymbolicExercise:
     """The sympy expression from ``app.physics.symbolic.closed_form_2dof()``."""
     expected_fn: Any = field(compare=False, repr=False)
     """``expected`` as a plain float function of the symbols in ``symbols`` order."""
+    expected_srepr: str = field(default="", compare=False, repr=False)
+    """``sympy.srepr(expected)``: how the checker's child process rebuilds ``expected``."""
+    mistakes: tuple[Mistake, ...] = ()
+    """Expected slips, matched by equality as functions (see ``Mistake``)."""
 
 
 @dataclass(frozen=True)
