@@ -127,7 +127,7 @@ def test_reference_checks_itself() -> None:
 
 def test_every_shipped_lesson_loads() -> None:
     assert ERRORS == ()
-    assert [lesson.number for lesson in LESSONS] == list(range(1, 10))
+    assert [lesson.number for lesson in LESSONS] == list(range(1, 11))
     for lesson in LESSONS:
         assert lesson.steps, lesson.lesson_id
         for step in lesson.steps:
@@ -146,6 +146,7 @@ def test_lessons_follow_the_lecture_in_order() -> None:
         "general_form",
         "meaning_of_terms",
         "matrix_form",
+        "recursive_newton_euler",
     ]
 
 
