@@ -5,7 +5,10 @@ equations (11)-(12), the centroid kinematics (9)-(10) and Example 1's box formul
 from __future__ import annotations
 
 import math
+from functools import lru_cache
+from typing import Any
 
+import numpy as np
 import pytest
 import sympy as sp
 
@@ -30,6 +33,67 @@ def _ids(items: list[tuple]) -> list[str]:
 
 
 # --------------------------------------------------------------------------- reference
+
+
+LINK3 = {"m3": 0.8, "l3": 0.5, "lc3": 0.25, "I3": 0.017}
+THETA3 = math.radians(40.0)
+
+
+@lru_cache(maxsize=1)
+def _three_link_christoffel() -> tuple[tuple[sp.Symbol, ...], Any]:
+    """h_ijk of a planar three-link chain by Lagrange, from the kinetic energy written
+    out here (centroid velocities by differentiating positions), as one lambdified
+    function of (m, l, lc, I, q)."""
+    t = sp.Symbol("t")
+    m = sp.symbols("m1:4")
+    length = sp.symbols("l1:4")
+    lc = sp.symbols("lc1:4")
+    inertia = sp.symbols("I1:4")
+    qs = sp.symbols("q1:4")
+    qf = [sp.Function(f"q{i + 1}")(t) for i in range(3)]
+    angles = [qf[0], qf[0] + qf[1], qf[0] + qf[1] + qf[2]]
+    joint = (sp.Integer(0), sp.Integer(0))
+    kinetic = sp.Integer(0)
+    for i in range(3):
+        cx = joint[0] + lc[i] * sp.cos(angles[i])
+        cy = joint[1] + lc[i] * sp.sin(angles[i])
+        w = sp.diff(angles[i], t)
+        kinetic += m[i] * (sp.diff(cx, t) ** 2 + sp.diff(cy, t) ** 2) / 2 + inertia[i] * w**2 / 2
+        joint = (
+            joint[0] + length[i] * sp.cos(angles[i]),
+            joint[1] + length[i] * sp.sin(angles[i]),
+        )
+    rates = sp.symbols("u1:4")
+    plain = {sp.Derivative(qf[i], t): rates[i] for i in range(3)}
+    kinetic = sp.expand(kinetic.subs(plain).subs({qf[i]: qs[i] for i in range(3)}))
+    H = [[sp.diff(kinetic, rates[i], rates[j]) for j in range(3)] for i in range(3)]
+    h = [
+        [
+            [
+                (sp.diff(H[i][j], qs[k]) + sp.diff(H[i][k], qs[j]) - sp.diff(H[j][k], qs[i])) / 2
+                for k in range(3)
+            ]
+            for j in range(3)
+        ]
+        for i in range(3)
+    ]
+    args = (*m, *length, *lc, *inertia, *qs)
+    return args, sp.lambdify(args, h, modules="math")
+
+
+def _three_link_reference(p: Any, t1: float, t2: float) -> dict[str, float]:
+    _args, fn = _three_link_christoffel()
+    h = fn(
+        p.m1, p.m2, LINK3["m3"], p.l1, p.l2, LINK3["l3"], p.lc1, p.lc2, LINK3["lc3"],
+        p.I1, p.I2, LINK3["I3"], t1, t2, THETA3,
+    )  # fmt: skip
+    out = {}
+    for i in range(3):
+        for j in range(3):
+            for k in range(j, 3):
+                value = h[i][j][k] if j == k else h[i][j][k] + h[i][k][j]
+                out[f"chain3_c{i + 1}_{j + 1}{k + 1}"] = float(value)
+    return out
 
 
 def reference(preset: Preset) -> dict[str, float]:
@@ -94,8 +158,50 @@ def reference(preset: Preset) -> dict[str, float]:
             "f01_y": f01[1],
         }
     )
+    # Recursive Newton-Euler (lesson 10): N_{i-1,i} z is the joint torque (eq. 6).
+    out["n01_z"], out["n12_z"] = out["tau1"], out["tau2"]
+    # Eq. (3): moment about C_i of the force at joint i; the lever runs from C_i to joint i.
+    r0c1 = (p.lc1 * c1, p.lc1 * s1)
+    r1c2 = (p.lc2 * c12, p.lc2 * s12)
+    out["moment_f_in_c1"] = -(r0c1[0] * f01[1] - r0c1[1] * f01[0])
+    out["moment_f_in_c2"] = -(r1c2[0] * f12[1] - r1c2[1] * f12[0])
+    # A prismatic joint along link 2 carries the component of f12 along (c12, s12).
+    out["f12_along_link2"] = f12[0] * c12 + f12[1] * s12
+    # Hdot (from H11, H12 above) and the Christoffel C matrix [[-h d2, -h (d1 + d2)], [h d1, 0]].
+    hdot = [[-2 * h * d2, -h * d2], [-h * d2, 0.0]]
+    cmat = [[-h * d2, -h * (d1 + d2)], [h * d1, 0.0]]
+    for i in range(2):
+        for j in range(2):
+            out[f"Hdot{i + 1}{j + 1}"] = hdot[i][j]
+            out[f"skew{i + 1}{j + 1}"] = hdot[i][j] - 2 * cmat[i][j]
+    rates = (d1, d2)
+    out["qd_Hdot_qd"] = sum(rates[i] * hdot[i][j] * rates[j] for i in range(2) for j in range(2))
+    out["qd_skew_qd"] = 0.0
+    out["power"] = d1 * out["tau1"] + d2 * out["tau2"]
+    # Eq. (18): f_Cor = 2 m2 (theta1_dot z) x (lc2 theta2_dot (-s12, c12)).
+    out["fcor_x"] = -2 * p.m2 * p.lc2 * d1 * d2 * c12
+    out["fcor_y"] = -2 * p.m2 * p.lc2 * d1 * d2 * s12
+    out["fcor_along_link2"] = -2 * p.m2 * p.lc2 * d1 * d2
+    out.update(_three_link_reference(p, t1, t2))
     if preset.box is not None:
         b = preset.box
+        out.update(
+            {
+                "box_c_Ixx": b.m / 12 * (b.l**2 + b.h**2),
+                "box_c_Iyy": b.m / 12 * (b.w**2 + b.h**2),
+                "box_c_Izz": b.m / 12 * (b.w**2 + b.l**2),
+                "box_parallel_z": b.m * ((b.w / 2) ** 2 + (b.l / 2) ** 2),
+            }
+        )
+        ixx, iyy, izz = (
+            b.m / 3 * (b.l**2 + b.h**2),
+            b.m / 3 * (b.w**2 + b.h**2),
+            b.m / 3 * (b.l**2 + b.w**2),
+        )
+        ixy, ixz, iyz = b.m / 4 * b.w * b.l, b.m / 4 * b.h * b.w, b.m / 4 * b.h * b.l
+        tensor = np.array([[ixx, -ixy, -ixz], [-ixy, iyy, -iyz], [-ixz, -iyz, izz]])
+        for k, value in enumerate(np.linalg.eigvalsh(tensor)):
+            out[f"box_principal{k + 1}"] = float(value)
         out.update(
             {
                 "box_Ixx": b.m / 3 * (b.l**2 + b.h**2),
