@@ -358,6 +358,8 @@ def test_exercise_expected_answer_matches_independent_derivation(lesson, index, 
         assert isinstance(ex, SymbolicExercise)
         m2, l1, lc2, th2 = (sp.Symbol(n) for n in ("m2", "l1", "lc2", "theta2"))
         I2, g, th1 = sp.Symbol("I2"), sp.Symbol("g"), sp.Symbol("theta1")
+        m1, lc1 = sp.Symbol("m1"), sp.Symbol("lc1")
+        d1, dd1, dd2 = (sp.Symbol(n) for n in ("dtheta1", "ddtheta1", "ddtheta2"))
         by_hand = {
             "H22": m2 * lc2**2 + I2,
             "H12": m2 * (lc2**2 + l1 * lc2 * sp.cos(th2)) + I2,
@@ -365,6 +367,12 @@ def test_exercise_expected_answer_matches_independent_derivation(lesson, index, 
             "h": m2 * l1 * lc2 * sp.sin(th2),
             "h211": m2 * l1 * lc2 * sp.sin(th2),
             "G2": m2 * g * lc2 * sp.cos(th1 + th2),
+            "G1": m1 * lc1 * g * sp.cos(th1)
+            + m2 * g * (lc2 * sp.cos(th1 + th2) + l1 * sp.cos(th1)),
+            "tau2": (m2 * (lc2**2 + l1 * lc2 * sp.cos(th2)) + I2) * dd1
+            + (m2 * lc2**2 + I2) * dd2
+            + m2 * l1 * lc2 * sp.sin(th2) * d1**2
+            + m2 * g * lc2 * sp.cos(th1 + th2),
         }
         assert ex.expected.free_symbols
         assert sp.simplify(ex.expected - by_hand[ex.target]) == 0
