@@ -410,3 +410,215 @@ def test_no_statement_left_that_the_issue_found_wrong() -> None:
     ):
         assert wrong not in every
     assert re.search(r"always be inverted", every) is None
+
+
+# --------------------------------------------------------------------------- section 3
+
+
+NEW_TEACHING = {
+    "recursive_newton_euler": ["recursive", "Outward", "Inward", "O(n)"],
+    "general_form": ["Three links", "q_3 = 40°", "does the last joint have a Coriolis term"],
+    "inertia_tensor": ["Choosing the reference point", "principal moment"],
+    "free_body_diagram": ["a moment about the centroid"],
+    "joint_torque": ["a prismatic joint", r"\mathbf{b}_1^{\top}\mathbf{f}_{1,2}"],
+    "example_two_link": ["eliminate by hand", "an acceleration of eq. (10)", "derive τ2"],
+    "meaning_of_terms": ["Which point?", "counted **twice**", "ice skater", "Which way"],
+    "matrix_form": ["skew-symmetric", "Activity: watch the energy", "Simulate"],
+}
+
+
+@pytest.mark.parametrize(("lesson", "needles"), sorted(NEW_TEACHING.items()))
+def test_new_material_is_taught_where_the_lecture_puts_it(lesson: str, needles: list[str]) -> None:
+    text = _all_text(lesson)
+    for needle in needles:
+        assert needle in text, (lesson, needle)
+
+
+def test_every_new_item_has_a_checked_exercise() -> None:
+    """Exercise kinds and quantities of the new steps (names from app.lessons.quantities)."""
+    numeric = {
+        s.exercise.quantity
+        for lesson in LESSONS
+        for s in lesson.steps
+        if s.exercise is not None and s.exercise.kind == "numeric"
+    }
+    for quantity in (
+        "vdot_c2_x",  # outward sweep
+        "f01_x",  # inward sweep
+        "n12_z",
+        "n01_z",
+        "chain3_c1_23",  # eq. (13), three links
+        "chain3_c3_11",
+        "chain3_c3_12",
+        "box_c_Izz",  # reference point
+        "box_parallel_z",
+        "moment_f_in_c2",  # eq. (3)
+        "f12_along_link2",  # prismatic joint
+        "vdot_c2_y",  # eq. (10)
+        "fcor_along_link2",  # Coriolis direction
+        "Hdot11",  # ice skater
+        "skew12",  # Hdot - 2C
+        "power",  # energy
+    ):
+        assert quantity in numeric, quantity
+    symbolic = {
+        s.exercise.target
+        for lesson in LESSONS
+        for s in lesson.steps
+        if s.exercise is not None and s.exercise.kind == "symbolic"
+    }
+    assert {"G1", "tau2", "h"} <= symbolic  # elimination, acceleration, cross product
+    choices = {
+        o.quantity
+        for lesson in LESSONS
+        for s in lesson.steps
+        if s.exercise is not None and s.exercise.kind == "choice"
+        for o in s.exercise.options
+    }
+    assert {"chain3_c3_12", "qd_skew_qd", "box_principal3"} <= choices
+
+
+def test_three_link_arm_in_the_text_is_the_one_the_quantities_use() -> None:
+    from app.lessons.quantities import LINK3, THETA3_DEG
+
+    text = _all_text("general_form")
+    assert f"m_3 = {LINK3['m3']}" in text
+    assert f"l_3 = {LINK3['l3']}" in text
+    assert f"l_{{c3}} = {LINK3['lc3']}" in text
+    assert f"I_3 = {LINK3['I3']}" in text
+    assert f"q_3 = {THETA3_DEG:g}°" in text
+
+
+def test_last_joint_of_a_three_link_arm_has_a_coriolis_term_but_not_of_two() -> None:
+    """The claim of lesson 7, against the core's n-link kernels, on random arms."""
+    from app.physics.chain import chain_coefficients
+
+    rng = random.Random(13)
+    for _ in range(20):
+        m = [rng.uniform(0.5, 3) for _ in range(3)]
+        lengths = [rng.uniform(0.3, 1.0) for _ in range(3)]
+        lc = [rng.uniform(0.05, x) for x in lengths]
+        inertia = [rng.uniform(0.001, 0.2) for _ in range(3)]
+        q = [rng.uniform(-3, 3) for _ in range(3)]
+        h3 = chain_coefficients(m, lengths, lc, inertia, 9.81, q).h
+        # tau3: qd1 qd2 is there (2 m3 l2 lc3 sin q3), qd1 qd3 and qd2 qd3 are not.
+        assert 2 * h3[2][0][1] == pytest.approx(2 * m[2] * lengths[1] * lc[2] * math.sin(q[2]))
+        assert h3[2][0][2] == pytest.approx(0.0, abs=1e-12)
+        assert h3[2][1][2] == pytest.approx(0.0, abs=1e-12)
+        h2 = chain_coefficients(m[:2], lengths[:2], lc[:2], inertia[:2], 9.81, q[:2]).h
+        assert h2[1][0][1] == pytest.approx(0.0, abs=1e-12)  # joint 2 of two links: none
+
+
+def test_coriolis_term_is_the_rate_of_H11_times_theta1_dot() -> None:
+    """-2h theta1_dot theta2_dot = Hdot11 theta1_dot, with Hdot11 by a central difference
+    of the core's H11 along the motion (not by the formula the lesson states)."""
+    rng = random.Random(21)
+    for _ in range(30):
+        p = _random_params(rng)
+        q = (rng.uniform(-3, 3), rng.uniform(-3, 3))
+        qd = (rng.uniform(-3, 3), rng.uniform(-3, 3))
+        eps = 1e-6
+
+        def h11(t: float, p: ArmParams = p, q: tuple = q, qd: tuple = qd) -> float:
+            moved = (q[0] + qd[0] * t, q[1] + qd[1] * t)
+            return float(torque_terms(p, moved, (0.0, 0.0), (0.0, 0.0)).H[0][0])
+
+        hdot11 = (h11(eps) - h11(-eps)) / (2 * eps)
+        coriolis = torque_terms(p, q, qd, (0.0, 0.0)).coriolis[0]
+        assert hdot11 * qd[0] == pytest.approx(coriolis, rel=1e-6, abs=1e-7)
+        # ... and the lesson's quantity Hdot11 is that rate.
+        from app.lessons.loader import _default_preset
+        from app.lessons.quantities import evaluate_quantities
+
+        preset = _default_preset().replace(params=p, q=q, qd=qd)
+        assert evaluate_quantities(preset, ("Hdot11",))["Hdot11"] == pytest.approx(
+            hdot11, rel=1e-6, abs=1e-7
+        )
+
+
+def test_hdot_minus_2c_is_skew_and_energy_is_kept_with_zero_torque() -> None:
+    from app.lessons.loader import _default_preset
+    from app.lessons.quantities import evaluate_quantities
+    from app.physics import simulate
+
+    rng = random.Random(34)
+    for _ in range(20):
+        p = _random_params(rng)
+        preset = _default_preset().replace(
+            params=p,
+            q=(rng.uniform(-3, 3), rng.uniform(-3, 3)),
+            qd=(rng.uniform(-3, 3), rng.uniform(-3, 3)),
+        )
+        names = ("skew11", "skew12", "skew21", "skew22", "qd_skew_qd", "Hdot12", "C1", "C2")
+        v = evaluate_quantities(preset, names)
+        assert v["skew11"] == pytest.approx(0.0, abs=1e-12)
+        assert v["skew22"] == pytest.approx(0.0, abs=1e-12)
+        assert v["skew12"] == pytest.approx(-v["skew21"], abs=1e-12)
+        assert v["qd_skew_qd"] == pytest.approx(0.0, abs=1e-10)
+    # The activity: with the motors off the total energy stays put (RK4 drift only).
+    run = simulate(ArmParams.default(), (0.0, 0.5), (0.0, 0.0), 2.0, 0.001)
+    total = np.asarray(run.total_energy)
+    assert np.ptp(total) < 1e-6 * max(1.0, float(np.abs(total).max()))
+    assert np.ptp(np.asarray(run.kinetic)) > 1.0  # T and V really trade back and forth
+
+
+def test_the_recursion_gives_the_closed_form_torques() -> None:
+    from app.lessons.loader import _default_preset
+    from app.lessons.quantities import evaluate_quantities
+
+    rng = random.Random(55)
+    for _ in range(20):
+        p = _random_params(rng)
+        preset = _default_preset().replace(
+            params=p,
+            q=(rng.uniform(-3, 3), rng.uniform(-3, 3)),
+            qd=(rng.uniform(-3, 3), rng.uniform(-3, 3)),
+            qdd=(rng.uniform(-3, 3), rng.uniform(-3, 3)),
+        )
+        v = evaluate_quantities(preset, ("n01_z", "n12_z", "tau1", "tau2"))
+        assert v["n01_z"] == pytest.approx(v["tau1"], rel=1e-9, abs=1e-9)
+        assert v["n12_z"] == pytest.approx(v["tau2"], rel=1e-9, abs=1e-9)
+
+
+# --------------------------------------------------------------------------- slips
+
+
+def _mistake_exercises() -> list[tuple]:
+    out = []
+    for lesson in LESSONS:
+        for index, step in enumerate(lesson.steps):
+            ex = step.exercise
+            if ex is not None and ex.kind == "numeric" and ex.mistakes:
+                out.append((lesson, index, step))
+    return out
+
+
+MISTAKE_EXERCISES = _mistake_exercises()
+
+
+@pytest.mark.parametrize(
+    ("lesson", "index", "step"),
+    MISTAKE_EXERCISES,
+    ids=[f"{lesson.lesson_id}-step{index + 1}" for lesson, index, _ in MISTAKE_EXERCISES],
+)
+def test_listed_slips_and_5_percent_off_are_refused_for_99_percent_of_students(
+    lesson, index, step
+) -> None:
+    from app.lessons import check_answer, instantiate
+    from app.lessons.exercises import numeric_mistake_value
+
+    ex = step.exercise
+    draws = 200 if ex.randomize is not None else 1
+    accepted = {m.expr: 0 for m in ex.mistakes} | {"5% off": 0}
+    for k in range(draws):
+        inst = instantiate(ex, step.preset, lesson.lesson_id, index, f"student-{k}")
+        assert check_answer(inst, repr(inst.expected)).correct
+        for m in ex.mistakes:
+            value = numeric_mistake_value(m, inst.preset)
+            assert value is not None, m.expr
+            if check_answer(inst, repr(value)).correct:
+                accepted[m.expr] += 1
+        if check_answer(inst, repr(1.05 * inst.expected)).correct:
+            accepted["5% off"] += 1
+    for slip, count in accepted.items():
+        assert count <= 0.01 * draws, (slip, count, draws)

@@ -84,7 +84,8 @@ def test_parse_number_accepts_common_spellings() -> None:
 def test_numeric_solution_shows_the_core_value_and_terms(tau2_instance) -> None:
     html = solution_html(tau2_instance)
     assert "<math" in html and "inertial" in html and "gravity" in html
-    assert f"{tau2_instance.expected:.4g}" in html
+    # The value is typeset in MathML, where a minus sign is its own <mo> element.
+    assert f"<mn>{abs(tau2_instance.expected):.4g}</mn>" in html
 
 
 # --------------------------------------------------------------------------- symbolic
