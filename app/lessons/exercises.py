@@ -1,11 +1,13 @@
 """Exercises for one student: per-student numbers, answer checking and plain-words feedback.
 
 - Numeric: the answer is compared with ``torque_terms`` at the student's state,
-  within ``max(tolerance_abs, tolerance_rel * |expected|)``.
-- Symbolic: the answer is read by ``app.lessons.expr`` (never eval), compared with
-  the closed form from the core at random points with plain floats, and an answer
-  that agrees there is confirmed equivalent by sympy (``simplify`` of the
-  difference). Call ``check_answer`` off the GUI thread for symbolic answers.
+  within ``NumericExercise.tolerance`` (the tolerance the lesson file writes); an
+  answer that matches one of the lesson's ``mistakes`` gets that slip's feedback.
+- Symbolic: the answer is read by ``app.lessons.expr`` (never eval, with bounds on
+  its size, nesting and numbers), compared with the closed form from the core at
+  random points with plain floats, and an answer that agrees there is confirmed
+  equal by sympy in a child process with limits (``app.lessons.sandbox``). Call
+  ``check_answer`` off the GUI thread for symbolic answers: it waits for the child.
 - Choice: the right option is the one the core says is zero (non-zero, largest,
   smallest) at the step's state.
 
@@ -17,12 +19,14 @@ from __future__ import annotations
 
 import hashlib
 import html
+import logging
 import math
 import random
 import re
-from collections.abc import Sequence
+import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Literal
+from typing import Any, Literal
 
 from app.lessons import quantities as _q
 from app.lessons.expr import (
@@ -42,6 +46,7 @@ from app.lessons.model import (
     SymbolicExercise,
 )
 from app.lessons.render import math_html
+from app.lessons.sandbox import TOO_COMPLEX
 from app.physics import torque_terms
 from app.state import param_input
 
@@ -58,6 +63,8 @@ __all__ = [
     "solution_html",
     "symbolic_equal",
 ]
+
+log = logging.getLogger(__name__)
 
 DEG = math.pi / 180.0
 _TERM_TITLES = ("inertial", "coupling", "centripetal", "Coriolis", "gravity")
@@ -328,18 +335,47 @@ def parse_number(text: str) -> float:
     return value
 
 
+MAX_ANSWER_LENGTH = 100_000
+"""Longest answer text ``check_answer`` reads at all, in characters."""
+CHECK_SECONDS = 0.9
+"""How long one symbolic check may take in all, reading included (s)."""
+_MAX_NUMBER_TEXT = 100
+
+
 def check_answer(instance: ExerciseInstance, answer: str | int) -> Feedback:
-    """Check one answer. Symbolic answers may run sympy: call this off the GUI thread."""
-    exercise = instance.exercise
-    if isinstance(exercise, NumericExercise):
-        return _check_numeric(instance, exercise, str(answer))
-    if isinstance(exercise, SymbolicExercise):
-        return _check_symbolic(exercise, str(answer))
-    return _check_choice(exercise, answer)
+    """Check one answer and say why; never raises, and returns within about a second.
+
+    Reading and bounding the answer and comparing it at test points happen here, in
+    bounded time; the one step that needs sympy (confirming that a symbolic answer
+    equals its target) runs in a child process of ``app.lessons.sandbox`` with CPU
+    and memory limits, so this call only waits on a pipe meanwhile. It may be called
+    from any thread; the GUI calls it off its own thread for symbolic answers.
+    """
+    started = time.monotonic()
+    try:
+        if isinstance(answer, str) and len(answer) > MAX_ANSWER_LENGTH:
+            return _say(
+                "invalid",
+                f"That answer is {len(answer):,} characters long; answers are at most "
+                f"{MAX_ANSWER_LENGTH:,}.",
+            )
+        if not isinstance(answer, str | int) or isinstance(answer, bool):
+            return _say("invalid", "Type an answer.")
+        exercise = instance.exercise
+        if isinstance(exercise, NumericExercise):
+            return _check_numeric(instance, exercise, str(answer))
+        if isinstance(exercise, SymbolicExercise):
+            return _check_symbolic(exercise, str(answer), started + CHECK_SECONDS)
+        return _check_choice(exercise, answer)
+    except Exception:  # the verdict must never take the page down
+        log.exception("checking an answer failed")
+        return _say("invalid", "That answer could not be checked. Try writing it differently.")
 
 
 def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str) -> Feedback:
     quantity = _q.QUANTITIES[ex.quantity]
+    if len(answer) > _MAX_NUMBER_TEXT:
+        return _say("invalid", "That is not a number: type one number, for example -3.25.")
     try:
         value = parse_number(answer)
     except ValueError as exc:
@@ -358,11 +394,7 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
                 "wrong", f"Not yet: {html.escape(_plain(value))} {unit}. ", mistake.feedback_html
             )
     if abs(expected) > tolerance and abs(value + expected) <= tolerance:
-        return _say(
-            "wrong",
-            "The size is right but the sign is not. Positive means counter-clockwise: "
-            "which way must the motor turn the link?",
-        )
+        return _say("wrong", "The size is right but the sign is not. ", _sign_hint(ex.quantity))
     if abs(expected) > tolerance and abs(value) > tolerance:
         ratio = value / expected
         if abs(ratio - 180.0 / math.pi) < 0.02 * ratio or abs(ratio - math.pi / 180.0) < 0.0005:
@@ -376,6 +408,33 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
         f"Not yet: {html.escape(_plain(value))} {unit} is {direction}. "
         "Check each contribution once more; the hint can help.",
     )
+
+
+def _sign_hint(quantity: str) -> str:
+    """Where to look for a wrong sign, in the quantity's own terms."""
+    source = _q.QUANTITIES[quantity].source
+    if source == "box":
+        if quantity in ("box_Ixy", "box_Ixz", "box_Iyz"):
+            return (
+                "The exercise asks for the product of inertia itself, the integral of the "
+                "two coordinates times dm; eq. (2) puts it into the tensor with a minus sign."
+            )
+        return "A moment of inertia is never negative."
+    if quantity.startswith("f"):
+        return (
+            "Which way does this force push the link? Its components are along the base "
+            "frame's x and y axes."
+        )
+    if quantity.startswith("vdot"):
+        return (
+            "Which way does the centroid accelerate? The components are along the base "
+            "frame's x and y axes."
+        )
+    if quantity in ("H11", "H22"):
+        return "A diagonal entry of H is never negative: check the sign of each term."
+    if quantity.startswith("H"):
+        return "Check the sign of each term."
+    return "Positive means counter-clockwise: which way must the motor turn the link?"
 
 
 def _plain(value: float) -> str:
@@ -424,6 +483,8 @@ _SAMPLE_RANGES: dict[str, tuple[float, float]] = {
     "ddtheta2": (-2.0, 2.0),
 }
 _N_POINTS = 8
+_SHIFT = 0.731
+"""How far a symbol is moved to see whether a formula depends on it."""
 
 
 def _points(symbols: tuple[str, ...]) -> list[dict[str, float]]:
@@ -447,83 +508,133 @@ def _pretty_names(names: Sequence[str]) -> str:
     return ", ".join(math_html(symbol_latex(n)) for n in sorted(names))
 
 
-def _check_symbolic(ex: SymbolicExercise, answer: str) -> Feedback:
+def _expected_value(ex: SymbolicExercise, env: dict[str, float]) -> float | None:
+    try:
+        value = float(ex.expected_fn(*(env[s] for s in ex.symbols)))
+    except (ArithmeticError, ValueError, TypeError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def _depends(fn: Callable[[dict[str, float]], float | None], name: str, points: list) -> bool:
+    """Whether ``fn`` changes when the symbol ``name`` alone is moved (decided numerically
+    at the test points: sin^2 + cos^2 does not depend on its angle)."""
+    for env in points[:4]:
+        moved = dict(env)
+        moved[name] = env[name] + _SHIFT
+        a, b = fn(env), fn(moved)
+        if a is None or b is None:
+            continue
+        if not math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-12):
+            return True
+    return False
+
+
+def _check_symbolic(ex: SymbolicExercise, answer: str, deadline: float) -> Feedback:
     try:
         tree = parse_expression(answer, ex.symbols)
     except ExpressionError as exc:
         return _say("invalid", html.escape(str(exc)))
     read_as = "We read your answer as " + math_html(tree.to_latex()) + ". "
     target = math_html(_q.target_latex(ex.target))
-    used = tree.names()
-    extra = sorted(used - ex.expected_names)
+    points = _points(ex.symbols)
+    ratios: list[float] = []
+    agree = True
+    for env in points:
+        want = _expected_value(ex, env)
+        got = _safe_eval(tree, env)
+        if got is None:
+            return _say(
+                "wrong",
+                read_as,
+                "It cannot be evaluated for some valid arms (a division by zero, the "
+                "square root of a negative number or a number too large).",
+            )
+        if want is None or not math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-12):
+            agree = False
+        if want:
+            ratios.append(got / want)
+    if not agree:
+        return _symbolic_hint(ex, tree, read_as, target, points, ratios)
+    from app.lessons.sandbox import Verdict, get_pool
+
+    expected_srepr = ex.expected_srepr or _srepr(ex.expected)
+    verdict = get_pool().equivalent(answer, ex.symbols, expected_srepr, deadline=deadline)
+    if verdict is Verdict.EQUAL:
+        return _say("correct", read_as, f"Right: that is {target}.")
+    if verdict is Verdict.DIFFERENT:
+        return _say(
+            "wrong",
+            read_as,
+            f"It agrees with {target} at the test points, but it is not equal to it for "
+            "every arm. Try the hint.",
+        )
+    if verdict is Verdict.BUSY:
+        return _say("invalid", read_as, "The checker is busy: press Check again in a moment.")
+    return _say("invalid", read_as, html.escape(TOO_COMPLEX.capitalize()) + ".")
+
+
+def _srepr(expected: Any) -> str:
+    import sympy  # only for an exercise built without the loader
+
+    return str(sympy.srepr(expected))
+
+
+def _symbolic_hint(
+    ex: SymbolicExercise,
+    tree: Expr,
+    read_as: str,
+    target: str,
+    points: list[dict[str, float]],
+    ratios: list[float],
+) -> Feedback:
+    """Why a formula that differs from the target at the test points is wrong."""
+    for mistake in ex.mistakes:
+        if _trees_equal(tree, mistake.tree, ex.symbols):
+            return _say("wrong", read_as, mistake.feedback_html)
+    if ratios and len(ratios) == len(points):
+        if all(math.isclose(r, -1.0, rel_tol=1e-9) for r in ratios):
+            return _say("wrong", read_as, "It is the right expression with the wrong sign.")
+        if all(math.isclose(r, ratios[0], rel_tol=1e-9) for r in ratios):
+            factor = _plain(ratios[0])
+            return _say(
+                "wrong", read_as, f"It is {html.escape(factor)} times {target}: check the factors."
+            )
+
+    def answer_fn(env: dict[str, float]) -> float | None:
+        return _safe_eval(tree, env)
+
+    def target_fn(env: dict[str, float]) -> float | None:
+        return _expected_value(ex, env)
+
+    # Dependence is decided on the values, not on the names that are written.
+    names = sorted(tree.names())
+    extra = [
+        n for n in names if _depends(answer_fn, n, points) and not _depends(target_fn, n, points)
+    ]
     if extra:
         return _say(
             "wrong",
             read_as,
-            f"It uses {_pretty_names(extra)}, but {target} does not depend on "
+            f"It depends on {_pretty_names(extra)}, but {target} does not depend on "
             f"{'it' if len(extra) == 1 else 'them'}.",
         )
-    missing = sorted(ex.expected_names - used)
+    missing = [
+        n
+        for n in ex.symbols
+        if _depends(target_fn, n, points) and not _depends(answer_fn, n, points)
+    ]
     if missing:
         return _say(
             "wrong",
             read_as,
             f"{target} depends on {_pretty_names(missing)}, but your formula does not.",
         )
-    points = _points(ex.symbols)
-    ratios: list[float] = []
-    agree = True
-    for env in points:
-        want = float(ex.expected_fn(*(env[s] for s in ex.symbols)))
-        got = _safe_eval(tree, env)
-        if got is None:
-            return _say(
-                "wrong",
-                read_as,
-                "It cannot be evaluated for some valid arms (a division by zero or the "
-                "square root of a negative number).",
-            )
-        if not math.isclose(got, want, rel_tol=1e-9, abs_tol=1e-12):
-            agree = False
-        if want != 0.0:
-            ratios.append(got / want)
-    if not agree:
-        for mistake in ex.mistakes:
-            if _trees_equal(tree, mistake.tree, ex.symbols):
-                return _say("wrong", read_as, mistake.feedback_html)
-        if ratios and all(math.isclose(r, -1.0, rel_tol=1e-9) for r in ratios):
-            return _say("wrong", read_as, "It is the right expression with the wrong sign.")
-        if ratios and all(math.isclose(r, ratios[0], rel_tol=1e-9) for r in ratios):
-            factor = _plain(ratios[0])
-            return _say(
-                "wrong", read_as, f"It is {html.escape(factor)} times {target}: check the factors."
-            )
-        return _say(
-            "wrong",
-            read_as,
-            f"It uses the right symbols but is not equal to {target}. Try the hint.",
-        )
-    if not _sympy_equivalent(tree, ex):
-        return _say(
-            "wrong",
-            read_as,
-            f"It matches {target} at every test point but could not be shown equal to it; "
-            "write it more simply and try again.",
-        )
-    return _say("correct", read_as, f"Right: that is {target}.")
-
-
-def _sympy_equivalent(tree: Expr, ex: SymbolicExercise) -> bool:
-    """sympy's verdict that the answer equals the expected expression."""
-    import sympy
-
-    from app.lessons.loader import arm_symbols
-
-    answer = tree.to_sympy(arm_symbols())
-    difference = sympy.expand(sympy.expand_trig(answer - ex.expected))
-    if difference == 0:
-        return True
-    return bool(sympy.simplify(difference) == 0)
+    return _say(
+        "wrong",
+        read_as,
+        f"It uses the right symbols but is not equal to {target}. Try the hint.",
+    )
 
 
 # --------------------------------------------------------------------------- solutions

@@ -33,20 +33,34 @@ from typing import Any
 __all__ = [
     "ARM_SYMBOL_NAMES",
     "FUNCTIONS",
+    "MAX_DECIMAL_EXPONENT",
     "MAX_DEPTH",
+    "MAX_EXPONENT",
     "MAX_LENGTH",
+    "MAX_TERMS",
+    "MAX_TOTAL_EXPONENT",
+    "MAX_TREE_DEPTH",
     "Expr",
     "ExpressionError",
+    "expansion_size",
     "parse_expression",
     "symbol_latex",
 ]
 
-MAX_LENGTH = 300
-"""Longest answer accepted, in characters."""
-MAX_DEPTH = 40
-"""Deepest nesting of brackets and operators accepted."""
+MAX_LENGTH = 1000
+"""Longest formula accepted, in characters."""
+MAX_DEPTH = 30
+"""Deepest nesting accepted: brackets (plain or a function's) and signs in a row."""
 MAX_EXPONENT = 12
 """Largest |exponent| accepted in a power (keeps sympy's work small)."""
+MAX_TOTAL_EXPONENT = 24
+"""Largest product of the exponents of powers nested in one another: ((x^4)^3)^2 is 24."""
+MAX_DECIMAL_EXPONENT = 30
+"""Largest |n| in a number written 1.5e<n>: numbers are bounded before they are built."""
+MAX_TREE_DEPTH = 150
+"""Most operators one chain of the formula may hold (e.g. terms of one sum)."""
+MAX_TERMS = 2000
+"""Most terms the formula may expand to (an estimate, see ``expansion_size``)."""
 
 ARM_SYMBOL_NAMES: tuple[str, ...] = (
     "m1",
@@ -179,9 +193,18 @@ def _tokenize(text: str, allowed: tuple[str, ...]) -> list[_Token]:
                         k += 1
                     j = k
             number = text[i:j]
-            if len(number.replace(".", "")) > 15:
+            mantissa, _e, power = number.lower().partition("e")
+            if len(mantissa.replace(".", "")) > 15:
                 raise ExpressionError(
                     f"The number starting at position {i + 1} is too long (at most 15 digits).",
+                    i + 1,
+                )
+            digits = power.lstrip("+-").lstrip("0")
+            if len(digits) > 3 or (digits and int(digits) > MAX_DECIMAL_EXPONENT):
+                raise ExpressionError(
+                    f"The number starting at position {i + 1} is too large or too small: "
+                    f"write powers of ten up to e{MAX_DECIMAL_EXPONENT} or "
+                    f"e-{MAX_DECIMAL_EXPONENT}.",
                     i + 1,
                 )
             tokens.append(_Token("num", number, i + 1))
@@ -472,9 +495,14 @@ class _Parser:
         return tok
 
     def _enter(self) -> None:
+        """One level deeper: a bracket, a function's bracket or a sign before a sign."""
         self.depth += 1
         if self.depth > MAX_DEPTH:
-            raise ExpressionError("The formula is nested too deeply.", self.tok.pos)
+            raise ExpressionError(
+                f"The formula is nested too deeply (at most {MAX_DEPTH} brackets or signs "
+                f"inside one another), at position {self.tok.pos}.",
+                self.tok.pos,
+            )
 
     def _is(self, *ops: str) -> bool:
         return self.tok.kind == "op" and self.tok.text in ops
@@ -496,12 +524,10 @@ class _Parser:
         return node
 
     def sum(self) -> Expr:
-        self._enter()
         node = self.product()
         while self._is("+", "-"):
             op = self._advance().text
             node = BinOp(op, node, self.product())
-        self.depth -= 1
         return node
 
     def _starts_atom(self) -> bool:
@@ -509,7 +535,6 @@ class _Parser:
         return tok.kind in ("num", "name") or (tok.kind == "op" and tok.text == "(")
 
     def product(self) -> Expr:
-        self._enter()
         node = self.signed()
         while True:
             if self._is("*", "/"):
@@ -522,24 +547,18 @@ class _Parser:
                 node = BinOp("*", node, self.power())
             else:
                 break
-        self.depth -= 1
         return node
 
     def signed(self) -> Expr:
-        self._enter()
-        if self._is("-"):
-            self._advance()
-            node: Expr = Neg(self.signed())
-        elif self._is("+"):
-            self._advance()
-            node = self.signed()
-        else:
-            node = self.power()
-        self.depth -= 1
-        return node
+        if self._is("-", "+"):
+            negate = self._advance().text == "-"
+            self._enter()
+            inner = self.signed()
+            self.depth -= 1
+            return Neg(inner) if negate else inner
+        return self.power()
 
     def power(self) -> Expr:
-        self._enter()
         base = self.atom()
         if self._is("^", "**"):
             op_tok = self._advance()
@@ -553,7 +572,6 @@ class _Parser:
                     f"Two powers in a row at position {self.tok.pos}: use brackets, e.g. (x^2)^3.",
                     self.tok.pos,
                 )
-        self.depth -= 1
         return base
 
     def atom(self) -> Expr:
@@ -575,8 +593,10 @@ class _Parser:
                     raise ExpressionError(
                         f"{tok.text}() at position {tok.pos} needs an argument.", tok.pos
                     )
+                self._enter()
                 arg = self.sum()
                 self._expect_close(open_tok)
+                self.depth -= 1
                 return Call(tok.text, arg)
             # A symbol is never a function, so "m2(l1 + lc2)" is a product, as on paper.
             return Sym(tok.text)
@@ -584,8 +604,10 @@ class _Parser:
             open_tok = self._advance()
             if self._is(")"):
                 raise ExpressionError(f"Empty brackets at position {tok.pos}.", tok.pos)
+            self._enter()
             node = self.sum()
             self._expect_close(open_tok)
+            self.depth -= 1
             return node
         if tok.kind == "end":
             raise ExpressionError("The formula ends too early: something is missing at the end.")
@@ -660,4 +682,99 @@ def parse_expression(text: str, allowed: tuple[str, ...] = ARM_SYMBOL_NAMES) -> 
         raise ExpressionError(f"The answer is too long (at most {MAX_LENGTH} characters).")
     text = "".join(_TYPOGRAPHY.get(ch, ch) for ch in text)
     tokens = _tokenize(text, allowed)
-    return _Parser(tokens).parse()
+    tree = _Parser(tokens).parse()
+    _check_size(tree)
+    return tree
+
+
+def _children(node: Expr) -> tuple[Expr, ...]:
+    if isinstance(node, BinOp):
+        return (node.left, node.right)
+    if isinstance(node, Pow):
+        return (node.base, node.exponent)
+    if isinstance(node, Neg):
+        return (node.operand,)
+    if isinstance(node, Call):
+        return (node.arg,)
+    return ()
+
+
+def _tree_depth(root: Expr) -> int:
+    """Depth of the tree, without recursion (the tree may be deep until this says so)."""
+    deepest = 0
+    stack = [(root, 1)]
+    while stack:
+        node, depth = stack.pop()
+        deepest = max(deepest, depth)
+        stack.extend((child, depth + 1) for child in _children(node))
+    return deepest
+
+
+def _saturate(value: int) -> int:
+    return min(value, MAX_TERMS + 1)
+
+
+def expansion_size(node: Expr) -> int:
+    """An estimate of how many terms the formula has once multiplied out (capped just
+    above ``MAX_TERMS``): sums add, products multiply, an integer power n of t terms
+    gives C(t + n - 1, n), and sin/cos of an argument of t terms count 2^(t - 1)."""
+    if isinstance(node, Num | Sym):
+        return 1
+    if isinstance(node, Neg):
+        return expansion_size(node.operand)
+    if isinstance(node, BinOp):
+        a, b = expansion_size(node.left), expansion_size(node.right)
+        if node.op in "+-":
+            return _saturate(a + b)
+        return _saturate(a * b)  # "/" too: the checker multiplies out over a denominator
+    if isinstance(node, Pow):
+        base = expansion_size(node.base)
+        value = _constant_value(node.exponent)
+        if value is None or value.denominator != 1:
+            return base
+        n = abs(value.numerator)
+        return _saturate(math.comb(base + n - 1, n)) if n else 1
+    if isinstance(node, Call):
+        inner = expansion_size(node.arg)
+        scale = _integer_weight(node.arg)
+        return _saturate(2 ** min(inner - 1 + scale, 40))
+    return 1
+
+
+def _integer_weight(node: Expr) -> int:
+    """How large the integer multiples inside a sin/cos argument are: sin(12 x) expands
+    to a polynomial of degree 12 in sin x and cos x."""
+    if isinstance(node, Num):
+        return min(int(abs(node.value)), 40)
+    return sum(_integer_weight(child) for child in _children(node))
+
+
+def _exponent_product(node: Expr) -> Fraction:
+    """The largest product of |exponents| along a path of powers nested in one another."""
+    if isinstance(node, Pow):
+        value = _constant_value(node.exponent)
+        here = abs(value) if value is not None else Fraction(1)
+        return (here if here > 1 else Fraction(1)) * _exponent_product(node.base)
+    best = Fraction(1)
+    for child in _children(node):
+        best = max(best, _exponent_product(child))
+    return best
+
+
+def _check_size(tree: Expr) -> None:
+    if _tree_depth(tree) > MAX_TREE_DEPTH:
+        raise ExpressionError(
+            f"The formula is too long a chain of operations (at most {MAX_TREE_DEPTH}): "
+            "collect terms and simplify it."
+        )
+    total = _exponent_product(tree)
+    if total > MAX_TOTAL_EXPONENT:
+        raise ExpressionError(
+            f"Powers inside powers multiply: here they reach {float(total):g} "
+            f"(at most {MAX_TOTAL_EXPONENT}). Simplify your expression."
+        )
+    if expansion_size(tree) > MAX_TERMS:
+        raise ExpressionError(
+            f"Multiplied out, the formula would have more than {MAX_TERMS} terms: "
+            "simplify your expression."
+        )

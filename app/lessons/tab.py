@@ -65,6 +65,7 @@ from app.lessons.progress import (
 )
 from app.lessons.quantities import QUANTITIES
 from app.lessons.render import MATRIX_CSS
+from app.lessons.sandbox import check_executor
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
 
@@ -130,9 +131,7 @@ class Catalogue:
     store: ProgressStore
     start_lesson: Lesson | None = None
     notices: list[str] = field(default_factory=list)
-    executor: ThreadPoolExecutor = field(
-        default_factory=lambda: ThreadPoolExecutor(max_workers=1, thread_name_prefix="rdl-sympy")
-    )
+    executor: ThreadPoolExecutor = field(default_factory=check_executor)
 
 
 def _lessons_dir() -> Path:
