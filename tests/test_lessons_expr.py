@@ -11,7 +11,13 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.lessons.expr import ARM_SYMBOL_NAMES, ExpressionError, parse_expression
+from app.lessons.expr import (
+    ARM_SYMBOL_NAMES,
+    MAX_DEPTH,
+    ExpressionError,
+    expansion_size,
+    parse_expression,
+)
 from app.physics.symbolic import SYMBOLS
 
 S = SYMBOLS
@@ -174,3 +180,50 @@ def test_formula_like_text_never_crashes(tokens: list[str]) -> None:
     if isinstance(value, float) and math.isfinite(value):
         expr = tree.to_sympy(S)
         assert complex(expr.subs({S[k]: v for k, v in env.items()})) == pytest.approx(value)
+
+
+# --------------------------------------------------------------------------- bounds
+
+
+def test_honest_nesting_parses() -> None:
+    # Ten plain bracket pairs (and a function's brackets inside them) are honest nesting.
+    assert parse_expression("(" * 10 + "m2" + ")" * 10).names() == {"m2"}
+    assert parse_expression("(" * 10 + "sin(theta2)" + ")" * 10).names() == {"theta2"}
+    assert parse_expression("-(-(-(l1)))").evaluate({"l1": 2.0}) == -2.0
+    text = "(" * MAX_DEPTH + "m2" + ")" * MAX_DEPTH
+    assert parse_expression(text).names() == {"m2"}
+    with pytest.raises(ExpressionError, match="nested too deeply"):
+        parse_expression("(" * (MAX_DEPTH + 1) + "m2" + ")" * (MAX_DEPTH + 1))
+
+
+@pytest.mark.parametrize(
+    ("text", "fragment"),
+    [
+        ("1e99999999", "too large or too small"),
+        ("1e9999999", "too large or too small"),
+        ("1e99999", "too large or too small"),
+        ("2.5E-400", "too large or too small"),
+        ("9" * 5000, "too long"),
+        ("h*((sin(θ2)^2+cos(θ2)^2)^12)^12", "Powers inside powers"),
+        ("((m2^12)^12)^12", "Powers inside powers"),
+        ("(m1+m2+l1+l2+lc1+lc2)^12", "more than"),
+        ("(m1+m2)^12*(l1+l2)^12*(lc1+lc2)^12", "more than"),
+        ("sin(12*theta1+12*theta2)^12", "more than"),
+        ("+".join(["m2"] * 300), "too long a chain"),
+        ("-" * 200 + "m2", "nested too deeply"),
+    ],
+)
+def test_big_numbers_and_big_expansions_are_refused_before_they_are_built(
+    text: str, fragment: str
+) -> None:
+    with pytest.raises(ExpressionError) as info:
+        parse_expression(text.replace("h*", "l1*"))
+    assert fragment in str(info.value)
+
+
+def test_reasonable_numbers_and_powers_are_read_exactly() -> None:
+    assert parse_expression("1.5e3").evaluate({}) == 1500.0
+    assert parse_expression("2.5E-3 m2").evaluate({"m2": 2.0}) == 0.005
+    assert parse_expression("(lc2^2)^12").evaluate({"lc2": 1.1}) == pytest.approx(1.1**24)
+    assert expansion_size(parse_expression("(sin(θ1)^2 + cos(θ1)^2)^12")) == 13
+    assert expansion_size(parse_expression("m2*(lc2^2 + l1*lc2*cos(theta2)) + I2")) == 3
