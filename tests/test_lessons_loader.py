@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import textwrap
+import time
 from pathlib import Path
 
 import pytest
@@ -299,3 +300,52 @@ def test_check_lessons_on_a_missing_or_empty_directory(
     (tmp_path / "empty").mkdir()
     assert check_main([str(tmp_path / "empty")]) == 1
     assert "no lesson files" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    "nested",
+    [
+        "v = " + "[" * 500 + "]" * 500,  # arrays 500 deep
+        "v = " + "{ a = " * 500 + "1" + " }" * 500,  # inline tables 500 deep
+        "[" + ".".join(["t"] * 500) + "]\nx = 1",  # a table header 500 deep
+    ],
+    ids=["arrays", "inline-tables", "table-header"],
+)
+def test_deeply_nested_toml_names_the_file_and_the_others_still_load(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], nested: str
+) -> None:
+    write(tmp_path, "01_one.toml", GOOD)
+    write(tmp_path, "02_deep.toml", GOOD + "\n" + nested + "\n")
+    write(tmp_path, "03_three.toml", GOOD)
+    lessons, errors = load_all(tmp_path / "lessons")
+    assert [lesson.lesson_id for lesson in lessons] == ["01_one", "03_three"]
+    assert errors and all(str(e).startswith("lessons/02_deep.toml: ") for e in errors)
+    assert check_main([str(tmp_path / "lessons")]) == 1
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err and "RecursionError" not in err
+    assert "lessons/02_deep.toml" in err
+    assert "2 of 3 lesson file(s) valid" in out
+
+
+def test_a_deep_table_nests_too_deeply_to_read(tmp_path: Path) -> None:
+    (message,) = errors_of(write(tmp_path, "02_deep.toml", "v = " + "[" * 500 + "]" * 500))
+    assert message == "lessons/02_deep.toml: arrays or tables are nested too deeply to read"
+
+
+def test_a_huge_lesson_file_is_refused_without_being_read(tmp_path: Path) -> None:
+    from app.lessons.loader import MAX_FILE_BYTES
+
+    path = tmp_path / "lessons" / "05_huge.toml"
+    path.parent.mkdir()
+    with path.open("wb") as handle:
+        handle.write(b'title = "x"\n')
+        handle.truncate(55 * 1024 * 1024)  # 55 MB, most of it a sparse hole
+    write(tmp_path, "01_good.toml", GOOD)
+    started = time.monotonic()
+    (message,) = errors_of(path)
+    assert time.monotonic() - started < 5.0  # liveness only: it is not parsed
+    assert message.startswith("lessons/05_huge.toml: the file is 57,671,680 bytes")
+    assert f"at most {MAX_FILE_BYTES:,} bytes" in message
+    lessons, errors = load_all(tmp_path / "lessons")
+    assert [lesson.lesson_id for lesson in lessons] == ["01_good"]
+    assert len(errors) == 1

@@ -75,6 +75,8 @@ DEFAULT_TOLERANCE_REL = 0.02
 """A numeric exercise's relative tolerance when the file writes neither tolerance."""
 DEFAULT_TOLERANCE_ABS = 0.01
 """... and its absolute tolerance then (the two combine as in NumericExercise.tolerance)."""
+MAX_FILE_BYTES = 1_000_000
+"""Largest lesson file read (bytes); a bigger one is refused before it is read."""
 MAX_MISTAKES = 20
 """Most ``mistakes`` entries one exercise may list."""
 
@@ -1036,7 +1038,23 @@ def _parse_file(path: Path, r: _Reader) -> Lesson | None:
         r.error(None, "file name must look like 03_inertia.toml (two digits, _, lower-case name)")
         return None
     try:
-        raw = tomllib.loads(path.read_text(encoding="utf-8"))
+        size = path.stat().st_size
+        if size > MAX_FILE_BYTES:
+            r.error(
+                None,
+                f"the file is {size:,} bytes; a lesson file may be at most "
+                f"{MAX_FILE_BYTES:,} bytes",
+            )
+            return None
+        with path.open("rb") as handle:
+            data = handle.read(MAX_FILE_BYTES + 1)
+        if len(data) > MAX_FILE_BYTES:  # it grew while being read
+            r.error(None, f"a lesson file may be at most {MAX_FILE_BYTES:,} bytes")
+            return None
+        raw = tomllib.loads(data.decode("utf-8"))
+    except RecursionError:
+        r.error(None, "arrays or tables are nested too deeply to read")
+        return None
     except UnicodeDecodeError as exc:
         r.error(None, f"not UTF-8 text ({exc.reason} at byte {exc.start})")
         return None
@@ -1114,7 +1132,11 @@ def load_lesson(path: Path | str) -> Lesson:
     """Load one lesson file; raises LessonLoadError listing every problem."""
     path = Path(path)
     r = _Reader(_display_name(path))
-    lesson = _parse_file(path, r)
+    try:
+        lesson = _parse_file(path, r)
+    except RecursionError:
+        r.error(None, "values are nested too deeply to read")
+        lesson = None
     if lesson is None or r.errors:
         raise LessonLoadError(r.errors or [LessonError(r.file, None, None, "could not be loaded")])
     return lesson
@@ -1136,6 +1158,9 @@ def load_all(directory: Path | str) -> tuple[tuple[Lesson, ...], tuple[LessonErr
             lessons.append(load_lesson(path))
         except LessonLoadError as exc:
             errors.extend(exc.errors)
+        except RecursionError:
+            message = "values are nested too deeply to read"
+            errors.append(LessonError(_display_name(path), None, None, message))
     good: list[Lesson] = []
     for lesson in lessons:
         clash = False
