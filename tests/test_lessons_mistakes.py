@@ -177,3 +177,43 @@ def test_the_written_tolerance_is_the_one_used(
     assert inst.expected == pytest.approx(ixy, rel=1e-12)
     assert check_answer(inst, f"{ixy * 1.12:.6g}").correct == accepted_12_percent_off
     assert check_answer(inst, f"{ixy * 1.004:.6g}").correct
+
+
+def test_check_lessons_names_a_slip_that_too_many_students_get_away_with(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from app.lessons.check import main as check_main
+
+    # At the preset the slip is refused, but the drawn velocities are often small, and
+    # then the missing half of the Coriolis term hides inside the 2 % tolerance.
+    body = NUMERIC.replace("TOLERANCE", "tolerance_rel = 0.005") + textwrap.dedent(
+        """
+        [steps.exercise.randomize]
+        qd_rad_s = [[0.0, 1.0], [0.0, 1.0]]
+        """
+    )
+    write(tmp_path, body)
+    assert check_main([str(tmp_path / "lessons")]) == 1
+    err = capsys.readouterr().err
+    assert (
+        "lessons/01_slips.toml: step 1: exercise.mistakes[1]: 'tau1 - coriolis1/2' is accepted"
+        in err
+    )
+    assert "of 1000 draws (at least 99% needed)" in err
+
+
+def test_every_shipped_numeric_exercise_lists_its_slips() -> None:
+    from app.lessons import load_all
+    from app.lessons.model import NumericExercise
+    from app.resources import data_dir
+
+    lessons, errors = load_all(data_dir("lessons"))
+    assert not errors
+    numeric = [
+        (lesson.lesson_id, index + 1, step.exercise)
+        for lesson in lessons
+        for index, step in enumerate(lesson.steps)
+        if isinstance(step.exercise, NumericExercise)
+    ]
+    assert len(numeric) >= 12
+    assert [(lid, n) for lid, n, ex in numeric if not ex.mistakes] == []

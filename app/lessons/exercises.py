@@ -58,6 +58,7 @@ __all__ = [
     "instantiate",
     "numeric_mistake_names",
     "numeric_mistake_value",
+    "numeric_mistake_values",
     "parse_number",
     "randomized_preset",
     "solution_html",
@@ -143,6 +144,9 @@ class ExerciseInstance:
     """Numeric: the core's value at ``preset``. None for the other kinds."""
     givens_html: str
     """The numbers a numeric exercise needs, as HTML (empty for the other kinds)."""
+    slips: tuple[float | None, ...] = ()
+    """Numeric: each of the exercise's ``mistakes`` evaluated at ``preset`` (None where
+    one cannot be evaluated), worked out once so that checking needs no physics."""
 
 
 def instantiate(
@@ -156,7 +160,13 @@ def instantiate(
             )
         value = _q.evaluate_quantities(preset, (exercise.quantity,))[exercise.quantity]
         return ExerciseInstance(
-            lesson_id, step_index, exercise, preset, value, givens_html(preset, exercise)
+            lesson_id,
+            step_index,
+            exercise,
+            preset,
+            value,
+            givens_html(preset, exercise),
+            numeric_mistake_values(exercise.mistakes, preset),
         )
     return ExerciseInstance(lesson_id, step_index, exercise, preset, None, "")
 
@@ -195,6 +205,15 @@ def numeric_mistake_value(mistake: Mistake, preset: Preset) -> float | None:
     """The number a slip gives at ``preset`` (the student's drawn arm and state);
     None when it cannot be evaluated there."""
     return _safe_eval(mistake.tree, _mistake_env(preset, mistake.tree.names()))
+
+
+def numeric_mistake_values(mistakes: Sequence[Mistake], preset: Preset) -> tuple[float | None, ...]:
+    """``numeric_mistake_value`` of each slip, with the core evaluated once."""
+    if not mistakes:
+        return ()
+    names = frozenset().union(*(m.tree.names() for m in mistakes))
+    env = _mistake_env(preset, names)
+    return tuple(_safe_eval(m.tree, env) for m in mistakes)
 
 
 def symbolic_equal(ex: SymbolicExercise, tree: Expr) -> bool | None:
@@ -387,12 +406,20 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
     unit = html.escape(quantity.unit)
     if abs(value - expected) <= tolerance:
         return _say("correct", f"Right: {name} = {_plain(expected)} {unit}.")
-    for mistake in ex.mistakes:
-        slip = numeric_mistake_value(mistake, instance.preset)
-        if slip is not None and abs(value - slip) <= ex.tolerance(slip):
-            return _say(
-                "wrong", f"Not yet: {html.escape(_plain(value))} {unit}. ", mistake.feedback_html
-            )
+    slips = instance.slips
+    if len(slips) != len(ex.mistakes):
+        slips = numeric_mistake_values(ex.mistakes, instance.preset)
+    # The nearest slip within its tolerance names the mistake.
+    matches = [
+        (abs(value - slip), k)
+        for k, slip in enumerate(slips)
+        if slip is not None and abs(value - slip) <= ex.tolerance(slip)
+    ]
+    if matches:
+        mistake = ex.mistakes[min(matches)[1]]
+        return _say(
+            "wrong", f"Not yet: {html.escape(_plain(value))} {unit}. ", mistake.feedback_html
+        )
     if abs(expected) > tolerance and abs(value + expected) <= tolerance:
         return _say("wrong", "The size is right but the sign is not. ", _sign_hint(ex.quantity))
     if abs(expected) > tolerance and abs(value) > tolerance:
