@@ -226,3 +226,29 @@ def test_sign_feedback_fits_the_quantity() -> None:
     assert inst.expected is not None
     torque = check_answer(inst, repr(-inst.expected))
     assert torque.status == "wrong" and motor in torque.html
+
+
+@pytest.mark.parametrize(
+    ("lesson_file", "target", "slip", "said"),
+    [
+        ("08_meaning_of_terms.toml", "H12", "m2*(lc2^2 + 2 l1 lc2 cos(θ2)) + I2", "belongs to"),
+        ("08_meaning_of_terms.toml", "H12", "m2 lc2 (lc2 + l1 cos(θ2))", "without"),
+        ("06_example_two_link.toml", "H21", "m2*lc2^2 + m2*l1*lc2*cos(θ2)", "without"),
+        ("06_example_two_link.toml", "h", "m2 lc2 sin(θ2)", "includes"),
+        ("09_matrix_form.toml", "G2", "m2 g lc2 cos(θ2)", "absolute angle"),
+    ],
+)
+def test_shipped_symbolic_exercises_name_their_slips(
+    lesson_file: str, target: str, slip: str, said: str
+) -> None:
+    from app.lessons.model import SymbolicExercise
+
+    lesson = load_lesson(data_dir("lessons") / lesson_file)
+    index, step = next(
+        (i, s)
+        for i, s in enumerate(lesson.steps)
+        if isinstance(s.exercise, SymbolicExercise) and s.exercise.target == target
+    )
+    inst = instantiate(step.exercise, step.preset, lesson.lesson_id, index, "student")
+    feedback = check_answer(inst, slip)
+    assert feedback.status == "wrong" and said in feedback.html
