@@ -44,7 +44,10 @@ def h12_instance():
 def test_numeric_right_answer_within_tolerance(tau2_instance) -> None:
     expected = tau2_instance.expected
     assert check_answer(tau2_instance, repr(expected)).status == "correct"
-    assert check_answer(tau2_instance, f"{expected * 1.015:.6f}").status == "correct"
+    # Inside the tolerance the lesson writes (0.5 % or 0.01 N m for 06:14), not beyond.
+    assert tau2_instance.exercise.tolerance(expected) == max(0.005 * abs(expected), 0.01)
+    assert check_answer(tau2_instance, f"{expected * 1.0045:.6f}").status == "correct"
+    assert check_answer(tau2_instance, f"{expected * 1.0055:.6f}").status == "wrong"
     assert check_answer(tau2_instance, f"{expected:.3f} N·m").status == "correct"
     assert check_answer(tau2_instance, f"{expected:.3f}".replace(".", ",")).status == "correct"
 
