@@ -223,3 +223,41 @@ def test_children_end_when_the_server_exits() -> None:
     while [p for p in pids if _alive(p)] and time.monotonic() < deadline:
         time.sleep(0.05)
     assert not [p for p in pids if _alive(p)]
+
+
+def test_waiting_checks_are_served_cheapest_first(h12) -> None:
+    """While every child is busy, a short formula gets the next free child before a
+    costly one that has been waiting longer."""
+    pool = CheckerPool(size=2, wall_seconds=60.0, cpu_seconds=60)
+    medium = f"({H12})*(sin(θ1)^2+cos(θ1)^2)^12"
+    symbols, expected = h12.exercise.symbols, h12.exercise.expected_srepr
+    done: list[str] = []
+
+    def run(name: str, answer: str, cost: int) -> None:
+        verdict = pool.equivalent(
+            answer, symbols, expected, deadline=time.monotonic() + 120, cost=cost
+        )
+        done.append(f"{name}:{verdict.value}")
+
+    try:
+        assert pool.wait_ready()
+        busy = [
+            threading.Thread(target=run, args=("slow", SLOW_H12, 5000)),
+            threading.Thread(target=run, args=("medium", medium, 500)),
+        ]
+        for thread in busy:
+            thread.start()
+        while pool._idle:
+            time.sleep(0.01)  # until both children are taken
+        costly = threading.Thread(target=run, args=("costly", H12, 1000))
+        costly.start()
+        while len(pool._waiting) < 1:
+            time.sleep(0.01)
+        cheap = threading.Thread(target=run, args=("cheap", H12, 1))
+        cheap.start()
+        for thread in (*busy, costly, cheap):
+            thread.join(timeout=120)
+        assert done.index("cheap:equal") < done.index("costly:equal")
+        assert sorted(done) == ["cheap:equal", "costly:equal", "medium:equal", "slow:equal"]
+    finally:
+        pool.shutdown()

@@ -33,6 +33,7 @@ from app.lessons.expr import (
     ARM_SYMBOL_NAMES,
     Expr,
     ExpressionError,
+    expansion_size,
     parse_expression,
     symbol_latex,
 )
@@ -586,7 +587,9 @@ def _check_symbolic(ex: SymbolicExercise, answer: str, deadline: float) -> Feedb
     from app.lessons.sandbox import Verdict, get_pool
 
     expected_srepr = ex.expected_srepr or _srepr(ex.expected)
-    verdict = get_pool().equivalent(answer, ex.symbols, expected_srepr, deadline=deadline)
+    verdict = get_pool().equivalent(
+        answer, ex.symbols, expected_srepr, deadline=deadline, cost=expansion_size(tree)
+    )
     if verdict is Verdict.EQUAL:
         return _say("correct", read_as, f"Right: that is {target}.")
     if verdict is Verdict.DIFFERENT:

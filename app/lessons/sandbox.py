@@ -18,7 +18,8 @@ A check that hits a limit is answered ``TOO_COMPLEX``, and the child is replaced
 a fresh one. Children run at a lower priority (``nice``) than the server, and the
 server only waits on a pipe while they work, so it never holds the GIL meanwhile.
 Students checking at once use different children; one slow check holds up nobody
-else's, because it is cut off at ``WALL_SECONDS``.
+else's, because it is cut off at ``WALL_SECONDS``, and while every child is busy the
+waiting checks are served smallest formula first.
 
 How the child decides: the difference of the two formulas is put over a common
 denominator, with sums of angles and tangents written in sin and cos of single
@@ -34,6 +35,7 @@ JSON line on stdout.
 from __future__ import annotations
 
 import atexit
+import heapq
 import json
 import logging
 import os
@@ -189,6 +191,8 @@ class CheckerPool:
         self._closed = False
         self._started = False
         self._task = 0
+        self._ticket = 0
+        self._waiting: list[tuple[int, int]] = []
         self.replaced = 0
         """How many children have been replaced after running over a limit (or dying)."""
 
@@ -272,23 +276,34 @@ class CheckerPool:
 
     # ------------------------------------------------------------------ checks
 
-    def _acquire(self, deadline: float) -> _Worker | None:
+    def _acquire(self, deadline: float, cost: int) -> _Worker | None:
+        """A free child, or None at ``deadline``. Waiting checks are served cheapest
+        first (``cost``: the formula's size), so a short honest formula is not held
+        up behind a queue of costly ones."""
         self.start()
         with self._lock:
             if not self._ever_ready:  # only while the server starts: sympy is loading
                 deadline = max(deadline, time.monotonic() + START_SECONDS)
-            while not self._idle:
-                left = deadline - time.monotonic()
-                if self._closed or left <= 0:
-                    return None
-                self._lock.wait(left)
-            return self._idle.pop()
+            self._ticket += 1
+            mine = (cost, self._ticket)
+            heapq.heappush(self._waiting, mine)
+            try:
+                while not (self._idle and self._waiting[0] == mine):
+                    left = deadline - time.monotonic()
+                    if self._closed or left <= 0:
+                        return None
+                    self._lock.wait(left)
+                return self._idle.pop()
+            finally:
+                self._waiting.remove(mine)
+                heapq.heapify(self._waiting)
+                self._lock.notify_all()
 
     def _release(self, worker: _Worker) -> None:
         with self._lock:
             if worker in self._all:
                 self._idle.append(worker)
-                self._lock.notify()
+                self._lock.notify_all()
 
     def equivalent(
         self,
@@ -297,15 +312,17 @@ class CheckerPool:
         expected_srepr: str,
         *,
         deadline: float | None = None,
+        cost: int = 0,
     ) -> Verdict:
         """Whether the formula ``answer`` (read with ``symbols``) equals the expression
         whose ``sympy.srepr`` is ``expected_srepr``; never waits past ``deadline``
-        (``time.monotonic()``; default: now plus ``wall_seconds``)."""
+        (``time.monotonic()``; default: now plus ``wall_seconds``). While every child
+        is busy, the waiting check with the smallest ``cost`` gets the next one."""
         start = time.monotonic()
         if deadline is None:
             deadline = start + self.wall_seconds
         cold = not self._ever_ready
-        worker = self._acquire(deadline)
+        worker = self._acquire(deadline, cost)
         if worker is None:
             return Verdict.BUSY
         now = time.monotonic()
