@@ -3,8 +3,11 @@
 Public names: ``load_all`` / ``load_lesson`` (files to validated ``Lesson`` values),
 ``LessonError``, ``find_lesson`` (by ``--lesson NAME``), ``instantiate`` and
 ``check_answer`` (one student's exercise), ``ProgressStore`` (SQLite progress) and
-``parse_expression`` (the safe formula reader). ``app.lessons.check.main`` is the
-``check-lessons`` command; ``app.lessons.tab`` is the GUI tab.
+``parse_expression`` (the safe, bounded formula reader). Sympy confirms symbolic
+answers only in the child processes of ``app.lessons.sandbox``, with CPU and memory
+limits. ``app.lessons.check.main`` is the ``check-lessons`` command (it also tries
+every numeric exercise's slips over 1000 student draws); ``app.lessons.tab`` is the
+GUI tab.
 """
 
 from app.lessons.exercises import ExerciseInstance, Feedback, check_answer, instantiate
