@@ -288,13 +288,12 @@ def newton_euler_key(key: str) -> str:
 
 @lru_cache(maxsize=64)
 def closed_form_latex(key: str) -> str:
-    """``H_{12} = ...`` for a closed-form entry, printed by sympy (once, then cached)."""
-    import sympy
-
-    from app.physics.symbolic import TEX_NAMES
+    """``H_{12} = ...`` for a closed-form entry, its terms in the lecture's order (at
+    load time, once)."""
+    from app.physics.symbolic import lecture_latex
 
     expr = _closed_form()[key]
-    return _q.target_latex(key) + " = " + sympy.latex(expr, symbol_names=TEX_NAMES)
+    return _q.target_latex(key) + " = " + lecture_latex(expr)
 
 
 def _resolve_directive(kind: str, arg: str) -> tuple[str, str]:
