@@ -889,22 +889,28 @@ class SimPlayer:
             self._plot = _PlotCache(key, self._rows[picks])
         return self._plot.rows
 
-    def plot_torques(self, joint: int) -> tuple[np.ndarray, ...]:
+    def plot_torques(self, joint: int, *, marker: bool = True) -> tuple[np.ndarray, ...]:
         """(t, five terms in TERM_NAMES order, total, marker) of joint 1 or 2 for this page.
 
         The playhead's sample appears twice so that the marker series (NaN elsewhere)
         draws a vertical line there from the smallest to the largest value shown.
+        With ``marker=False`` (while playing) the page is given as computed and the
+        marker series is all NaN.
         """
         if joint not in (1, 2):
             raise ValueError(f"joint must be 1 or 2 (got {joint!r})")
         names = [f"{name}{joint}" for name in TERM_NAMES] + [f"tau{joint}"]
-        return self._with_marker(names, scale=1.0)
+        return self._with_marker(names, scale=1.0, marker=marker)
 
-    def plot_error(self) -> tuple[np.ndarray, ...]:
+    def plot_error(self, *, marker: bool = True) -> tuple[np.ndarray, ...]:
         """(t, e1, e2, marker) with e = q_r - q in degrees, for this page."""
         if self.plan.reference is None:
             raise ValueError("there is no reference in this mode")
-        return self._with_marker(["e1", "e2"], scale=180.0 / math.pi)
+        return self._with_marker(["e1", "e2"], scale=180.0 / math.pi, marker=marker)
+
+    def page_end_computed(self) -> int:
+        """The last computed sample of this page (what a plot of the page can show)."""
+        return min(self.end_index, round(self.page()[1] / self.dt))
 
     def _series(self, rows: np.ndarray, name: str) -> np.ndarray:
         if name in ("e1", "e2"):
@@ -912,8 +918,13 @@ class SimPlayer:
             return rows[:, _C[f"qr{j}"]] - rows[:, _C[f"q{j}"]]
         return rows[:, _C[name]]
 
-    def _with_marker(self, names: list[str], scale: float) -> tuple[np.ndarray, ...]:
+    def _with_marker(
+        self, names: list[str], scale: float, *, marker: bool = True
+    ) -> tuple[np.ndarray, ...]:
         rows = self._page_rows()
+        if not marker:
+            values = [scale * self._series(rows, name) for name in names]
+            return (rows[:, _C["t"]], *values, np.full(len(rows), np.nan))
         now = self._rows[self._index - self._base][None, :]
         t = rows[:, _C["t"]]
         at = int(np.searchsorted(t, self.time, side="left"))
@@ -924,6 +935,6 @@ class SimPlayer:
         lo, hi = (float(shown.min()), float(shown.max())) if len(shown) else (0.0, 0.0)
         if hi - lo < 1e-9:
             lo, hi = lo - 1.0, hi + 1.0
-        marker = np.full(len(merged), np.nan)
-        marker[at], marker[at + 1] = lo, hi
-        return (merged[:, _C["t"]], *values, marker)
+        line = np.full(len(merged), np.nan)
+        line[at], line[at + 1] = lo, hi
+        return (merged[:, _C["t"]], *values, line)

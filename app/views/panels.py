@@ -47,6 +47,7 @@ if TYPE_CHECKING:
 
 __all__ = [
     "PANEL_CSS",
+    "PLAYING_OPTION",
     "VALUES_HIDDEN_OPTION",
     "MatrixPanelView",
     "StateView",
@@ -647,6 +648,13 @@ def _torque_contents(state: ArmState) -> tuple[str, str, str, str]:
         return (formulas[0], _VALUES_HIDDEN_HTML, formulas[1], "")
     derived = recompute(state)
     scale = torque_scale(state, derived)
+    if state.view.option(PLAYING_OPTION, False):  # a motion plays: light rows only
+        return (
+            formulas[0],
+            render_playing_ledger(1, state, derived, scale),
+            formulas[1],
+            render_playing_ledger(2, state, derived, scale),
+        )
     return (
         formulas[0],
         render_ledger(1, state, derived, scale),
@@ -698,4 +706,50 @@ _state_content = _shared(render_state)
 def _matrix_content(state: ArmState) -> str:
     if state.view.option(VALUES_HIDDEN_OPTION, False):
         return _VALUES_HIDDEN_HTML
+    if state.view.option(PLAYING_OPTION, False):
+        return _PLAYING_MATRIX_HTML
     return render_matrices(state, recompute(state))
+
+
+# ------------------------------------------------------------------ while a motion plays
+
+PLAYING_OPTION = "motion.playing"
+"""View option: True while the Simulate tab plays a motion. The ledger then shows only
+each term's value and bar (no substituted formula, no MathML to lay out again 30 times
+a second) and the matrix panel a note; the full panels come back on pause. Both are
+drawn from the same state as the arm, so every frame shows one instant."""
+_PLAYING_MATRIX_HTML = (
+    '<div class="rdl" data-testid="matrices-playing"><p>A motion is playing. Pause it to '
+    "read H, C and G at that instant.</p></div>"
+)
+
+
+def render_playing_ledger(joint: int, state: ArmState, derived: Derived, scale: float) -> str:
+    """Joint i's ledger while a motion plays: one row per shown term (value and bar) and
+    the total; the same ``data-testid`` hooks as ``render_ledger``."""
+    hidden = hidden_terms(state)
+    out = ['<div class="rdl rdl-bottom" data-playing="1">']
+    for term in (*TERMS, "total"):
+        if term in hidden:
+            continue
+        value = derived.term(joint, term)
+        name = f"total τ<sub>{joint}</sub>" if term == "total" else TERM_TITLES[term]
+        colour = TERM_COLOURS.get(term, "#000000")
+        cls = "rdl-row rdl-total" if term == "total" else "rdl-row"
+        width = min(50.0, 50.0 * abs(value) / scale)
+        left = 50.0 if value >= 0 else 50.0 - width
+        out.append(  # the bar of _bar with fewer digits, the value to 9 significant digits
+            f'<div class="{cls}" style="--c:{colour}"><span class="rdl-name">'
+            f'<span class="rdl-sw"></span>{name}</span><div class="rdl-track">'
+            f'<div class="rdl-zero"></div><div class="rdl-fill" style="left:{left:.1f}%;'
+            f'width:{width:.1f}%"></div></div><span class="rdl-val" '
+            f'data-testid="tau{joint}-{term}" data-value="{value:.9g}">'
+            f"{fmt(value, 3, sign=True)}</span></div>"
+        )
+    if joint == 2:
+        out.append(
+            f'<div class="rdl-note">Bars: half width = {scale:g} {_UNIT_TORQUE}. '
+            "Pause to see each term worked out.</div>"
+        )
+    out.append("</div>")
+    return "".join(out)

@@ -77,6 +77,7 @@ from app.sim_player import (
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
 from app.views import wire
 from app.views.controls import error_html
+from app.views.panels import PLAYING_OPTION
 
 __all__ = [
     "CHART_EVERY",
@@ -94,8 +95,11 @@ log = logging.getLogger(__name__)
 
 FRAME_HZ = 30.0
 """Frames per second while playing."""
-CHART_EVERY = 3
-"""While playing, the plots are redrawn on every CHART_EVERY-th frame (10 Hz)."""
+CHART_EVERY = 30
+"""While playing, the plots are sent again at most every CHART_EVERY-th frame (1 s), and
+only when their page changed or grew: they show the page as computed, without the
+"now" line, which would cost a full copy of the data per frame. Pause draws it."""
+_STALE_PLAYING_S = 1.0  # a "playing" view option nobody refreshes is cleared after this
 STEP_S = 0.01
 """The Step button moves the playhead by this much simulated time (s), a whole number of dt."""
 _MAX_FRAME_S = 0.1  # a late frame moves at most this much wall time forward
@@ -165,6 +169,7 @@ def _energy_table(
     scale: float,
     drift: float,
     balance: float,
+    playing: bool = False,
 ) -> str:
     """The energy table (J) without its closing tag; the same numbers give the same
     string, so a lecture's followers share one rendering."""
@@ -186,6 +191,8 @@ def _energy_table(
         f' data-value="{_attr(drift)}" data-scale="{_attr(scale)}"'
         f' data-balance="{_attr(balance)}">{_sci(drift)}</td><td>(relative)</td></tr>'
     )
+    if playing:  # the explanation is static: shown when paused
+        return f'<div class="rdl-sim"><div class="h">Energy</div><table>{body}</table>'
     return (
         '<div class="rdl-sim"><div class="h">Energy</div>'
         f"<table>{body}</table>"
@@ -307,6 +314,11 @@ def _scales(page: tuple[float, float]) -> dict[str, Any]:
     return {"x": {"time": False, "range": page}}
 
 
+def _light(data: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """Plot data as float32: half the bytes, and far finer than a plot's pixels."""
+    return tuple(np.asarray(a, dtype=np.float32) for a in data)
+
+
 def _blank(series_count: int) -> tuple[np.ndarray, ...]:
     return tuple(np.zeros(1) for _ in range(series_count))
 
@@ -337,6 +349,10 @@ class SimulateFeature:
         self._known: tuple[Any, ...] | None = None
         self._hidden: frozenset[str] = frozenset()
         self._page: tuple[float, float] | None = None
+        self._chart_key: tuple[Any, ...] | None = None
+        self._chart_frame = -(10**9)
+        self._stale_timer: threading.Timer | None = None
+        self._stale_state: ArmState | None = None
         self._shown: dict[str, str] = {}
         self.inputs: dict[str, Any] = {}
         self.errors: dict[str, Any] = {}
@@ -667,8 +683,7 @@ class SimulateFeature:
         with self._session.lock, self._session.batch():
             if self.playing:
                 self._halt()
-                self._draw_status()
-                self._draw_charts()
+                self._push(charts=True)  # the full panels and the plots' "now" line come back
                 self._fill_later()
 
     def _toggle(self) -> None:
@@ -738,7 +753,7 @@ class SimulateFeature:
                 if stop.is_set() or session.closed:
                     break
                 try:
-                    with session.batch():
+                    with session.one_window():  # one pre-encoded window per frame
                         self._tick(elapsed)
                 except Exception:  # a failing frame must not leave a zombie "playing"
                     log.exception("simulation frame failed")
@@ -791,6 +806,7 @@ class SimulateFeature:
         except ValueError as exc:
             self.message = f"the simulation stopped: {exc}"
             self._halt()
+            self._set_playing_view(False)
             self._draw_status()
             self._draw_charts()
             return
@@ -798,7 +814,7 @@ class SimulateFeature:
         if player.halted is not None:
             self.message = player.halted
             self._halt()
-        self._push(charts=not self.playing or self.frames % CHART_EVERY == 0)
+        self._push(charts=True)
 
     # ------------------------------------------------------------------ drawing
 
@@ -811,15 +827,57 @@ class SimulateFeature:
         session = self._session
         q = sample.q_shown
         self._known = (q, sample.qd, sample.qdd, session.state.params)
+        view = session.state.view
+        if bool(view.option(PLAYING_OPTION, False)) != self.playing:
+            view = view.with_option(PLAYING_OPTION, self.playing)
         self._pushing = True
         try:
-            session.update(q=q, qd=sample.qd, qdd=sample.qdd)
+            session.update(q=q, qd=sample.qd, qdd=sample.qdd, view=view)
         finally:
             self._pushing = False
         self._draw_status(sample)
         self.ghost.show(player.params, sample.q_ref if self.settings.mode == "computed" else None)
         if charts:
             self._draw_charts()
+
+    def _set_playing_view(self, playing: bool) -> None:
+        """Set the ``PLAYING_OPTION`` view option of the session's state (light panels)."""
+        session = self._session
+        view = session.state.view
+        if bool(view.option(PLAYING_OPTION, False)) == playing:
+            return
+        self._pushing = True
+        try:
+            session.update(view=view.with_option(PLAYING_OPTION, playing))
+        finally:
+            self._pushing = False
+
+    def _watch_stale_playing(self, state: ArmState) -> None:
+        """A state marked "playing" came from elsewhere (a presenter this browser follows):
+        clear the mark once no new state has come for a while (the follower left, or the
+        presenter's page went away), so the full panels come back."""
+        self._stale_state = state
+        if self._stale_timer is not None or self._session.closed:
+            return
+        timer = threading.Timer(_STALE_PLAYING_S, self._clear_stale_playing)
+        timer.daemon = True
+        self._stale_timer = timer
+        timer.start()
+
+    def _clear_stale_playing(self) -> None:
+        session = self._session
+        with session.lock:
+            self._stale_timer = None
+            if session.closed or self.playing:
+                return
+            state = session.state
+            if not state.view.option(PLAYING_OPTION, False):
+                return
+            if state is not self._stale_state:  # still changing: look again later
+                self._watch_stale_playing(state)
+                return
+            with session.batch():
+                self._set_playing_view(False)
 
     def _set_html(self, name: str, handle: Any, content: str) -> None:
         if self._shown.get(name) != content:
@@ -857,7 +915,9 @@ class SimulateFeature:
         out.append("</div>")
         self._set_html("status", self.status, "".join(out))
 
-        energy_html = _energy_table(kinetic, potential, e0, work, scale, drift, balance)
+        energy_html = _energy_table(
+            kinetic, potential, e0, work, scale, drift, balance, self.playing
+        )
         if self.settings.mode == "computed":
             energy_html += self._tracking_html(sample)
         energy_html += "</div>"
@@ -895,14 +955,25 @@ class SimulateFeature:
             self.plots["error"].data = _blank(4)
             return
         page = player.page()
+        playing = self.playing
+        if playing:
+            key = (page, player.page_end_computed(), player.generation, reference_mode)
+            if key == self._chart_key:
+                return
+            if page == self._page and self.frames - self._chart_frame < CHART_EVERY:
+                return
+            self._chart_key, self._chart_frame = key, self.frames
+        else:
+            self._chart_key = None
         if page != self._page:
             for handle in self.plots.values():
                 handle.scales = _scales(page)
             self._page = page
+        marker = not playing
         for joint in (1, 2):
-            self.plots[f"tau{joint}"].data = player.plot_torques(joint)
+            self.plots[f"tau{joint}"].data = _light(player.plot_torques(joint, marker=marker))
         if reference_mode and player.plan.reference is not None:
-            self.plots["error"].data = player.plot_error()
+            self.plots["error"].data = _light(player.plot_error(marker=marker))
 
     def _sync_visibility(self) -> None:
         mode = self.settings.mode
@@ -981,6 +1052,8 @@ class SimulateFeature:
             self.player = None
             if was_playing:
                 self.message = "paused: the arm was moved; Play starts again at t = 0 from there"
+        if not self.playing and state.view.option(PLAYING_OPTION, False):
+            self._watch_stale_playing(state)
         hidden = frozenset(t for t in TERMS if not state.view.shows(t))
         if hidden != self._hidden:
             self._hidden = hidden
@@ -1016,6 +1089,9 @@ class SimulateFeature:
         with self._session.lock:
             self._halt()
             thread, self._thread = self._thread, None
+            if self._stale_timer is not None:
+                self._stale_timer.cancel()
+                self._stale_timer = None
         if thread is not None and thread is not threading.current_thread():
             thread.join(timeout=2.0)
 
