@@ -53,6 +53,7 @@ from app.physics.control import (
 __all__ = [
     "CHUNK_S",
     "COLUMNS",
+    "CSV_COLUMNS",
     "DT_CHOICES_MS",
     "LOOKAHEAD_S",
     "MAX_TIME_S",
@@ -62,6 +63,7 @@ __all__ = [
     "PAGE_S",
     "PLOT_POINTS",
     "QD_LIMIT",
+    "RECORD_S",
     "REFERENCE_KINDS",
     "REFERENCE_MODES",
     "REFERENCE_TITLES",
@@ -135,6 +137,27 @@ QD_LIMIT = 100.0
 one, adds energy on every turn, and RK4 at dt = 1 ms loses accuracy far above this."""
 PLOT_POINTS = 240
 """At most this many samples per page and series are sent to a plot."""
+RECORD_S = 0.01
+"""The run's record (``history``, the CSV download) keeps one sample every RECORD_S
+of simulated time (s), or every step when dt is longer: at most MAX_TIME_S / RECORD_S
+rows of COLUMNS floats, 12.5 MB for a whole 600 s run."""
+CSV_COLUMNS: tuple[tuple[str, str], ...] = (
+    ("t", "t (s)"),
+    ("q1", "theta1 (rad)"),
+    ("q2", "theta2 (rad)"),
+    ("qd1", "theta1_dot (rad/s)"),
+    ("qd2", "theta2_dot (rad/s)"),
+    ("qdd1", "theta1_ddot (rad/s^2)"),
+    ("qdd2", "theta2_ddot (rad/s^2)"),
+    *(
+        (f"{name}{j}", f"tau{j}_{name} (N*m)")
+        for j in (1, 2)
+        for name in ("inertial", "coupling", "centripetal", "coriolis", "gravity")
+    ),
+    ("tau1", "tau1 (N*m)"),
+    ("tau2", "tau2 (N*m)"),
+)
+"""(column, CSV header) of the download, units in the header; q is unwrapped (rad)."""
 
 _DEG = math.pi / 180.0
 
@@ -701,7 +724,19 @@ class SimPlayer:
         i = self._index if index is None else int(index)
         if not self._base <= i <= self.end_index:
             raise IndexError(f"sample {i} is not computed (have {self._base}..{self.end_index})")
-        row = self._rows[i - self._base]
+        return self._sample_of(i, self._rows[i - self._base])
+
+    def recorded(self, t: float) -> Sample:
+        """The recorded sample nearest to ``t`` (s) between t = 0 and the playhead (the
+        scrub slider); ``t`` outside that range is clamped."""
+        rows = self.history()
+        times = rows[:, _C["t"]]
+        k = int(np.clip(np.searchsorted(times, float(t)), 0, len(times) - 1))
+        if k > 0 and abs(times[k - 1] - t) <= abs(times[k] - t):
+            k -= 1
+        return self._sample_of(round(float(times[k]) / self.dt), rows[k])
+
+    def _sample_of(self, i: int, row: np.ndarray) -> Sample:
         has_ref = self.plan.reference is not None
         q_ref = _pair_at(row, "qr1", "qr2") if has_ref else None
         q = _pair_at(row, "q1", "q2")
@@ -748,6 +783,8 @@ class SimPlayer:
         self._energy0 = float(rows[0, _C["T"]] + rows[0, _C["V"]])
         self._plot = _PlotCache()
         self.halted = None
+        self._record: list[np.ndarray] = [rows[:1].copy()]
+        self._recorded = 0  # the last index recorded
 
     def change(self, settings: SimSettings) -> str:
         """Take new settings; returns "restarted" (t = 0) or "continued" (from now)."""
@@ -822,6 +859,7 @@ class SimPlayer:
         elif target >= self.max_index:
             self.halted = f"stopped at t = {MAX_TIME_S:g} s, the end of a run"
         self._index = target
+        self._keep_record(target)
         self._trim()
         return self._index - before
 
@@ -857,6 +895,42 @@ class SimPlayer:
         # The chunk's first row is the current last row, recomputed under the chunk's plan.
         self._rows = np.concatenate([self._rows[:-1], rows])
         return True
+
+    # ------------------------------------------------------------------ the record
+
+    @property
+    def record_stride(self) -> int:
+        """Samples between two recorded ones (RECORD_S / dt, at least 1)."""
+        return max(1, round(RECORD_S / self.dt))
+
+    def _keep_record(self, target: int) -> None:
+        """Record the samples on the grid of ``record_stride`` that the playhead passed."""
+        stride = self.record_stride
+        first = (self._recorded // stride + 1) * stride
+        if first <= target:
+            picks = np.arange(first, target + 1, stride)
+            self._record.append(self._rows[picks - self._base].copy())
+            self._recorded = int(picks[-1])
+
+    def history(self) -> np.ndarray:
+        """The recorded samples from t = 0 to the playhead (rows of COLUMNS, SI), one
+        every ``record_stride`` samples and the playhead's last; read-only."""
+        parts = list(self._record)
+        if self._index > self._recorded:  # the playhead between two recorded samples
+            parts.append(self._rows[self._index - self._base][None, :])
+        rows = np.concatenate(parts)
+        rows.flags.writeable = False
+        return rows
+
+    def csv(self) -> str:
+        """The record as CSV text: q, qd, qdd and the five terms of tau per joint over t,
+        with units in the header (``CSV_COLUMNS``), one row per recorded sample."""
+        rows = self.history()
+        lines = [",".join(header for _name, header in CSV_COLUMNS)]
+        columns = [_C[name] for name, _header in CSV_COLUMNS]
+        for row in rows[:, columns]:
+            lines.append(",".join(repr(float(v)) for v in row))
+        return "\n".join(lines) + "\n"
 
     def _trim(self) -> None:
         """Drop samples before the current page (the plots show only this page)."""
@@ -908,6 +982,26 @@ class SimPlayer:
             raise ValueError("there is no reference in this mode")
         return self._with_marker(["e1", "e2"], scale=180.0 / math.pi, marker=marker)
 
+    def plot_recorded(self, joint: int, sample: Sample) -> tuple[np.ndarray, ...]:
+        """Like ``plot_torques`` for the page holding a recorded ``sample`` (the scrub
+        slider): the record of that page, up to the playhead, with the line at it."""
+        if joint not in (1, 2):
+            raise ValueError(f"joint must be 1 or 2 (got {joint!r})")
+        k = math.floor(sample.t / PAGE_S + 1e-9)
+        rows = self.history()
+        times = rows[:, _C["t"]]
+        page = rows[(times >= k * PAGE_S - 1e-12) & (times <= (k + 1) * PAGE_S + 1e-12)]
+        stride = max(1, math.ceil(len(page) / PLOT_POINTS))
+        picks = page[::stride]
+        now = rows[np.argmin(np.abs(times - sample.t))][None, :]
+        names = [f"{name}{joint}" for name in TERM_NAMES] + [f"tau{joint}"]
+        return self._marked(picks, now, sample.t, names, 1.0)
+
+    def recorded_page(self, sample: Sample) -> tuple[float, float]:
+        """The plot page that holds a recorded ``sample``."""
+        k = math.floor(sample.t / PAGE_S + 1e-9)
+        return (k * PAGE_S, (k + 1) * PAGE_S)
+
     def page_end_computed(self) -> int:
         """The last computed sample of this page (what a plot of the page can show)."""
         return min(self.end_index, round(self.page()[1] / self.dt))
@@ -926,8 +1020,14 @@ class SimPlayer:
             values = [scale * self._series(rows, name) for name in names]
             return (rows[:, _C["t"]], *values, np.full(len(rows), np.nan))
         now = self._rows[self._index - self._base][None, :]
+        return self._marked(rows, now, self.time, names, scale)
+
+    def _marked(
+        self, rows: np.ndarray, now: np.ndarray, time: float, names: list[str], scale: float
+    ) -> tuple[np.ndarray, ...]:
+        """``rows`` with the row ``now`` put in twice at ``time``, and the marker series."""
         t = rows[:, _C["t"]]
-        at = int(np.searchsorted(t, self.time, side="left"))
+        at = int(np.searchsorted(t, time, side="left"))
         merged = np.concatenate([rows[:at], now, now, rows[at:]])
         values = [scale * self._series(merged, name) for name in names]
         shown = np.concatenate(values)

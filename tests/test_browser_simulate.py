@@ -12,10 +12,13 @@ import time
 from pathlib import Path
 from typing import Any
 
-from browser_support import dismiss_notifications, read_state
+import pytest
+from browser_support import dismiss_notifications, label_target_id, read_state
 from test_physics_reference import energy_reference
 
-from app.sim_player import MODE_TITLES
+from app.physics import TERM_NAMES, ArmParams
+from app.sim_player import MODE_TITLES, SimPlayer, SimSettings
+from app.state import JOINT_INPUTS
 
 _READ_PANEL = """() => {
     const v = (id, a = 'value') => {
@@ -58,7 +61,7 @@ def _wait(page: Any, predicate: Any, timeout: float = 20.0) -> dict[str, Any]:
     panel = _panel(page)
     while not predicate(panel):
         assert time.monotonic() < deadline, f"never matched; last: {panel}"
-        time.sleep(0.05)
+        page.wait_for_timeout(50)
         panel = _panel(page)
     return panel
 
@@ -122,7 +125,7 @@ def test_play_a_free_swing_then_pause(app_page: Any, artifacts_dir: Path) -> Non
     assert moving["q"] != start["q"]
     seen = [moving]
     for _ in range(3):
-        time.sleep(0.4)
+        page.wait_for_timeout(400)
         seen.append(_panel(page))
     times = [p["t"] for p in seen]
     assert times == sorted(times) and times[-1] > times[0]
@@ -137,7 +140,7 @@ def test_play_a_free_swing_then_pause(app_page: Any, artifacts_dir: Path) -> Non
 
     page.get_by_role("button", name="Pause").click()
     paused = _wait(page, lambda p: p["status"] == "paused")
-    time.sleep(0.6)
+    page.wait_for_timeout(600)
     still = _panel(page)
     assert still["t"] == paused["t"] and still["q"] == paused["q"]
     assert page.get_by_role("button", name="Play").is_visible()
@@ -160,7 +163,7 @@ def test_every_mode_plots_and_computed_torque_shows_what_a_dropped_term_costs(
         panel = _wait(page, lambda p: abs(p["t"] - 0.05) < 1e-9 and p["status"] == "paused")
         _assert_energy_matches_the_page_state(panel)
         assert abs(panel["drift"]) < 1e-6
-        time.sleep(0.3)  # the plots follow in the same message; give the canvas a moment
+        page.wait_for_timeout(300)  # the plots follow in the same message; give the canvas a moment
         _assert_chart_is_the_split_of_tau(page, 1, panel["t"])
         _shot(page, artifacts_dir / f"simulate-{mode}.png")
 
@@ -189,3 +192,129 @@ def test_every_mode_plots_and_computed_torque_shows_what_a_dropped_term_costs(
     page.get_by_role("button", name="Pause").click()
     panel = _wait(page, lambda p: p["status"] == "paused")
     assert panel["error_max"] < 1e-6
+
+
+_SNAPSHOT = """(ids) => {
+    const thumb = (id) => Number(document.getElementById(id)
+        .querySelector('[role="slider"]').getAttribute('aria-valuenow'));
+    const entry = (id) => document.getElementById(id).parentElement
+        .querySelector('input.mantine-NumberInput-input').value;
+    const value = (id) => {
+        const el = document.querySelector(`[data-testid="${id}"]`);
+        return el ? Number(el.dataset.value) : null;
+    };
+    const s = document.querySelector('[data-testid="state"]').dataset;
+    const torques = {};
+    for (const el of document.querySelectorAll('[data-testid^="tau"]')) {
+        torques[el.dataset.testid] = Number(el.dataset.value);
+    }
+    return {
+        t: value('sim-time'),
+        status: document.querySelector('[data-testid="sim-status"]').dataset.value,
+        q: JSON.parse(s.q), qd: JSON.parse(s.qd), qdd: JSON.parse(s.qdd),
+        sliders: ids.map(thumb), entries: ids.map(entry), torques: torques,
+        kinetic: value('sim-energy-kinetic'), potential: value('sim-energy-potential'),
+        light: document.querySelectorAll('[data-playing]').length === 2,
+        mathml: document.querySelectorAll('.rdl-numeric math').length,
+    };
+}"""
+
+
+def test_every_frame_of_playback_shows_one_instant(app_page: Any) -> None:
+    """Sampled from the page during play, the time, the state element, the six joint
+    sliders, the torque ledger and the energy all agree with the motion recomputed here
+    (SimPlayer, the same RK4 run) at the time the page shows."""
+    page = app_page
+    _open_simulate(page)
+    _wait(page, lambda p: p["status"] == "ready")
+    start = read_state(page)
+    labels = ("θ1 (", "θ2 (", "θ̇1 (", "θ̇2 (", "θ̈1 (", "θ̈2 (")
+    ids = [label_target_id(page, label) for label in labels]
+    page.get_by_role("button", name="Play").click()
+    _wait(page, lambda p: p["status"] == "playing" and p["t"] > 0.2)
+    snapshots = []
+    for _ in range(30):
+        snapshots.append(page.evaluate(_SNAPSHOT, ids))
+        page.wait_for_timeout(45)
+    page.get_by_role("button", name="Pause").click()
+    paused = _wait(page, lambda p: p["status"] == "paused")
+
+    params = ArmParams(**start["params"])
+    player = SimPlayer(params, SimSettings(), start["q"], start["qd"])
+    times = [s["t"] for s in snapshots if s["status"] == "playing"]
+    assert len(times) >= 20 and times == sorted(times) and len(set(times)) >= 10
+    for snap in sorted(snapshots, key=lambda s: s["t"]):
+        if snap["status"] != "playing":
+            continue
+        index = round(snap["t"] / player.dt)
+        player.step(index - player.index)
+        sample = player.sample()
+        assert sample.t == pytest.approx(snap["t"], abs=1e-12)
+        for shown, expected in zip(snap["q"], sample.q_shown, strict=True):
+            assert shown == pytest.approx(expected, rel=1e-12, abs=1e-12)
+        assert snap["qd"] == pytest.approx(list(sample.qd), rel=1e-12, abs=1e-12)
+        assert snap["qdd"] == pytest.approx(list(sample.qdd), rel=1e-12, abs=1e-12)
+        in_display = [
+            math.degrees(sample.q_shown[0]),
+            math.degrees(sample.q_shown[1]),
+            *sample.qd,
+            *sample.qdd,
+        ]
+        # a thumb stops at the end of its track; its number box shows the value itself
+        on_track = [
+            min(max(v, spec.minimum), spec.maximum)
+            for v, spec in zip(in_display, JOINT_INPUTS, strict=True)
+        ]
+        assert snap["sliders"] == pytest.approx(on_track, rel=1e-6, abs=1e-6), snap["t"]
+        for text, v, spec in zip(snap["entries"], in_display, JOINT_INPUTS, strict=True):
+            assert abs(float(text) - v) <= spec.step / 2 + 1e-9, (spec.key, text, v)
+        for joint in (1, 2):
+            for term in TERM_NAMES:
+                assert snap["torques"][f"tau{joint}-{term}"] == pytest.approx(
+                    sample.terms[term][joint - 1], rel=1e-8, abs=1e-9
+                )
+            assert snap["torques"][f"tau{joint}-total"] == pytest.approx(
+                sample.tau[joint - 1], rel=1e-8, abs=1e-9
+            )
+        assert snap["kinetic"] == pytest.approx(sample.kinetic, rel=1e-12, abs=1e-12)
+        assert snap["potential"] == pytest.approx(sample.potential, rel=1e-12, abs=1e-12)
+        assert snap["light"] and snap["mathml"] == 0  # no MathML laid out during play
+    page.wait_for_timeout(300)
+    after = page.evaluate(_SNAPSHOT, ids)
+    assert after["t"] == paused["t"] and not after["light"] and after["mathml"] == 2
+
+
+def test_download_csv_gives_the_run_up_to_now(app_page: Any, tmp_path: Path) -> None:
+    """The Download CSV button sends the run from t = 0 to the playhead: units in the
+    header, one row per 10 ms, and its last row is what the page shows now."""
+    page = app_page
+    _open_simulate(page)
+    _wait(page, lambda p: p["status"] == "ready")
+    page.get_by_role("button", name="Download CSV").click()
+    page.get_by_text("Download CSV: no run yet").wait_for(timeout=20_000)
+    step = page.get_by_role("button", name="Step +10 ms")
+    for _ in range(5):
+        step.click()
+    panel = _wait(page, lambda p: abs(p["t"] - 0.05) < 1e-9 and p["status"] == "paused")
+    with page.expect_download(timeout=30_000) as info:
+        page.get_by_role("button", name="Download CSV").click()
+    download = info.value
+    assert download.suggested_filename == "motion.csv"
+    target = tmp_path / "motion.csv"
+    download.save_as(target)
+    lines = target.read_text(encoding="utf-8").strip().split("\n")
+    header = lines[0].split(",")
+    assert header[:3] == ["t (s)", "theta1 (rad)", "theta2 (rad)"]
+    assert header[-2:] == ["tau1 (N*m)", "tau2 (N*m)"] and len(header) == 19
+    rows = [[float(x) for x in line.split(",")] for line in lines[1:]]
+    assert [round(r[0], 9) for r in rows] == [0.0, 0.01, 0.02, 0.03, 0.04, 0.05]
+    last = dict(zip(header, rows[-1], strict=True))
+    assert last["theta1 (rad)"] == pytest.approx(panel["q"][0], rel=1e-12, abs=1e-12)
+    assert last["theta2 (rad)"] == pytest.approx(panel["q"][1], rel=1e-12, abs=1e-12)
+    assert last["theta1_dot (rad/s)"] == pytest.approx(panel["qd"][0], rel=1e-12, abs=1e-12)
+    torques = page.evaluate(_SNAPSHOT, [label_target_id(page, "θ1 (")])["torques"]
+    for joint in (1, 2):
+        assert last[f"tau{joint} (N*m)"] == pytest.approx(torques[f"tau{joint}-total"], rel=1e-9)
+        assert last[f"tau{joint}_gravity (N*m)"] == pytest.approx(
+            torques[f"tau{joint}-gravity"], rel=1e-9, abs=1e-12
+        )

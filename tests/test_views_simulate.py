@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from browser_support import RawViserClient
+from browser_support import RawViserClient, values_from_html
 from test_physics_reference import closed_form, energy_reference
 
 from app.config import AppConfig
@@ -48,7 +48,9 @@ from app.sim_player import (
     validate_input,
     wrap_angle,
 )
-from app.views.simulate import GHOST_PATHS, STEP_S, SimulateFeature, feature_of
+from app.state import TERMS
+from app.views.panels import PLAYING_OPTION
+from app.views.simulate import GHOST_PATHS, SCRUB_LABEL, STEP_S, SimulateFeature, feature_of
 
 P = ArmParams.default()
 PD = P.as_dict()
@@ -320,6 +322,63 @@ def test_plot_data_for_the_page_with_a_marker_at_now() -> None:
     assert len(t_e) == len(t)
     i = at[0]
     assert e1[i] == pytest.approx(sm.error[0] / DEG) and e2[i] == pytest.approx(sm.error[1] / DEG)  # type: ignore[index]
+
+
+def _pd_torque(s: SimSettings) -> Any:
+    """τ = Kp (θ* − θ) − Kd θ̇ + G(q), written out here from the closed form's G."""
+
+    def torque(_t: float, q: Any, qd: Any) -> list[float]:
+        g = closed_form(PD, q, qd, (0.0, 0.0))["gravity"]
+        return [s.pd_kp * (s.q_target[i] - q[i]) - s.pd_kd * qd[i] + g[i] for i in (0, 1)]
+
+    return torque
+
+
+def _parse_csv(text: str) -> tuple[list[str], np.ndarray]:
+    lines = text.strip().split("\n")
+    header = lines[0].split(",")
+    rows = np.array([[float(x) for x in line.split(",")] for line in lines[1:]])
+    return header, rows
+
+
+def test_the_csv_is_the_run_from_t0_to_now_with_units_in_the_header() -> None:
+    """Over a run that passed a page and paused between two recorded samples: one row
+    every 10 ms and one at the playhead; q from an independent simulate() call, each
+    term from the closed form of eqs. 11-12 at that row's q, q̇, q̈."""
+    s = SimSettings(mode="pd", q_target=(0.2, -0.4))
+    player = SimPlayer(P, s, Q0, QD0)
+    for _ in range(40):
+        player.advance(0.1557)  # frames of uneven length, across the 5 s page
+    assert player.base > 0  # the samples of the first page were dropped from the table
+    header, rows = _parse_csv(player.csv())
+    assert header[:7] == [
+        "t (s)",
+        "theta1 (rad)",
+        "theta2 (rad)",
+        "theta1_dot (rad/s)",
+        "theta2_dot (rad/s)",
+        "theta1_ddot (rad/s^2)",
+        "theta2_ddot (rad/s^2)",
+    ]
+    assert header[7] == "tau1_inertial (N*m)" and header[-1] == "tau2 (N*m)"
+    assert all("(" in h and h.endswith(")") for h in header) and len(header) == 19
+    t = rows[:, 0]
+    assert t[0] == 0.0 and t[-1] == pytest.approx(player.time, abs=1e-12)
+    np.testing.assert_allclose(np.diff(t[:-1]), 0.01, atol=1e-12)  # the 10 ms grid
+    assert len(rows) == math.floor(player.time / 0.01 + 1e-9) + 1 + (player.index % 10 != 0)
+    r = simulate(P, Q0, QD0, player.time, 1e-3, torque=_pd_torque(s))
+    for row in rows[:: len(rows) // 7]:
+        i = round(row[0] / 1e-3)
+        np.testing.assert_allclose(row[1:5], [*r.q[i], *r.qd[i]], rtol=1e-9, atol=1e-9)
+        ref = closed_form(PD, row[1:3], row[3:5], row[5:7])
+        for j in (1, 2):
+            for name in TERM_NAMES:
+                column = header.index(f"tau{j}_{name} (N*m)")
+                assert row[column] == pytest.approx(ref[name][j - 1], rel=1e-9, abs=1e-9)
+            column = header.index(f"tau{j} (N*m)")
+            assert row[column] == pytest.approx(ref["total"][j - 1], rel=1e-9, abs=1e-9)
+    player.restart()  # a new run forgets the old record
+    assert len(_parse_csv(player.csv())[1]) == 1
 
 
 def test_cumulative_work_is_exact_for_cubics() -> None:
@@ -644,3 +703,78 @@ def test_speed_scales_the_frame_time_and_hidden_terms_leave_the_plots(browser: B
     series = {s["label"]: s.get("show", True) for s in f.plots["tau2"].series}
     assert series["Coriolis"] is False and series["inertial"] is True
     assert f.player is not None  # hiding a term does not stop a run
+
+
+def test_while_playing_the_panels_are_light_and_come_back_whole_on_pause(
+    browser: Browser,
+) -> None:
+    """During play: the ledger keeps each term's value and bar but no MathML, the matrix
+    panel is a note, and all of it is drawn from the frame's own sample; on pause the
+    full panels (substituted formulas, matrices) come back."""
+    f, session = browser.feature, browser.session
+    f.play()
+    browser.wait(lambda: f.player is not None and f.player.time > 0.2)
+    with session.lock:
+        assert session.state.view.option(PLAYING_OPTION) is True
+        sample = f.player.sample()  # type: ignore[union-attr]
+        ledgers = [session.torque_panel._last[k] for k in (1, 3)]
+        matrices = session.matrix_panel._last
+    assert all(text is not None and "<math" not in text for text in ledgers)
+    assert 'data-testid="matrices-playing"' in matrices
+    shown = values_from_html([t for t in ledgers if t is not None])
+    for joint in (1, 2):  # the ledger shows this frame's sample (9 significant digits)
+        for term in TERMS:
+            expected = sample.terms[term][joint - 1]
+            assert shown[f"tau{joint}-{term}"] == pytest.approx(expected, rel=1e-8, abs=1e-12)
+        assert shown[f"tau{joint}-total"] == pytest.approx(sample.tau[joint - 1], rel=1e-8)
+    f.pause()
+    with session.lock:
+        assert session.state.view.option(PLAYING_OPTION) is False
+        ledgers = [session.torque_panel._last[k] for k in (1, 3)]
+        assert all(text is not None and "<math" in text for text in ledgers)
+        assert "matrices-playing" not in session.matrix_panel._last
+
+
+def test_a_playing_mark_that_nobody_refreshes_is_cleared(browser: Browser) -> None:
+    """A follower whose presenter stops sending (or who stops following) gets its full
+    panels back: the mark is dropped once the state stays the same for a while."""
+    session = browser.session
+    session.update(view=session.state.view.with_option(PLAYING_OPTION, True), q=(0.3, 0.4))
+    with session.lock:
+        assert "<math" not in (session.torque_panel._last[1] or "")
+    browser.wait(lambda: session.state.view.option(PLAYING_OPTION) is False, timeout=5.0)
+    with session.lock:
+        assert "<math" in (session.torque_panel._last[1] or "")
+        assert session.state.q == (0.3, 0.4)
+
+
+def test_the_scrub_slider_shows_a_recorded_instant_and_the_run_stays(browser: Browser) -> None:
+    f, session = browser.feature, browser.session
+    start_q, start_qd = session.state.q, session.state.qd
+    for _ in range(80):
+        f.step()  # 0.8 s of free swing, paused
+    assert f.player is not None
+    end = f.player.time
+    assert end == pytest.approx(0.8) and f.scrub.visible and f.scrub.max == pytest.approx(end)
+    browser.send(SCRUB_LABEL, 0.37)
+    browser.wait(lambda: f.scrubbed is not None)
+    r = simulate(P, start_q, start_qd, 0.37, 1e-3)  # an independent run to t = 0.37 s
+    with session.lock:
+        assert f.scrubbed is not None and f.scrubbed.t == pytest.approx(0.37, abs=1e-12)
+        np.testing.assert_allclose(session.state.q, r.q[-1], atol=1e-10)
+        np.testing.assert_allclose(session.state.qd, r.qd[-1], atol=1e-10)
+        assert f.player.time == end  # the run itself did not move
+        sample = f.scrubbed
+    assert 'data-value="0.37' in _html(browser, "sim-time")
+    ledger = values_from_html([session.torque_panel._last[1] or ""])
+    assert ledger["tau1-total"] == pytest.approx(sample.tau[0], rel=1e-9, abs=1e-9)
+    t, *_terms, marker = f.player.plot_recorded(1, sample)
+    at = np.flatnonzero(np.isfinite(marker))
+    assert len(at) == 2 and t[at[0]] == t[at[1]] == sample.t
+    assert t.max() == pytest.approx(end)  # the record only, nothing ahead of the run
+    browser.send(SCRUB_LABEL, 5.0)  # beyond the run: a message, nothing changes
+    browser.wait(lambda: f.errors["scrub"].visible)
+    assert "between 0 and 0.800 s" in f.errors["scrub"].content
+    assert f.scrubbed is sample
+    f.step()  # Step (and Play) go on from the end of the run
+    assert f.player.time == pytest.approx(end + STEP_S) and f.scrubbed is None

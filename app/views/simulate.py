@@ -61,6 +61,7 @@ from app.sim_player import (
     MODE_TITLES,
     MODES,
     PAGE_S,
+    RECORD_S,
     REFERENCE_KINDS,
     REFERENCE_MODES,
     REFERENCE_TITLES,
@@ -81,8 +82,10 @@ from app.views.panels import PLAYING_OPTION
 
 __all__ = [
     "CHART_EVERY",
+    "CSV_NAME",
     "FRAME_HZ",
     "GHOST_PATHS",
+    "SCRUB_LABEL",
     "STEP_S",
     "GhostArm",
     "SimulateFeature",
@@ -109,6 +112,11 @@ _GHOST_COLOUR = (150, 105, 215)  # violet: no term uses it
 _GHOST_OPACITY = 0.45
 _GHOST_Z = -0.008  # each ghost link sits just behind its link ...
 _GHOST_WIDEN = 1.8  # ... and wider, so a halo shows round the arm where the two coincide
+
+SCRUB_LABEL = "look back, t (s)"
+"""The scrub slider's label: a time over the paused or finished run."""
+CSV_NAME = "motion.csv"
+"""The file name of the Download CSV button's file."""
 
 _PLAY, _PAUSE = "Play", "Pause"
 _STEP, _BACK = f"Step +{STEP_S * 1e3:g} ms", "Back to t = 0"
@@ -353,6 +361,8 @@ class SimulateFeature:
         self._chart_frame = -(10**9)
         self._stale_timer: threading.Timer | None = None
         self._stale_state: ArmState | None = None
+        self.scrubbed: Sample | None = None
+        """The recorded sample the scrub slider shows, None while the playhead is shown."""
         self._shown: dict[str, str] = {}
         self.inputs: dict[str, Any] = {}
         self.errors: dict[str, Any] = {}
@@ -403,6 +413,25 @@ class SimulateFeature:
         self.transport = gui.add_button_group("Playback", [_STEP, _BACK])
         self.transport.on_click(self._transport_callback)
         self._slot("transport")
+        self.download = gui.add_button(
+            "Download CSV",
+            icon=viser.Icon.DOWNLOAD,
+            hint="q(t), q̇(t), q̈(t) and the five terms of τ(t) per joint, t = 0 to now",
+        )
+        self.download.on_click(lambda _e: self.send_csv())
+        self._slot("download")
+        self.scrub = gui.add_slider(
+            SCRUB_LABEL,
+            min=0.0,
+            max=RECORD_S,
+            step=RECORD_S,
+            initial_value=0.0,
+            hint="Look back over this run: the arm, the ledger and the plots follow; "
+            "Play and Step go on from its end",
+            visible=False,
+        )
+        self.scrub.on_update(self._scrub_callback)
+        self._slot("scrub")
         self._slider("speed")
         self.status = gui.add_html("")
         self.readout = gui.add_html("")
@@ -589,6 +618,59 @@ class SimulateFeature:
 
         self._guarded("reference", read)
 
+    def _scrub_callback(self, _event: Any) -> None:
+        def read() -> None:
+            player = self.player
+            value = self.scrub.value
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{SCRUB_LABEL} must be a number (got {value!r})")
+            t = float(value)
+            if player is None or self.playing:
+                return  # nothing recorded to look at, or the frames move on anyway
+            end = player.time
+            if not (math.isfinite(t) and -1e-9 <= t <= end + RECORD_S):
+                raise ValueError(f"{SCRUB_LABEL} must be between 0 and {end:.3f} s (got {t!r})")
+            self.show_recorded(t)
+
+        self._guarded("scrub", read)
+
+    def show_recorded(self, t: float) -> None:
+        """Show the recorded instant nearest to ``t`` (s) of this run: the arm, the panels,
+        the time and the plots' line; the run itself stays where it is."""
+        session = self._session
+        with session.lock, session.batch():
+            player = self.player
+            if player is None or self.playing:
+                return
+            sample = player.recorded(t)
+            self._show_sample(sample)
+            self.scrubbed = sample
+            self._draw_status(sample)
+            page = player.recorded_page(sample)
+            if page != self._page:
+                for handle in self.plots.values():
+                    handle.scales = _scales(page)
+                self._page = page
+            for joint in (1, 2):
+                self.plots[f"tau{joint}"].data = player.plot_recorded(joint, sample)
+
+    def _sync_scrub(self) -> None:
+        """The scrub slider: hidden while playing or without a run, else over 0..now."""
+        player = self.player
+        visible = player is not None and not self.playing and player.time > 0.0
+        self._writing = True
+        try:
+            if visible and player is not None:
+                end = round(player.time, 9)
+                if self.scrub.max != end:
+                    self.scrub.max = end
+                if self.scrubbed is None and self.scrub.value != end:
+                    self.scrub.value = end
+            if self.scrub.visible != visible:
+                self.scrub.visible = visible
+        finally:
+            self._writing = False
+
     def _dt_callback(self, _event: Any) -> None:
         self._guarded("dt", lambda: self.settings.replace(dt=validate_dt_ms(self.dt.value)))
 
@@ -724,6 +806,24 @@ class SimulateFeature:
             self._push(charts=True)
             self._fill_later()
 
+    def send_csv(self) -> bool:
+        """Send this run's record (``SimPlayer.csv``) to the browser as ``motion.csv``;
+        without a run, say so under the button. Returns True when a file went out."""
+        session = self._session
+        with session.lock:
+            if session.closed:
+                return False
+            player = self.player
+            if player is None:
+                with session.batch():
+                    self._show_error("download", "Download CSV: no run yet; press Play or Step")
+                return False
+            text = player.csv()
+            with session.batch():
+                self._clear_error("download")
+        session.client.send_file_download(CSV_NAME, text.encode("utf-8"), save_immediately=True)
+        return True
+
     def _halt(self) -> None:
         """Signal the thread to end (never waits: it may be waiting for the lock we hold)."""
         if self._stop is not None:
@@ -824,6 +924,15 @@ class SimulateFeature:
         if player is None:
             return
         sample = player.sample()
+        self.scrubbed = None
+        self._show_sample(sample)
+        self._draw_status(sample)
+        self._sync_scrub()
+        if charts:
+            self._draw_charts()
+
+    def _show_sample(self, sample: Sample) -> None:
+        """Put ``sample`` in the session's state (every view shows it) and the ghost."""
         session = self._session
         q = sample.q_shown
         self._known = (q, sample.qd, sample.qdd, session.state.params)
@@ -835,10 +944,10 @@ class SimulateFeature:
             session.update(q=q, qd=sample.qd, qdd=sample.qdd, view=view)
         finally:
             self._pushing = False
-        self._draw_status(sample)
-        self.ghost.show(player.params, sample.q_ref if self.settings.mode == "computed" else None)
-        if charts:
-            self._draw_charts()
+        player = self.player
+        if player is not None:
+            computed = self.settings.mode == "computed"
+            self.ghost.show(player.params, sample.q_ref if computed else None)
 
     def _set_playing_view(self, playing: bool) -> None:
         """Set the ``PLAYING_OPTION`` view option of the session's state (light panels)."""
@@ -969,11 +1078,12 @@ class SimulateFeature:
             for handle in self.plots.values():
                 handle.scales = _scales(page)
             self._page = page
-        marker = not playing
+        # float32 while playing (half the bytes); paused, the exact values for reading off
+        shape = _light if playing else tuple
         for joint in (1, 2):
-            self.plots[f"tau{joint}"].data = _light(player.plot_torques(joint, marker=marker))
+            self.plots[f"tau{joint}"].data = shape(player.plot_torques(joint, marker=not playing))
         if reference_mode and player.plan.reference is not None:
-            self.plots["error"].data = _light(player.plot_error(marker=marker))
+            self.plots["error"].data = shape(player.plot_error(marker=not playing))
 
     def _sync_visibility(self) -> None:
         mode = self.settings.mode
@@ -1054,6 +1164,9 @@ class SimulateFeature:
                 self.message = "paused: the arm was moved; Play starts again at t = 0 from there"
         if not self.playing and state.view.option(PLAYING_OPTION, False):
             self._watch_stale_playing(state)
+        if moved:
+            self.scrubbed = None
+            self._sync_scrub()
         hidden = frozenset(t for t in TERMS if not state.view.shows(t))
         if hidden != self._hidden:
             self._hidden = hidden
@@ -1081,6 +1194,8 @@ class SimulateFeature:
         self.message = ""
         self.settings = SimSettings()
         self._known = None
+        self.scrubbed = None
+        self._sync_scrub()
         self._write_widgets()
         self._sync_visibility()
 
