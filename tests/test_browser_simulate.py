@@ -13,12 +13,19 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from browser_support import dismiss_notifications, label_target_id, read_state
+from browser_support import (
+    dismiss_notifications,
+    label_target_id,
+    read_state,
+    read_torques,
+    slider_thumb,
+)
 from test_physics_reference import energy_reference
 
 from app.physics import TERM_NAMES, ArmParams
 from app.sim_player import MODE_TITLES, SimPlayer, SimSettings
 from app.state import JOINT_INPUTS
+from app.views.simulate import SCRUB_LABEL
 
 _READ_PANEL = """() => {
     const v = (id, a = 'value') => {
@@ -318,3 +325,41 @@ def test_download_csv_gives_the_run_up_to_now(app_page: Any, tmp_path: Path) -> 
         assert last[f"tau{joint}_gravity (N*m)"] == pytest.approx(
             torques[f"tau{joint}-gravity"], rel=1e-9, abs=1e-12
         )
+
+
+def test_the_scrub_slider_moves_the_arm_ledger_and_plot_line_back_in_time(app_page: Any) -> None:
+    """Paused after 0.3 s, pressing ArrowLeft on the look-back slider shows earlier
+    recorded instants: time, state, ledger and the plot's line agree with the run
+    recomputed here (SimPlayer), and Play goes on from the end of the run."""
+    page = app_page
+    _open_simulate(page)
+    _wait(page, lambda p: p["status"] == "ready")
+    start = read_state(page)
+    step = page.get_by_role("button", name="Step +10 ms")
+    for _ in range(30):
+        step.click()
+    _wait(page, lambda p: abs(p["t"] - 0.3) < 1e-9)
+    thumb = slider_thumb(page, SCRUB_LABEL)
+    thumb.wait_for(timeout=20_000)
+    assert float(thumb.get_attribute("aria-valuenow")) == pytest.approx(0.3)
+    thumb.focus()
+    for _ in range(12):
+        thumb.press("ArrowLeft")  # 10 ms each
+    panel = _wait(page, lambda p: abs(p["t"] - 0.18) < 1e-9)
+    player = SimPlayer(ArmParams(**start["params"]), SimSettings(), start["q"], start["qd"])
+    player.step(180)
+    sample = player.sample()
+    assert panel["q"] == pytest.approx(list(sample.q_shown), rel=1e-12, abs=1e-12)
+    assert panel["qd"] == pytest.approx(list(sample.qd), rel=1e-12, abs=1e-12)
+    assert panel["kinetic"] == pytest.approx(sample.kinetic, rel=1e-12)
+    torques = read_torques(page)
+    assert torques["tau1-total"] == pytest.approx(sample.tau[0], rel=1e-9, abs=1e-9)
+    assert torques["tau2-gravity"] == pytest.approx(sample.terms["gravity"][1], rel=1e-9)
+    page.wait_for_timeout(300)
+    chart = page.evaluate(_READ_CHART, "τ1(t), N·m")
+    t, *_series, marker = chart["data"]
+    at = [i for i, m in enumerate(marker) if m is not None]
+    assert len(at) == 2 and t[at[0]] == pytest.approx(0.18, abs=1e-12)
+    assert max(t) == pytest.approx(0.3, abs=1e-12)  # the record, nothing ahead of it
+    step.click()  # Step goes on from the end of the run
+    _wait(page, lambda p: abs(p["t"] - 0.31) < 1e-9)

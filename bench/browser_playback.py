@@ -1,0 +1,228 @@
+"""Playback in headless Chromium: bytes per second and delivered arm frame rate, against a
+minimal viser app that animates a 2-link arm at 30 Hz, measured in the same run.
+
+    python bench/browser_playback.py [--seconds 6] [--rounds 4]
+
+Both servers run as subprocesses on 127.0.0.1 and are measured in the same browser,
+at full canvas size and at 5% of its pixels (``?fixedDpr=0.05``), in alternating
+order (ABBA) because the machine is shared.
+
+- minimal app: per browser, two boxes (the links) turned every 1/30 s and an HTML
+  time readout, in one atomic message per frame;
+- the app: the Simulate tab's Play (free swing, default settings).
+
+Per page, over ``--seconds`` of play: the bytes of the websocket frames the page
+receives (``ws.on("framereceived")``; viser's windows are zstd msgpack plus raw
+buffers), the windows that carry an arm pose (a ``SetOrientationMessage``), and the
+frames the page drew (``requestAnimationFrame`` callbacks). The delivered arm frame
+rate is min(pose windows, drawn frames) per second.
+
+Targets (issue 13): at most 60 kB/s per playing browser; delivered rate at least
+0.8x the minimal app's at 5% pixels and 0.7x at full pixels.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import statistics
+import subprocess
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import msgspec
+import zstandard
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(ROOT))
+sys.path.insert(0, str(ROOT / "tests"))
+
+from browser_support import (  # noqa: E402
+    dismiss_notifications,
+    free_port,
+    launch_browser,
+    start_app,
+    stop_process,
+    wait_http,
+)
+
+KB_TARGET = 60.0
+RATE_TARGETS = {"full": 0.7, "dpr0.05": 0.8}
+
+MINIMAL_APP = """
+import math, sys, threading, time, viser
+server = viser.ViserServer(host="127.0.0.1", port=int(sys.argv[1]), verbose=False)
+
+@server.on_client_connect
+def _(client):
+    l1 = client.scene.add_box("/l1", dimensions=(0.5, 0.06, 0.04), position=(0, 0, 0))
+    j2 = client.scene.add_frame("/l1/j2", show_axes=False, position=(0.5, 0, 0))
+    l2 = client.scene.add_box("/l1/j2/l2", dimensions=(0.4, 0.05, 0.04))
+    readout = client.gui.add_html('<span data-testid="t">t = 0.000 s</span>')
+
+    def run():
+        t0 = time.monotonic()
+        while True:
+            t = time.monotonic() - t0
+            a, b = math.sin(2 * t), 0.8 * math.cos(3 * t)
+            with client.atomic():
+                l1.wxyz = (math.cos(a / 2), 0.0, 0.0, math.sin(a / 2))
+                l2.wxyz = (math.cos(b / 2), 0.0, 0.0, math.sin(b / 2))
+                readout.content = f'<span data-testid="t">t = {t:.3f} s</span>'
+            client.flush()
+            time.sleep(max(0.0, 1 / 30 - (time.monotonic() - t0 - t)))
+
+    threading.Thread(target=run, daemon=True).start()
+
+print("ready", flush=True)
+while True:
+    time.sleep(1.0)
+"""
+
+RAF_JS = """() => {
+  window.__frames = 0;
+  const tick = () => { window.__frames += 1; requestAnimationFrame(tick); };
+  requestAnimationFrame(tick);
+}"""
+
+
+@contextlib.contextmanager
+def minimal_server() -> Iterator[str]:
+    port = free_port()
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-c", MINIMAL_APP, str(port)],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
+    try:
+        assert proc.stdout is not None
+        proc.stdout.readline()
+        url = f"http://127.0.0.1:{port}"
+        wait_http(url)
+        yield url
+    finally:
+        stop_process(proc)
+
+
+class FrameLog:
+    """Bytes and pose windows the page receives while ``on`` is set."""
+
+    def __init__(self) -> None:
+        self.on = False
+        self.bytes = 0
+        self.windows = 0
+        self.poses = 0
+        self._zstd = zstandard.ZstdDecompressor()
+
+    def frame(self, payload: Any) -> None:
+        if not self.on or not isinstance(payload, bytes | bytearray):
+            return
+        self.bytes += len(payload)
+        self.windows += 1
+        size = int.from_bytes(payload[0:8], "little")
+        compressed = int.from_bytes(payload[8:16], "little")
+        try:
+            inner = self._zstd.decompress(payload[16 : 16 + compressed], max_output_size=size)
+            window = msgspec.msgpack.decode(inner)
+        except (zstandard.ZstdError, msgspec.DecodeError):
+            return
+        if any(m.get("type") == "SetOrientationMessage" for m in window.get("messages", ())):
+            self.poses += 1
+
+
+def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> dict[str, float]:
+    log = FrameLog()
+    page = context.new_page()
+    page.on("websocket", lambda ws: ws.on("framereceived", log.frame))
+    try:
+        page.goto(url + ("?" + query if query else ""))
+        if mode == "app":
+            tab = page.get_by_role("tab", name="Simulate")
+            tab.wait_for(timeout=180_000)
+            tab.click()
+            page.get_by_test_id("sim-time").wait_for(state="attached", timeout=60_000)
+        else:
+            page.get_by_test_id("t").wait_for(state="attached", timeout=60_000)
+        page.wait_for_timeout(2000)
+        dismiss_notifications(page)
+        if mode == "app":
+            page.get_by_role("button", name="Play").click()
+            page.wait_for_timeout(1000)  # the first frames, the light panels
+        page.evaluate(RAF_JS)
+        start_frames = 0
+        log.on = True
+        page.wait_for_timeout(seconds * 1000)
+        log.on = False
+        drawn = float(page.evaluate("window.__frames")) - start_frames
+        if mode == "app":
+            page.get_by_role("button", name="Pause").click()
+        return {
+            "kB/s": log.bytes / 1000.0 / seconds,
+            "windows/s": log.windows / seconds,
+            "poses/s": log.poses / seconds,
+            "drawn/s": drawn / seconds,
+            "delivered/s": min(log.poses, drawn) / seconds,
+        }
+    finally:
+        page.close()
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--seconds", type=float, default=6.0)
+    parser.add_argument("--rounds", type=int, default=4)
+    args = parser.parse_args()
+
+    from playwright.sync_api import sync_playwright
+
+    results: dict[tuple[str, str], list[dict[str, float]]] = {}
+    with start_app() as app, minimal_server() as minimal_url, sync_playwright() as pw:
+        context = launch_browser(pw)
+        try:
+            for r in range(args.rounds):
+                order = [("minimal", minimal_url), ("app", app.url)]
+                if r % 2:
+                    order.reverse()
+                for size, query in (("full", ""), ("dpr0.05", "fixedDpr=0.05")):
+                    for mode, url in order:
+                        got = measure(context, url, mode, query, args.seconds)
+                        results.setdefault((mode, size), []).append(got)
+        finally:
+            context.close()
+
+    def med(mode: str, size: str, key: str) -> float:
+        return statistics.median(x[key] for x in results[(mode, size)])
+
+    print(f"browser_playback: {args.rounds} rounds x {args.seconds:g} s of play per page")
+    ok = True
+    for size in ("full", "dpr0.05"):
+        kb = med("app", size, "kB/s")
+        ratio = med("app", size, "delivered/s") / med("minimal", size, "delivered/s")
+        per_round = [
+            a["delivered/s"] / b["delivered/s"]
+            for a, b in zip(results[("app", size)], results[("minimal", size)], strict=True)
+        ]
+        good = kb <= KB_TARGET and ratio >= RATE_TARGETS[size]
+        ok = ok and good
+        print(
+            f"  {size:<8} app {kb:6.1f} kB/s (minimal {med('minimal', size, 'kB/s'):5.1f}), "
+            f"windows {med('app', size, 'windows/s'):4.1f}/s | delivered arm frames: "
+            f"app {med('app', size, 'delivered/s'):4.1f}/s, minimal "
+            f"{med('minimal', size, 'delivered/s'):4.1f}/s, ratio {ratio:.2f} "
+            f"(target >= {RATE_TARGETS[size]}; kB/s target <= {KB_TARGET:g}) "
+            f"{'PASS' if good else 'FAIL'}"
+        )
+        print("           ratio per round: " + ", ".join(f"{x:.2f}" for x in per_round))
+        print(
+            f"           drawn frames/s: app {med('app', size, 'drawn/s'):4.1f}, "
+            f"minimal {med('minimal', size, 'drawn/s'):4.1f}"
+        )
+    print("overall:", "PASS" if ok else "FAIL")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
