@@ -55,6 +55,7 @@ __all__ = [
     "COLUMNS",
     "CSV_COLUMNS",
     "DT_CHOICES_MS",
+    "ENERGY_SERIES",
     "LOOKAHEAD_S",
     "MAX_TIME_S",
     "MODES",
@@ -160,6 +161,9 @@ CSV_COLUMNS: tuple[tuple[str, str], ...] = (
 """(column, CSV header) of the download, units in the header; q is unwrapped (rad)."""
 
 _DEG = math.pi / 180.0
+
+ENERGY_SERIES: tuple[str, ...] = ("T", "V", "E", "W")
+"""The energy plot's series after t: kinetic, potential, total E = T + V, motor work (J)."""
 
 COLUMNS: tuple[str, ...] = (
     "t",
@@ -976,6 +980,10 @@ class SimPlayer:
         names = [f"{name}{joint}" for name in TERM_NAMES] + [f"tau{joint}"]
         return self._with_marker(names, scale=1.0, marker=marker)
 
+    def plot_energy(self, *, marker: bool = True) -> tuple[np.ndarray, ...]:
+        """(t, T, V, E = T + V, W, marker) in J for this page (see ``plot_torques``)."""
+        return self._with_marker(list(ENERGY_SERIES), scale=1.0, marker=marker)
+
     def plot_error(self, *, marker: bool = True) -> tuple[np.ndarray, ...]:
         """(t, e1, e2, marker) with e = q_r - q in degrees, for this page."""
         if self.plan.reference is None:
@@ -987,6 +995,15 @@ class SimPlayer:
         slider): the record of that page, up to the playhead, with the line at it."""
         if joint not in (1, 2):
             raise ValueError(f"joint must be 1 or 2 (got {joint!r})")
+        return self._recorded_series(
+            [f"{name}{joint}" for name in TERM_NAMES] + [f"tau{joint}"], sample
+        )
+
+    def plot_recorded_energy(self, sample: Sample) -> tuple[np.ndarray, ...]:
+        """Like ``plot_energy`` for the page holding a recorded ``sample``."""
+        return self._recorded_series(list(ENERGY_SERIES), sample)
+
+    def _recorded_series(self, names: list[str], sample: Sample) -> tuple[np.ndarray, ...]:
         k = math.floor(sample.t / PAGE_S + 1e-9)
         rows = self.history()
         times = rows[:, _C["t"]]
@@ -994,7 +1011,6 @@ class SimPlayer:
         stride = max(1, math.ceil(len(page) / PLOT_POINTS))
         picks = page[::stride]
         now = rows[np.argmin(np.abs(times - sample.t))][None, :]
-        names = [f"{name}{joint}" for name in TERM_NAMES] + [f"tau{joint}"]
         return self._marked(picks, now, sample.t, names, 1.0)
 
     def recorded_page(self, sample: Sample) -> tuple[float, float]:
@@ -1007,6 +1023,8 @@ class SimPlayer:
         return min(self.end_index, round(self.page()[1] / self.dt))
 
     def _series(self, rows: np.ndarray, name: str) -> np.ndarray:
+        if name == "E":
+            return rows[:, _C["T"]] + rows[:, _C["V"]]
         if name in ("e1", "e2"):
             j = name[1]
             return rows[:, _C[f"qr{j}"]] - rows[:, _C[f"q{j}"]]

@@ -142,14 +142,14 @@ def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> di
         if mode == "app":
             tab = page.get_by_role("tab", name="Simulate")
             tab.wait_for(timeout=180_000)
-            tab.click()
+            tab.click(timeout=120_000)
             page.get_by_test_id("sim-time").wait_for(state="attached", timeout=60_000)
         else:
             page.get_by_test_id("t").wait_for(state="attached", timeout=60_000)
         page.wait_for_timeout(2000)
         dismiss_notifications(page)
         if mode == "app":
-            page.get_by_role("button", name="Play").click()
+            page.get_by_role("button", name="Play").click(timeout=120_000)
             page.wait_for_timeout(1000)  # the first frames, the light panels
         page.evaluate(RAF_JS)
         start_frames = 0
@@ -158,7 +158,7 @@ def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> di
         log.on = False
         drawn = float(page.evaluate("window.__frames")) - start_frames
         if mode == "app":
-            page.get_by_role("button", name="Pause").click()
+            page.get_by_role("button", name="Pause").click(timeout=120_000)
         return {
             "kB/s": log.bytes / 1000.0 / seconds,
             "windows/s": log.windows / seconds,

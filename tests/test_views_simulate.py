@@ -778,3 +778,26 @@ def test_the_scrub_slider_shows_a_recorded_instant_and_the_run_stays(browser: Br
     assert f.scrubbed is sample
     f.step()  # Step (and Play) go on from the end of the run
     assert f.player.time == pytest.approx(end + STEP_S) and f.scrubbed is None
+
+
+def test_the_energy_plot_is_t_v_their_sum_and_the_work_over_the_page() -> None:
+    s = SimSettings(mode="constant", tau=(3.0, -1.0))
+    player = SimPlayer(P, s, Q0, QD0)
+    player.advance(1.234)
+    t, kinetic, potential, total, work, marker = player.plot_energy()
+    at = np.flatnonzero(np.isfinite(marker))
+    assert len(at) == 2 and t[at[0]] == t[at[1]] == player.time
+    r = simulate(P, Q0, QD0, float(t.max()), 1e-3, torque=lambda _t, _q, _qd: (3.0, -1.0))
+    for k in range(0, len(t), max(1, len(t) // 9)):
+        i = round(t[k] / 1e-3)
+        T, V = energy_reference(PD, r.q[i], r.qd[i])
+        assert kinetic[k] == pytest.approx(T, rel=1e-8, abs=1e-9)
+        assert potential[k] == pytest.approx(V, rel=1e-8, abs=1e-9)
+        assert total[k] == pytest.approx(T + V, rel=1e-8, abs=1e-9)
+        # a constant torque's work is tau . (q - q0)
+        exact = 3.0 * (r.q[i][0] - Q0[0]) - 1.0 * (r.q[i][1] - Q0[1])
+        assert work[k] == pytest.approx(exact, rel=1e-7, abs=1e-9)
+    sample = player.recorded(0.5)
+    t, *_series, marker = player.plot_recorded_energy(sample)
+    at = np.flatnonzero(np.isfinite(marker))
+    assert t[at[0]] == sample.t == pytest.approx(0.5) and t.max() == pytest.approx(player.time)

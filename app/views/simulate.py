@@ -20,6 +20,24 @@ panel, the free-body arrows and every other view show the same instant. Angles a
 wrapped into [-180°, 180°) on the way (the dynamics are periodic in them). The
 thread ends on pause and when the page goes away (``session.on_close``).
 
+While a motion plays, each frame is one pre-encoded window (``session.one_window``)
+and the panels are light: the state carries the view option
+``app.views.panels.PLAYING_OPTION``, under which the ledger shows each term's value
+and bar without the substituted MathML lines and the matrix panel a note, and the
+energy table leaves out its explanation. Sliders, arm, labels, ledger, energy and time
+all come from the frame's one sample. The plots (τ(t), energy over time) are sent at
+most once a second while playing, as the page computed so far, without the "now"
+line (a moving line would need the whole data again every frame); pausing brings back
+the full panels and the line. A lecture's followers get the same option with the
+presenter's state; a follower whose state stops changing drops it after
+``_STALE_PLAYING_S``.
+
+Reading a run: the player records one sample every ``RECORD_S`` (10 ms);
+"Download CSV" sends that record (``SimPlayer.csv``: q, q̇, q̈ and the five terms of τ
+per joint, units in the header), and the "look back" slider, shown while paused,
+shows any recorded instant (arm, panels, time and the plots' line) without moving the
+run: Play and Step go on from its end.
+
 What changes do to a run:
 
 - joint state or arm parameters changed elsewhere (sliders, Reset, a lesson):
@@ -318,6 +336,16 @@ _ERROR_SERIES: tuple[dict[str, Any], ...] = (
 )
 
 
+_ENERGY_PLOT_SERIES: tuple[dict[str, Any], ...] = (
+    {"label": "t (s)"},
+    {"label": "kinetic T", "stroke": "#0072B2", "width": 1.6},
+    {"label": "potential V", "stroke": "#009E73", "width": 1.6},
+    {"label": "E = T + V", "stroke": "#000000", "width": 2.2},
+    {"label": "motor work W", "stroke": "#CC79A7", "width": 1.6, "dash": (6, 3)},
+    {"label": "now", "stroke": "#7a7a7a", "width": 1.2, "dash": (5, 4), "auto": False},
+)
+
+
 def _scales(page: tuple[float, float]) -> dict[str, Any]:
     return {"x": {"time": False, "range": page}}
 
@@ -435,6 +463,16 @@ class SimulateFeature:
         self._slider("speed")
         self.status = gui.add_html("")
         self.readout = gui.add_html("")
+        self.plots["energy"] = gui.add_uplot(
+            _blank(6),
+            _ENERGY_PLOT_SERIES,
+            title="energy over time, J",
+            scales=_scales((0.0, PAGE_S)),
+            axes=({"label": "t (s)"}, {"size": 52}),
+            legend={"live": False},
+            padding=(10, 16, 0, 0),
+            aspect=1.9,
+        )
 
         with gui.add_folder("Constant torque") as folder:
             self.folders["constant"] = folder
@@ -653,6 +691,7 @@ class SimulateFeature:
                 self._page = page
             for joint in (1, 2):
                 self.plots[f"tau{joint}"].data = player.plot_recorded(joint, sample)
+            self.plots["energy"].data = player.plot_recorded_energy(sample)
 
     def _sync_scrub(self) -> None:
         """The scrub slider: hidden while playing or without a run, else over 0..now."""
@@ -1062,6 +1101,7 @@ class SimulateFeature:
             for joint in (1, 2):
                 self.plots[f"tau{joint}"].data = _blank(8)
             self.plots["error"].data = _blank(4)
+            self.plots["energy"].data = _blank(6)
             return
         page = player.page()
         playing = self.playing
@@ -1082,6 +1122,7 @@ class SimulateFeature:
         shape = _light if playing else tuple
         for joint in (1, 2):
             self.plots[f"tau{joint}"].data = shape(player.plot_torques(joint, marker=not playing))
+        self.plots["energy"].data = shape(player.plot_energy(marker=not playing))
         if reference_mode and player.plan.reference is not None:
             self.plots["error"].data = shape(player.plot_error(marker=not playing))
 
