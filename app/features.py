@@ -21,6 +21,7 @@ DEFAULT_FEATURES: tuple[str, ...] = (
     "app.views.fbd:install",
     "app.lessons.tab:install",
     "app.views.simulate:install",
+    "app.views.grab:install",  # drag the tip (inverse kinematics) or turn one joint
     "app.viser_compat.keys:install",  # arrow keys on a control leave the camera alone
     "app.lecture:install",  # does nothing unless --lecture
 )
