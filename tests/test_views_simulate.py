@@ -801,3 +801,32 @@ def test_the_energy_plot_is_t_v_their_sum_and_the_work_over_the_page() -> None:
     t, *_series, marker = player.plot_recorded_energy(sample)
     at = np.flatnonzero(np.isfinite(marker))
     assert t[at[0]] == sample.t == pytest.approx(0.5) and t.max() == pytest.approx(player.time)
+
+
+def test_the_tip_trail_follows_the_run_and_can_be_switched_off(browser: Browser) -> None:
+    f, session = browser.feature, browser.session
+    start_q, start_qd = session.state.q, session.state.qd
+    assert not f.trail.visible  # no run yet
+    for _ in range(30):
+        f.step()  # 0.3 s, paused: the trail is drawn at every pause
+    p = session.state.params
+    r = simulate(P, start_q, start_qd, 0.3, 1e-3)
+
+    def tip_at(i: int) -> tuple[float, float]:
+        q1, q2 = r.q[i]
+        return (
+            p.l1 * math.cos(q1) + p.l2 * math.cos(q1 + q2),
+            p.l1 * math.sin(q1) + p.l2 * math.sin(q1 + q2),
+        )
+
+    points = np.asarray(f.trail.points)
+    assert f.trail.visible and points.shape == (40, 2, 3)
+    np.testing.assert_allclose(points[-1, 1, :2], tip_at(300), atol=1e-6)  # ends at the tip
+    np.testing.assert_allclose(points[0, 0, :2], tip_at(0), atol=1e-6)  # from t = 0 (< 2 s)
+    np.testing.assert_allclose(points[1:, 0], points[:-1, 1])  # one connected path
+    browser.send("tip trail", False)
+    browser.wait(lambda: not f.trail.visible)
+    browser.send("tip trail", True)
+    browser.wait(lambda: f.trail.visible)
+    session.update(q=(0.1, 0.2))  # the arm moved elsewhere: the run, and its trail, go
+    assert not f.trail.visible

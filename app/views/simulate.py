@@ -74,6 +74,7 @@ import viser
 
 from app.physics import ArmParams, energy
 from app.sim_player import (
+    COLUMNS,
     DT_CHOICES_MS,
     MODE_FORMULAS,
     MODE_TITLES,
@@ -105,6 +106,7 @@ __all__ = [
     "GHOST_PATHS",
     "SCRUB_LABEL",
     "STEP_S",
+    "TRAIL_PATH",
     "GhostArm",
     "SimulateFeature",
     "attach",
@@ -130,6 +132,15 @@ _GHOST_COLOUR = (150, 105, 215)  # violet: no term uses it
 _GHOST_OPACITY = 0.45
 _GHOST_Z = -0.008  # each ghost link sits just behind its link ...
 _GHOST_WIDEN = 1.8  # ... and wider, so a halo shows round the arm where the two coincide
+
+TRAIL_PATH = "/sim/trail"
+TRAIL_S = 2.0
+"""The tip trail shows the tip's path over this much of the run (s) ..."""
+TRAIL_SEGMENTS = 40
+"""... as this many segments (one line node; its points are all that change) ..."""
+TRAIL_EVERY = 6
+"""... sent on every TRAIL_EVERY-th frame while playing (5 Hz), and at every pause."""
+_TRAIL_COLOUR = (120, 120, 135)
 
 SCRUB_LABEL = "look back, t (s)"
 """The scrub slider's label: a time over the paused or finished run."""
@@ -398,6 +409,15 @@ class SimulateFeature:
         self.folders: dict[str, Any] = {}
         self.plots: dict[str, Any] = {}
         self.ghost = GhostArm(session.scene, session.state.params)
+        self.trail = session.scene.add_line_segments(
+            TRAIL_PATH,
+            np.zeros((TRAIL_SEGMENTS, 2, 3), dtype=np.float32),
+            _TRAIL_COLOUR,
+            thickness=2.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self._trail_key: tuple[Any, ...] | None = None
         with session.add_tab("Simulate", viser.Icon.PLAYER_PLAY, where="controls"):
             self._build_controls()
         with session.add_tab("τ(t) plots", viser.Icon.CHART_LINE, where="readouts"):
@@ -448,6 +468,11 @@ class SimulateFeature:
         )
         self.download.on_click(lambda _e: self.send_csv())
         self._slot("download")
+        self.trail_box = gui.add_checkbox(
+            "tip trail", True, hint=f"The tip's path over the last {TRAIL_S:g} s of the run"
+        )
+        self.trail_box.on_update(self._trail_callback)
+        self._slot("trail")
         self.scrub = gui.add_slider(
             SCRUB_LABEL,
             min=0.0,
@@ -656,6 +681,35 @@ class SimulateFeature:
 
         self._guarded("reference", read)
 
+    def _trail_callback(self, _event: Any) -> None:
+        def read() -> None:
+            validate_flag("tip trail", self.trail_box.value)
+            self._draw_trail(self.scrubbed)
+
+        self._guarded("trail", read)
+
+    def _draw_trail(self, sample: Sample | None = None) -> None:
+        """The tip's path over the last TRAIL_S of the run, up to ``sample`` (default:
+        the playhead), from the run's record; hidden when switched off or without a run."""
+        player = self.player
+        visible = bool(self.trail_box.value) and player is not None and player.time > 0.0
+        if visible and player is not None:
+            rows = player.history()
+            t_end = player.time if sample is None else sample.t
+            t = rows[:, COLUMNS.index("t")]
+            keep = rows[(t >= t_end - TRAIL_S - 1e-9) & (t <= t_end + 1e-9)]
+            q1 = keep[:, COLUMNS.index("q1")]
+            q2 = keep[:, COLUMNS.index("q2")]
+            p = player.params
+            x = p.l1 * np.cos(q1) + p.l2 * np.cos(q1 + q2)
+            y = p.l1 * np.sin(q1) + p.l2 * np.sin(q1 + q2)
+            picks = np.linspace(0, len(x) - 1, TRAIL_SEGMENTS + 1).round().astype(int)
+            xyz = np.stack([x[picks], y[picks], np.full(len(picks), 0.06)], axis=1)
+            points = np.stack([xyz[:-1], xyz[1:]], axis=1).astype(np.float32)
+            points.flags.writeable = False
+            wire.set_points(self.trail, points)
+        wire.set_visible(self.trail, visible)
+
     def _scrub_callback(self, _event: Any) -> None:
         def read() -> None:
             player = self.player
@@ -683,6 +737,7 @@ class SimulateFeature:
             sample = player.recorded(t)
             self._show_sample(sample)
             self.scrubbed = sample
+            self._draw_trail(sample)
             self._draw_status(sample)
             page = player.recorded_page(sample)
             if page != self._page:
@@ -967,6 +1022,8 @@ class SimulateFeature:
         self._show_sample(sample)
         self._draw_status(sample)
         self._sync_scrub()
+        if not self.playing or self.frames % TRAIL_EVERY == 0:
+            self._draw_trail()
         if charts:
             self._draw_charts()
 
@@ -1161,6 +1218,8 @@ class SimulateFeature:
                 shown = round(sim_input(key).display(s.value(key)), 9)
                 if float(handle.value) != shown:
                     handle.value = shown
+            if not bool(self.trail_box.value):  # Reset everything: the trail is on again
+                self.trail_box.value = True
             if bool(self.pd_gravity.value) != s.pd_gravity:
                 self.pd_gravity.value = s.pd_gravity
             for term, box in self.drops.items():
@@ -1208,6 +1267,7 @@ class SimulateFeature:
         if moved:
             self.scrubbed = None
             self._sync_scrub()
+            self._draw_trail()
         hidden = frozenset(t for t in TERMS if not state.view.shows(t))
         if hidden != self._hidden:
             self._hidden = hidden
@@ -1237,6 +1297,7 @@ class SimulateFeature:
         self._known = None
         self.scrubbed = None
         self._sync_scrub()
+        self._draw_trail()
         self._write_widgets()
         self._sync_visibility()
 
