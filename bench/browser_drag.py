@@ -55,7 +55,7 @@ def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> fl
     page = context.new_page()
     try:
         page.goto(url + ("?" + query if query else ""))
-        testid, label = ("tau2-total", "θ2") if mode == "app" else ("value", "x")
+        testid, label = ("tau2-total", "θ2 (") if mode == "app" else ("value", "x")
         page.get_by_test_id(testid).wait_for(state="attached", timeout=180_000)
         page.wait_for_timeout(2000)
         dismiss_notifications(page)

@@ -363,3 +363,51 @@ def test_the_scrub_slider_moves_the_arm_ledger_and_plot_line_back_in_time(app_pa
     assert max(t) == pytest.approx(0.3, abs=1e-12)  # the record, nothing ahead of it
     step.click()  # Step goes on from the end of the run
     _wait(page, lambda p: abs(p["t"] - 0.31) < 1e-9)
+
+
+def test_the_tip_trail_checkbox_shows_and_hides_the_trail(
+    browser_context: Any, app_server: Any
+) -> None:
+    """The trail node's visibility as the page receives it (viser's scene messages on
+    the page's websocket): shown at a pause after a run, hidden by the checkbox."""
+    import msgspec
+    import zstandard
+
+    seen: list[bool] = []
+
+    def frame(payload: Any) -> None:
+        if not isinstance(payload, bytes | bytearray):
+            return
+        size = int.from_bytes(payload[0:8], "little")
+        compressed = int.from_bytes(payload[8:16], "little")
+        inner = zstandard.ZstdDecompressor().decompress(
+            payload[16 : 16 + compressed], max_output_size=size
+        )
+        for m in msgspec.msgpack.decode(inner).get("messages", ()):
+            if m.get("type") == "SetSceneNodeVisibilityMessage" and m.get("name") == "/sim/trail":
+                seen.append(bool(m["visible"]))
+
+    page = browser_context.new_page()
+    try:
+        page.on("websocket", lambda ws: ws.on("framereceived", frame))
+        page.goto(app_server.url)
+        page.get_by_test_id("state").wait_for(state="attached", timeout=180_000)
+        _open_simulate(page)
+        step = page.get_by_role("button", name="Step +10 ms")
+        for _ in range(3):
+            step.click()
+        _wait(page, lambda p: abs(p["t"] - 0.03) < 1e-9)
+        page.wait_for_timeout(300)
+        assert seen and seen[-1] is True
+        box = page.get_by_text("tip trail", exact=True)
+        box.click()
+        deadline = time.monotonic() + 20
+        while seen[-1] is not False:
+            assert time.monotonic() < deadline, seen
+            page.wait_for_timeout(50)
+        box.click()
+        while seen[-1] is not True:
+            assert time.monotonic() < deadline, seen
+            page.wait_for_timeout(50)
+    finally:
+        page.close()
