@@ -16,6 +16,7 @@ from __future__ import annotations
 import argparse
 import statistics
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -68,6 +69,7 @@ def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> fl
         left, right = track["x"] + 4, track["x"] + track["width"] - 4
         page.mouse.move(thumb["x"] + thumb["width"] / 2, y)
         page.mouse.down()
+        began = time.monotonic()
         steps = int(seconds * 60)  # a mouse move every ~16 ms, like a real hand
         for k in range(steps):
             phase = (k % 120) / 120.0  # a sweep there and back every 2 s
@@ -76,8 +78,9 @@ def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> fl
             page.wait_for_timeout(16)
         page.mouse.up()
         page.wait_for_timeout(300)
+        elapsed = time.monotonic() - began  # the moves take longer than planned when busy
         changes = float(page.evaluate("window.__drag.changes"))
-        return changes / seconds
+        return changes / elapsed
     finally:
         page.close()
 
