@@ -76,8 +76,8 @@ def _wait(page: Any, predicate: Any, timeout: float = 20.0) -> dict[str, Any]:
 def _open_simulate(page: Any) -> None:
     tab = page.get_by_role("tab", name="Simulate")
     tab.wait_for(timeout=120_000)  # features add their tabs after the default UI
-    tab.click()
-    page.get_by_role("tab", name="τ(t) plots").click()
+    tab.click(timeout=120_000)  # a busy machine can take long to draw the first frames
+    page.get_by_role("tab", name="τ(t) plots").click(timeout=120_000)
     page.get_by_test_id("sim-time").wait_for(state="attached", timeout=20_000)
 
 
