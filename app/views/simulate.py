@@ -20,6 +20,24 @@ panel, the free-body arrows and every other view show the same instant. Angles a
 wrapped into [-180°, 180°) on the way (the dynamics are periodic in them). The
 thread ends on pause and when the page goes away (``session.on_close``).
 
+While a motion plays, each frame is one pre-encoded window (``session.one_window``)
+and the panels are light: the state carries the view option
+``app.views.panels.PLAYING_OPTION``, under which the ledger shows each term's value
+and bar without the substituted MathML lines and the matrix panel a note, and the
+energy table leaves out its explanation. Sliders, arm, labels, ledger, energy and time
+all come from the frame's one sample. The plots (τ(t), energy over time) are sent at
+most once a second while playing, as the page computed so far, without the "now"
+line (a moving line would need the whole data again every frame); pausing brings back
+the full panels and the line. A lecture's followers get the same option with the
+presenter's state; a follower whose state stops changing drops it after
+``_STALE_PLAYING_S``.
+
+Reading a run: the player records one sample every ``RECORD_S`` (10 ms);
+"Download CSV" sends that record (``SimPlayer.csv``: q, q̇, q̈ and the five terms of τ
+per joint, units in the header), and the "look back" slider, shown while paused,
+shows any recorded instant (arm, panels, time and the plots' line) without moving the
+run: Play and Step go on from its end.
+
 What changes do to a run:
 
 - joint state or arm parameters changed elsewhere (sliders, Reset, a lesson):
@@ -56,11 +74,13 @@ import viser
 
 from app.physics import ArmParams, energy
 from app.sim_player import (
+    COLUMNS,
     DT_CHOICES_MS,
     MODE_FORMULAS,
     MODE_TITLES,
     MODES,
     PAGE_S,
+    RECORD_S,
     REFERENCE_KINDS,
     REFERENCE_MODES,
     REFERENCE_TITLES,
@@ -77,12 +97,16 @@ from app.sim_player import (
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
 from app.views import wire
 from app.views.controls import error_html
+from app.views.panels import PLAYING_OPTION
 
 __all__ = [
     "CHART_EVERY",
+    "CSV_NAME",
     "FRAME_HZ",
     "GHOST_PATHS",
+    "SCRUB_LABEL",
     "STEP_S",
+    "TRAIL_PATH",
     "GhostArm",
     "SimulateFeature",
     "attach",
@@ -94,8 +118,11 @@ log = logging.getLogger(__name__)
 
 FRAME_HZ = 30.0
 """Frames per second while playing."""
-CHART_EVERY = 3
-"""While playing, the plots are redrawn on every CHART_EVERY-th frame (10 Hz)."""
+CHART_EVERY = 30
+"""While playing, the plots are sent again at most every CHART_EVERY-th frame (1 s), and
+only when their page changed or grew: they show the page as computed, without the
+"now" line, which would cost a full copy of the data per frame. Pause draws it."""
+_STALE_PLAYING_S = 1.0  # a "playing" view option nobody refreshes is cleared after this
 STEP_S = 0.01
 """The Step button moves the playhead by this much simulated time (s), a whole number of dt."""
 _MAX_FRAME_S = 0.1  # a late frame moves at most this much wall time forward
@@ -105,6 +132,20 @@ _GHOST_COLOUR = (150, 105, 215)  # violet: no term uses it
 _GHOST_OPACITY = 0.45
 _GHOST_Z = -0.008  # each ghost link sits just behind its link ...
 _GHOST_WIDEN = 1.8  # ... and wider, so a halo shows round the arm where the two coincide
+
+TRAIL_PATH = "/sim/trail"
+TRAIL_S = 2.0
+"""The tip trail shows the tip's path over this much of the run (s) ..."""
+TRAIL_SEGMENTS = 40
+"""... as this many segments (one line node; its points are all that change) ..."""
+TRAIL_EVERY = 6
+"""... sent on every TRAIL_EVERY-th frame while playing (5 Hz), and at every pause."""
+_TRAIL_COLOUR = (120, 120, 135)
+
+SCRUB_LABEL = "look back, t (s)"
+"""The scrub slider's label: a time over the paused or finished run."""
+CSV_NAME = "motion.csv"
+"""The file name of the Download CSV button's file."""
 
 _PLAY, _PAUSE = "Play", "Pause"
 _STEP, _BACK = f"Step +{STEP_S * 1e3:g} ms", "Back to t = 0"
@@ -165,6 +206,7 @@ def _energy_table(
     scale: float,
     drift: float,
     balance: float,
+    playing: bool = False,
 ) -> str:
     """The energy table (J) without its closing tag; the same numbers give the same
     string, so a lecture's followers share one rendering."""
@@ -186,6 +228,8 @@ def _energy_table(
         f' data-value="{_attr(drift)}" data-scale="{_attr(scale)}"'
         f' data-balance="{_attr(balance)}">{_sci(drift)}</td><td>(relative)</td></tr>'
     )
+    if playing:  # the explanation is static: shown when paused
+        return f'<div class="rdl-sim"><div class="h">Energy</div><table>{body}</table>'
     return (
         '<div class="rdl-sim"><div class="h">Energy</div>'
         f"<table>{body}</table>"
@@ -303,8 +347,23 @@ _ERROR_SERIES: tuple[dict[str, Any], ...] = (
 )
 
 
+_ENERGY_PLOT_SERIES: tuple[dict[str, Any], ...] = (
+    {"label": "t (s)"},
+    {"label": "kinetic T", "stroke": "#0072B2", "width": 1.6},
+    {"label": "potential V", "stroke": "#009E73", "width": 1.6},
+    {"label": "E = T + V", "stroke": "#000000", "width": 2.2},
+    {"label": "motor work W", "stroke": "#CC79A7", "width": 1.6, "dash": (6, 3)},
+    {"label": "now", "stroke": "#7a7a7a", "width": 1.2, "dash": (5, 4), "auto": False},
+)
+
+
 def _scales(page: tuple[float, float]) -> dict[str, Any]:
     return {"x": {"time": False, "range": page}}
+
+
+def _light(data: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
+    """Plot data as float32: half the bytes, and far finer than a plot's pixels."""
+    return tuple(np.asarray(a, dtype=np.float32) for a in data)
 
 
 def _blank(series_count: int) -> tuple[np.ndarray, ...]:
@@ -337,6 +396,12 @@ class SimulateFeature:
         self._known: tuple[Any, ...] | None = None
         self._hidden: frozenset[str] = frozenset()
         self._page: tuple[float, float] | None = None
+        self._chart_key: tuple[Any, ...] | None = None
+        self._chart_frame = -(10**9)
+        self._stale_timer: threading.Timer | None = None
+        self._stale_state: ArmState | None = None
+        self.scrubbed: Sample | None = None
+        """The recorded sample the scrub slider shows, None while the playhead is shown."""
         self._shown: dict[str, str] = {}
         self.inputs: dict[str, Any] = {}
         self.errors: dict[str, Any] = {}
@@ -344,6 +409,15 @@ class SimulateFeature:
         self.folders: dict[str, Any] = {}
         self.plots: dict[str, Any] = {}
         self.ghost = GhostArm(session.scene, session.state.params)
+        self.trail = session.scene.add_line_segments(
+            TRAIL_PATH,
+            np.zeros((TRAIL_SEGMENTS, 2, 3), dtype=np.float32),
+            _TRAIL_COLOUR,
+            thickness=2.0,
+            thickness_units="screen",
+            visible=False,
+        )
+        self._trail_key: tuple[Any, ...] | None = None
         with session.add_tab("Simulate", viser.Icon.PLAYER_PLAY, where="controls"):
             self._build_controls()
         with session.add_tab("τ(t) plots", viser.Icon.CHART_LINE, where="readouts"):
@@ -387,9 +461,43 @@ class SimulateFeature:
         self.transport = gui.add_button_group("Playback", [_STEP, _BACK])
         self.transport.on_click(self._transport_callback)
         self._slot("transport")
+        self.download = gui.add_button(
+            "Download CSV",
+            icon=viser.Icon.DOWNLOAD,
+            hint="q(t), q̇(t), q̈(t) and the five terms of τ(t) per joint, t = 0 to now",
+        )
+        self.download.on_click(lambda _e: self.send_csv())
+        self._slot("download")
+        self.trail_box = gui.add_checkbox(
+            "tip trail", True, hint=f"The tip's path over the last {TRAIL_S:g} s of the run"
+        )
+        self.trail_box.on_update(self._trail_callback)
+        self._slot("trail")
+        self.scrub = gui.add_slider(
+            SCRUB_LABEL,
+            min=0.0,
+            max=RECORD_S,
+            step=RECORD_S,
+            initial_value=0.0,
+            hint="Look back over this run: the arm, the ledger and the plots follow; "
+            "Play and Step go on from its end",
+            visible=False,
+        )
+        self.scrub.on_update(self._scrub_callback)
+        self._slot("scrub")
         self._slider("speed")
         self.status = gui.add_html("")
         self.readout = gui.add_html("")
+        self.plots["energy"] = gui.add_uplot(
+            _blank(6),
+            _ENERGY_PLOT_SERIES,
+            title="energy over time, J",
+            scales=_scales((0.0, PAGE_S)),
+            axes=({"label": "t (s)"}, {"size": 52}),
+            legend={"live": False},
+            padding=(10, 16, 0, 0),
+            aspect=1.9,
+        )
 
         with gui.add_folder("Constant torque") as folder:
             self.folders["constant"] = folder
@@ -573,6 +681,90 @@ class SimulateFeature:
 
         self._guarded("reference", read)
 
+    def _trail_callback(self, _event: Any) -> None:
+        def read() -> None:
+            validate_flag("tip trail", self.trail_box.value)
+            self._draw_trail(self.scrubbed)
+
+        self._guarded("trail", read)
+
+    def _draw_trail(self, sample: Sample | None = None) -> None:
+        """The tip's path over the last TRAIL_S of the run, up to ``sample`` (default:
+        the playhead), from the run's record; hidden when switched off or without a run."""
+        player = self.player
+        visible = bool(self.trail_box.value) and player is not None and player.time > 0.0
+        if visible and player is not None:
+            rows = player.history()
+            t_end = player.time if sample is None else sample.t
+            t = rows[:, COLUMNS.index("t")]
+            keep = rows[(t >= t_end - TRAIL_S - 1e-9) & (t <= t_end + 1e-9)]
+            q1 = keep[:, COLUMNS.index("q1")]
+            q2 = keep[:, COLUMNS.index("q2")]
+            p = player.params
+            x = p.l1 * np.cos(q1) + p.l2 * np.cos(q1 + q2)
+            y = p.l1 * np.sin(q1) + p.l2 * np.sin(q1 + q2)
+            picks = np.linspace(0, len(x) - 1, TRAIL_SEGMENTS + 1).round().astype(int)
+            xyz = np.stack([x[picks], y[picks], np.full(len(picks), 0.06)], axis=1)
+            points = np.stack([xyz[:-1], xyz[1:]], axis=1).astype(np.float32)
+            points.flags.writeable = False
+            wire.set_points(self.trail, points)
+        wire.set_visible(self.trail, visible)
+
+    def _scrub_callback(self, _event: Any) -> None:
+        def read() -> None:
+            player = self.player
+            value = self.scrub.value
+            if isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ValueError(f"{SCRUB_LABEL} must be a number (got {value!r})")
+            t = float(value)
+            if player is None or self.playing:
+                return  # nothing recorded to look at, or the frames move on anyway
+            end = player.time
+            if not (math.isfinite(t) and -1e-9 <= t <= end + RECORD_S):
+                raise ValueError(f"{SCRUB_LABEL} must be between 0 and {end:.3f} s (got {t!r})")
+            self.show_recorded(t)
+
+        self._guarded("scrub", read)
+
+    def show_recorded(self, t: float) -> None:
+        """Show the recorded instant nearest to ``t`` (s) of this run: the arm, the panels,
+        the time and the plots' line; the run itself stays where it is."""
+        session = self._session
+        with session.lock, session.batch():
+            player = self.player
+            if player is None or self.playing:
+                return
+            sample = player.recorded(t)
+            self._show_sample(sample)
+            self.scrubbed = sample
+            self._draw_trail(sample)
+            self._draw_status(sample)
+            page = player.recorded_page(sample)
+            if page != self._page:
+                for handle in self.plots.values():
+                    handle.scales = _scales(page)
+                self._page = page
+            for joint in (1, 2):
+                self.plots[f"tau{joint}"].data = player.plot_recorded(joint, sample)
+            self.plots["energy"].data = player.plot_recorded_energy(sample)
+
+    def _sync_scrub(self) -> None:
+        """The scrub slider: hidden while playing or without a run, else over 0..now."""
+        player = self.player
+        visible = player is not None and not self.playing and player.time > 0.0
+        self._writing = True
+        try:
+            if visible and player is not None:
+                end = round(player.time, 9)
+                if self.scrub.max != end:
+                    self.scrub.max = end
+                if self.scrubbed is None and self.scrub.value != end:
+                    self.scrub.value = end
+            if self.scrub.visible != visible:
+                self.scrub.visible = visible
+        finally:
+            self._writing = False
+
     def _dt_callback(self, _event: Any) -> None:
         self._guarded("dt", lambda: self.settings.replace(dt=validate_dt_ms(self.dt.value)))
 
@@ -667,8 +859,7 @@ class SimulateFeature:
         with self._session.lock, self._session.batch():
             if self.playing:
                 self._halt()
-                self._draw_status()
-                self._draw_charts()
+                self._push(charts=True)  # the full panels and the plots' "now" line come back
                 self._fill_later()
 
     def _toggle(self) -> None:
@@ -709,6 +900,24 @@ class SimulateFeature:
             self._push(charts=True)
             self._fill_later()
 
+    def send_csv(self) -> bool:
+        """Send this run's record (``SimPlayer.csv``) to the browser as ``motion.csv``;
+        without a run, say so under the button. Returns True when a file went out."""
+        session = self._session
+        with session.lock:
+            if session.closed:
+                return False
+            player = self.player
+            if player is None:
+                with session.batch():
+                    self._show_error("download", "Download CSV: no run yet; press Play or Step")
+                return False
+            text = player.csv()
+            with session.batch():
+                self._clear_error("download")
+        session.client.send_file_download(CSV_NAME, text.encode("utf-8"), save_immediately=True)
+        return True
+
     def _halt(self) -> None:
         """Signal the thread to end (never waits: it may be waiting for the lock we hold)."""
         if self._stop is not None:
@@ -738,7 +947,7 @@ class SimulateFeature:
                 if stop.is_set() or session.closed:
                     break
                 try:
-                    with session.batch():
+                    with session.one_window():  # one pre-encoded window per frame
                         self._tick(elapsed)
                 except Exception:  # a failing frame must not leave a zombie "playing"
                     log.exception("simulation frame failed")
@@ -791,6 +1000,7 @@ class SimulateFeature:
         except ValueError as exc:
             self.message = f"the simulation stopped: {exc}"
             self._halt()
+            self._set_playing_view(False)
             self._draw_status()
             self._draw_charts()
             return
@@ -798,7 +1008,7 @@ class SimulateFeature:
         if player.halted is not None:
             self.message = player.halted
             self._halt()
-        self._push(charts=not self.playing or self.frames % CHART_EVERY == 0)
+        self._push(charts=True)
 
     # ------------------------------------------------------------------ drawing
 
@@ -808,18 +1018,71 @@ class SimulateFeature:
         if player is None:
             return
         sample = player.sample()
+        self.scrubbed = None
+        self._show_sample(sample)
+        self._draw_status(sample)
+        self._sync_scrub()
+        if not self.playing or self.frames % TRAIL_EVERY == 0:
+            self._draw_trail()
+        if charts:
+            self._draw_charts()
+
+    def _show_sample(self, sample: Sample) -> None:
+        """Put ``sample`` in the session's state (every view shows it) and the ghost."""
         session = self._session
         q = sample.q_shown
         self._known = (q, sample.qd, sample.qdd, session.state.params)
+        view = session.state.view
+        if bool(view.option(PLAYING_OPTION, False)) != self.playing:
+            view = view.with_option(PLAYING_OPTION, self.playing)
         self._pushing = True
         try:
-            session.update(q=q, qd=sample.qd, qdd=sample.qdd)
+            session.update(q=q, qd=sample.qd, qdd=sample.qdd, view=view)
         finally:
             self._pushing = False
-        self._draw_status(sample)
-        self.ghost.show(player.params, sample.q_ref if self.settings.mode == "computed" else None)
-        if charts:
-            self._draw_charts()
+        player = self.player
+        if player is not None:
+            computed = self.settings.mode == "computed"
+            self.ghost.show(player.params, sample.q_ref if computed else None)
+
+    def _set_playing_view(self, playing: bool) -> None:
+        """Set the ``PLAYING_OPTION`` view option of the session's state (light panels)."""
+        session = self._session
+        view = session.state.view
+        if bool(view.option(PLAYING_OPTION, False)) == playing:
+            return
+        self._pushing = True
+        try:
+            session.update(view=view.with_option(PLAYING_OPTION, playing))
+        finally:
+            self._pushing = False
+
+    def _watch_stale_playing(self, state: ArmState) -> None:
+        """A state marked "playing" came from elsewhere (a presenter this browser follows):
+        clear the mark once no new state has come for a while (the follower left, or the
+        presenter's page went away), so the full panels come back."""
+        self._stale_state = state
+        if self._stale_timer is not None or self._session.closed:
+            return
+        timer = threading.Timer(_STALE_PLAYING_S, self._clear_stale_playing)
+        timer.daemon = True
+        self._stale_timer = timer
+        timer.start()
+
+    def _clear_stale_playing(self) -> None:
+        session = self._session
+        with session.lock:
+            self._stale_timer = None
+            if session.closed or self.playing:
+                return
+            state = session.state
+            if not state.view.option(PLAYING_OPTION, False):
+                return
+            if state is not self._stale_state:  # still changing: look again later
+                self._watch_stale_playing(state)
+                return
+            with session.batch():
+                self._set_playing_view(False)
 
     def _set_html(self, name: str, handle: Any, content: str) -> None:
         if self._shown.get(name) != content:
@@ -857,7 +1120,9 @@ class SimulateFeature:
         out.append("</div>")
         self._set_html("status", self.status, "".join(out))
 
-        energy_html = _energy_table(kinetic, potential, e0, work, scale, drift, balance)
+        energy_html = _energy_table(
+            kinetic, potential, e0, work, scale, drift, balance, self.playing
+        )
         if self.settings.mode == "computed":
             energy_html += self._tracking_html(sample)
         energy_html += "</div>"
@@ -893,16 +1158,30 @@ class SimulateFeature:
             for joint in (1, 2):
                 self.plots[f"tau{joint}"].data = _blank(8)
             self.plots["error"].data = _blank(4)
+            self.plots["energy"].data = _blank(6)
             return
         page = player.page()
+        playing = self.playing
+        if playing:
+            key = (page, player.page_end_computed(), player.generation, reference_mode)
+            if key == self._chart_key:
+                return
+            if page == self._page and self.frames - self._chart_frame < CHART_EVERY:
+                return
+            self._chart_key, self._chart_frame = key, self.frames
+        else:
+            self._chart_key = None
         if page != self._page:
             for handle in self.plots.values():
                 handle.scales = _scales(page)
             self._page = page
+        # float32 while playing (half the bytes); paused, the exact values for reading off
+        shape = _light if playing else tuple
         for joint in (1, 2):
-            self.plots[f"tau{joint}"].data = player.plot_torques(joint)
+            self.plots[f"tau{joint}"].data = shape(player.plot_torques(joint, marker=not playing))
+        self.plots["energy"].data = shape(player.plot_energy(marker=not playing))
         if reference_mode and player.plan.reference is not None:
-            self.plots["error"].data = player.plot_error()
+            self.plots["error"].data = shape(player.plot_error(marker=not playing))
 
     def _sync_visibility(self) -> None:
         mode = self.settings.mode
@@ -939,6 +1218,8 @@ class SimulateFeature:
                 shown = round(sim_input(key).display(s.value(key)), 9)
                 if float(handle.value) != shown:
                     handle.value = shown
+            if not bool(self.trail_box.value):  # Reset everything: the trail is on again
+                self.trail_box.value = True
             if bool(self.pd_gravity.value) != s.pd_gravity:
                 self.pd_gravity.value = s.pd_gravity
             for term, box in self.drops.items():
@@ -981,6 +1262,12 @@ class SimulateFeature:
             self.player = None
             if was_playing:
                 self.message = "paused: the arm was moved; Play starts again at t = 0 from there"
+        if not self.playing and state.view.option(PLAYING_OPTION, False):
+            self._watch_stale_playing(state)
+        if moved:
+            self.scrubbed = None
+            self._sync_scrub()
+            self._draw_trail()
         hidden = frozenset(t for t in TERMS if not state.view.shows(t))
         if hidden != self._hidden:
             self._hidden = hidden
@@ -1008,6 +1295,9 @@ class SimulateFeature:
         self.message = ""
         self.settings = SimSettings()
         self._known = None
+        self.scrubbed = None
+        self._sync_scrub()
+        self._draw_trail()
         self._write_widgets()
         self._sync_visibility()
 
@@ -1016,6 +1306,9 @@ class SimulateFeature:
         with self._session.lock:
             self._halt()
             thread, self._thread = self._thread, None
+            if self._stale_timer is not None:
+                self._stale_timer.cancel()
+                self._stale_timer = None
         if thread is not None and thread is not threading.current_thread():
             thread.join(timeout=2.0)
 
