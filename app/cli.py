@@ -57,6 +57,18 @@ def _host(text: str) -> str:
     return text
 
 
+def _public_host(text: str) -> str:
+    from app.access import host_name
+
+    parsed = host_name(text)
+    if parsed is None or parsed[1] is not None:
+        raise argparse.ArgumentTypeError(
+            f"--public-host must be a host name such as lab.example.org, without a port "
+            f"or a path (got {text!r})"
+        )
+    return parsed[0]
+
+
 def _lesson(text: str) -> str:
     name = text.strip()
     if not name:
@@ -87,6 +99,15 @@ def build_parser() -> argparse.ArgumentParser:
         type=_port,
         default=DEFAULT_PORT,
         help=f"port to listen on (default {DEFAULT_PORT}; the next free one if it is busy)",
+    )
+    parser.add_argument(
+        "--public-host",
+        type=_public_host,
+        action="append",
+        default=[],
+        metavar="NAME",
+        help="a name the server also answers to, e.g. a reverse proxy's public name "
+        "(repeatable; requests for other host names are refused)",
     )
     parser.add_argument(
         "--lesson", type=_lesson, default=None, metavar="NAME", help="open this lesson first"
@@ -151,6 +172,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         lecture=args.lecture,
         lecture_db=args.lecture_db,
         lecture_name=args.lecture_name,
+        public_hosts=tuple(args.public_host),
     )
     from app.server import serve
 

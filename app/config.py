@@ -24,6 +24,8 @@ class AppConfig:
     - ``lecture_db``: the SQLite file for the lecture's polls; None means the default
       in the user's data directory (app.lecture.store.default_db_path).
     - ``lecture_name``: which lecture in that file; None means today's date.
+    - ``public_hosts``: host names the server also answers to besides the addresses it
+      prints (``--public-host``, a reverse proxy's public name; app.access).
     """
 
     host: str = DEFAULT_HOST
@@ -34,3 +36,4 @@ class AppConfig:
     lecture: bool = False
     lecture_db: str | None = None
     lecture_name: str | None = None
+    public_hosts: tuple[str, ...] = ()

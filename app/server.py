@@ -4,6 +4,18 @@ Start-up order matters (the spawn-to-HTTP time is measured): only viser and this
 module are imported before the server answers. The sessions' modules (trimesh for
 the meshes, the panels, installed features) are imported in a background thread
 right after; a browser that connects before that finishes waits for it.
+
+Every server, plain or lecture, is guarded from its first request: the request
+gate (app.access: Host and Origin checks, new sessions per address, messages per
+connection) and the message guard (app.lecture.guard). If a viser internal they
+need is missing, ``start`` raises ``ViserCompatError`` and ``serve`` exits with
+a message instead of serving unguarded (app.viser_compat).
+
+Session builds run on a pool of their own, ``MAX_BUILDS_IN_FLIGHT`` at a time, not
+on viser's shared callback threads: a loop of connects that leave at once queues
+builds there, and each build first checks that its browser is still connected
+(and again between its steps), so a build for a socket that is gone costs almost
+nothing and an honest student's callbacks never wait behind hundreds of builds.
 """
 
 from __future__ import annotations
@@ -17,20 +29,26 @@ import sys
 import threading
 import time
 from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 import viser
 
+from app.access import Access
 from app.config import AppConfig
+from app.viser_compat import ViserCompatError, start_viser
 
 if TYPE_CHECKING:
     from app.session import Session
 
-__all__ = ["LabApp", "serve", "start"]
+__all__ = ["MAX_BUILDS_IN_FLIGHT", "LabApp", "serve", "start"]
 
 log = logging.getLogger(__name__)
 
 _WARM_UP_TIMEOUT_S = 120.0
+MAX_BUILDS_IN_FLIGHT = 2
+"""Sessions built at once (the machine has few cores; a build is CPU work)."""
+TRIM_DELAY_S = 3.0
 
 # Initial camera, world frame (x right, y up, z out of the screen): in front of the arm.
 CAMERA_POSITION = (0.25, 0.3, 5.2)
@@ -41,13 +59,29 @@ CAMERA_FOV_RAD = 0.7  # about 40 degrees: little perspective, close to a textboo
 class LabApp:
     """A running server: the viser server, the config, and one Session per browser."""
 
-    def __init__(self, config: AppConfig, server: viser.ViserServer) -> None:
+    def __init__(
+        self,
+        config: AppConfig,
+        server: viser.ViserServer,
+        *,
+        access: Access | None = None,
+        guard: Any = None,
+    ) -> None:
         self.config = config
         self.server = server
+        self.access = access
+        """The request gate (Host/Origin checks, rate limits); None for a bare server."""
+        self.guard = guard
+        """The message guard (app.lecture.guard.MessageGuard) of every connection."""
+        self.builds_dropped = 0
+        """Session builds skipped because the browser had left (for tests and benches)."""
+        self._builder = ThreadPoolExecutor(MAX_BUILDS_IN_FLIGHT, thread_name_prefix="rdl-build")
+        self._trim_timer: threading.Timer | None = None
         self.sessions: dict[int, Session] = {}
         self.feature_errors: list[str] = []
         self._hooks: list[Callable[[Session], None]] = []
-        self._gone: set[int] = set()
+        self._gone: set[int] = set()  # left while their session was being built
+        self._building: set[int] = set()
         self._lock = threading.Lock()
         self._core_ready = threading.Event()  # sessions can be built
         self._ready = threading.Event()  # ... and every feature is installed
@@ -96,8 +130,20 @@ class LabApp:
             self.sessions.clear()
         for session in sessions:
             session.close()
+        self._builder.shutdown(wait=False, cancel_futures=True)
+        with self._lock:
+            if self._trim_timer is not None:
+                self._trim_timer.cancel()
         with contextlib.redirect_stdout(io.StringIO()):
             self.server.stop()
+
+    def connected(self, client_id: int) -> bool:
+        """True while the browser ``client_id`` is connected (viser forgets it first thing
+        when its socket closes)."""
+        with self._lock:
+            if client_id in self._gone:
+                return False
+        return client_id in self.server.get_clients()
 
     # ------------------------------------------------------------------ internals
 
@@ -135,15 +181,49 @@ class LabApp:
             log.exception("session hook %r failed", hook)
 
     def _connect(self, client: viser.ClientHandle) -> None:
+        """viser's connect callback (on its shared threads): queue the build and return."""
+        with self._lock:
+            self._building.add(client.client_id)
+        try:
+            self._builder.submit(self._build, client)
+        except RuntimeError:  # stopping
+            with self._lock:
+                self._building.discard(client.client_id)
+
+    def _build(self, client: viser.ClientHandle) -> None:
+        try:
+            self._build_session(client)
+        finally:
+            with self._lock:
+                self._building.discard(client.client_id)
+                self._gone.discard(client.client_id)
+
+    def _drop_build(self) -> None:
+        with self._lock:
+            self.builds_dropped += 1
+        self._trim_later()
+
+    def _build_session(self, client: viser.ClientHandle) -> None:
         if not self._core_ready.wait(_WARM_UP_TIMEOUT_S) or self._warm_up_error is not None:
             client.gui.add_markdown(
                 "**Robot Dynamics Lab could not start.** See the terminal for the error."
             )
             return
-        from app.session import Session
+        client_id = client.client_id
+        if not self.connected(client_id):
+            self._drop_build()
+            return
+        from app.session import BuildCancelled, Session
 
-        session = Session(client, config=self.config, app=self)
+        try:
+            session = Session(
+                client, config=self.config, app=self, alive=lambda: self.connected(client_id)
+            )
+        except BuildCancelled:
+            self._drop_build()
+            return
         done = 0
+        left = False
         while True:
             # Run every hook registered so far, then register the session in the same
             # critical section that finds no more hooks: a hook registered after that
@@ -151,52 +231,92 @@ class LabApp:
             with self._lock:
                 pending = self._hooks[done:]
                 if not pending:
-                    gone = client.client_id in self._gone
-                    self._gone.discard(client.client_id)
-                    if not gone:
-                        self.sessions[client.client_id] = session
+                    left = left or client_id in self._gone
+                    if not left:
+                        self.sessions[client_id] = session
                     break
+            if not self.connected(client_id):
+                left = True  # the browser left: skip the remaining hooks
+                done += len(pending)
+                continue
             for hook in pending:
                 self._run_hook(hook, session)
             done += len(pending)
-        if gone:  # the browser left while its session was being built
+        if left:  # the browser left while its session was being built
             session.close()
+            self._drop_build()
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
             session = self.sessions.pop(client.client_id, None)
-            if session is None:
+            if session is None and client.client_id in self._building:
                 self._gone.add(client.client_id)
         if session is not None:
             session.close()
+        self._trim_later()
+
+    def _trim_later(self) -> None:
+        """Once browsers stop leaving for a few seconds, give freed memory back to the system.
+
+        A session's memory is freed when it closes, but glibc keeps the pages (and
+        its per-thread arenas fragment), so without this a server keeps the
+        high-water mark of a flood or of hundreds of sessions for good.
+        """
+        with self._lock:
+            if self._trim_timer is not None:
+                self._trim_timer.cancel()
+            self._trim_timer = threading.Timer(TRIM_DELAY_S, malloc_trim)
+            self._trim_timer.daemon = True
+            self._trim_timer.start()
 
 
-def _refuse_share_url(server: viser.ViserServer) -> None:
-    """A browser may ask the server to open a public tunnel; a classroom server refuses."""
-    from viser import _messages
+def malloc_trim() -> None:
+    """Collect garbage and return free heap memory to the system (glibc; elsewhere a no-op)."""
+    import ctypes
+    import ctypes.util
+    import gc
 
-    ws = server._websock_server
-
-    def refuse(client_id: int, _message: object) -> None:
-        log.warning("refused a share-URL request from client %s", client_id)
-
-    for message_cls in (_messages.ShareUrlRequest, _messages.ShareUrlDisconnect):
-        with contextlib.suppress(AssertionError, KeyError):
-            ws.unregister_handler(message_cls)
-        ws.register_handler(message_cls, refuse)
+    gc.collect()
+    name = ctypes.util.find_library("c")
+    if not name:
+        return
+    try:
+        trim = ctypes.CDLL(name).malloc_trim
+    except (OSError, AttributeError):
+        return
+    trim.argtypes = [ctypes.c_size_t]
+    trim(0)
 
 
 def start(config: AppConfig) -> LabApp:
-    """Start the server (answering HTTP on return) and load the rest in the background."""
-    with contextlib.redirect_stdout(io.StringIO()):  # viser prints its own banner
-        server = viser.ViserServer(host=config.host, port=config.port, verbose=False)
-    _refuse_share_url(server)
+    """Start the server (answering HTTP on return) and load the rest in the background.
+
+    Raises OSError when the address cannot be used, ViserCompatError when the guards
+    cannot be installed on this viser (the server is not left running then).
+    """
+    from app.lecture.guard import MessageGuard
+
+    bound: list[viser.ViserServer] = []
+    access = Access(
+        config.host,
+        port=lambda: bound[0].get_port() if bound else config.port,
+        public_hosts=config.public_hosts,
+    )
+    server = start_viser(config.host, config.port, access.gate)
+    bound.append(server)
+    guard = MessageGuard(server)
+    try:
+        guard.install()
+    except ViserCompatError:
+        with contextlib.redirect_stdout(io.StringIO()):
+            server.stop()
+        raise
     server.scene.set_up_direction("+y")
     server.initial_camera.position = CAMERA_POSITION
     server.initial_camera.look_at = CAMERA_LOOK_AT
     server.initial_camera.up = (0.0, 1.0, 0.0)
     server.initial_camera.fov = CAMERA_FOV_RAD
-    app = LabApp(config, server)
+    app = LabApp(config, server, access=access, guard=guard)
     server.on_client_connect(app._connect)
     server.on_client_disconnect(app._disconnect)
     threading.Thread(target=app._warm_up, name="rdl-warm-up", daemon=True).start()
@@ -234,6 +354,9 @@ def serve(config: AppConfig) -> int:
         app = start(config)
     except OSError as exc:
         print(f"error: could not start the server on {config.host}:{config.port}: {exc}")
+        return 1
+    except ViserCompatError as exc:
+        print(f"error: the server was not started, because it could not be guarded: {exc}")
         return 1
     if config.verbose:
         _announce(app)

@@ -40,7 +40,7 @@ from app.views import View
 if TYPE_CHECKING:
     import viser
 
-__all__ = ["READOUT_WIDTH", "Session", "TabPlace"]
+__all__ = ["READOUT_WIDTH", "BuildCancelled", "Session", "TabPlace"]
 
 log = logging.getLogger(__name__)
 
@@ -48,8 +48,17 @@ TabPlace = Literal["controls", "readouts"]
 READOUT_WIDTH = 440  # px, the left panel with the torque ledger and matrices
 
 
+class BuildCancelled(Exception):
+    """The browser left while its session was being built (``alive()`` turned False)."""
+
+
 class Session:
-    """State and views of one connected browser. Thread-safe: all changes take ``lock``."""
+    """State and views of one connected browser. Thread-safe: all changes take ``lock``.
+
+    ``alive``, if given, is asked between the steps of building the UI; once it
+    returns False the build stops with ``BuildCancelled`` (the browser has left,
+    so nobody would see the rest).
+    """
 
     def __init__(
         self,
@@ -59,8 +68,10 @@ class Session:
         app: Any = None,
         state: ArmState | None = None,
         build_ui: bool = True,
+        alive: Callable[[], bool] | None = None,
     ) -> None:
         self.client = client
+        self._alive = alive
         self.gui = client.gui
         self.scene = client.scene
         self.config = config if config is not None else AppConfig()
@@ -265,6 +276,11 @@ class Session:
 
     # ------------------------------------------------------------------ the default UI
 
+    def _check_alive(self) -> None:
+        if self._alive is not None and not self._alive():
+            self.closed = True
+            raise BuildCancelled
+
     def _build_ui(self) -> None:
         # Imported here: the scene pulls in trimesh, which must stay off the start-up path.
         from app.views.controls import ControlsView
@@ -273,6 +289,7 @@ class Session:
 
         gui = self.gui
         state = self._state
+        self._check_alive()
         gui.configure_theme(control_width="medium", show_share_button=False, show_logo=False)
         gui.set_panel_label("Robot Dynamics Lab")
         gui.main_panel.dock_right()
@@ -289,6 +306,7 @@ class Session:
         with tabs.add_tab("Show"):
             controls.build_term_toggles(state)
         state_view = StateView(gui)
+        self._check_alive()
 
         readouts = gui.add_panel()
         self._tab_groups["readouts"] = readouts
@@ -300,7 +318,9 @@ class Session:
         readouts.dock_left()
         readouts.set_width(READOUT_WIDTH)
 
+        self._check_alive()
         self.scene_view = ArmSceneView(self.scene, state)
+        self._check_alive()
         for view in (self.scene_view, controls, torques, matrices, state_view):
             self._views.append(view)
         self.torque_panel, self.matrix_panel, self.state_view = torques, matrices, state_view

@@ -323,7 +323,9 @@ class RawViserClient:
     ``messages``; ``gui`` maps a GUI element's uuid to its latest props.
     """
 
-    def __init__(self, url: str, *, timeout: float = 20.0) -> None:
+    def __init__(
+        self, url: str, *, timeout: float = 20.0, headers: dict[str, str] | None = None
+    ) -> None:
         import viser
         from websockets.sync.client import connect
 
@@ -333,6 +335,7 @@ class RawViserClient:
             subprotocols=[f"viser-v{viser.__version__}"],  # type: ignore[list-item]
             max_size=None,
             open_timeout=timeout,
+            additional_headers=headers,
         )
         self.messages: list[dict[str, Any]] = []
         self.gui: dict[str, dict[str, Any]] = {}

@@ -1,8 +1,11 @@
 """Helpers for the lecture tests (no tests here): raw clients, servers, page reading.
 
 - ``LectureClient``: a raw websocket client (tests/browser_support.RawViserClient)
-  that connects to any websocket path (the presenter key travels in the path) and
-  answers local-storage requests from a dict, as a browser would.
+  that connects to any websocket path and answers local-storage requests from a
+  dict, as a browser would. Given a presenter link's path (``/presenter/<key>``)
+  it first opens the link over HTTP, as a browser does, and connects with the
+  cookie it got (``presenter_cookie``); a link that gets no cookie is then tried
+  as a websocket path, which makes a student.
 - ``lecture_app``: an in-process lecture server on 127.0.0.1 (``app.lecture`` set).
 - ``lecture_process``: the real ``python -m app --lecture`` subprocess, with its
   presenter URL read from what it prints.
@@ -31,12 +34,46 @@ STUDENT_LINE = re.compile(r"Students open: (\S+)")
 WARM_UP_S = 240.0
 
 
+def presenter_cookie(port: int, path: str) -> str | None:
+    """Open the presenter link ``path`` over HTTP as a browser would: the ``name=token``
+    pair of the cookie it sets, or None when the server refuses the link."""
+    import http.client
+
+    connection = http.client.HTTPConnection("127.0.0.1", port, timeout=20)
+    try:
+        connection.request("GET", path)
+        response = connection.getresponse()
+        response.read()
+        cookie = response.getheader("Set-Cookie")
+        if response.status != 303 or not cookie:
+            return None
+        return cookie.split(";", 1)[0]
+    finally:
+        connection.close()
+
+
 class LectureClient(RawViserClient):
     """A raw viser client at ``ws://127.0.0.1:PORT<path>`` with a fake local storage."""
 
-    def __init__(self, port: int, path: str = "/", *, storage: dict[str, str] | None = None):
+    def __init__(
+        self,
+        port: int,
+        path: str = "/",
+        *,
+        storage: dict[str, str] | None = None,
+        cookie: str | None = None,
+        headers: dict[str, str] | None = None,
+    ):
         self.storage: dict[str, str] = storage if storage is not None else {}
-        super().__init__(f"http://127.0.0.1:{port}{path}")
+        extra = dict(headers or {})
+        if cookie is None and path.startswith("/presenter/"):
+            cookie = presenter_cookie(port, path)
+            if cookie is not None:
+                path = "/"
+        if cookie is not None:
+            extra["Cookie"] = cookie
+        self.cookie = cookie
+        super().__init__(f"http://127.0.0.1:{port}{path}", headers=extra or None)
 
     def _track(self, message: dict[str, Any]) -> None:
         super()._track(message)
@@ -176,8 +213,8 @@ def lecture_app(
 
 
 def presenter_path(url: str) -> str:
-    """The websocket path inside a presenter URL (``/presenter/<key>``)."""
-    match = re.search(r"\?websocket=ws://[^/]+(/\S+)$", url)
+    """The path of a presenter link (``/presenter/<key>``)."""
+    match = re.search(r"^http://[^/]+(/presenter/\S+)$", url)
     assert match, url
     return match.group(1)
 

@@ -30,6 +30,7 @@ from typing import Any, Literal
 
 from app.lecture import lessons_link
 from app.lecture.guard import MessageGuard
+from app.lecture.keys import PresenterKeys
 from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror
 from app.lecture.polls import LessonQuestion, PollBoard, lesson_questions, lesson_step
 from app.lecture.presenter import PresenterPanel
@@ -78,16 +79,20 @@ class Lecture:
         student_url: str,
         presenter_url: str,
         local_only: bool = False,
+        announce: Any = None,
     ) -> None:
         self.app = app
-        self.key = key
+        self.keys = PresenterKeys(key, lambda: app.port)
+        self._announce = announce
+        """``announce(text)``: print a line on the lecturer's terminal (None: say nothing)."""
         self.store = store
         self.name = name
         self.student_url = student_url
         self.presenter_url = presenter_url
         self.local_only = local_only
         self.mode: Mode = "follow"
-        self.guard = MessageGuard(app.server, key, on_input=self._on_input)
+        guard = getattr(app, "guard", None)
+        self.guard: MessageGuard = guard if guard is not None else MessageGuard(app.server)
         self.mirror = Mirror(LectureSnapshot(ArmState.default(), None, 0))
         self.executor = ThreadPoolExecutor(max_workers=4, thread_name_prefix="rdl-lecture")
         self.polls = PollBoard(
@@ -113,9 +118,19 @@ class Lecture:
 
     # ------------------------------------------------------------------ lifecycle
 
+    @property
+    def key(self) -> str:
+        """The presenter key the current presenter link carries."""
+        return self.keys.key
+
     def install(self) -> None:
         """Guard the server, start the mirror and give every browser its panel."""
         self.guard.install()
+        access = getattr(self.app, "access", None)
+        if access is None:
+            raise RuntimeError("lecture mode needs the request gate (app.access)")
+        access.routes["/presenter/"] = self.keys.http_handler
+        self.guard.set_roles(self.keys.credential, self._on_input)
         self.app.exercise_hold = self.exercise_hold
         self.mirror.start()
         self.app.on_session(self.join)
@@ -150,6 +165,7 @@ class Lecture:
                 self.presenters[client_id] = presenter
             self.polls.watch(session, presenter.refresh_poll)
             log.info("presenter joined (client %s)", client_id)
+            self._presenters_changed()
         else:
             student = StudentPanel(self, session)
             panel, follower = student, student.follower
@@ -168,14 +184,60 @@ class Lecture:
         client_id = panel.session.client.client_id
         with self._lock:
             self.students.pop(client_id, None)
-            self.presenters.pop(client_id, None)
+            was_presenter = self.presenters.pop(client_id, None) is not None
             self._positions.pop(client_id, None)
             follower = self._followers.pop(client_id, None)
         if follower is not None:
             self.mirror.remove(follower)
+        if was_presenter:
+            self._presenters_changed()
         self.polls.forget(panel.session)
         self._banners_changed()
         self._trim_later()
+
+    # ------------------------------------------------------------------ presenters
+
+    def _presenters_changed(self) -> None:
+        """Tell every presenter window how many presenters there are (on a worker)."""
+
+        def redraw() -> None:
+            with self._lock:
+                panels = list(self.presenters.values())
+            for panel in panels:
+                try:
+                    panel.refresh_presenters(len(panels))
+                except Exception:
+                    log.exception("redrawing the presenters notice failed")
+
+        self._submit(redraw)
+
+    def revoke_other_presenters(self, panel: PresenterPanel) -> str:
+        """A new presenter key; every presenter but ``panel`` loses its rights now.
+
+        The other presenters' connections are closed, so their pages reconnect as
+        students (their cookies no longer count). ``panel``'s own cookie keeps
+        working. The new link is printed on the terminal. Returns the new key.
+        """
+        me = panel.session.client.client_id
+        old = self.keys.key
+        key = self.keys.revoke_others(self.guard.presenter_credential(me))
+        self.presenter_url = self.presenter_url.replace(old, key)
+        with self._lock:
+            others = [cid for cid in self.presenters if cid != me]
+        for client_id in others:
+            self.guard.demote(client_id)
+            from app.viser_compat import close_client
+
+            close_client(self.app.server, client_id, "presenter rights revoked")
+        log.warning(
+            "presenter key revoked by client %s; %d other presenter(s) dropped", me, len(others)
+        )
+        if self._announce is not None:
+            self._announce(
+                "Presenter key revoked: the other presenters are students now. New presenter "
+                f"link (keep it private): {self.presenter_url}"
+            )
+        return key
 
     # ------------------------------------------------------------------ publishing
 

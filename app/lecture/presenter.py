@@ -11,8 +11,13 @@ browser has these widgets and no message from another browser can reach them.
   state: every change the presenter makes is published to the followers (the
   presenter session is registered as a view that publishes what it draws).
 
+- when more than one presenter window is connected, a notice "2 presenters
+  connected" and a "Revoke other presenters" button (a new key is printed on the
+  terminal; the other windows become students).
+
 Test hooks: ``lecture-presenter`` (``data-students``, ``data-following``,
-``data-mode``), ``poll-status``, ``poll-error``, ``student-url``, ``student-qr``.
+``data-mode``), ``presenters`` (``data-count``), ``poll-status``, ``poll-error``,
+``student-url``, ``student-qr``.
 """
 
 from __future__ import annotations
@@ -56,6 +61,17 @@ def _banner_html(students: int, following: int, mode: str) -> str:
     )
 
 
+REVOKE_LABEL = "Revoke other presenters"
+
+
+def _presenters_html(count: int) -> str:
+    return (
+        f'<div class="rdl-lec" data-following="0" data-testid="presenters" data-count="{count}">'
+        f"<b>{count} presenters connected.</b> If one of them is not you, revoke the "
+        "others: a new presenter link is printed on your terminal.</div>"
+    )
+
+
 def _mode_label(mode: str) -> str:
     """The class-mode buttons' label: it names the mode that is on."""
     return "Students: follow me" if mode == "follow" else "Students: explore"
@@ -73,6 +89,17 @@ class PresenterPanel:
         with session.lock, session.batch():
             gui.add_html(STUDENT_CSS + POLL_CSS, order=_ORDER)
             self.banner = gui.add_html(_banner_html(0, 0, lecture.mode), order=_ORDER + 0.1)
+            self.presenters_notice = gui.add_html(
+                _presenters_html(1), order=_ORDER + 0.2, visible=False
+            )
+            self.revoke_button = gui.add_button(
+                REVOKE_LABEL,
+                order=_ORDER + 0.3,
+                visible=False,
+                hint="Make a new presenter key (printed on the terminal); the other "
+                "presenter windows become students",
+            )
+            self.revoke_button.on_click(self._on_revoke)
             with session.add_tab("Lecture"):
                 self._build_class_controls(gui)
                 self._build_poll_controls(gui)
@@ -146,6 +173,9 @@ class PresenterPanel:
         value = str(self.mode_buttons.value)
         self.lecture.set_mode("follow" if value == MODE_OPTIONS[0] else "explore")
 
+    def _on_revoke(self, _event: Any) -> None:
+        self.lecture.revoke_other_presenters(self)
+
     def _on_camera(self, _event: Any) -> None:
         self.lecture.share_camera(self.session.client.camera)
 
@@ -216,6 +246,15 @@ class PresenterPanel:
         label = _mode_label(mode)
         if self.mode_buttons.label != label:
             self.mode_buttons.label = label
+
+    def refresh_presenters(self, count: int) -> None:
+        """Show how many presenter windows are connected, and the revoke button if > 1."""
+        with self.session.batch():
+            several = count > 1
+            if several:
+                self.presenters_notice.content = _presenters_html(count)
+            self.presenters_notice.visible = several
+            self.revoke_button.visible = several
 
     def refresh_poll(self) -> None:
         """Redraw the poll status and the live histogram."""

@@ -48,6 +48,9 @@ def start_lecture(app: Any) -> Lecture:
         student_url=student_url(student_host, port),
         presenter_url=presenter_url(here, port, key),
         local_only=not wildcard and here.startswith("127."),
+        announce=(lambda text: print(text, file=sys.stdout, flush=True))
+        if config.verbose
+        else None,
     )
     lecture.install()
     app.lecture = lecture
@@ -66,8 +69,11 @@ def start_lecture(app: Any) -> Lecture:
             f"  Students open: {lecture.student_url}",
             f"  Presenter opens (keep this link private): {lecture.presenter_url}",
         ]
-        if lan:
-            lines.append("  Presenter on another device: " + presenter_url(student_host, port, key))
+        if lan:  # the key is printed once: the other address is named, not the link
+            lines.append(
+                f"  Presenter on another device: the same link with {student_host} "
+                f"in place of {here}"
+            )
         if lecture.local_only:
             lines.append(
                 "  This server listens on this computer only: start it with --host 0.0.0.0 "
