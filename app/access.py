@@ -19,8 +19,9 @@ Every HTTP request and websocket handshake passes ``Access.gate`` first
   loop of connects must not be able to queue thousands of builds.
 - **Messages per connection**: at most ``message_rate`` websocket frames per
   second per connection (with a burst); the rest are dropped before viser decodes
-  them, and the drop is logged when it starts and then at most once a second with
-  a count.
+  them. Then ``frame_check`` (the message guard's) drops frames whose fields do
+  not have their types, before viser casts them. Each kind of drop is logged when
+  it starts and then at most once a second per connection, with a count.
 - ``routes``: extra HTTP paths (the lecture's presenter key exchange).
 """
 
@@ -30,6 +31,7 @@ import http
 import ipaddress
 import logging
 import math
+import os
 import socket
 import threading
 import time
@@ -55,7 +57,9 @@ class Rate:
 
 
 SESSION_RATE = Rate(per_second=20.0, burst=60.0)
-"""New websocket sessions per remote address (a class behind one NAT still gets in)."""
+"""New websocket sessions per remote address (a class behind one NAT still gets in).
+``RDL_SESSION_RATE=PER_SECOND,BURST`` in the environment overrides it (load tests
+that play a whole class from 127.0.0.1)."""
 
 MESSAGE_RATE = Rate(per_second=300.0, burst=600.0)
 """Websocket frames per connection. A browser sends at most about 20 GUI updates
@@ -80,6 +84,20 @@ class TokenBucket:
             self.tokens -= 1.0
             return True
         return False
+
+
+def session_rate_from_env(default: Rate = SESSION_RATE) -> Rate:
+    """``RDL_SESSION_RATE`` ("20,60") if set and valid, else ``default``."""
+    text = os.environ.get("RDL_SESSION_RATE", "")
+    try:
+        per_second, burst = (float(x) for x in text.split(","))
+    except ValueError:
+        if text:
+            log.warning("RDL_SESSION_RATE=%r is not PER_SECOND,BURST; using the default", text)
+        return default
+    if not (0 < per_second <= 1e6 and 1 <= burst <= 1e6):
+        return default
+    return Rate(per_second, burst)
 
 
 def host_name(value: str | None) -> tuple[str, int | None] | None:
@@ -124,7 +142,7 @@ class Access:
         *,
         public_hosts: Iterable[str] = (),
         lan: Iterable[str] | None = None,
-        session_rate: Rate = SESSION_RATE,
+        session_rate: Rate | None = None,
         message_rate: Rate = MESSAGE_RATE,
     ) -> None:
         self._port = port
@@ -135,8 +153,11 @@ class Access:
         else:
             names.add(host)
         self.local_hosts = frozenset(_normal(h) for h in names)
-        self.session_rate = session_rate
+        self.session_rate = session_rate if session_rate is not None else session_rate_from_env()
         self.message_rate = message_rate
+        self.frame_check: Callable[[Any], str | None] | None = None
+        """``frame_check(frame)``: why a websocket frame must be dropped before viser
+        decodes it, or None (app.lecture.guard.check_frame, set by app.server)."""
         self.routes: dict[str, Callable[[Any, Any], Any]] = {}
         """Path prefix -> ``handler(connection, request)`` returning a Response."""
         self.refused: dict[str, int] = {}
@@ -239,34 +260,44 @@ class Access:
         return inner(connection, request) if inner is not None else None
 
     def _message_limiter(self, address: str) -> Callable[[Any], bool]:
+        """The admission test of one connection's frames: the rate, then ``frame_check``."""
         bucket = TokenBucket(self.message_rate)
-        dropped = 0
-        last_log = -math.inf
+        reports: dict[str, tuple[float, int]] = {}  # kind -> (last logged, count since)
 
-        def admit(_frame: Any) -> bool:
-            nonlocal dropped, last_log
-            now = time.monotonic()
-            if bucket.take(now):
-                return True
-            dropped += 1
+        def refuse(kind: str, text: str, now: float) -> bool:
             with self._lock:
-                self.refused["messages"] = self.refused.get("messages", 0) + 1
-            if now - last_log >= 1.0:
-                first = math.isinf(last_log)
-                last_log = now
-                if first:
-                    log.warning(
-                        "a connection from %s sends more than %.0f messages a second: "
-                        "dropping the excess",
-                        address,
-                        self.message_rate.per_second,
-                    )
-                else:
-                    log.warning(
-                        "a connection from %s: %d messages over the limit dropped", address, dropped
-                    )
-                dropped = 0
+                self.refused[kind] = self.refused.get(kind, 0) + 1
+            last, count = reports.get(kind, (-math.inf, 0))
+            count += 1
+            if now - last < 1.0:
+                reports[kind] = (last, count)
+                return False
+            reports[kind] = (now, 0)
+            if math.isinf(last):
+                log.warning("a connection from %s: %s", address, text)
+            else:
+                log.warning(
+                    "a connection from %s: %s (%d times since the last report)",
+                    address,
+                    text,
+                    count,
+                )
             return False
+
+        def admit(frame: Any) -> bool:
+            now = time.monotonic()
+            if not bucket.take(now):
+                return refuse(
+                    "messages",
+                    f"more than {self.message_rate.per_second:.0f} messages a second; "
+                    "dropping the excess",
+                    now,
+                )
+            check = self.frame_check
+            reason = check(frame) if check is not None else None
+            if reason is not None:
+                return refuse("frames", f"dropped {reason}", now)
+            return True
 
         return admit
 

@@ -294,7 +294,7 @@ def start(config: AppConfig) -> LabApp:
     Raises OSError when the address cannot be used, ViserCompatError when the guards
     cannot be installed on this viser (the server is not left running then).
     """
-    from app.lecture.guard import MessageGuard
+    from app.lecture.guard import MessageGuard, check_frame
 
     bound: list[viser.ViserServer] = []
     access = Access(
@@ -302,6 +302,7 @@ def start(config: AppConfig) -> LabApp:
         port=lambda: bound[0].get_port() if bound else config.port,
         public_hosts=config.public_hosts,
     )
+    access.frame_check = check_frame
     server = start_viser(config.host, config.port, access.gate)
     bound.append(server)
     guard = MessageGuard(server)

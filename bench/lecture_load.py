@@ -6,8 +6,8 @@
 What it does, for each N (a fresh server per N, started as ``python -m app
 --lecture --host 127.0.0.1 --port 0`` with a throw-away poll file):
 
-1. The presenter is a raw websocket client too: it connects with the key in its
-   websocket path, as the presenter URL makes a browser do, and moves its θ1
+1. The presenter is a raw websocket client too: it opens the presenter link over
+   HTTP and connects with the cookie it gets, as a browser does, and moves its θ1
    slider by sending ``GuiUpdateMessage {value}`` at ``--rate`` Hz for
    ``--seconds`` s (unique values, so every change can be recognised).
 2. Each student is a raw websocket client speaking viser's wire format
@@ -59,7 +59,7 @@ TICKS = os.sysconf("SC_CLK_TCK")
 THETA1 = "θ1 ("
 STATUS_MARK = 'data-testid="lecture-status"'
 ARGS_RATE = [20.0]
-_PRESENTER = re.compile(r"Presenter opens[^:]*: http://([\d.]+):(\d+)/\?websocket=ws://[^/]+(/\S+)")
+_PRESENTER = re.compile(r"Presenter opens[^:]*: http://([\d.]+):(\d+)(/presenter/\S+)")
 
 _CAMERA = camera_message()
 
@@ -92,6 +92,7 @@ def start_server(db: Path, timeout: float) -> Server:
     ]  # fmt: skip
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     env["RDL_LECTURE_STATS"] = "2"  # the server prints its mirror counters every 2 s
+    env["RDL_SESSION_RATE"] = "1000,1000"  # the whole class connects from 127.0.0.1
     proc = subprocess.Popen(
         cmd, cwd=str(REPO), env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )
@@ -103,9 +104,7 @@ def start_server(db: Path, timeout: float) -> Server:
         assert proc.stdout is not None
         for line in proc.stdout:
             output.append(line)
-            m = re.search(
-                r"Presenter opens[^:]*: http://([\d.]+):(\d+)/\?websocket=ws://[^/]+(/\S+)", line
-            )
+            m = _PRESENTER.search(line)
             if m:
                 found.update(host=m.group(1), port=m.group(2), path=m.group(3))
                 done.set()
@@ -194,8 +193,13 @@ async def connect(name: str, port: int, path: str, *, want_status: bool) -> Clie
     from websockets.asyncio.client import connect as ws_connect
 
     client = Client(name)
+    headers = {}
+    if path.startswith("/presenter/"):  # the link is traded for the presenter cookie
+        headers["Cookie"] = await asyncio.to_thread(_presenter_cookie, port, path)
+        path = "/"
     client.ws = await ws_connect(
         f"ws://{HOST}:{port}{path}",
+        additional_headers=headers,
         subprotocols=[SUBPROTOCOL],  # type: ignore[list-item]
         max_size=None,
         open_timeout=60,
@@ -205,6 +209,22 @@ async def connect(name: str, port: int, path: str, *, want_status: bool) -> Clie
     client.task = asyncio.create_task(_reader(client, want_status))
     await client.ws.send(msgspec.msgpack.encode(_CAMERA))
     return client
+
+
+def _presenter_cookie(port: int, path: str) -> str:
+    import http.client
+
+    connection = http.client.HTTPConnection(HOST, port, timeout=30)
+    try:
+        connection.request("GET", path)
+        response = connection.getresponse()
+        response.read()
+        cookie = response.getheader("Set-Cookie")
+        if response.status != 303 or not cookie:
+            raise RuntimeError(f"the presenter link was refused ({response.status})")
+        return cookie.split(";", 1)[0]
+    finally:
+        connection.close()
 
 
 async def close_all(clients: list[Client]) -> None:

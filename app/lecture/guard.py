@@ -37,9 +37,11 @@ import logging
 import math
 import threading
 import time
+import types
 from collections.abc import Callable
-from typing import Any
+from typing import Any, Literal, Union, get_args, get_origin
 
+import msgspec
 from viser import _messages
 
 from app import viser_compat
@@ -48,6 +50,7 @@ __all__ = [
     "MAX_TEXT_LENGTH",
     "MessageGuard",
     "check_camera",
+    "check_frame",
     "check_kind",
     "check_update",
     "check_value",
@@ -140,6 +143,68 @@ def check_kind(current: Any, value: Any) -> str | None:
                 return f"in a list: {reason}"
         return None
     return None  # None or another kind: check_value's bounds are all there is
+
+
+def _conforms(value: Any, annotation: Any, depth: int = 0) -> bool:
+    """True when ``value`` already is what ``annotation`` asks for (no cast needed)."""
+    if depth > 6:
+        return False
+    if annotation is float:
+        return _is_number(value)
+    if annotation is int:
+        return isinstance(value, int) and not isinstance(value, bool)
+    if annotation is str:
+        return isinstance(value, str)
+    if annotation is bool:
+        return isinstance(value, bool)
+    origin = get_origin(annotation)
+    args = get_args(annotation)
+    if origin is Literal:
+        return value in args
+    if origin is Union or origin is types.UnionType:
+        return any(
+            value is None if a is type(None) else _conforms(value, a, depth + 1) for a in args
+        )
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)):
+            return False
+        if len(args) == 2 and args[1] is Ellipsis:
+            return len(value) <= 100_000 and all(_conforms(v, args[0], depth + 1) for v in value)
+        return len(value) == len(args) and all(
+            _conforms(v, a, depth + 1) for v, a in zip(value, args, strict=True)
+        )
+    return True  # Any, dicts, nested structures: left to the handlers' checks
+
+
+def check_frame(frame: Any) -> str | None:
+    """Why a raw websocket frame must be dropped before viser decodes it, or None.
+
+    viser's decoder casts each field to its annotated type (``float("1e5")`` makes
+    a number of a string) and a field it cannot cast (``float("a")``), an unknown
+    field or a missing one raises, which closes the socket with a traceback. Here
+    every field must already have its type, so nothing is cast and nothing raises.
+    """
+    if not isinstance(frame, bytes):
+        return "a text frame"
+    try:
+        mapping = msgspec.msgpack.decode(frame)
+    except (msgspec.DecodeError, ValueError, RecursionError):
+        return "a frame that is not msgpack"
+    if not isinstance(mapping, dict):
+        return "a frame that is not a message"
+    cls = viser_compat.message_type(mapping.get("type"))  # type: ignore[arg-type]
+    if cls is None:
+        return "an unknown message type"
+    hints, required, names = viser_compat.message_fields(cls)
+    keys = set(mapping) - {"type"}
+    if not keys <= names:
+        return f"a {cls.__name__} with unknown fields"
+    if not required <= keys:
+        return f"a {cls.__name__} with fields missing"
+    for key in keys:
+        if not _conforms(mapping[key], hints.get(key, Any)):
+            return f"a {cls.__name__} whose {key} has the wrong type"
+    return None
 
 
 _CAMERA_VECTORS = {"wxyz": 4, "position": 3, "look_at": 3, "up_direction": 3}

@@ -41,6 +41,8 @@ __all__ = [
     "handshake_path",
     "input_handles",
     "limit_recv",
+    "message_fields",
+    "message_type",
     "missing",
     "on_websocket_close",
     "on_websocket_open",
@@ -255,6 +257,39 @@ def limit_recv(connection: Any, admit: Callable[[bytes | str], bool]) -> None:
                 return frame
 
     connection.recv = admitted_recv
+
+
+def message_type(name: str) -> type | None:
+    """The viser message class a frame's ``"type"`` names, or None."""
+    from viser.infra._messages import Message
+
+    table = Message._subclass_from_type_string()
+    found = table.get(name) if isinstance(name, str) else None
+    return found if isinstance(found, type) else None
+
+
+_FIELDS: dict[type, tuple[dict[str, Any], frozenset[str], frozenset[str]]] = {}
+
+
+def message_fields(cls: type) -> tuple[dict[str, Any], frozenset[str], frozenset[str]]:
+    """(type hints, required field names, all wire field names) of a message class,
+    as viser's decoder uses them (``_from_serializable_dict``)."""
+    cached = _FIELDS.get(cls)
+    if cached is not None:
+        return cached
+    import dataclasses
+
+    from viser.infra._messages import get_type_hints_cached, wire_field_names
+
+    hints = dict(get_type_hints_cached(cls))
+    names = frozenset(wire_field_names(cls))
+    required = frozenset(
+        f.name
+        for f in dataclasses.fields(cls)
+        if f.init and f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING
+    )
+    _FIELDS[cls] = (hints, required, names)
+    return _FIELDS[cls]
 
 
 def refuse_share_url(server: viser.ViserServer, refuse: Callable[[int, Any], None]) -> None:
