@@ -19,9 +19,12 @@ Every HTTP request and websocket handshake passes ``Access.gate`` first
   loop of connects must not be able to queue thousands of builds.
 - **Messages per connection**: at most ``message_rate`` websocket frames per
   second per connection (with a burst); the rest are dropped before viser decodes
-  them. Then ``frame_check`` (the message guard's) drops frames whose fields do
-  not have their types, before viser casts them. Each kind of drop is logged when
-  it starts and then at most once a second per connection, with a count.
+  them. A connection that keeps sending at more than ``CLOSE_FACTOR`` times the
+  rate for three seconds in a row is closed (no browser does that; reading its
+  frames alone costs the server CPU). Then ``frame_check`` (the message guard's)
+  drops frames whose fields do not have their types, before viser casts them.
+  Each kind of drop is logged when it starts and then at most once a second per
+  connection, with a count.
 - ``routes``: extra HTTP paths (the lecture's presenter key exchange).
 """
 
@@ -56,14 +59,25 @@ class Rate:
     burst: float
 
 
-SESSION_RATE = Rate(per_second=20.0, burst=60.0)
-"""New websocket sessions per remote address (a class behind one NAT still gets in).
+SESSION_RATE = Rate(per_second=5.0, burst=30.0)
+"""New websocket sessions per remote address (a class behind one NAT gets in
+within seconds: viser's page retries on its own).
 ``RDL_SESSION_RATE=PER_SECOND,BURST`` in the environment overrides it (load tests
 that play a whole class from 127.0.0.1)."""
 
-MESSAGE_RATE = Rate(per_second=300.0, burst=600.0)
+MESSAGE_RATE = Rate(per_second=60.0, burst=120.0)
 """Websocket frames per connection. A browser sends at most about 20 GUI updates
-and 60 camera messages a second while a student drags."""
+and a few dozen camera messages a second while a student drags."""
+
+CLOSE_FACTOR = 3.0
+CLOSE_STRIKES = 2
+"""A connection whose frames arrive at more than ``CLOSE_FACTOR`` times
+``MESSAGE_RATE`` for ``CLOSE_STRIKES`` + 1 seconds in a row is closed. One burst
+(what a browser had queued while the server was busy) is only dropped."""
+
+TYPE_RATES = {"GuiUpdateMessage": Rate(per_second=25.0, burst=50.0)}
+"""Frames of one type per connection: a GUI update can start a redraw, and a
+browser sends at most one every 50 ms."""
 
 
 @dataclass
@@ -155,7 +169,8 @@ class Access:
         self.local_hosts = frozenset(_normal(h) for h in names)
         self.session_rate = session_rate if session_rate is not None else session_rate_from_env()
         self.message_rate = message_rate
-        self.frame_check: Callable[[Any], str | None] | None = None
+        self.type_rates = dict(TYPE_RATES)
+        self.frame_check: Callable[..., str | None] | None = None
         """``frame_check(frame)``: why a websocket frame must be dropped before viser
         decodes it, or None (app.lecture.guard.check_frame, set by app.server)."""
         self.routes: dict[str, Callable[[Any, Any], Any]] = {}
@@ -259,9 +274,17 @@ class Access:
                     return handler(connection, request)
         return inner(connection, request) if inner is not None else None
 
-    def _message_limiter(self, address: str) -> Callable[[Any], bool]:
+    def _message_limiter(self, address: str) -> Callable[[Any], bool | None]:
         """The admission test of one connection's frames: the rate, then ``frame_check``."""
         bucket = TokenBucket(self.message_rate)
+        per_type = {name: TokenBucket(rate) for name, rate in self.type_rates.items()}
+
+        def admit_type(name: str) -> str | None:
+            typed = per_type.get(name)
+            if typed is None or typed.take():
+                return None
+            return f"{name}s over {typed.rate.per_second:.0f} a second"
+
         reports: dict[str, tuple[float, int]] = {}  # kind -> (last logged, count since)
 
         def refuse(kind: str, text: str, now: float) -> bool:
@@ -284,9 +307,32 @@ class Access:
                 )
             return False
 
-        def admit(frame: Any) -> bool:
+        window = [time.monotonic(), 0, 0]  # this second's start, drops in it, strikes
+        closed = False
+        over = (CLOSE_FACTOR - 1.0) * self.message_rate.per_second
+
+        def admit(frame: Any) -> bool | None:
+            nonlocal closed
+            if closed:
+                return False  # what was already on the way when it was closed
             now = time.monotonic()
             if not bucket.take(now):
+                if now - window[0] >= 1.0:
+                    # A second full of drops is a strike; a second without ends the run.
+                    strike = window[1] > over and now - window[0] < 2.0
+                    window[0], window[1] = now, 0
+                    window[2] = window[2] + 1 if strike else 0
+                window[1] += 1
+                if window[2] >= CLOSE_STRIKES and window[1] > over:
+                    with self._lock:
+                        self.refused["closed"] = self.refused.get("closed", 0) + 1
+                    log.warning(
+                        "a connection from %s sent over %.0f messages a second: closed",
+                        address,
+                        CLOSE_FACTOR * self.message_rate.per_second,
+                    )
+                    closed = True
+                    return None
                 return refuse(
                     "messages",
                     f"more than {self.message_rate.per_second:.0f} messages a second; "
@@ -294,7 +340,7 @@ class Access:
                     now,
                 )
             check = self.frame_check
-            reason = check(frame) if check is not None else None
+            reason = check(frame, admit_type) if check is not None else None
             if reason is not None:
                 return refuse("frames", f"dropped {reason}", now)
             return True

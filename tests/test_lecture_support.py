@@ -75,6 +75,12 @@ class LectureClient(RawViserClient):
         self.cookie = cookie
         super().__init__(f"http://127.0.0.1:{port}{path}", headers=extra or None)
 
+    def __enter__(self) -> LectureClient:
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
     def _track(self, message: dict[str, Any]) -> None:
         super()._track(message)
         kind = message.get("type")

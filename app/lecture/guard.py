@@ -176,13 +176,14 @@ def _conforms(value: Any, annotation: Any, depth: int = 0) -> bool:
     return True  # Any, dicts, nested structures: left to the handlers' checks
 
 
-def check_frame(frame: Any) -> str | None:
+def check_frame(frame: Any, admit_type: Callable[[str], str | None] | None = None) -> str | None:
     """Why a raw websocket frame must be dropped before viser decodes it, or None.
 
     viser's decoder casts each field to its annotated type (``float("1e5")`` makes
     a number of a string) and a field it cannot cast (``float("a")``), an unknown
     field or a missing one raises, which closes the socket with a traceback. Here
     every field must already have its type, so nothing is cast and nothing raises.
+    ``admit_type(name)``, if given, may refuse a message by its type (a rate).
     """
     if not isinstance(frame, bytes):
         return "a text frame"
@@ -195,6 +196,10 @@ def check_frame(frame: Any) -> str | None:
     cls = viser_compat.message_type(mapping.get("type"))  # type: ignore[arg-type]
     if cls is None:
         return "an unknown message type"
+    if admit_type is not None:
+        reason = admit_type(cls.__name__)
+        if reason is not None:
+            return reason
     hints, required, names = viser_compat.message_fields(cls)
     keys = set(mapping) - {"type"}
     if not keys <= names:

@@ -240,12 +240,13 @@ def close_client(server: viser.ViserServer, client_id: int, reason: str = "") ->
     return True
 
 
-def limit_recv(connection: Any, admit: Callable[[bytes | str], bool]) -> None:
+def limit_recv(connection: Any, admit: Callable[[Any], bool | None]) -> None:
     """Make viser's reader skip every frame of ``connection`` that ``admit`` refuses.
 
     viser's consumer loop calls ``connection.recv()`` and decodes what it returns;
     the wrapper asks ``admit(frame)`` first (before any decoding), so a refused
-    frame costs no msgpack decode, no task and no handler call.
+    frame costs no msgpack decode, no task and no handler call. ``admit`` returning
+    None closes the connection (policy violation, 1008); viser then sees it closed.
     """
     recv = getattr(connection, "recv", None)
     _require(callable(recv), "websockets ServerConnection.recv")
@@ -253,8 +254,11 @@ def limit_recv(connection: Any, admit: Callable[[bytes | str], bool]) -> None:
     async def admitted_recv(*args: Any, **kwargs: Any) -> Any:
         while True:
             frame = await recv(*args, **kwargs)  # type: ignore[misc]
-            if admit(frame):
+            verdict = admit(frame)
+            if verdict:
                 return frame
+            if verdict is None:
+                await connection.close(1008, "too many messages")
 
     connection.recv = admitted_recv
 
