@@ -173,8 +173,8 @@ class Access:
         self.frame_check: Callable[..., str | None] | None = None
         """``frame_check(frame)``: why a websocket frame must be dropped before viser
         decodes it, or None (app.lecture.guard.check_frame, set by app.server)."""
-        self.routes: dict[str, Callable[[Any, Any], Any]] = {}
-        """Path prefix -> ``handler(connection, request)`` returning a Response."""
+        self.routes: dict[str, Callable[[Any, Any, Any], Any]] = {}
+        """Path prefix -> ``handler(connection, request, viser_handler)`` -> a Response."""
         self.refused: dict[str, int] = {}
         """Refusals by kind ("host", "origin", "sessions", "messages"), for tests and logs."""
         self._lock = threading.Lock()
@@ -271,7 +271,7 @@ class Access:
             path = str(request.path).partition("?")[0]
             for prefix, handler in self.routes.items():
                 if path.startswith(prefix):
-                    return handler(connection, request)
+                    return handler(connection, request, inner)
         return inner(connection, request) if inner is not None else None
 
     def _message_limiter(self, address: str) -> Callable[[Any], bool | None]:

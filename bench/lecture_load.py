@@ -196,7 +196,7 @@ async def connect(name: str, port: int, path: str, *, want_status: bool) -> Clie
     headers = {}
     if path.startswith("/presenter/"):  # the link is traded for the presenter cookie
         headers["Cookie"] = await asyncio.to_thread(_presenter_cookie, port, path)
-        path = "/"
+        path = "/presenter"
     client.ws = await ws_connect(
         f"ws://{HOST}:{port}{path}",
         additional_headers=headers,

@@ -74,12 +74,14 @@ def is_presenter(client: LectureClient, timeout: float = 60.0) -> bool:
 def test_the_link_is_traded_once_for_an_httponly_strict_cookie(app: LabApp) -> None:
     path = presenter_path(app.lecture.presenter_url)
     response = get(app.port, path)
-    assert response.status == 303 and response.getheader("Location") == "/"
+    assert response.status == 303 and response.getheader("Location") == "/presenter/"
     cookie = response.getheader("Set-Cookie") or ""
     name, _, rest = cookie.partition("=")
     token = rest.split(";", 1)[0]
     assert name == f"rdl_presenter_{app.port}"
-    assert "HttpOnly" in cookie and "SameSite=Strict" in cookie and "Path=/" in cookie
+    assert "HttpOnly" in cookie and "SameSite=Strict" in cookie and "Path=/presenter" in cookie
+    page = get(app.port, "/presenter/")  # the page the link leads to: the app's own
+    assert page.status == 200 and page.getheader("Set-Cookie") is None
     assert app.lecture.key not in cookie  # the cookie is not the key
     assert response.getheader("Cache-Control") == "no-store"
     # A wrong key gets a page that says why, and no cookie.

@@ -69,7 +69,7 @@ class LectureClient(RawViserClient):
         if cookie is None and path.startswith("/presenter/"):
             cookie = presenter_cookie(port, path)
             if cookie is not None:
-                path = "/"
+                path = "/presenter"  # where the page the link leads to connects
         if cookie is not None:
             extra["Cookie"] = cookie
         self.cookie = cookie

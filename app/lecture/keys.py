@@ -4,14 +4,16 @@ The key is printed once, on the lecturer's terminal, inside the presenter link
 
     http://HOST:PORT/presenter/<key>
 
-Opening that link exchanges the key, once, for a cookie (as Jupyter does with its
-token): the server answers ``303 See Other`` to ``/`` with
-``Set-Cookie: rdl_presenter_PORT=<token>; HttpOnly; SameSite=Strict; Path=/``.
-The page the browser then shows is the plain app page: its address bar, viser's
-settings panel (which shows the websocket address in a text field) and the DOM
-hold no secret, and JavaScript cannot read an HttpOnly cookie. The page's
-websocket handshake carries the cookie, and the guard (app.lecture.guard) makes
-that connection a presenter. A key in the websocket path (this app's first design,
+Opening that link exchanges the key for a cookie (as Jupyter does with its
+token): the server answers ``303 See Other`` to ``/presenter/`` with
+``Set-Cookie: rdl_presenter_PORT=<token>; HttpOnly; SameSite=Strict; Path=/presenter``.
+``/presenter/`` serves the plain app page: its address bar, viser's settings panel
+(which shows the websocket address, ``ws://HOST:PORT/presenter``, in a text field)
+and the DOM hold no secret, and JavaScript cannot read an HttpOnly cookie. The
+page's websocket handshake carries the cookie (its path is ``/presenter``),
+and the guard (app.lecture.guard) makes that connection a presenter. A student
+page at ``/`` in the same browser does not get the cookie, so it stays a student.
+A key in the websocket path (this app's first design,
 ``?websocket=ws://HOST:PORT/presenter/<key>``) no longer makes a presenter.
 
 Keys and cookies live in memory only: a restarted server makes a new key, even
@@ -24,6 +26,7 @@ on how much of a guess was right (nor on its length). See docs/lecture.md.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import hmac
 import http
@@ -51,6 +54,9 @@ KEY_BYTES = 32
 
 PRESENTER_PREFIX = "/presenter/"
 """Path prefix of the presenter link, which carries the key."""
+
+COOKIE_PATH = "/presenter"
+"""The cookie's path: the page ``/presenter/`` opens its websocket at ``/presenter``."""
 
 COOKIE_PREFIX = "rdl_presenter_"
 """The presenter cookie is ``rdl_presenter_<port>`` (cookies do not keep ports apart)."""
@@ -167,17 +173,21 @@ class PresenterKeys:
             self._tokens = kept
             return self._key
 
-    def http_handler(self, connection: Any, request: Any) -> Any:
-        """``GET /presenter/<key>``: set the cookie and send the browser to ``/``."""
-        token = self.exchange(str(request.path))
+    def http_handler(self, connection: Any, request: Any, viser_page: Any = None) -> Any:
+        """``GET /presenter/<key>``: set the cookie and send the browser to ``/presenter/``;
+        ``GET /presenter/``: the app page (viser's, as at ``/``)."""
+        path = str(request.path).partition("?")[0]
+        if path in ("/presenter", PRESENTER_PREFIX) and viser_page is not None:
+            return viser_page(connection, dataclasses.replace(request, path="/"))
+        token = self.exchange(path)
         if token is None:
             return connection.respond(http.HTTPStatus.FORBIDDEN, _NOT_VALID)
         response = connection.respond(
             http.HTTPStatus.SEE_OTHER, "You are the presenter now. Opening the app...\n"
         )
-        response.headers["Location"] = "/"
+        response.headers["Location"] = PRESENTER_PREFIX
         response.headers["Set-Cookie"] = (
-            f"{self.cookie_name}={token}; HttpOnly; SameSite=Strict; Path=/"
+            f"{self.cookie_name}={token}; HttpOnly; SameSite=Strict; Path={COOKIE_PATH}"
         )
         response.headers["Cache-Control"] = "no-store"
         response.headers["Referrer-Policy"] = "no-referrer"
