@@ -197,7 +197,13 @@ def test_sixty_hostile_clients_do_not_reach_an_honest_student(app: LabApp) -> No
         # 60 scripts, each sending junk at about the rate a browser sends updates
         # (bursts of 100 camera messages included), for longer than the checks take.
         attack = hostile_process(app.port, "--clients", "60", "--seconds", "600", "--rate", "25")
-        wait_until(lambda: len(app.lecture.students) >= students + 50, 120, "the attackers in")
+        # 60 session builds, two at a time: minutes on a loaded machine.
+        wait_until(
+            lambda: len(app.lecture.students) >= students + 50 or attack.poll() is not None,
+            400,
+            "the attackers in",
+        )
+        assert attack.poll() is None, attack.communicate()[0]
         shown: list[tuple[float, ...]] = []
         published: set[tuple[float, ...]] = {tuple(state_in(honest)["q"])}
         slider = presenter.uuid_for_label("θ1 (")
