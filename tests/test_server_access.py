@@ -288,3 +288,13 @@ def test_the_server_does_not_start_when_a_viser_internal_is_missing(
     assert serve(config) == 1
     out = capsys.readouterr().out
     assert "not started, because it could not be guarded" in out and "pip install viser==" in out
+
+
+def test_public_host_is_a_repeatable_host_name_option() -> None:
+    from app.cli import build_parser
+
+    args = build_parser().parse_args(["--public-host", "Lab.Example.org", "--public-host", "b.org"])
+    assert args.public_host == ["lab.example.org", "b.org"]
+    for bad in ("lab.example.org:443", "http://x/y", "a/b", ""):
+        with pytest.raises(SystemExit):
+            build_parser().parse_args(["--public-host", bad])
