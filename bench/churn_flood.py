@@ -208,9 +208,9 @@ async def main_async(ns: argparse.Namespace) -> int:
         growth = rss[-1] - rss[0]
         print(f"RSS over the rounds: {', '.join(f'{r:.1f}' for r in rss)} MiB "
               f"(last - first: {growth:+.1f} MiB)")  # fmt: skip
-        warnings = [line for line in log_lines if "WARNING" in line or "warning" in line]
-        print(f"server log: {len(log_lines)} lines, {sum('Traceback' in x for x in log_lines)} "
-              f"tracebacks, {len(warnings)} warnings")  # fmt: skip
+        size = sum(len(x) for x in log_lines)
+        print(f"server log over the run: {len(log_lines)} lines, {size / 1024:.1f} KiB, "
+              f"{sum('Traceback' in x for x in log_lines)} tracebacks")  # fmt: skip
         return 0
     finally:
         server.terminate()
