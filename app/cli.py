@@ -14,7 +14,9 @@ from collections.abc import Sequence
 from app import __version__
 from app.config import DEFAULT_HOST, DEFAULT_PORT, AppConfig
 
-__all__ = ["build_parser", "main"]
+__all__ = ["MAX_WORKERS", "build_parser", "main"]
+
+MAX_WORKERS = 64
 
 _EPILOG = """\
 commands:
@@ -54,6 +56,28 @@ def _host(text: str) -> str:
         raise argparse.ArgumentTypeError(
             f"--host must be an IP address such as 127.0.0.1 or 0.0.0.0 (got {text!r})"
         ) from None
+    return text
+
+
+def _workers(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--workers must be a whole number (got {text!r})"
+        ) from None
+    if not 1 <= value <= MAX_WORKERS:
+        raise argparse.ArgumentTypeError(
+            f"--workers must be between 1 and {MAX_WORKERS} (got {value})"
+        )
+    return value
+
+
+def _redis_url(text: str) -> str:
+    if not text.startswith(("redis://", "rediss://", "unix://")) or len(text) > 500:
+        raise argparse.ArgumentTypeError(
+            f"--redis must be a URL such as redis://127.0.0.1:6379/0 (got {text!r})"
+        )
     return text
 
 
@@ -110,6 +134,23 @@ def build_parser() -> argparse.ArgumentParser:
         help="which lecture in that file; restarting with the same name resumes it "
         "(default: today's date)",
     )
+    cluster = parser.add_argument_group("several workers (docs/scale.md)")
+    cluster.add_argument(
+        "--workers",
+        type=_workers,
+        default=1,
+        metavar="N",
+        help="run N worker processes behind one address (nginx balances them; needs --redis)",
+    )
+    cluster.add_argument(
+        "--redis",
+        type=_redis_url,
+        default=None,
+        metavar="URL",
+        help="Redis the workers share, e.g. redis://127.0.0.1:6379/0",
+    )
+    cluster.add_argument("--worker-id", type=int, default=None, help=argparse.SUPPRESS)
+    cluster.add_argument("--public-address", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return parser
 
@@ -144,6 +185,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--lecture-db and --lecture-name need --lecture")
     if args.lecture_name is not None and not args.lecture_name.strip():
         parser.error("--lecture-name needs a name")
+    if args.workers > 1 and not args.redis:
+        parser.error("--workers needs --redis (the workers share state through Redis)")
     config = AppConfig(
         host=args.host,
         port=args.port,
@@ -151,7 +194,15 @@ def main(argv: Sequence[str] | None = None) -> int:
         lecture=args.lecture,
         lecture_db=args.lecture_db,
         lecture_name=args.lecture_name,
+        workers=args.workers,
+        redis_url=args.redis,
+        worker_id=args.worker_id,
+        public_address=args.public_address,
     )
+    if config.workers > 1:
+        from app.cluster.supervisor import serve_cluster
+
+        return serve_cluster(config)
     from app.server import serve
 
     return serve(config)

@@ -24,6 +24,12 @@ class AppConfig:
     - ``lecture_db``: the SQLite file for the lecture's polls; None means the default
       in the user's data directory (app.lecture.store.default_db_path).
     - ``lecture_name``: which lecture in that file; None means today's date.
+    - ``workers``: worker processes behind one address (app.cluster); 1 is the
+      embedded default, one process and no other service.
+    - ``redis_url``: Redis for what the workers share (each browser's state, the
+      lecture); None without ``--redis``.
+    - ``worker_id``: set in a worker started by the supervisor (internal).
+    - ``public_address``: ``host:port`` browsers use to reach a worker behind nginx.
     """
 
     host: str = DEFAULT_HOST
@@ -34,3 +40,7 @@ class AppConfig:
     lecture: bool = False
     lecture_db: str | None = None
     lecture_name: str | None = None
+    workers: int = 1
+    redis_url: str | None = None
+    worker_id: int | None = None
+    public_address: str | None = None

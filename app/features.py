@@ -22,6 +22,7 @@ DEFAULT_FEATURES: tuple[str, ...] = (
     "app.lessons.tab:install",
     "app.views.simulate:install",
     "app.lecture:install",  # does nothing unless --lecture
+    "app.cluster.sync:install",  # does nothing unless --redis
 )
 """Features every server installs unless AppConfig.features says otherwise."""
 

@@ -235,7 +235,9 @@ def serve(config: AppConfig) -> int:
     except OSError as exc:
         print(f"error: could not start the server on {config.host}:{config.port}: {exc}")
         return 1
-    if config.verbose:
+    if config.worker_id is not None:  # started by app.cluster.supervisor
+        print(f"RDL-WORKER-READY port={app.port}", flush=True)
+    elif config.verbose:
         _announce(app)
     stop = threading.Event()
 

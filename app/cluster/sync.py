@@ -1,0 +1,150 @@
+"""Each browser's state kept in Redis, so a reconnect to any worker gets it back.
+
+The key is the browser's local-storage id (the one the lessons use, ``rdl-student``),
+so a reload, or a reconnect after a worker died, finds the same arm, pose and view
+on whichever worker nginx picks. Writes are coalesced: one writer thread per worker
+stores each browser's newest state at most every ``SAVE_EVERY_S`` seconds, so a
+slider drag costs Redis a few writes a second, not one per message.
+
+In lecture mode the mirror owns a following student's state, so nothing is restored
+there; the state is still saved (a student who explores gets it back).
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from typing import Any
+
+from app.cluster.bus import Bus
+from app.cluster.codec import decode_state, encode_state
+from app.state import ArmState, Derived
+
+__all__ = ["SAVE_EVERY_S", "STATE_TTL_S", "StateSync", "browser_id", "install"]
+
+log = logging.getLogger(__name__)
+
+SAVE_EVERY_S = 0.25
+STATE_TTL_S = 12 * 3600.0
+ID_TIMEOUT_S = 10.0
+TAB_TIMEOUT_S = 120.0
+
+
+def state_key(browser: str) -> str:
+    """The Redis key (after the bus prefix) of one browser's state."""
+    return f"state:{browser}"
+
+
+def browser_id(session: Any, timeout_s: float = ID_TIMEOUT_S) -> str | None:
+    """The browser's stable id, as the lessons know it (local storage ``rdl-student``).
+
+    An id the browser already holds is read at once; a new browser gets its id
+    from the lessons tab (which makes and stores one), so the two never differ.
+    """
+    from app.lessons.progress import is_valid_student_id
+    from app.lessons.tab import STORAGE_KEY, tab_of
+
+    try:
+        stored = session.client.local_storage.get_item(STORAGE_KEY, timeout=timeout_s)
+    except (RuntimeError, TimeoutError):
+        stored = None
+    if is_valid_student_id(stored):
+        return str(stored)
+    deadline = time.monotonic() + TAB_TIMEOUT_S
+    while time.monotonic() < deadline and not session.closed:
+        tab = tab_of(session)
+        sid = getattr(tab, "student_id", None) if tab is not None else None
+        if sid:
+            return str(sid)
+        time.sleep(0.1)
+    return None
+
+
+class StateSync:
+    """Saves every session's newest state (coalesced) and restores it on connect."""
+
+    def __init__(self, bus: Bus, *, restore: bool = True) -> None:
+        self.bus = bus
+        self.restore = restore
+        self.saved = 0
+        self.restored = 0
+        self._pending: dict[str, bytes] = {}
+        self._lock = threading.Lock()
+        self._wake = threading.Event()
+        self._stopped = threading.Event()
+        self._writer = threading.Thread(target=self._write_loop, name="rdl-state-sync", daemon=True)
+        self._writer.start()
+
+    def attach(self, session: Any) -> None:
+        """Per-browser hook: find its id, restore its state, then save every change."""
+        threading.Thread(
+            target=self._start, args=(session,), name="rdl-state-restore", daemon=True
+        ).start()
+
+    def _start(self, session: Any) -> None:
+        sid = browser_id(session)
+        if sid is None or session.closed:
+            return
+        if self.restore:
+            saved = decode_state(self.bus.get(state_key(sid)))
+            if saved is not None:
+                with session.lock:
+                    # Only a page the student has not touched yet takes the saved state.
+                    if session.state == ArmState.default() and not session.closed:
+                        session.set_state(saved)
+                        self.restored += 1
+        session.add_view(_Saver(self, sid), draw=False)
+        self.save(sid, session.state)
+
+    def save(self, sid: str, state: ArmState) -> None:
+        """Queue ``state`` as browser ``sid``'s newest (written by the writer thread)."""
+        data = encode_state(state)
+        with self._lock:
+            self._pending[sid] = data
+        self._wake.set()
+
+    def _write_loop(self) -> None:
+        while not self._stopped.is_set():
+            self._wake.wait(1.0)
+            self._wake.clear()
+            with self._lock:
+                batch, self._pending = self._pending, {}
+            for sid, data in batch.items():
+                if self.bus.set(state_key(sid), data, STATE_TTL_S):
+                    self.saved += 1
+            self._stopped.wait(SAVE_EVERY_S)
+
+    def stop(self) -> None:
+        """Write what is pending, then end the writer."""
+        self._stopped.set()
+        self._wake.set()
+        self._writer.join(timeout=2.0)
+        with self._lock:
+            batch, self._pending = self._pending, {}
+        for sid, data in batch.items():
+            self.bus.set(state_key(sid), data, STATE_TTL_S)
+
+
+class _Saver:
+    """A view that only reads: it hands each new state to the writer."""
+
+    def __init__(self, sync: StateSync, sid: str) -> None:
+        self._sync = sync
+        self._sid = sid
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
+        if previous is None or state != previous:
+            self._sync.save(self._sid, state)
+
+
+def install(app: Any) -> None:
+    """Feature entry point: active when the server was started with ``--redis``."""
+    url = getattr(app.config, "redis_url", None)
+    if not url:
+        return
+    bus = app.bus if getattr(app, "bus", None) is not None else Bus(url)
+    app.bus = bus
+    sync = StateSync(bus, restore=not app.config.lecture)
+    app.state_sync = sync
+    app.on_session(sync.attach)
