@@ -1,0 +1,259 @@
+"""Explore-mode load against 1 worker and against 2 workers behind nginx, in one run.
+
+    python bench/cluster_load.py [--students 25 50 100 150 200] [--seconds 10]
+                                 [--rate 10] [--time-limit 1500]
+
+Each student is a raw websocket client speaking viser's wire format (msgpack
+windows compressed with zstd) that answers local-storage requests as a browser
+would, and moves its own θ1 slider at ``--rate`` Hz with a new value each time.
+A change counts as seen when the student's own ``data-testid="state"`` element
+carries the new angle; latency is that time minus the send time. Changes not
+seen within 2 s count as lost.
+
+For each layout (one plain server; ``--workers 2`` behind nginx with a private
+redis-server) it steps N up and reports p50/p95 and the loss at each N, then the
+largest N at which p95 stays under 150 ms, and the ratio of the two (target: at
+least 1.7x with 2 workers on a 2-core machine). The load generator runs on the
+same machine and takes CPU of its own, which the figures include.
+
+Everything runs on 127.0.0.1 and every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import contextlib
+import math
+import os
+import random
+import re
+import subprocess
+import sys
+import tempfile
+import time
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import msgspec
+import viser
+import zstandard
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO / "tests"))
+
+from browser_support import camera_message, free_port  # noqa: E402
+from cluster_support import redis_server  # noqa: E402
+
+SUBPROTOCOL = f"viser-v{viser.__version__}"
+DEG = math.pi / 180.0
+TARGET_MS = 150.0
+LOST_AFTER_S = 2.0
+READY = re.compile(r"ready: open (http://\S+)")
+
+
+@dataclass
+class Student:
+    ws: object
+    slider: str | None = None
+    sent: dict[str, float] = field(default_factory=dict)  # needle -> send time
+    latencies: list[float] = field(default_factory=list)
+    lost: int = 0
+    storage: dict[str, str] = field(default_factory=dict)
+
+
+async def _reader(student: Student) -> None:
+    decompress = zstandard.ZstdDecompressor()
+    ws = student.ws
+    async for raw in ws:  # type: ignore[attr-defined]
+        if not isinstance(raw, bytes):
+            continue
+        size = int.from_bytes(raw[0:8], "little")
+        window = msgspec.msgpack.decode(decompress.decompress(raw[16:], max_output_size=size))
+        now = time.perf_counter()
+        for m in window.get("messages", ()):
+            kind = m.get("type", "")
+            if kind == "LocalStorageGetItemRequestMessage":
+                reply = {
+                    "type": "LocalStorageGetItemResponseMessage",
+                    "value": student.storage.get(m["key"]),
+                    "error": None,
+                    "request_uuid": m["request_uuid"],
+                }
+                await ws.send(msgspec.msgpack.encode(reply))  # type: ignore[attr-defined]
+            elif kind == "LocalStorageSetItemMessage":
+                student.storage[m["key"]] = m["value"]
+            elif student.slider is None and kind == "GuiSliderMessage":
+                label = m.get("props", {}).get("label", "")
+                if isinstance(label, str) and label.startswith("θ1 ("):
+                    student.slider = m["uuid"]
+            content = m.get("updates", {}).get("content") if kind == "GuiUpdateMessage" else None
+            if content is None and kind == "GuiHtmlMessage":
+                content = m.get("props", {}).get("content")
+            if isinstance(content, str) and 'data-testid="state"' in content and student.sent:
+                for needle in [k for k in student.sent if k in content]:
+                    student.latencies.append(now - student.sent.pop(needle))
+
+
+async def connect(port: int) -> Student:
+    from websockets.asyncio.client import connect as ws_connect
+
+    ws = await ws_connect(
+        f"ws://127.0.0.1:{port}/", subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=60
+    )
+    student = Student(ws, storage={"rdl-student": uuid.uuid4().hex})
+    await ws.send(msgspec.msgpack.encode(camera_message()))
+    asyncio.get_running_loop().create_task(_reader(student))
+    return student
+
+
+async def drive(students: list[Student], seconds: float, rate: float) -> None:
+    """Every student moves its own θ1 at ``rate`` Hz (staggered), new values each time."""
+    period = 1.0 / rate
+    start = time.perf_counter()
+
+    async def one(student: Student, offset: float) -> None:
+        await asyncio.sleep(offset)
+        k = 0
+        while time.perf_counter() - start < seconds:
+            k += 1
+            value = round(random.uniform(-170, 170), 3) + 1e-6 * (k % 1000)
+            needle = f'data-q="[{value * DEG!r}, '  # json.dumps writes floats as repr
+            now = time.perf_counter()
+            for key, t in list(student.sent.items()):
+                if now - t > LOST_AFTER_S:
+                    del student.sent[key]
+                    student.lost += 1
+            student.sent[needle] = now
+            message = {
+                "type": "GuiUpdateMessage",
+                "uuid": student.slider,
+                "updates": {"value": value},
+            }
+            await student.ws.send(msgspec.msgpack.encode(message))  # type: ignore[attr-defined]
+            await asyncio.sleep(period)
+
+    await asyncio.gather(*(one(s, random.uniform(0, period)) for s in students))
+    await asyncio.sleep(LOST_AFTER_S)
+    for s in students:
+        s.lost += len(s.sent)
+        s.sent.clear()
+
+
+def pct(values: list[float], p: float) -> float:
+    if not values:
+        return math.inf
+    values = sorted(values)
+    return values[min(len(values) - 1, int(p / 100 * len(values)))]
+
+
+async def run_level(port: int, n: int, seconds: float, rate: float) -> dict[str, float]:
+    students = await asyncio.gather(*(connect(port) for _ in range(n)))
+    deadline = time.monotonic() + 240
+    while any(s.slider is None for s in students) and time.monotonic() < deadline:
+        await asyncio.sleep(0.2)
+    ready = [s for s in students if s.slider is not None]
+    await asyncio.sleep(2.0)  # the pages finish building
+    await drive(ready, seconds, rate)
+    lat = [x * 1e3 for s in ready for x in s.latencies]
+    lost = sum(s.lost for s in ready)
+    total = len(lat) + lost
+    for s in students:
+        with contextlib.suppress(Exception):
+            await s.ws.close()  # type: ignore[attr-defined]
+    await asyncio.sleep(3.0)
+    return {
+        "n": n,
+        "ready": len(ready),
+        "p50": pct(lat, 50),
+        "p95": pct(lat, 95),
+        "lost": lost / total if total else 1.0,
+    }
+
+
+@contextlib.contextmanager
+def server(workers: int, redis_url: str | None):
+    port = free_port()
+    cmd = [sys.executable, "-m", "app", "--host", "127.0.0.1", "--port", str(port)]
+    if workers > 1:
+        cmd += ["--workers", str(workers), "--redis", str(redis_url)]
+    env = dict(os.environ, RDL_PROGRESS_DB=str(Path(tempfile.mkdtemp()) / "progress.sqlite3"))
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
+    )
+    try:
+        deadline = time.monotonic() + 240
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if READY.search(line):
+                break
+            if time.monotonic() > deadline:
+                raise RuntimeError("server did not start")
+        yield port
+    finally:
+        proc.send_signal(2)
+        try:
+            proc.wait(30)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+
+
+async def layout(workers: int, args: argparse.Namespace, redis_url: str | None) -> list[dict]:
+    results = []
+    with server(workers, redis_url) as port:
+        await asyncio.sleep(3.0)
+        warm = await run_level(port, 2, 3.0, args.rate)  # the lessons and meshes load
+        del warm
+        for n in args.students:
+            if time.monotonic() > args.deadline:
+                break
+            row = await run_level(port, n, args.seconds, args.rate)
+            results.append(row)
+            print(
+                f"  workers={workers} N={n:4d}: ready {row['ready']:.0f}, "
+                f"p50 {row['p50']:7.1f} ms, p95 {row['p95']:7.1f} ms, "
+                f"lost {100 * row['lost']:5.1f}%",
+                flush=True,
+            )
+            if row["p95"] > 4 * TARGET_MS:
+                break  # far past the target: larger N only take longer
+    return results
+
+
+def largest_ok(rows: list[dict]) -> int:
+    ok = [r["n"] for r in rows if r["p95"] < TARGET_MS and r["lost"] < 0.01]
+    return int(max(ok)) if ok else 0
+
+
+async def main_async(args: argparse.Namespace) -> int:
+    args.deadline = time.monotonic() + args.time_limit
+    with redis_server() as redis:
+        print(
+            f"explore mode: each student moves its own θ1 at {args.rate:g} Hz for "
+            f"{args.seconds:g} s; target p95 < {TARGET_MS:g} ms",
+            flush=True,
+        )
+        one = await layout(1, args, None)
+        two = await layout(2, args, redis.url)
+    n1, n2 = largest_ok(one), largest_ok(two)
+    ratio = n2 / n1 if n1 else math.inf
+    print(
+        f"largest N with p95 < {TARGET_MS:g} ms and < 1% lost: 1 worker {n1}, 2 workers {n2}; "
+        f"ratio {ratio:.2f}x (target >= 1.7x)",
+        flush=True,
+    )
+    return 0
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--students", type=int, nargs="+", default=[25, 50, 100, 150, 200])
+    parser.add_argument("--seconds", type=float, default=10.0)
+    parser.add_argument("--rate", type=float, default=10.0)
+    parser.add_argument("--time-limit", type=float, default=1500.0)
+    return asyncio.run(main_async(parser.parse_args()))
+
+
+if __name__ == "__main__":
+    sys.exit(main())
