@@ -7,14 +7,16 @@ modules are imported only after the arguments are parsed, so ``--help`` is insta
 from __future__ import annotations
 
 import argparse
+import errno
 import ipaddress
+import socket
 import sys
 from collections.abc import Sequence
 
 from app import __version__
-from app.config import DEFAULT_HOST, DEFAULT_PORT, AppConfig
+from app.config import DEFAULT_HOST, DEFAULT_NEW_IDS_PER_MINUTE, DEFAULT_PORT, AppConfig
 
-__all__ = ["build_parser", "main"]
+__all__ = ["build_parser", "host_problem", "main"]
 
 _EPILOG = """\
 commands:
@@ -55,6 +57,20 @@ def _host(text: str) -> str:
             f"--host must be an IP address such as 127.0.0.1 or 0.0.0.0 (got {text!r})"
         ) from None
     return text
+
+
+def _per_minute(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"--new-ids-per-minute must be a whole number (got {text!r})"
+        ) from None
+    if not 0 <= value <= 100_000:
+        raise argparse.ArgumentTypeError(
+            f"--new-ids-per-minute must be between 0 and 100000 (got {value})"
+        )
+    return value
 
 
 def _lesson(text: str) -> str:
@@ -107,8 +123,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--lecture-name",
         metavar="NAME",
         default=None,
-        help="which lecture in that file; restarting with the same name resumes it "
-        "(default: today's date)",
+        help="which lecture in that file; an existing one is resumed, and the notice "
+        "says so with its polls and answers (default: today's date, and a new numbered "
+        "lecture if that one already has polls)",
+    )
+    lecture.add_argument(
+        "--new-lecture",
+        action="store_true",
+        help="start a new lecture even if the name is taken (it gets a number: 'NAME (2)')",
+    )
+    lecture.add_argument(
+        "--sign-in",
+        action="store_true",
+        help="students may give a name or student number; the poll export carries it",
+    )
+    lecture.add_argument(
+        "--new-ids-per-minute",
+        type=_per_minute,
+        default=DEFAULT_NEW_IDS_PER_MINUTE,
+        metavar="N",
+        help="new browsers one network address may bring into the polls per minute "
+        f"(default {DEFAULT_NEW_IDS_PER_MINUTE}, a quarter of it at once; 0: no limit)",
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     return parser
@@ -140,10 +175,24 @@ def main(argv: Sequence[str] | None = None) -> int:
         return int(export_main(args_list[1:]))
     parser = build_parser()
     args = parser.parse_args(args_list)
-    if (args.lecture_db or args.lecture_name) and not args.lecture:
-        parser.error("--lecture-db and --lecture-name need --lecture")
+    lecture_only = {
+        "--lecture-db": args.lecture_db,
+        "--lecture-name": args.lecture_name,
+        "--new-lecture": args.new_lecture,
+        "--sign-in": args.sign_in,
+        "--new-ids-per-minute": args.new_ids_per_minute != DEFAULT_NEW_IDS_PER_MINUTE,
+    }
+    given = [flag for flag, value in lecture_only.items() if value]
+    if given and not args.lecture:
+        if set(given) <= {"--lecture-db", "--lecture-name"}:
+            parser.error("--lecture-db and --lecture-name need --lecture")
+        parser.error(f"{', '.join(given)}: these options need --lecture")
     if args.lecture_name is not None and not args.lecture_name.strip():
         parser.error("--lecture-name needs a name")
+    problem = host_problem(args.host)
+    if problem is not None:
+        print(f"error: {problem}", file=sys.stderr)
+        return 1
     config = AppConfig(
         host=args.host,
         port=args.port,
@@ -151,7 +200,51 @@ def main(argv: Sequence[str] | None = None) -> int:
         lecture=args.lecture,
         lecture_db=args.lecture_db,
         lecture_name=args.lecture_name,
+        lecture_new=args.new_lecture,
+        lecture_sign_in=args.sign_in,
+        lecture_new_ids_per_minute=args.new_ids_per_minute,
     )
+    if config.lecture:
+        # Open and lock the poll file before anything listens: a lecture that cannot
+        # start must not leave an ordinary, unguarded app in front of the class.
+        from app.lecture.setup import LectureStartError, prepare_lecture
+
+        try:
+            prepare_lecture(config, hand_over=True)
+        except LectureStartError as exc:
+            print(f"error: lecture mode cannot start: {exc}", file=sys.stderr)
+            return 1
     from app.server import serve
 
     return serve(config)
+
+
+def host_problem(host: str) -> str | None:
+    """Why the server could not listen on ``host``, or None when it can.
+
+    Binds a throw-away socket to port 0 of the address (nothing is sent anywhere),
+    so an address this computer does not have is reported at once instead of the
+    server trying port after port.
+    """
+    try:
+        infos = socket.getaddrinfo(host, 0, type=socket.SOCK_STREAM, flags=socket.AI_PASSIVE)
+    except socket.gaierror as exc:
+        return f"--host {host}: cannot be resolved ({exc})"
+    errors: list[OSError] = []
+    for family, kind, proto, _name, address in infos:
+        try:
+            with socket.socket(family, kind, proto) as probe:
+                probe.bind(address)
+            return None
+        except OSError as exc:
+            errors.append(exc)
+    first = errors[0] if errors else OSError("no address")
+    if first.errno == errno.EADDRNOTAVAIL:
+        return (
+            f"--host {host}: this computer has no such address (did its network "
+            "address change?). Use 127.0.0.1 for this computer only, 0.0.0.0 for every "
+            "network it is on, or one of its current addresses (ip addr / ipconfig)."
+        )
+    if first.errno == errno.EAFNOSUPPORT:
+        return f"--host {host}: this computer has IPv6 switched off; use 127.0.0.1 or 0.0.0.0"
+    return f"--host {host}: cannot listen there ({first.strerror or first})"

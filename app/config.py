@@ -4,10 +4,28 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-__all__ = ["DEFAULT_HOST", "DEFAULT_PORT", "AppConfig"]
+__all__ = ["DEFAULT_HOST", "DEFAULT_NEW_IDS_PER_MINUTE", "DEFAULT_PORT", "AppConfig", "url_host"]
 
 DEFAULT_HOST = "127.0.0.1"
 DEFAULT_PORT = 8080
+DEFAULT_NEW_IDS_PER_MINUTE = 20
+"""New browser ids one network address may bring into a lecture per minute."""
+
+
+def url_host(host: str) -> str:
+    """``host`` as it goes into a URL printed for this computer.
+
+    The IPv4 wildcard becomes 127.0.0.1 and the IPv6 wildcard ``::1`` (a server
+    bound to ``::`` listens on IPv6 only); an IPv6 address gets its brackets
+    (``http://[::1]:8080/``).
+    """
+    if host in ("0.0.0.0", ""):
+        return "127.0.0.1"
+    if host == "::":
+        host = "::1"
+    if ":" in host and not host.startswith("["):
+        return f"[{host}]"
+    return host
 
 
 @dataclass(frozen=True)
@@ -24,6 +42,11 @@ class AppConfig:
     - ``lecture_db``: the SQLite file for the lecture's polls; None means the default
       in the user's data directory (app.lecture.store.default_db_path).
     - ``lecture_name``: which lecture in that file; None means today's date.
+    - ``lecture_new``: start a fresh lecture even when one of that name exists
+      (``--new-lecture``).
+    - ``lecture_sign_in``: students may give a name or student number (``--sign-in``).
+    - ``lecture_new_ids_per_minute``: new browser ids one address may bring per
+      minute (0: no limit); see app.lecture.identity.
     """
 
     host: str = DEFAULT_HOST
@@ -34,3 +57,6 @@ class AppConfig:
     lecture: bool = False
     lecture_db: str | None = None
     lecture_name: str | None = None
+    lecture_new: bool = False
+    lecture_sign_in: bool = False
+    lecture_new_ids_per_minute: int = DEFAULT_NEW_IDS_PER_MINUTE

@@ -52,6 +52,9 @@ class LabApp:
         self._core_ready = threading.Event()  # sessions can be built
         self._ready = threading.Event()  # ... and every feature is installed
         self._warm_up_error: BaseException | None = None
+        self.fatal_error: str | None = None
+        """Set when a feature that must run (one whose exception has ``fatal``) failed:
+        ``serve`` then stops with exit code 1 and no browser gets the app."""
         self.exercise_hold: Callable[[Session], tuple[str, int, str] | None] | None = None
         """Set by a feature that asks a lesson exercise itself (the lecture's polls):
         for a session, the (lesson id, 0-based step, note HTML) whose exercise its
@@ -67,9 +70,9 @@ class LabApp:
     @property
     def url(self) -> str:
         """The address to open on this computer."""
-        host = self.config.host
-        shown = "127.0.0.1" if host in ("0.0.0.0", "", "::") else host
-        return f"http://{shown}:{self.port}"
+        from app.config import url_host
+
+        return f"http://{url_host(self.config.host)}:{self.port}"
 
     def on_session(self, hook: Callable[[Session], None]) -> Callable[[Session], None]:
         """Call ``hook(session)`` for every new browser, after its default UI is built."""
@@ -116,6 +119,9 @@ class LabApp:
                 try:
                     load_feature(spec)(self)
                 except Exception as exc:
+                    if getattr(exc, "fatal", False):  # a guard or a feature asked for
+                        self.fatal_error = str(exc)
+                        raise
                     message = f"feature {spec} was not installed: {exc}"
                     self.feature_errors.append(message)
                     log.exception(message)
@@ -123,7 +129,8 @@ class LabApp:
                         print(f"warning: {message}", file=sys.stderr, flush=True)
         except BaseException as exc:  # reported to every browser that connects
             self._warm_up_error = exc
-            log.exception("start-up failed")
+            if self.fatal_error is None:
+                log.exception("start-up failed")
         finally:
             self._core_ready.set()
             self._ready.set()
@@ -238,6 +245,7 @@ def serve(config: AppConfig) -> int:
     if config.verbose:
         _announce(app)
     stop = threading.Event()
+    code = 0
 
     def on_signal(_signum: int, _frame: Any) -> None:
         stop.set()
@@ -245,8 +253,11 @@ def serve(config: AppConfig) -> int:
     with contextlib.suppress(ValueError):  # not in the main thread
         signal.signal(signal.SIGTERM, on_signal)
     try:
-        while not stop.wait(0.5):
-            pass
+        while not stop.wait(0.2):
+            if app.fatal_error is not None:
+                print(f"error: {app.fatal_error}", file=sys.stderr, flush=True)
+                code = 1
+                break
     except KeyboardInterrupt:
         pass
     finally:
@@ -256,4 +267,4 @@ def serve(config: AppConfig) -> int:
         app.stop()
         if config.verbose:
             print(f"Stopped ({time.perf_counter() - started:.1f} s).", flush=True)
-    return 0
+    return code

@@ -3,13 +3,16 @@
     robot-dynamics-lab export-polls [--db PATH] [--lecture NAME ...] [-o FILE]
 
 Writes one row per answer (columns in ``app.lecture.store.CSV_COLUMNS``) to FILE,
-or to standard output. Exit codes: 0 written, 1 the file or lecture is missing,
+or to standard output. Every text cell is made safe against spreadsheet formulas
+(``app.lecture.store.csv_safe``). Exit codes: 0 written, 1 the file or lecture is missing,
 2 bad arguments.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import os
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -72,7 +75,12 @@ def main(argv: Sequence[str] | None = None) -> int:
                 n = store.export_csv(out, args.lecture)
             print(f"wrote {n} answers to {args.output}", file=sys.stderr)
         else:
-            store.export_csv(sys.stdout, args.lecture)
+            try:
+                store.export_csv(sys.stdout, args.lecture)
+                sys.stdout.flush()
+            except BrokenPipeError:  # piped into head, say: the reader has enough
+                with contextlib.suppress(OSError):
+                    sys.stdout = open(os.devnull, "w")
     finally:
         store.close()
     return 0

@@ -20,6 +20,8 @@ import hmac
 import secrets
 from urllib.parse import unquote
 
+from app.config import url_host
+
 __all__ = [
     "KEY_BYTES",
     "PRESENTER_PREFIX",
@@ -63,15 +65,21 @@ def key_matches(ws_path: str | None, key: str) -> bool:
 
 
 def shown_host(host: str) -> str:
-    """The host to print in a URL: a wildcard bind address becomes 127.0.0.1."""
-    return "127.0.0.1" if host in ("0.0.0.0", "", "::") else host
+    """The host to print in a URL: a wildcard bind address becomes this computer's
+    loopback address, and an IPv6 address is put in brackets (``[::1]``)."""
+    return url_host(host)
 
 
 def student_url(host: str, port: int) -> str:
-    """The page students open."""
-    return f"http://{host}:{port}/"
+    """The page students open (an IPv6 ``host`` gets its brackets)."""
+    return f"http://{_bracketed(host)}:{port}/"
 
 
 def presenter_url(host: str, port: int, key: str) -> str:
     """The page the presenter opens: the app page with the key in its websocket path."""
-    return f"http://{host}:{port}/?websocket=ws://{host}:{port}{PRESENTER_PREFIX}{key}"
+    shown = _bracketed(host)
+    return f"http://{shown}:{port}/?websocket=ws://{shown}:{port}{PRESENTER_PREFIX}{key}"
+
+
+def _bracketed(host: str) -> str:
+    return f"[{host}]" if ":" in host and not host.startswith("[") else host

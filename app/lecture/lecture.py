@@ -46,6 +46,7 @@ IDENTITY_TIMEOUT_S = 5.0
 LESSON_POLL_S = 0.2
 TRIM_DELAY_S = 3.0
 _BANNER_DELAY_S = 0.3
+_GATE_LOCK = threading.Lock()  # creates a lecture's NewIdGate once (Lecture.identify)
 
 
 class _PresenterFollower(Follower):
@@ -381,8 +382,31 @@ class Lecture:
 
         The same id as the lessons use (local storage key ``rdl-student``), so a
         reload or a restarted server finds the student's answers again. A browser
-        without local storage gets an id for this connection only.
+        without local storage gets an id for this connection only. An id this
+        lecture has not seen before must pass the per-address gate
+        (``app.lecture.identity.NewIdGate``), which raises ``IdentityRefused``.
         """
+        sid = self._browser_id(session)
+        from app.lecture.identity import (
+            DEFAULT_NEW_IDS_PER_MINUTE,
+            NewIdGate,
+            client_address,
+        )
+
+        with _GATE_LOCK:
+            gate = getattr(self, "_id_gate", None)
+            if gate is None:
+                per_minute = getattr(
+                    self.app.config, "lecture_new_ids_per_minute", DEFAULT_NEW_IDS_PER_MINUTE
+                )
+                lecture_id = self.polls.lecture_id
+                gate = NewIdGate(int(per_minute), lambda s: self.store.has_student(lecture_id, s))
+                self._id_gate = gate
+        address = client_address(self.app.server, session.client.client_id)
+        gate.admit(sid, address)
+        return sid
+
+    def _browser_id(self, session: Any) -> str:
         tab = lessons_link.tab_for(session)
         deadline = time.monotonic() + IDENTITY_TIMEOUT_S
         while tab is not None and time.monotonic() < deadline and not session.closed:

@@ -17,6 +17,7 @@ Test hooks: ``poll-card`` (student), ``poll-histogram`` with ``poll-count-<i>``
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import html
 import logging
@@ -26,6 +27,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from app.lecture.identity import IdentityRefused
 from app.lecture.store import Poll, PollOption, PollStore
 
 if TYPE_CHECKING:
@@ -449,7 +451,11 @@ class PollBoard:
         index = LETTERS.index(letter)
         with view.lock:
             if view.student_id is None:
-                view.student_id = self._identify(view.session)
+                try:
+                    view.student_id = self._identify(view.session)
+                except IdentityRefused as exc:  # too many new ids from its address
+                    _tell(view.session, str(exc))
+                    return False
             if not self.store.answer(poll.poll_id, view.student_id, index):
                 return False
             if poll is self.current:
@@ -467,8 +473,10 @@ class PollBoard:
             mine = None
             if poll is not None:
                 if view.student_id is None:
-                    view.student_id = self._identify(view.session)
-                mine = self.store.answer_of(poll.poll_id, view.student_id)
+                    with contextlib.suppress(IdentityRefused):  # asked again on a vote
+                        view.student_id = self._identify(view.session)
+                if view.student_id is not None:
+                    mine = self.store.answer_of(poll.poll_id, view.student_id)
             counts = self.counts() if poll is not None and poll.revealed else None
             if poll is self.current:
                 view.show(poll, mine, counts)
@@ -503,3 +511,14 @@ class PollBoard:
                 redraw()
             except Exception:
                 log.exception("redrawing a presenter's poll panel failed")
+
+
+def _tell(session: Any, text: str) -> None:
+    """Show a short notice in one student's browser (a vote that was not counted)."""
+    try:
+        session.client.add_notification(
+            "Your vote was not counted", text, auto_close_seconds=8.0, color="yellow"
+        )
+        session.client.flush()
+    except Exception:
+        log.warning("could not tell client %s: %s", session.client.client_id, text)

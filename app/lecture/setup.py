@@ -1,22 +1,175 @@
-"""Starting a lecture on a running app: key, poll file, URLs, the printed notice."""
+"""Starting a lecture on a running app: poll file, lock, name, key, URLs, the notice.
+
+The poll file is opened and locked by ``prepare_lecture`` *before* the server
+listens (``app.cli`` calls it), so a bad file or a second server on the same file
+stops the command with a message and nothing is ever served without the lecture's
+guards. ``start_lecture`` (the feature, run once the server answers) takes that
+prepared file; started any other way it prepares one itself and raises
+``LectureStartError``, which the server treats as fatal.
+
+Which lecture: ``--lecture-name NAME`` resumes NAME if the file has it (the notice
+says "Resuming lecture NAME (N polls, M answers)"). Without a name the lecture is
+called after today's date; if that lecture already holds polls (a rehearsal, or a
+server that was stopped), a new lecture "DATE (2)" is started instead and the
+notice says how to resume the earlier one. ``--new-lecture`` always starts a new
+lecture, numbering the name when it is taken.
+
+Importing this module loads the lecture (viser); ``prepare_lecture`` needs only the
+store, so ``app.cli`` imports ``app.lecture.store`` and this module lazily.
+"""
 
 from __future__ import annotations
 
+import ipaddress
 import os
 import socket
 import sys
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from app.lecture.keys import new_key, presenter_url, shown_host, student_url
-from app.lecture.lecture import Lecture
-from app.lecture.store import PollStore, default_db_path, default_lecture_name
+from app.lecture.store import (
+    LectureFileLock,
+    LectureSummary,
+    PollStore,
+    PollStoreError,
+    check_poll_file,
+    default_db_path,
+    default_lecture_name,
+)
 
-__all__ = ["SWITCH_INTERVAL_S", "lan_addresses", "start_lecture"]
+if TYPE_CHECKING:
+    from app.lecture.lecture import Lecture
+
+__all__ = [
+    "SWITCH_INTERVAL_S",
+    "LectureStartError",
+    "PreparedLecture",
+    "lan_addresses",
+    "prepare_lecture",
+    "start_lecture",
+]
 
 SWITCH_INTERVAL_S = 0.0005
+_MAX_NUMBERED = 1000
+
+
+class LectureStartError(RuntimeError):
+    """The lecture cannot start; the server must not run without it.
+
+    ``fatal`` tells ``app.server`` to stop with a non-zero exit code.
+    """
+
+    fatal = True
+
+
+@dataclass
+class PreparedLecture:
+    """An opened, checked and locked poll file, and the lecture chosen in it."""
+
+    db_path: Path
+    store: PollStore
+    lock: LectureFileLock
+    name: str
+    resumed: LectureSummary | None
+    """What the lecture held already when it is resumed; None for a new lecture."""
+    earlier: LectureSummary | None
+    """An earlier lecture of the default name that was *not* resumed (see the notice)."""
+
+    def notice(self) -> str:
+        """The first line of the lecture's start-up notice."""
+        if self.resumed is not None:
+            r = self.resumed
+            head = (
+                f"Resuming lecture “{self.name}” ({_count(r.polls, 'poll')}, "
+                f"{_count(r.answers, 'answer')}): polls are saved in {self.db_path}\n"
+                "  (start with --new-lecture to begin a new lecture instead)"
+            )
+        else:
+            head = f"New lecture “{self.name}”: polls are saved in {self.db_path}"
+        if self.earlier is not None:
+            e = self.earlier
+            head += (
+                f"\n  An earlier lecture “{e.name}” ({_count(e.polls, 'poll')}, "
+                f"{_count(e.answers, 'answer')}) is in that file; to carry on with it, "
+                f'start with --lecture-name "{e.name}"'
+            )
+        return head
+
+
+def _count(n: int, word: str) -> str:
+    return f"{n} {word}" if n == 1 else f"{n} {word}s"
+
+
+_handed_over: list[PreparedLecture] = []
+
+
+def prepare_lecture(config: Any, *, hand_over: bool = False) -> PreparedLecture:
+    """Open and lock the poll file of ``config`` and choose the lecture in it.
+
+    Raises ``LectureStartError`` naming the file and the fix. With ``hand_over``
+    the result is kept for ``start_lecture`` of this process (``app.cli``).
+    """
+    db_path = Path(getattr(config, "lecture_db", None) or default_db_path()).expanduser()
+    lock = LectureFileLock(db_path)
+    try:
+        check_poll_file(db_path)  # before the lock file is made next to it
+        lock.acquire()
+    except PollStoreError as exc:
+        raise LectureStartError(str(exc)) from None
+    try:
+        store = PollStore(db_path)
+    except PollStoreError as exc:
+        lock.release()
+        raise LectureStartError(str(exc)) from None
+    try:
+        prepared = _choose(config, db_path, store, lock)
+    except Exception:
+        store.close()
+        lock.release()
+        raise
+    if hand_over:
+        _handed_over.append(prepared)
+    return prepared
+
+
+def _choose(config: Any, db_path: Path, store: PollStore, lock: LectureFileLock) -> PreparedLecture:
+    asked = getattr(config, "lecture_name", None)
+    fresh = bool(getattr(config, "lecture_new", False))
+    base = (asked or default_lecture_name()).strip()
+    existing = store.summary(base)
+    if existing is None:
+        return PreparedLecture(db_path, store, lock, base, None, None)
+    if not fresh and asked is not None:
+        return PreparedLecture(db_path, store, lock, base, existing, None)
+    if not fresh and existing.polls == 0:
+        return PreparedLecture(db_path, store, lock, base, None, None)  # nothing to mix up
+    for n in range(2, _MAX_NUMBERED):
+        name = f"{base} ({n})"
+        taken = store.summary(name)
+        if taken is None:
+            break
+        if not fresh and asked is None and taken.polls == 0:
+            break  # an empty numbered lecture of an earlier start: use it
+        existing = taken
+    else:
+        raise LectureStartError(
+            f"{db_path}: {_MAX_NUMBERED} lectures are called “{base} (n)”; "
+            "choose a name with --lecture-name NAME"
+        )
+    return PreparedLecture(db_path, store, lock, name, None, None if fresh else existing)
+
+
+def _take_handed_over(config: Any) -> PreparedLecture | None:
+    wanted = Path(getattr(config, "lecture_db", None) or default_db_path()).expanduser()
+    for prepared in list(_handed_over):
+        if prepared.db_path == wanted:
+            _handed_over.remove(prepared)
+            return prepared
+    return None
 
 
 def lan_addresses() -> list[str]:
@@ -29,28 +182,44 @@ def lan_addresses() -> list[str]:
 
 
 def start_lecture(app: Any) -> Lecture:
-    """Create the lecture, install it on ``app`` (``app.lecture``) and print the URLs."""
+    """Create the lecture, install it on ``app`` (``app.lecture``) and print the URLs.
+
+    Raises ``LectureStartError`` when the poll file cannot be used.
+    """
+    from app.lecture.lecture import Lecture
+
+    config = app.config
+    prepared = _take_handed_over(config) or prepare_lecture(config)
+    try:
+        return _start(app, Lecture, prepared)
+    except BaseException:
+        prepared.store.close()
+        prepared.lock.release()
+        raise
+
+
+def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> Lecture:
     config = app.config
     port = app.port
     wildcard = config.host in ("0.0.0.0", "", "::")
-    lan = lan_addresses() if wildcard else []
+    lan = lan_addresses() if config.host in ("0.0.0.0", "") else []
     here = shown_host(config.host)
     student_host = lan[0] if lan else here
     key = new_key()
-    db_path = Path(getattr(config, "lecture_db", None) or default_db_path())
-    name = getattr(config, "lecture_name", None) or default_lecture_name()
-    store = PollStore(db_path)
-    lecture = Lecture(
+    name = prepared.name
+    lecture = lecture_cls(
         app,
         key=key,
-        store=store,
+        store=prepared.store,
         name=name,
         student_url=student_url(student_host, port),
         presenter_url=presenter_url(here, port, key),
-        local_only=not wildcard and here.startswith("127."),
+        local_only=not wildcard and _is_loopback(config.host),
     )
     lecture.install()
     app.lecture = lecture
+    app.lecture_prepared = prepared  # the lock lives as long as the app
+    prepared.lock.describe(f"serving {student_url(here, port)}")
     # The mirror thread and viser's event loop hand the GIL to each other twice per
     # follower update (each redraw wakes the loop). With CPython's default 5 ms
     # switch interval the mirror often waited the full interval for the loop to
@@ -62,7 +231,7 @@ def start_lecture(app: Any) -> Lecture:
         _report_stats(lecture, float(interval))
     if config.verbose:
         lines = [
-            f"Lecture “{name}”: polls are saved in {db_path}",
+            prepared.notice(),
             f"  Students open: {lecture.student_url}",
             f"  Presenter opens (keep this link private): {lecture.presenter_url}",
         ]
@@ -73,8 +242,19 @@ def start_lecture(app: Any) -> Lecture:
                 "  This server listens on this computer only: start it with --host 0.0.0.0 "
                 "to let a class in."
             )
+        if getattr(config, "lecture_sign_in", False):
+            lines.append("  Sign-in is on: students may give a name or student number.")
         print("\n".join(lines), file=sys.stdout, flush=True)
     return lecture
+
+
+def _is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
 
 
 def _report_stats(lecture: Lecture, interval_s: float) -> None:

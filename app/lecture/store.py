@@ -11,6 +11,18 @@ stopped: the open poll, every answer, what was revealed. Tables:
   ``{"text": plain text, "html": safe HTML}``
 - ``answers(poll_id, student, option_index, answered_at, changes)``: one row per
   student and poll, replaced while the poll is open.
+- ``signins(lecture_id, student, name, signed_at)``: the name or student number a
+  student typed (``--sign-in``), one per student id and lecture (schema 2).
+
+``student`` is the id the student's browser keeps (see docs/lecture.md: one
+answer per *browser id*, not per person).
+
+Opening a file checks it first (``PollStore`` raises ``PollStoreError`` with the
+file, what is wrong and how to fix it): a directory, a read-only file, a file
+that is not SQLite, a damaged one (``PRAGMA quick_check``), one written by a
+newer version, or another program's SQLite file are all refused before anything
+is written to them. ``LectureFileLock`` keeps a second server off a file that a
+running server uses.
 
 The connection is shared between threads under a lock; the journal is WAL with
 ``synchronous=NORMAL``, which keeps every committed answer through a crash or a
@@ -21,23 +33,29 @@ imports viser.
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
 import sqlite3
+import stat
 import threading
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Literal, TextIO
+from typing import IO, Literal, TextIO
 
 __all__ = [
     "CSV_COLUMNS",
+    "LectureFileLock",
+    "LectureSummary",
     "Poll",
     "PollOption",
     "PollStore",
     "PollStoreError",
+    "check_poll_file",
+    "csv_safe",
     "default_db_path",
     "default_lecture_name",
 ]
@@ -49,6 +67,7 @@ CSV_COLUMNS: tuple[str, ...] = (
     "source",
     "question",
     "student",
+    "signed_in_as",
     "answer",
     "answer_text",
     "correct_answer",
@@ -85,12 +104,51 @@ CREATE TABLE IF NOT EXISTS answers (
     changes INTEGER NOT NULL DEFAULT 0,
     PRIMARY KEY (poll_id, student)
 );
+CREATE TABLE IF NOT EXISTS signins (
+    lecture_id INTEGER NOT NULL REFERENCES lectures(id),
+    student TEXT NOT NULL,
+    name TEXT NOT NULL,
+    signed_at TEXT NOT NULL,
+    PRIMARY KEY (lecture_id, student)
+);
 """
-_SCHEMA_VERSION = 1
+_SCHEMA_VERSION = 2
+_TABLES: dict[str, frozenset[str]] = {
+    "lectures": frozenset({"id", "name", "started_at"}),
+    "polls": frozenset(
+        {
+            "id",
+            "lecture_id",
+            "source",
+            "question_text",
+            "question_html",
+            "options_json",
+            "correct_index",
+            "status",
+            "opened_at",
+            "revealed_at",
+            "closed_at",
+        }
+    ),
+    "answers": frozenset({"poll_id", "student", "option_index", "answered_at", "changes"}),
+    "signins": frozenset({"lecture_id", "student", "name", "signed_at"}),
+}
+"""The tables this app writes and the columns each must have (schema 2)."""
+
+_FIX = "give another file with --lecture-db PATH, or move this one out of the way"
 
 
 class PollStoreError(Exception):
-    """A poll file that cannot be used (not SQLite, a newer schema, ...)."""
+    """A poll file that cannot be used; the message names the file, the cause and a fix."""
+
+
+@dataclass(frozen=True)
+class LectureSummary:
+    """How much a lecture in the file holds."""
+
+    name: str
+    polls: int
+    answers: int
 
 
 def default_db_path() -> Path:
@@ -148,24 +206,63 @@ class PollStore:
 
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
-        if str(path) != ":memory:":
-            self.path.parent.mkdir(parents=True, exist_ok=True)
         self._lock = threading.Lock()
+        memory = str(path) == ":memory:"
+        if not memory:
+            check_poll_file(self.path)
         try:
             self._db = sqlite3.connect(str(path), check_same_thread=False, timeout=10.0)
-            version = self._db.execute("PRAGMA user_version").fetchone()[0]
-            if version > _SCHEMA_VERSION:
+        except sqlite3.Error as exc:
+            raise PollStoreError(f"{path}: cannot be opened ({exc}); {_FIX}") from exc
+        try:
+            self._open(str(path))
+        except PollStoreError:
+            self._db.close()
+            raise
+        except sqlite3.Error as exc:
+            self._db.close()
+            raise PollStoreError(_explain(str(path), exc)) from exc
+
+    def _open(self, path: str) -> None:
+        db = self._db
+        version = int(db.execute("PRAGMA user_version").fetchone()[0])
+        if version > _SCHEMA_VERSION:
+            raise PollStoreError(
+                f"{path}: written by a newer version of Robot Dynamics Lab (schema "
+                f"{version}, this one knows {_SCHEMA_VERSION}); update the app, or {_FIX}"
+            )
+        tables = {
+            str(r[0])
+            for r in db.execute(
+                "SELECT name FROM sqlite_master WHERE type = 'table' AND name NOT LIKE 'sqlite_%'"
+            )
+        }
+        foreign = sorted(tables - set(_TABLES))
+        if foreign or (tables and "lectures" not in tables):
+            shown = ", ".join(foreign[:5]) or ", ".join(sorted(tables)[:5])
+            raise PollStoreError(
+                f"{path}: this SQLite file belongs to another program (it has the tables "
+                f"{shown}); {_FIX}"
+            )
+        for table in tables:
+            columns = {str(r[1]) for r in db.execute(f'PRAGMA table_info("{table}")')}
+            if not _TABLES[table] <= columns:
                 raise PollStoreError(
-                    f"{path}: written by a newer version (schema {version} > {_SCHEMA_VERSION})"
+                    f"{path}: the table {table} is not a lecture table (columns "
+                    f"{', '.join(sorted(columns))[:200]}); {_FIX}"
                 )
-            self._db.execute("PRAGMA journal_mode=WAL")
-            self._db.execute("PRAGMA synchronous=NORMAL")
-            self._db.execute("PRAGMA foreign_keys=ON")
-            with self._db:
-                self._db.executescript(_SCHEMA)
-                self._db.execute(f"PRAGMA user_version = {_SCHEMA_VERSION}")
-        except sqlite3.DatabaseError as exc:
-            raise PollStoreError(f"{path}: not a usable poll database ({exc})") from exc
+        problems = [str(r[0]) for r in db.execute("PRAGMA quick_check(3)")]
+        if problems != ["ok"]:
+            raise PollStoreError(
+                f"{path}: the file is damaged ({'; '.join(problems).replace(chr(10), ' ')[:300]}); "
+                f"keep a copy for the records, and {_FIX}"
+            )
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute("PRAGMA synchronous=NORMAL")
+        db.execute("PRAGMA foreign_keys=ON")
+        with db:
+            db.executescript(_SCHEMA)
+            db.execute(f"PRAGMA user_version = {_SCHEMA_VERSION}")
 
     def close(self) -> None:
         """Close the file."""
@@ -187,6 +284,54 @@ class PollStore:
                 "INSERT INTO lectures (name, started_at) VALUES (?, ?)", (name, _now())
             )
             return int(cur.lastrowid or 0)
+
+    def summary(self, name: str) -> LectureSummary | None:
+        """How many polls and answers the lecture called ``name`` holds (None: no such lecture)."""
+        with self._lock:
+            row = self._db.execute(
+                "SELECT l.id, (SELECT COUNT(*) FROM polls p WHERE p.lecture_id = l.id), "
+                "(SELECT COUNT(*) FROM answers a JOIN polls p ON p.id = a.poll_id "
+                "WHERE p.lecture_id = l.id) FROM lectures l WHERE l.name = ?",
+                (name.strip(),),
+            ).fetchone()
+        return None if row is None else LectureSummary(name.strip(), int(row[1]), int(row[2]))
+
+    def has_student(self, lecture_id: int, student: str) -> bool:
+        """Whether this student id answered a poll of the lecture (or signed in to it)."""
+        with self._lock:
+            row = self._db.execute(
+                "SELECT 1 FROM answers a JOIN polls p ON p.id = a.poll_id "
+                "WHERE p.lecture_id = ? AND a.student = ? UNION ALL "
+                "SELECT 1 FROM signins WHERE lecture_id = ? AND student = ? LIMIT 1",
+                (lecture_id, student, lecture_id, student),
+            ).fetchone()
+        return row is not None
+
+    # ------------------------------------------------------------------ sign-in
+
+    def sign_in(self, lecture_id: int, student: str, name: str) -> None:
+        """Remember the name (or student number) a student gave; a later one replaces it.
+
+        ``name`` must already be checked (``app.lecture.identity.check_sign_in``).
+        """
+        if not student or not name:
+            raise ValueError("a sign-in needs a student id and a name")
+        with self._lock, self._db:
+            self._db.execute(
+                "INSERT INTO signins (lecture_id, student, name, signed_at) VALUES (?, ?, ?, ?) "
+                "ON CONFLICT (lecture_id, student) DO UPDATE SET name = excluded.name, "
+                "signed_at = excluded.signed_at",
+                (lecture_id, student, name, _now()),
+            )
+
+    def signed_in_as(self, lecture_id: int, student: str) -> str | None:
+        """The name a student signed in with, or None."""
+        with self._lock:
+            row = self._db.execute(
+                "SELECT name FROM signins WHERE lecture_id = ? AND student = ?",
+                (lecture_id, student),
+            ).fetchone()
+        return None if row is None else str(row[0])
 
     def lecture_names(self) -> list[str]:
         """Every lecture in the file, oldest first."""
@@ -354,27 +499,32 @@ class PollStore:
         with self._lock:
             rows = self._db.execute(
                 "SELECT l.name, p.id, p.source, p.question_text, p.options_json, "
-                "p.correct_index, a.student, a.option_index, a.answered_at, a.changes "
-                "FROM answers a JOIN polls p ON p.id = a.poll_id "
-                "JOIN lectures l ON l.id = p.lecture_id ORDER BY p.id, a.answered_at, a.student"
+                "p.correct_index, a.student, a.option_index, a.answered_at, a.changes, "
+                "COALESCE(s.name, '') FROM answers a JOIN polls p ON p.id = a.poll_id "
+                "JOIN lectures l ON l.id = p.lecture_id "
+                "LEFT JOIN signins s ON s.lecture_id = l.id AND s.student = a.student "
+                "ORDER BY p.id, a.answered_at, a.student"
             ).fetchall()
         writer = csv.writer(out, lineterminator="\n")
         writer.writerow(CSV_COLUMNS)
         n = 0
-        for name, poll_id, source, question, options_json, correct, student, index, at, ch in rows:
+        for row in rows:
+            name, poll_id, source, question, options_json, correct, student, index = row[:8]
+            at, ch, signed = row[8:]
             if wanted is not None and name not in wanted:
                 continue
             options = json.loads(options_json)
             text = options[index]["text"] if 0 <= index < len(options) else ""
             writer.writerow(
                 [
-                    _csv_safe(name),
+                    csv_safe(name),
                     poll_id,
-                    _csv_safe(source),
-                    _csv_safe(question),
-                    student,
+                    csv_safe(source),
+                    csv_safe(question),
+                    csv_safe(student),
+                    csv_safe(signed),
                     _letter(index),
-                    _csv_safe(text),
+                    csv_safe(text),
                     "" if correct is None else _letter(correct),
                     "" if correct is None else ("yes" if correct == index else "no"),
                     at,
@@ -395,7 +545,136 @@ def _letter(index: int) -> str:
     return chr(ord("A") + index) if 0 <= index < 26 else str(index)
 
 
-def _csv_safe(text: object) -> str:
-    """Text for a CSV cell that a spreadsheet will not run as a formula."""
+_FORMULA_START = frozenset("=+-@\t\r\n\uff1d\uff0b\uff0d\uff20")
+"""Characters that make a spreadsheet read a cell as a formula (and their full-width
+forms, which some spreadsheets fold to ASCII)."""
+
+
+def csv_safe(text: object) -> str:
+    """Text for a CSV cell that a spreadsheet will not run as a formula.
+
+    A cell whose first character (or first after leading spaces) is ``=``, ``+``,
+    ``-``, ``@``, a tab, CR or LF gets a leading apostrophe, which spreadsheets show
+    as text (OWASP's advice for CSV injection). Quotes and separators are the csv
+    module's job.
+    """
     s = str(text)
-    return "'" + s if s[:1] in ("=", "+", "-", "@", "\t", "\r") else s
+    first = s.lstrip(" ")[:1]
+    return "'" + s if first and first in _FORMULA_START else s
+
+
+def check_poll_file(path: Path) -> None:
+    """Raise ``PollStoreError`` for a path that cannot hold a poll file (before SQLite
+    touches it); a missing file is fine, and its folder is created."""
+    try:
+        info = path.stat()
+    except FileNotFoundError:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise PollStoreError(
+                f"{path}: its folder cannot be created ({exc.strerror or exc}); {_FIX}"
+            ) from exc
+        return
+    except OSError as exc:
+        raise PollStoreError(f"{path}: cannot be read ({exc.strerror or exc}); {_FIX}") from exc
+    if stat.S_ISDIR(info.st_mode):
+        raise PollStoreError(
+            f"{path}: is a folder, not a poll file; give a file name with --lecture-db "
+            f"PATH (for example {path / 'lectures.sqlite3'})"
+        )
+    if not stat.S_ISREG(info.st_mode):
+        raise PollStoreError(f"{path}: is not an ordinary file; {_FIX}")
+    if not info.st_mode & (stat.S_IWUSR | stat.S_IWGRP | stat.S_IWOTH) or not os.access(
+        path, os.W_OK
+    ):
+        raise PollStoreError(
+            f"{path}: the file is read-only, so no answer could be saved; make it writable "
+            f"(chmod u+w {path}), or {_FIX}"
+        )
+    with open(path, "rb") as fh:
+        head = fh.read(16)
+    if head and head != b"SQLite format 3\x00":
+        raise PollStoreError(f"{path}: is not an SQLite file (it holds something else); {_FIX}")
+
+
+def _explain(path: str, exc: sqlite3.Error) -> str:
+    """A poll-file message for an error SQLite raised while opening ``path``."""
+    text = str(exc)
+    if "readonly" in text or "read-only" in text:
+        return f"{path}: cannot be written ({text}); make it and its folder writable, or {_FIX}"
+    if "malformed" in text or "not a database" in text or "corrupt" in text:
+        return f"{path}: the file is damaged ({text}); keep a copy for the records, and {_FIX}"
+    if "locked" in text or "busy" in text:
+        return f"{path}: another program holds the file ({text}); close it, or {_FIX}"
+    return f"{path}: not a usable poll file ({text}); {_FIX}"
+
+
+class LectureFileLock:
+    """An exclusive lock on ``<poll file>.lock`` for the life of one lecture server.
+
+    The lock is the operating system's (``flock`` on POSIX, ``msvcrt.locking`` on
+    Windows), so it goes away with the process even after a crash; the file's text
+    says which process holds it and where it serves. ``export-polls`` only reads and
+    takes no lock.
+    """
+
+    def __init__(self, db_path: str | os.PathLike[str]) -> None:
+        self.path = Path(str(db_path) + ".lock")
+        self._fh: IO[str] | None = None
+
+    def acquire(self) -> None:
+        """Take the lock, or raise ``PollStoreError`` naming the server that holds it."""
+        try:
+            fh = open(self.path, "a+", encoding="utf-8")
+        except OSError as exc:
+            raise PollStoreError(
+                f"{self.path}: the lock file cannot be created ({exc.strerror or exc}); "
+                f"make its folder writable, or {_FIX}"
+            ) from exc
+        try:
+            _lock_file(fh)
+        except OSError as exc:
+            fh.seek(0)
+            holder = fh.read(300).strip() or "another process"
+            fh.close()
+            if exc.errno not in (errno.EAGAIN, errno.EACCES, errno.EWOULDBLOCK):
+                raise PollStoreError(f"{self.path}: cannot be locked ({exc}); {_FIX}") from exc
+            db = str(self.path)[: -len(".lock")]
+            raise PollStoreError(
+                f"{db}: another lecture server is using this file ({holder}); "
+                "stop that server, or give this one its own file with --lecture-db PATH"
+            ) from None
+        self._fh = fh
+        self.describe("starting")
+
+    def describe(self, where: str) -> None:
+        """Write who holds the lock (shown to a second server that is refused)."""
+        fh = self._fh
+        if fh is None:
+            return
+        try:
+            fh.seek(0)
+            fh.truncate()
+            fh.write(f"process {os.getpid()}, {where}")
+            fh.flush()
+        except OSError:
+            pass
+
+    def release(self) -> None:
+        """Let the file go (also done by the OS when the process ends)."""
+        fh, self._fh = self._fh, None
+        if fh is not None:
+            fh.close()
+
+
+def _lock_file(fh: IO[str]) -> None:
+    try:
+        import fcntl
+    except ImportError:  # Windows
+        import msvcrt
+
+        fh.seek(0)
+        msvcrt.locking(fh.fileno(), msvcrt.LK_NBLCK, 1)  # type: ignore[attr-defined]
+        return
+    fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
