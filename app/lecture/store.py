@@ -568,6 +568,11 @@ def check_poll_file(path: Path) -> None:
     touches it); a missing file is fine, and its folder is created."""
     try:
         info = path.stat()
+    except NotADirectoryError:
+        raise PollStoreError(
+            f"{path}: its folder cannot be created (a file is where a folder of the path "
+            f"should be); {_FIX}"
+        ) from None
     except FileNotFoundError:
         try:
             path.parent.mkdir(parents=True, exist_ok=True)
