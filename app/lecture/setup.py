@@ -12,7 +12,8 @@ says "Resuming lecture NAME (N polls, M answers)"). Without a name the lecture i
 called after today's date; if that lecture already holds polls (a rehearsal, or a
 server that was stopped), a new lecture "DATE (2)" is started instead and the
 notice says how to resume the earlier one. ``--new-lecture`` always starts a new
-lecture, numbering the name when it is taken.
+lecture, numbering the name when it is taken. A lecture without polls holds
+nothing to mix up, so a start uses it as a new one.
 
 Importing this module loads the lecture (viser); ``prepare_lecture`` needs only the
 store, so ``app.cli`` imports ``app.lecture.store`` and this module lazily.
@@ -141,19 +142,15 @@ def _choose(config: Any, db_path: Path, store: PollStore, lock: LectureFileLock)
     fresh = bool(getattr(config, "lecture_new", False))
     base = (asked or default_lecture_name()).strip()
     existing = store.summary(base)
-    if existing is None:
+    if existing is None or existing.polls == 0:  # nothing in it to mix up
         return PreparedLecture(db_path, store, lock, base, None, None)
-    if not fresh and asked is not None:
+    if asked is not None and not fresh:
         return PreparedLecture(db_path, store, lock, base, existing, None)
-    if not fresh and existing.polls == 0:
-        return PreparedLecture(db_path, store, lock, base, None, None)  # nothing to mix up
     for n in range(2, _MAX_NUMBERED):
         name = f"{base} ({n})"
         taken = store.summary(name)
-        if taken is None:
-            break
-        if not fresh and asked is None and taken.polls == 0:
-            break  # an empty numbered lecture of an earlier start: use it
+        if taken is None or taken.polls == 0:
+            break  # free, or left empty by an earlier start: use it
         existing = taken
     else:
         raise LectureStartError(
