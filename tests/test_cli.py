@@ -133,3 +133,33 @@ def test_check_lessons_without_the_checker_says_so(
     monkeypatch.setitem(sys.modules, "app.lessons.check", None)  # as if it were not installed
     assert main(["check-lessons"]) == 2
     assert "check-lessons is not available" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("host", "shown"),
+    [
+        ("127.0.0.1", "127.0.0.1"),
+        ("0.0.0.0", "127.0.0.1"),
+        ("::", "[::1]"),
+        ("::1", "[::1]"),
+        ("2001:db8::7", "[2001:db8::7]"),
+        ("localhost", "localhost"),
+    ],
+)
+def test_printed_urls_bracket_ipv6_addresses(host: str, shown: str) -> None:
+    from app.config import url_host
+    from app.lecture.keys import presenter_url, shown_host, student_url
+
+    assert url_host(host) == shown == shown_host(host)
+    assert student_url(shown, 8080) == f"http://{shown}:8080/"
+    assert student_url(host.strip("[]"), 8080).count("[") == (1 if ":" in host else 0)
+    url = presenter_url(shown, 8080, "KEY")
+    assert url == f"http://{shown}:8080/?websocket=ws://{shown}:8080/presenter/KEY"
+
+
+def test_host_problem_binds_locally_and_explains() -> None:
+    from app.cli import host_problem
+
+    assert host_problem("127.0.0.1") is None
+    problem = host_problem("192.0.2.1")  # TEST-NET-1: only bound, never sent to
+    assert problem is not None and "this computer has no such address" in problem

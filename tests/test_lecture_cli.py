@@ -19,9 +19,23 @@ def test_lecture_options_are_parsed_and_documented() -> None:
         True, "0.0.0.0", "x.sqlite3", "L3",
     )  # fmt: skip
     text = build_parser().format_help()
-    for flag in ("--lecture", "--lecture-db", "--lecture-name", "export-polls"):
+    for flag in (
+        "--lecture",
+        "--lecture-db",
+        "--lecture-name",
+        "--new-lecture",
+        "--sign-in",
+        "--new-ids-per-minute",
+        "export-polls",
+    ):
         assert flag in text
-    assert build_parser().parse_args([]).lecture is False
+    defaults = build_parser().parse_args([])
+    assert defaults.lecture is False and defaults.new_lecture is False
+    assert defaults.sign_in is False and defaults.new_ids_per_minute == 20
+    args = build_parser().parse_args(
+        ["--lecture", "--new-lecture", "--sign-in", "--new-ids-per-minute", "0"]
+    )
+    assert (args.new_lecture, args.sign_in, args.new_ids_per_minute) == (True, True, 0)
 
 
 @pytest.mark.parametrize(
@@ -30,6 +44,10 @@ def test_lecture_options_are_parsed_and_documented() -> None:
         (["--lecture-db", "x.sqlite3"], "need --lecture"),
         (["--lecture-name", "L3"], "need --lecture"),
         (["--lecture", "--lecture-name", "  "], "needs a name"),
+        (["--new-lecture"], "--new-lecture: these options need --lecture"),
+        (["--sign-in", "--new-ids-per-minute", "5"], "--sign-in, --new-ids-per-minute: these"),
+        (["--lecture", "--new-ids-per-minute", "lots"], "must be a whole number"),
+        (["--lecture", "--new-ids-per-minute", "-1"], "must be between 0 and 100000"),
     ],
 )
 def test_lecture_option_mistakes_are_explained(
