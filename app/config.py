@@ -53,6 +53,8 @@ class AppConfig:
     - ``lecture_sign_in``: students may give a name or student number (``--sign-in``).
     - ``lecture_new_ids_per_minute``: new browser ids one address may bring per
       minute (0: no limit); see app.lecture.identity.
+    - ``public_hosts``: host names the server also answers to besides the addresses it
+      prints (``--public-host``, a reverse proxy's public name; app.access).
     """
 
     host: str = DEFAULT_HOST
@@ -70,3 +72,4 @@ class AppConfig:
     lecture_new: bool = False
     lecture_sign_in: bool = False
     lecture_new_ids_per_minute: int = DEFAULT_NEW_IDS_PER_MINUTE
+    public_hosts: tuple[str, ...] = ()

@@ -212,6 +212,9 @@ def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> L
         student_url=student_url(student_host, port),
         presenter_url=presenter_url(here, port, key),
         local_only=not wildcard and _is_loopback(config.host),
+        announce=(lambda text: print(text, file=sys.stdout, flush=True))
+        if config.verbose
+        else None,
     )
     lecture.install()
     app.lecture = lecture
@@ -232,8 +235,11 @@ def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> L
             f"  Students open: {lecture.student_url}",
             f"  Presenter opens (keep this link private): {lecture.presenter_url}",
         ]
-        if lan:
-            lines.append("  Presenter on another device: " + presenter_url(student_host, port, key))
+        if lan:  # the key is printed once: the other address is named, not the link
+            lines.append(
+                f"  Presenter on another device: the same link with {student_host} "
+                f"in place of {here}"
+            )
         if lecture.local_only:
             lines.append(
                 "  This server listens on this computer only: start it with --host 0.0.0.0 "
