@@ -44,7 +44,7 @@ from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import IO, Literal, TextIO
+from typing import IO, Any, Literal, TextIO
 
 __all__ = [
     "CSV_COLUMNS",
@@ -505,40 +505,53 @@ class PollStore:
                 "LEFT JOIN signins s ON s.lecture_id = l.id AND s.student = a.student "
                 "ORDER BY p.id, a.answered_at, a.student"
             ).fetchall()
-        writer = csv.writer(out, lineterminator="\n")
-        writer.writerow(CSV_COLUMNS)
-        n = 0
-        for row in rows:
-            name, poll_id, source, question, options_json, correct, student, index = row[:8]
-            at, ch, signed = row[8:]
-            if wanted is not None and name not in wanted:
-                continue
-            options = json.loads(options_json)
-            text = options[index]["text"] if 0 <= index < len(options) else ""
-            writer.writerow(
-                [
-                    csv_safe(name),
-                    poll_id,
-                    csv_safe(source),
-                    csv_safe(question),
-                    csv_safe(student),
-                    csv_safe(signed),
-                    _letter(index),
-                    csv_safe(text),
-                    "" if correct is None else _letter(correct),
-                    "" if correct is None else ("yes" if correct == index else "no"),
-                    at,
-                    ch,
-                ]
-            )
-            n += 1
-        return n
+        return write_answer_rows(out, rows, wanted)
 
     def export_csv_text(self, lectures: Iterable[str] | None = None) -> str:
         """``export_csv`` into a string."""
         buffer = io.StringIO()
         self.export_csv(buffer, lectures)
         return buffer.getvalue()
+
+
+AnswerRow = tuple[str, int, str, str, str, int | None, str, int, str, int, str]
+"""One answer for the export: lecture name, poll id, source, question, options JSON,
+correct index, student, option index, answered at, changes, signed-in name."""
+
+
+def write_answer_rows(
+    out: TextIO, rows: Iterable[Sequence[Any]], wanted: set[str] | None = None
+) -> int:
+    """Write the CSV export (``CSV_COLUMNS``) of ``rows`` (``AnswerRow``s, ordered);
+    only lectures in ``wanted`` when given. Returns the number of answer rows."""
+    writer = csv.writer(out, lineterminator="\n")
+    writer.writerow(CSV_COLUMNS)
+    n = 0
+    for row in rows:
+        name, poll_id, source, question, options_json, correct, student, index = row[:8]
+        at, ch, signed = row[8:]
+        if wanted is not None and name not in wanted:
+            continue
+        options = json.loads(options_json)
+        text = options[index]["text"] if 0 <= index < len(options) else ""
+        writer.writerow(
+            [
+                csv_safe(name),
+                poll_id,
+                csv_safe(source),
+                csv_safe(question),
+                csv_safe(student),
+                csv_safe(signed),
+                _letter(index),
+                csv_safe(text),
+                "" if correct is None else _letter(correct),
+                "" if correct is None else ("yes" if correct == index else "no"),
+                at,
+                ch,
+            ]
+        )
+        n += 1
+    return n
 
 
 def _letter(index: int) -> str:

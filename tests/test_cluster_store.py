@@ -1,0 +1,148 @@
+"""The Redis poll store keeps the SQLite store's contract, and both export the same CSV.
+
+Every test runs on both stores; the last one plays one script of actions on both
+and compares their exports (timestamps aside).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import threading
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+from cluster_support import RedisServer, redis_server
+
+from app.cluster.store import RedisPollStore
+from app.lecture.store import PollOption, PollStore
+
+OPTIONS = (PollOption("A text", "<b>A</b>"), PollOption("=1+1", "B"), PollOption("C", "C"))
+
+
+@pytest.fixture(scope="module")
+def redis() -> Iterator[RedisServer]:
+    with redis_server() as server:
+        yield server
+
+
+def _redis_store(server: RedisServer) -> RedisPollStore:
+    import redis as redis_py
+
+    client = redis_py.Redis.from_url(server.url)
+    client.flushdb()
+    return RedisPollStore(client)
+
+
+@pytest.fixture(params=["sqlite", "redis"])
+def store(request: pytest.FixtureRequest, tmp_path: Path, redis: RedisServer) -> Any:
+    if request.param == "sqlite":
+        s: Any = PollStore(tmp_path / "polls.sqlite3")
+    else:
+        s = _redis_store(redis)
+    yield s
+    s.close()
+
+
+def _ask(store: Any, lecture: int, source: str = "typed") -> Any:
+    return store.create_poll(
+        lecture,
+        source=source,
+        question_text="Which?",
+        question_html="<p>Which?</p>",
+        options=OPTIONS,
+        correct_index=1,
+    )
+
+
+def test_answers_change_until_the_reveal_and_counts_follow(store: Any) -> None:
+    lecture = store.lecture("Monday")
+    assert store.lecture("Monday") == lecture  # found again, not created twice
+    poll = _ask(store, lecture)
+    assert store.current_poll(lecture) == poll
+    assert store.answer(poll.poll_id, "s1", 0)
+    assert store.answer(poll.poll_id, "s2", 2)
+    assert store.answer(poll.poll_id, "s1", 1)  # changed
+    assert store.answer_of(poll.poll_id, "s1") == 1
+    assert store.counts(poll.poll_id, 3) == [0, 1, 1]
+    with pytest.raises(ValueError, match="not an option"):
+        store.answer(poll.poll_id, "s3", 7)
+    revealed = store.set_status(poll.poll_id, "revealed")
+    assert revealed.revealed and not revealed.accepting
+    assert not store.answer(poll.poll_id, "s1", 2)  # too late
+    assert store.answer_of(poll.poll_id, "s1") == 1
+    assert store.summary("Monday").polls == 1 and store.summary("Monday").answers == 2
+    assert store.summary("nope") is None
+    assert store.has_student(lecture, "s2") and not store.has_student(lecture, "s9")
+
+
+def test_a_new_poll_closes_the_previous_one(store: Any) -> None:
+    lecture = store.lecture("Tuesday")
+    first = _ask(store, lecture)
+    second = _ask(store, lecture, "lesson:01:2")
+    assert store.poll(first.poll_id).status == "closed"
+    assert store.current_poll(lecture).poll_id == second.poll_id
+    store.set_status(second.poll_id, "closed")
+    assert store.current_poll(lecture) is None
+    assert [p.poll_id for p in store.polls(lecture)] == [first.poll_id, second.poll_id]
+    with pytest.raises(ValueError, match="2 to 8 options"):
+        store.create_poll(
+            lecture,
+            source="x",
+            question_text="q",
+            question_html="q",
+            options=OPTIONS[:1],
+            correct_index=None,
+        )
+
+
+def test_sign_in_is_kept_and_replaced(store: Any) -> None:
+    lecture = store.lecture("Wednesday")
+    assert store.signed_in_as(lecture, "s1") is None
+    store.sign_in(lecture, "s1", "Ada")
+    store.sign_in(lecture, "s1", "Ada L.")
+    assert store.signed_in_as(lecture, "s1") == "Ada L."
+    assert store.has_student(lecture, "s1")
+
+
+def test_answers_from_many_threads_are_all_kept(store: Any) -> None:
+    lecture = store.lecture("Busy")
+    poll = _ask(store, lecture)
+
+    def vote(k: int) -> None:
+        for j in range(20):
+            assert store.answer(poll.poll_id, f"t{k}-{j}", (k + j) % 3)
+
+    threads = [threading.Thread(target=vote, args=(k,)) for k in range(8)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert sum(store.counts(poll.poll_id, 3)) == 160
+
+
+def _rows(text: str) -> list[list[str]]:
+    rows = list(csv.reader(io.StringIO(text)))
+    at = rows[0].index("answered_at")
+    body = sorted([c for i, c in enumerate(r) if i != at] for r in rows[1:])
+    return [rows[0], *body]  # the order of answers given in the same millisecond may differ
+
+
+def test_both_stores_export_the_same_csv(tmp_path: Path, redis: RedisServer) -> None:
+    exports = []
+    for s in (PollStore(tmp_path / "polls.sqlite3"), _redis_store(redis)):
+        one, two = s.lecture("L1"), s.lecture("L2")
+        p1 = _ask(s, one)
+        s.answer(p1.poll_id, "alice", 1)
+        s.answer(p1.poll_id, "bob", 0)
+        s.answer(p1.poll_id, "alice", 2)
+        s.sign_in(one, "bob", "=HYPERLINK(evil)")
+        p2 = _ask(s, two, "lesson:03:4")
+        s.answer(p2.poll_id, "carol", 0)
+        exports.append((s.export_csv_text(), s.export_csv_text(["L2"])))
+        s.close()
+    assert _rows(exports[0][0]) == _rows(exports[1][0])
+    assert _rows(exports[0][1]) == _rows(exports[1][1])
+    assert "'=HYPERLINK(evil)" in exports[1][0]  # defused in the Redis export too
