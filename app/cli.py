@@ -270,6 +270,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         workers=args.workers,
         redis_url=args.redis,
         worker_id=args.worker_id,
+        verbose=args.worker_id is None,  # a worker's supervisor prints the addresses
         public_address=args.public_address,
         public_hosts=tuple(args.public_host),
     )

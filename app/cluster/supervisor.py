@@ -29,14 +29,13 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from app.cluster.bus import Bus, BusUnavailable
+from app.cluster.lecture import KEY_ENV
 from app.cluster.nginx import NginxError, NginxProcess, find_nginx
 from app.config import AppConfig
 
-__all__ = ["KEY_ENV", "READY_PREFIX", "Worker", "serve_cluster", "worker_command"]
+__all__ = ["READY_PREFIX", "Worker", "serve_cluster", "worker_command"]
 
 READY_PREFIX = "RDL-WORKER-READY port="
-KEY_ENV = "RDL_PRESENTER_KEY"
-"""Environment variable that carries the lecture's presenter key to every worker."""
 START_TIMEOUT_S = 120.0
 
 
@@ -147,10 +146,12 @@ def serve_cluster(config: AppConfig, *, ready_file: str | None = None) -> int:
         return _fail(str(exc))
     env = dict(os.environ)
     key = None
+    notice = None
     if config.lecture:
-        from app.lecture.keys import new_key
-
-        key = new_key()
+        try:
+            config, key, notice = _prepare_lecture(config)
+        except Exception as exc:  # the lecture cannot start: nothing is served
+            return _fail(f"lecture mode cannot start: {exc}")
         env[KEY_ENV] = key
     workers = [Worker(config, i, env) for i in range(config.workers)]
     prefix = Path(tempfile.mkdtemp(prefix="rdl-nginx-"))
@@ -173,7 +174,7 @@ def serve_cluster(config: AppConfig, *, ready_file: str | None = None) -> int:
             nginx.start()
         except (NginxError, OSError) as exc:
             return _fail(f"could not start nginx on {_public(config)}: {exc}")
-        _announce(config, workers, key)
+        _announce(config, workers, key, notice)
         if ready_file:
             Path(ready_file).write_text(" ".join(str(p) for p in _ports(workers)))
         while not stop.wait(0.25):
@@ -213,15 +214,52 @@ def _config_text(config: AppConfig, ports: list[int], prefix: Path) -> str:
     return nginx_config(config.host, config.port, ports, prefix)
 
 
-def _announce(config: AppConfig, workers: Sequence[Worker], key: str | None) -> None:
-    from app.lecture.keys import shown_host
+def _prepare_lecture(config: AppConfig) -> tuple[AppConfig, str, str]:
+    """Choose the lecture once for every worker, and make this run's presenter key.
+
+    The key replaces any key an earlier run left in Redis, and the cookies it was
+    exchanged for stop counting: an old presenter link does not work after a restart.
+    """
+    import dataclasses
+
+    import redis
+
+    from app.cluster.bus import PREFIX
+    from app.cluster.lecture import NoLock
+    from app.cluster.store import RedisPollStore
+    from app.lecture.keys import new_key
+    from app.lecture.setup import choose_lecture
+
+    client = redis.Redis.from_url(str(config.redis_url), socket_timeout=2.0)
+    try:
+        store = RedisPollStore(client)
+        prepared = choose_lecture(config, Path(f"Redis {config.redis_url}"), store, NoLock())
+        key = new_key()
+        pipe = client.pipeline(transaction=True)
+        pipe.set(f"{PREFIX}lecture:{prepared.name}:key", key)
+        pipe.delete(f"{PREFIX}lecture:{prepared.name}:tokens")
+        pipe.execute()
+    finally:
+        client.close()
+    return dataclasses.replace(config, lecture_name=prepared.name), key, prepared.notice()
+
+
+def _announce(
+    config: AppConfig, workers: Sequence[Worker], key: str | None, notice: str | None
+) -> None:
+    from app.lecture.keys import presenter_url, shown_host, student_url
 
     host = shown_host(config.host)
     print(
-        f"Robot Dynamics Lab is ready: open http://{host}:{config.port} "
+        f"Robot Dynamics Lab is ready: open {student_url(host, config.port).rstrip('/')} "
         f"({len(workers)} workers behind nginx)",
         flush=True,
     )
     if key is not None:
-        print(f"Presenter (keep it private): http://{host}:{config.port}/?key={key}", flush=True)
+        print(notice, flush=True)
+        print(f"  Students open: {student_url(host, config.port)}", flush=True)
+        print(
+            f"  Presenter opens (keep this link private): {presenter_url(host, config.port, key)}",
+            flush=True,
+        )
     print("Press Ctrl-C to stop.", flush=True)

@@ -116,6 +116,9 @@ class Lecture:
         self._watcher = threading.Thread(
             target=self._watch_lessons, name="rdl-lecture-lessons", daemon=True
         )
+        self.relay: Any = None
+        """With several workers (app.cluster.lecture): tells the others of the class
+        mode, the shared camera and poll changes made here."""
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -230,6 +233,8 @@ class Lecture:
             from app.viser_compat import close_client
 
             close_client(self.app.server, client_id, "presenter rights revoked")
+        if self.relay is not None:
+            self.relay.presenters_revoked(self.guard.presenter_credential(me))
         log.warning(
             "presenter key revoked by client %s; %d other presenter(s) dropped", me, len(others)
         )
@@ -239,6 +244,18 @@ class Lecture:
                 f"link (keep it private): {self.presenter_url}"
             )
         return key
+
+    def drop_presenters_without_rights(self) -> None:
+        """After another worker revoked the key: presenters here whose cookie stopped
+        counting become students (their pages reconnect)."""
+        from app.viser_compat import close_client
+
+        with self._lock:
+            here = list(self.presenters)
+        for client_id in here:
+            if not self.keys.valid(self.guard.presenter_credential(client_id)):
+                self.guard.demote(client_id)
+                close_client(self.app.server, client_id, "presenter rights revoked")
 
     # ------------------------------------------------------------------ publishing
 
@@ -295,7 +312,9 @@ class Lecture:
         note = _PRESENTER_HOLD if session.client.client_id in self.presenters else _STUDENT_HOLD
         return asked[0], asked[1], f"<strong>Class poll.</strong> {html.escape(note)}"
 
-    def _polls_changed(self, poll: Any) -> None:
+    def _polls_changed(self, poll: Any, relay: bool = True) -> None:
+        if relay and self.relay is not None:
+            self.relay.polls_changed()
         with self._lock:
             sessions = [p.session for p in self.presenters.values()]
             sessions += [s.session for s in self.students.values()]
@@ -343,10 +362,15 @@ class Lecture:
         follower.forget_lesson()
         self.mirror.poke()
 
-    def set_mode(self, mode: Mode) -> None:
-        """The presenter's "Follow me" (everybody follows) or "Explore freely" (nobody)."""
+    def set_mode(self, mode: Mode, *, relay: bool = True) -> None:
+        """The presenter's "Follow me" (everybody follows) or "Explore freely" (nobody).
+
+        ``relay`` is False for a mode another worker's presenter chose.
+        """
         if mode not in ("follow", "explore"):
             raise ValueError(f"mode must be 'follow' or 'explore' (got {mode!r})")
+        if relay and self.relay is not None:
+            self.relay.mode_changed(mode)
         with self._lock:
             self.mode = mode
             students = list(self.students.values())
@@ -367,6 +391,13 @@ class Lecture:
             "up_direction": tuple(float(x) for x in camera.up_direction),
             "fov": float(camera.fov),
         }
+        if self.relay is not None:
+            self.relay.camera_shared(view)
+        self.share_view(view)
+
+    def share_view(self, view: dict[str, Any]) -> None:
+        """Give every following student the 3D view ``view`` (position, look_at,
+        up_direction, fov), as ``share_camera`` does with a camera."""
         with self._lock:
             self._camera = view
             students = [s for s in self.students.values() if s.follower.following]

@@ -167,6 +167,10 @@ class Mirror:
         self._thread = threading.Thread(target=self._run, name="rdl-lecture-mirror", daemon=True)
         self.applied = 0
         """Follower updates made so far (for tests and the benchmark)."""
+        self.on_publish: Callable[[LectureSnapshot], None] | None = None
+        """Called with each new snapshot a presenter of this process published (a
+        ``source`` that is not None), outside the lock: other workers mirror it too
+        (app.cluster.lecture)."""
         self.apply_wall_s = 0.0
         self.apply_cpu_s = 0.0
         """Time spent in follower updates: wall clock and this thread's CPU."""
@@ -209,7 +213,11 @@ class Mirror:
             assert new_lesson is None or isinstance(new_lesson, LessonPosition)
             self._snapshot = LectureSnapshot(new_state, new_lesson, old.version + 1, source)
             self._cond.notify_all()
-            return self._snapshot
+            new = self._snapshot
+        hook = self.on_publish
+        if hook is not None and source is not None:
+            hook(new)
+        return new
 
     def add(self, follower: Follower) -> None:
         """Start mirroring into ``follower`` (it gets the current snapshot at once)."""

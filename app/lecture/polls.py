@@ -349,10 +349,12 @@ class PollBoard:
         *,
         identify: Callable[[Any], str],
         schedule: Callable[[Callable[[], None]], None] | None = None,
-        on_change: Callable[[Poll | None], None] | None = None,
+        on_change: Callable[[Poll | None, bool], None] | None = None,
     ) -> None:
         self.store = store
-        self._on_change = on_change  # called after a poll is asked, revealed or closed
+        # on_change(poll, relay): after a poll is asked, revealed or closed; relay is
+        # False when the change came from another worker (PollBoard.reload).
+        self._on_change = on_change
         self.lecture_id = lecture_id
         self._identify = identify
         self._schedule = schedule or (lambda fn: fn())
@@ -361,6 +363,9 @@ class PollBoard:
         self._views: dict[int, PollView] = {}
         self._presenters: dict[int, Callable[[], None]] = {}
         self._timer: threading.Timer | None = None
+        self.on_answer: Callable[[], None] | None = None
+        """Called after each answer stored here (other workers redraw their presenters'
+        histograms; app.cluster.lecture)."""
 
     # ------------------------------------------------------------------ registering
 
@@ -461,7 +466,20 @@ class PollBoard:
             if poll is self.current:
                 view.show(poll, index, None)
         self._presenters_changed()
+        if self.on_answer is not None:
+            self.on_answer()
         return True
+
+    def reload(self) -> None:
+        """Another worker asked, revealed or closed a poll: read the store, redraw here."""
+        poll = self.store.current_poll(self.lecture_id)
+        with self._lock:
+            self.current = poll
+        self._broadcast(relay=False)
+
+    def answers_changed(self) -> None:
+        """Another worker stored an answer: redraw the presenters' histograms (throttled)."""
+        self._presenters_changed()
 
     # ------------------------------------------------------------------ redrawing
 
@@ -481,7 +499,7 @@ class PollBoard:
             if poll is self.current:
                 view.show(poll, mine, counts)
 
-    def _broadcast(self) -> None:
+    def _broadcast(self, *, relay: bool = True) -> None:
         poll = self.current
         with self._lock:
             views = list(self._views.values())
@@ -489,7 +507,7 @@ class PollBoard:
             self._schedule(functools.partial(self._refresh_student, view, poll))
         self._presenters_changed(now=True)
         if self._on_change is not None:
-            self._on_change(poll)
+            self._on_change(poll, relay)
 
     def _presenters_changed(self, *, now: bool = False) -> None:
         if now:

@@ -160,6 +160,13 @@ def _choose(config: Any, db_path: Path, store: PollStore, lock: LectureFileLock)
     return PreparedLecture(db_path, store, lock, name, None, None if fresh else existing)
 
 
+def choose_lecture(config: Any, where: Path, store: Any, lock: Any) -> PreparedLecture:
+    """Which lecture a start opens in ``store`` (the rules of the module docstring);
+    ``where`` names the store in the notice. The supervisor of several workers uses it
+    once for all of them (app.cluster.supervisor)."""
+    return _choose(config, where, store, lock)
+
+
 def _take_handed_over(config: Any) -> PreparedLecture | None:
     wanted = Path(getattr(config, "lecture_db", None) or default_db_path()).expanduser()
     for prepared in list(_handed_over):
@@ -186,13 +193,26 @@ def start_lecture(app: Any) -> Lecture:
     from app.lecture.lecture import Lecture
 
     config = app.config
-    prepared = _take_handed_over(config) or prepare_lecture(config)
+    if getattr(config, "redis_url", None):  # several workers: polls and key in Redis
+        from app.cluster.lecture import prepare_shared_lecture
+
+        prepared = prepare_shared_lecture(config, _bus(app))
+    else:
+        prepared = _take_handed_over(config) or prepare_lecture(config)
     try:
         return _start(app, Lecture, prepared)
     except BaseException:
         prepared.store.close()
         prepared.lock.release()
         raise
+
+
+def _bus(app: Any) -> Any:
+    from app.cluster.bus import Bus
+
+    if getattr(app, "bus", None) is None:
+        app.bus = Bus(app.config.redis_url)
+    return app.bus
 
 
 def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> Lecture:
@@ -202,7 +222,13 @@ def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> L
     lan = lan_addresses() if config.host in ("0.0.0.0", "") else []
     here = shown_host(config.host)
     student_host = lan[0] if lan else here
-    key = new_key()
+    shared = bool(getattr(config, "redis_url", None))
+    key = None
+    if shared:
+        from app.cluster.lecture import presenter_key_from_env
+
+        key = presenter_key_from_env()
+    key = key or new_key()
     name = prepared.name
     lecture = lecture_cls(
         app,
@@ -216,7 +242,14 @@ def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> L
         if config.verbose
         else None,
     )
+    if shared:
+        from app.cluster.lecture import ClusterRelay, SharedPresenterKeys
+
+        public_port = _public_port(config, port)
+        lecture.keys = SharedPresenterKeys(key, public_port, _bus(app), name)
     lecture.install()
+    if shared:
+        ClusterRelay(lecture, _bus(app)).install()
     app.lecture = lecture
     app.lecture_prepared = prepared  # the lock lives as long as the app
     prepared.lock.describe(f"serving {student_url(here, port)}")
@@ -249,6 +282,16 @@ def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> L
             lines.append("  Sign-in is on: students may give a name or student number.")
         print("\n".join(lines), file=sys.stdout, flush=True)
     return lecture
+
+
+def _public_port(config: Any, port: int) -> int:
+    """The port browsers use: nginx's behind the supervisor, else this server's."""
+    address = getattr(config, "public_address", None)
+    if address:
+        tail = str(address).rsplit(":", 1)[-1]
+        if tail.isdigit():
+            return int(tail)
+    return port
 
 
 def _is_loopback(host: str) -> bool:
