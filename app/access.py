@@ -158,8 +158,13 @@ class Access:
         lan: Iterable[str] | None = None,
         session_rate: Rate | None = None,
         message_rate: Rate = MESSAGE_RATE,
+        front_port: int | None = None,
     ) -> None:
         self._port = port
+        self.front_port = front_port
+        """The port of the nginx in front of this worker (``--workers``; app.cluster):
+        browsers name it in ``Origin``, and nginx names the browser in ``X-Real-IP``.
+        Only a request from loopback (nginx) may name another address that way."""
         self.public_hosts = frozenset(_normal(h) for h in public_hosts if h.strip())
         names = set(_LOOPBACK)
         if host in _WILDCARD:
@@ -208,7 +213,8 @@ class Access:
         if name not in self.local_hosts:
             return False
         default = 443 if parts.scheme == "https" else 80
-        return (port if port is not None else default) == self._port()
+        shown = port if port is not None else default
+        return shown == self._port() or (self.front_port is not None and shown == self.front_port)
 
     def new_session_allowed(self, address: str) -> bool:
         """Take one new-session token of ``address``."""
@@ -236,6 +242,8 @@ class Access:
         """websockets' ``process_request``: answer, refuse, or let viser go on."""
         headers = request.headers
         address = _address(connection)
+        if self.front_port is not None and address in ("127.0.0.1", "::1"):
+            address = _real_ip(headers.get("X-Real-IP")) or address
         host = headers.get("Host")
         if not self.host_allowed(host):
             self._note("host", address, f"refused a request for host {str(host)[:80]!r}")
@@ -359,6 +367,16 @@ class Access:
             if len(self._last_log) > 4096:
                 self._last_log = {k: t for k, t in self._last_log.items() if now - t < 60.0}
         log.warning("%s: %s (%d so far)", address, text, count)
+
+
+def _real_ip(value: str | None) -> str | None:
+    """The browser's address nginx passed on, if it is one."""
+    if not value or len(value) > 64:
+        return None
+    try:
+        return str(ipaddress.ip_address(value.strip()))
+    except ValueError:
+        return None
 
 
 def _address(connection: Any) -> str:

@@ -308,6 +308,7 @@ def start(config: AppConfig) -> LabApp:
         config.host,
         port=lambda: bound[0].get_port() if bound else config.port,
         public_hosts=config.public_hosts,
+        front_port=_front_port(config),
     )
     access.frame_check = check_frame
     server = start_viser(config.host, config.port, access.gate)
@@ -329,6 +330,14 @@ def start(config: AppConfig) -> LabApp:
     server.on_client_disconnect(app._disconnect)
     threading.Thread(target=app._warm_up, name="rdl-warm-up", daemon=True).start()
     return app
+
+
+def _front_port(config: AppConfig) -> int | None:
+    """The port of the supervisor's nginx in front of a worker (None otherwise)."""
+    if config.worker_id is None or not config.public_address:
+        return None
+    tail = config.public_address.rsplit(":", 1)[-1]
+    return int(tail) if tail.isdigit() else None
 
 
 def _lan_addresses() -> list[str]:
@@ -367,6 +376,9 @@ def serve(config: AppConfig) -> int:
         print(f"error: the server was not started, because it could not be guarded: {exc}")
         return 1
     if config.worker_id is not None:  # started by app.cluster.supervisor
+        # Ready once every feature is installed: nginx must not send the presenter
+        # link to a worker whose lecture has not registered its key exchange yet.
+        app.wait_ready()
         print(f"RDL-WORKER-READY port={app.port}", flush=True)
     elif config.verbose:
         _announce(app)

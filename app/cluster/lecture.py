@@ -28,7 +28,6 @@ import os
 import secrets
 import threading
 import uuid
-from pathlib import Path
 from typing import Any
 
 from app.cluster.bus import PREFIX, Bus
@@ -75,7 +74,7 @@ def prepare_shared_lecture(config: Any, bus: Bus) -> Any:
     name = (config.lecture_name or default_lecture_name()).strip()
     summary = store.summary(name)
     resumed = summary if summary is not None and summary.polls > 0 else None
-    return PreparedLecture(Path(f"Redis {bus.url}"), store, NoLock(), name, resumed, None)  # type: ignore[arg-type]
+    return PreparedLecture(f"Redis {bus.url}", store, NoLock(), name, resumed, None)  # type: ignore[arg-type]
 
 
 class SharedPresenterKeys(PresenterKeys):

@@ -36,7 +36,7 @@ from app.config import AppConfig
 __all__ = ["READY_PREFIX", "Worker", "serve_cluster", "worker_command"]
 
 READY_PREFIX = "RDL-WORKER-READY port="
-START_TIMEOUT_S = 120.0
+START_TIMEOUT_S = 300.0
 
 
 def worker_command(config: AppConfig, index: int) -> list[str]:
@@ -44,6 +44,8 @@ def worker_command(config: AppConfig, index: int) -> list[str]:
     cmd = [sys.executable, "-m", "app", "--host", "127.0.0.1", "--port", "0"]
     cmd += ["--worker-id", str(index), "--redis", str(config.redis_url)]
     cmd += ["--public-address", _public(config)]
+    for name in _front_names(config):
+        cmd += ["--public-host", name]
     if config.lesson:
         cmd += ["--lesson", config.lesson]
     if config.lecture:
@@ -51,6 +53,19 @@ def worker_command(config: AppConfig, index: int) -> list[str]:
         if config.lecture_name:
             cmd += ["--lecture-name", config.lecture_name]
     return cmd
+
+
+def _front_names(config: AppConfig) -> list[str]:
+    """Host names browsers use to reach nginx, which the workers must accept in Host
+    and Origin (they listen on loopback only)."""
+    from app.lecture.setup import lan_addresses
+
+    names = list(config.public_hosts)
+    if config.host in ("0.0.0.0", "", "::"):
+        names += lan_addresses()
+    elif config.host not in ("127.0.0.1", "localhost", "::1"):
+        names.append(config.host)
+    return list(dict.fromkeys(names))
 
 
 def _public(config: AppConfig) -> str:
@@ -233,7 +248,7 @@ def _prepare_lecture(config: AppConfig) -> tuple[AppConfig, str, str]:
     client = redis.Redis.from_url(str(config.redis_url), socket_timeout=2.0)
     try:
         store = RedisPollStore(client)
-        prepared = choose_lecture(config, Path(f"Redis {config.redis_url}"), store, NoLock())
+        prepared = choose_lecture(config, f"Redis {config.redis_url}", store, NoLock())
         key = new_key()
         pipe = client.pipeline(transaction=True)
         pipe.set(f"{PREFIX}lecture:{prepared.name}:key", key)

@@ -71,7 +71,8 @@ class LectureStartError(RuntimeError):
 class PreparedLecture:
     """An opened, checked and locked poll file, and the lecture chosen in it."""
 
-    db_path: Path
+    db_path: Path | str
+    """The poll file, or for several workers a description of the shared store."""
     store: PollStore
     lock: LectureFileLock
     name: str
@@ -137,7 +138,9 @@ def prepare_lecture(config: Any, *, hand_over: bool = False) -> PreparedLecture:
     return prepared
 
 
-def _choose(config: Any, db_path: Path, store: PollStore, lock: LectureFileLock) -> PreparedLecture:
+def _choose(
+    config: Any, db_path: Path | str, store: PollStore, lock: LectureFileLock
+) -> PreparedLecture:
     asked = getattr(config, "lecture_name", None)
     fresh = bool(getattr(config, "lecture_new", False))
     base = (asked or default_lecture_name()).strip()
@@ -160,7 +163,7 @@ def _choose(config: Any, db_path: Path, store: PollStore, lock: LectureFileLock)
     return PreparedLecture(db_path, store, lock, name, None, None if fresh else existing)
 
 
-def choose_lecture(config: Any, where: Path, store: Any, lock: Any) -> PreparedLecture:
+def choose_lecture(config: Any, where: Path | str, store: Any, lock: Any) -> PreparedLecture:
     """Which lecture a start opens in ``store`` (the rules of the module docstring);
     ``where`` names the store in the notice. The supervisor of several workers uses it
     once for all of them (app.cluster.supervisor)."""
