@@ -146,3 +146,24 @@ def test_both_stores_export_the_same_csv(tmp_path: Path, redis: RedisServer) -> 
     assert _rows(exports[0][0]) == _rows(exports[1][0])
     assert _rows(exports[0][1]) == _rows(exports[1][1])
     assert "'=HYPERLINK(evil)" in exports[1][0]  # defused in the Redis export too
+
+
+def test_a_redis_outage_is_said_once_and_nothing_raises_out_of_a_vote(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    from app.lecture.store import PollStoreError
+
+    with redis_server() as server:
+        store = _redis_store(server)
+        lecture = store.lecture("Outage")
+        poll = _ask(store, lecture)
+        assert store.answer(poll.poll_id, "s1", 0)
+        server.stop()
+        with caplog.at_level("WARNING"):
+            assert store.answer(poll.poll_id, "s2", 1) is False  # not acknowledged
+            assert store.counts(poll.poll_id, 3) == [0, 0, 0]
+            assert store.current_poll(lecture) is None
+            with pytest.raises(PollStoreError, match="not reachable"):
+                _ask(store, lecture)
+        assert sum("Redis went away" in r.getMessage() for r in caplog.records) == 1
+        assert not store.available

@@ -18,8 +18,10 @@ JSON {option, at, changes}).
 
 from __future__ import annotations
 
+import functools
 import io
 import json
+import logging
 from collections.abc import Iterable, Sequence
 from datetime import datetime, timezone
 from typing import Any, TextIO
@@ -34,6 +36,8 @@ from app.lecture.store import (
 )
 
 __all__ = ["RedisPollStore"]
+
+log = logging.getLogger(__name__)
 
 K = "rdl:store:"
 
@@ -110,11 +114,42 @@ def _text(value: Any) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
+def _outage(fallback: Any) -> Any:
+    """Turn a Redis failure inside a store method into ``fallback`` (logged once per
+    outage): a worker whose Redis went away keeps serving; a vote it cannot store is
+    not acknowledged (the student's card does not show it), which is the truth."""
+
+    def wrap(method: Any) -> Any:
+        @functools.wraps(method)
+        def guarded(self: RedisPollStore, *args: Any, **kwargs: Any) -> Any:
+            try:
+                out = method(self, *args, **kwargs)
+            except self._errors as exc:
+                if self.available:
+                    log.warning("Redis went away (%s); polls wait until it is back", exc)
+                self.available = False
+                if isinstance(fallback, type) and issubclass(fallback, Exception):
+                    raise fallback(f"the poll store (Redis) is not reachable: {exc}") from None
+                return fallback() if callable(fallback) else fallback
+            if not self.available:
+                log.warning("Redis is back; polls are stored again")
+            self.available = True
+            return out
+
+        return guarded
+
+    return wrap
+
+
 class RedisPollStore:
     """Polls and answers of the lectures in one Redis database (see the module docstring)."""
 
     def __init__(self, client: Any) -> None:
+        import redis
+
         self._r = client
+        self._errors: tuple[type[BaseException], ...] = (redis.RedisError, OSError)
+        self.available = True
         try:
             self._lecture = client.register_script(_LECTURE)
             self._create = client.register_script(_CREATE)
@@ -131,6 +166,7 @@ class RedisPollStore:
 
     # ------------------------------------------------------------------ lectures
 
+    @_outage(PollStoreError)
     def lecture(self, name: str) -> int:
         """The id of the lecture called ``name``, created on first use."""
         name = name.strip()
@@ -142,6 +178,7 @@ class RedisPollStore:
         found = self._r.hget(K + "lectures", name.strip())
         return None if found is None else int(found)
 
+    @_outage(None)
     def summary(self, name: str) -> LectureSummary | None:
         """How many polls and answers the lecture called ``name`` holds."""
         lecture_id = self._lecture_id(name)
@@ -151,23 +188,27 @@ class RedisPollStore:
         answers = sum(int(self._r.hlen(f"{K}poll:{_text(i)}:answers")) for i in ids)
         return LectureSummary(name.strip(), len(ids), answers)
 
+    @_outage(False)
     def has_student(self, lecture_id: int, student: str) -> bool:
         """Whether this student id answered a poll of the lecture (or signed in to it)."""
         return bool(self._r.sismember(f"{K}lecture:{lecture_id}:students", student)) or bool(
             self._r.hexists(f"{K}lecture:{lecture_id}:signins", student)
         )
 
+    @_outage(PollStoreError)
     def sign_in(self, lecture_id: int, student: str, name: str) -> None:
         """Remember the name a student gave (already checked); a later one replaces it."""
         if not student or not name:
             raise ValueError("a sign-in needs a student id and a name")
         self._r.hset(f"{K}lecture:{lecture_id}:signins", student, name)
 
+    @_outage(None)
     def signed_in_as(self, lecture_id: int, student: str) -> str | None:
         """The name a student signed in with, or None."""
         found = self._r.hget(f"{K}lecture:{lecture_id}:signins", student)
         return None if found is None else _text(found)
 
+    @_outage(list)
     def lecture_names(self) -> list[str]:
         """Every lecture, oldest first."""
         pairs = self._r.hgetall(K + "lectures")
@@ -175,6 +216,7 @@ class RedisPollStore:
 
     # ------------------------------------------------------------------ polls
 
+    @_outage(PollStoreError)
     def create_poll(
         self,
         lecture_id: int,
@@ -217,6 +259,7 @@ class RedisPollStore:
             "open",
         )
 
+    @_outage(None)
     def poll(self, poll_id: int) -> Poll | None:
         """The poll with this id, or None."""
         raw = self._r.hgetall(f"{K}poll:{poll_id}")
@@ -240,18 +283,21 @@ class RedisPollStore:
             status,  # type: ignore[arg-type]
         )
 
+    @_outage(None)
     def current_poll(self, lecture_id: int) -> Poll | None:
         """The lecture's poll that is open or revealed (not yet closed), if any."""
         current = self._r.get(f"{K}lecture:{lecture_id}:current")
         poll = None if current is None else self.poll(int(current))
         return poll if poll is not None and poll.status != "closed" else None
 
+    @_outage(list)
     def polls(self, lecture_id: int) -> list[Poll]:
         """Every poll of the lecture, oldest first."""
         ids = self._r.lrange(f"{K}lecture:{lecture_id}:polls", 0, -1)
         found = (self.poll(int(i)) for i in ids)
         return [p for p in found if p is not None]
 
+    @_outage(None)
     def set_status(self, poll_id: int, status: PollStatus) -> Poll | None:
         """Reveal or close a poll; returns it as it is now (None if unknown)."""
         if status not in ("revealed", "closed"):
@@ -261,6 +307,7 @@ class RedisPollStore:
 
     # ------------------------------------------------------------------ answers
 
+    @_outage(False)
     def answer(self, poll_id: int, student: str, option_index: int) -> bool:
         """Record (or change) a student's answer; False if the poll no longer accepts it."""
         if not student:
@@ -270,15 +317,20 @@ class RedisPollStore:
             raise ValueError(f"option {option_index} is not an option of poll {poll_id}")
         return done == 1
 
+    @_outage(None)
     def answer_of(self, poll_id: int, student: str) -> int | None:
         """The option a student picked, or None."""
         found = self._r.hget(f"{K}poll:{poll_id}:answers", student)
         return None if found is None else int(json.loads(found)["option"])
 
     def counts(self, poll_id: int, n_options: int) -> list[int]:
-        """How many students picked each option."""
+        """How many students picked each option (zeros while Redis is away)."""
         out = [0] * n_options
-        for value in self._r.hvals(f"{K}poll:{poll_id}:answers"):
+        try:
+            values = self._r.hvals(f"{K}poll:{poll_id}:answers")
+        except self._errors:
+            return out
+        for value in values:
             index = int(json.loads(value)["option"])
             if 0 <= index < n_options:
                 out[index] += 1
@@ -286,6 +338,7 @@ class RedisPollStore:
 
     # ------------------------------------------------------------------ export
 
+    @_outage(PollStoreError)
     def export_csv(self, out: TextIO, lectures: Iterable[str] | None = None) -> int:
         """Write every answer (of the named lectures, or all) as CSV; returns the row count."""
         wanted = None if lectures is None else {name.strip() for name in lectures}
