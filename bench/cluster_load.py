@@ -51,13 +51,14 @@ DEG = math.pi / 180.0
 TARGET_MS = 150.0
 LOST_AFTER_S = 2.0
 READY = re.compile(r"ready: open (http://\S+)")
+Q1 = re.compile(r'data-q="\[([-0-9.e]+),')
 
 
 @dataclass
 class Student:
     ws: object
     slider: str | None = None
-    sent: dict[str, float] = field(default_factory=dict)  # needle -> send time
+    sent: dict[float, float] = field(default_factory=dict)  # θ1 sent (rad) -> send time
     latencies: list[float] = field(default_factory=list)
     lost: int = 0
     storage: dict[str, str] = field(default_factory=dict)
@@ -92,16 +93,31 @@ async def _reader(student: Student) -> None:
             if content is None and kind == "GuiHtmlMessage":
                 content = m.get("props", {}).get("content")
             if isinstance(content, str) and 'data-testid="state"' in content and student.sent:
-                for needle in [k for k in student.sent if k in content]:
-                    student.latencies.append(now - student.sent.pop(needle))
+                match = Q1.search(content)
+                if match is None:
+                    continue
+                q1 = float(match.group(1))
+                for sent_q1 in [k for k in student.sent if abs(k - q1) < 1e-9]:
+                    student.latencies.append(now - student.sent.pop(sent_q1))
 
 
 async def connect(port: int) -> Student:
     from websockets.asyncio.client import connect as ws_connect
+    from websockets.exceptions import InvalidStatus
 
-    ws = await ws_connect(
-        f"ws://127.0.0.1:{port}/", subprotocols=[SUBPROTOCOL], max_size=None, open_timeout=60
-    )
+    for attempt in range(20):  # a 429 is retried, as viser's page does
+        try:
+            ws = await ws_connect(
+                f"ws://127.0.0.1:{port}/",
+                subprotocols=[SUBPROTOCOL],
+                max_size=None,
+                open_timeout=60,
+            )
+            break
+        except InvalidStatus:
+            if attempt == 19:
+                raise
+            await asyncio.sleep(0.5)
     student = Student(ws, storage={"rdl-student": uuid.uuid4().hex})
     await ws.send(msgspec.msgpack.encode(camera_message()))
     asyncio.get_running_loop().create_task(_reader(student))
@@ -119,7 +135,7 @@ async def drive(students: list[Student], seconds: float, rate: float) -> None:
         while time.perf_counter() - start < seconds:
             k += 1
             value = round(random.uniform(-170, 170), 3) + 1e-6 * (k % 1000)
-            needle = f'data-q="[{value * DEG!r}, '  # json.dumps writes floats as repr
+            needle = value * DEG
             now = time.perf_counter()
             for key, t in list(student.sent.items()):
                 if now - t > LOST_AFTER_S:
@@ -178,7 +194,12 @@ def server(workers: int, redis_url: str | None):
     cmd = [sys.executable, "-m", "app", "--host", "127.0.0.1", "--port", str(port)]
     if workers > 1:
         cmd += ["--workers", str(workers), "--redis", str(redis_url)]
-    env = dict(os.environ, RDL_PROGRESS_DB=str(Path(tempfile.mkdtemp()) / "progress.sqlite3"))
+    env = dict(
+        os.environ,
+        RDL_PROGRESS_DB=str(Path(tempfile.mkdtemp()) / "progress.sqlite3"),
+        # A whole class from one address (127.0.0.1): lift the new-sessions limit.
+        RDL_SESSION_RATE="1000,1000",
+    )
     proc = subprocess.Popen(
         cmd, cwd=REPO, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True
     )

@@ -6,6 +6,9 @@
 - ``codec``: ArmState to and from JSON, validated on the way back;
 - ``sync``: each browser's state in Redis, keyed by its local-storage id.
 
-docs/scale.md has the design and the figures. Nothing here is imported unless
-``--workers`` or ``--redis`` is given.
+- ``store``: the lecture's polls and answers in Redis;
+- ``lecture``: the lecture relayed between workers, the shared presenter key.
+
+docs/scale.md has the design and the figures. Without ``--redis`` only the state
+sync feature's module is imported (it does nothing), and the redis package never.
 """
