@@ -24,6 +24,7 @@ DEFAULT_FEATURES: tuple[str, ...] = (
     "app.views.grab:install",  # drag the tip (inverse kinematics) or turn one joint
     "app.viser_compat.keys:install",  # arrow keys on a control leave the camera alone
     "app.lecture:install",  # does nothing unless --lecture
+    "app.cluster.sync:install",  # does nothing unless --redis
 )
 """Features every server installs unless AppConfig.features says otherwise."""
 

@@ -86,6 +86,9 @@ class LabApp:
         self._core_ready = threading.Event()  # sessions can be built
         self._ready = threading.Event()  # ... and every feature is installed
         self._warm_up_error: BaseException | None = None
+        self.fatal_error: str | None = None
+        """Set when a feature that must run (one whose exception has ``fatal``) failed:
+        ``serve`` then stops with exit code 1 and no browser gets the app."""
         self.exercise_hold: Callable[[Session], tuple[str, int, str] | None] | None = None
         """Set by a feature that asks a lesson exercise itself (the lecture's polls):
         for a session, the (lesson id, 0-based step, note HTML) whose exercise its
@@ -101,9 +104,9 @@ class LabApp:
     @property
     def url(self) -> str:
         """The address to open on this computer."""
-        host = self.config.host
-        shown = "127.0.0.1" if host in ("0.0.0.0", "", "::") else host
-        return f"http://{shown}:{self.port}"
+        from app.config import url_host
+
+        return f"http://{url_host(self.config.host)}:{self.port}"
 
     def on_session(self, hook: Callable[[Session], None]) -> Callable[[Session], None]:
         """Call ``hook(session)`` for every new browser, after its default UI is built."""
@@ -162,6 +165,9 @@ class LabApp:
                 try:
                     load_feature(spec)(self)
                 except Exception as exc:
+                    if getattr(exc, "fatal", False):  # a guard or a feature asked for
+                        self.fatal_error = str(exc)
+                        raise
                     message = f"feature {spec} was not installed: {exc}"
                     self.feature_errors.append(message)
                     log.exception(message)
@@ -169,7 +175,8 @@ class LabApp:
                         print(f"warning: {message}", file=sys.stderr, flush=True)
         except BaseException as exc:  # reported to every browser that connects
             self._warm_up_error = exc
-            log.exception("start-up failed")
+            if self.fatal_error is None:
+                log.exception("start-up failed")
         finally:
             self._core_ready.set()
             self._ready.set()
@@ -301,6 +308,7 @@ def start(config: AppConfig) -> LabApp:
         config.host,
         port=lambda: bound[0].get_port() if bound else config.port,
         public_hosts=config.public_hosts,
+        front_port=_front_port(config),
     )
     access.frame_check = check_frame
     server = start_viser(config.host, config.port, access.gate)
@@ -322,6 +330,14 @@ def start(config: AppConfig) -> LabApp:
     server.on_client_disconnect(app._disconnect)
     threading.Thread(target=app._warm_up, name="rdl-warm-up", daemon=True).start()
     return app
+
+
+def _front_port(config: AppConfig) -> int | None:
+    """The port of the supervisor's nginx in front of a worker (None otherwise)."""
+    if config.worker_id is None or not config.public_address:
+        return None
+    tail = config.public_address.rsplit(":", 1)[-1]
+    return int(tail) if tail.isdigit() else None
 
 
 def _lan_addresses() -> list[str]:
@@ -359,9 +375,15 @@ def serve(config: AppConfig) -> int:
     except ViserCompatError as exc:
         print(f"error: the server was not started, because it could not be guarded: {exc}")
         return 1
-    if config.verbose:
+    if config.worker_id is not None:  # started by app.cluster.supervisor
+        # Ready once every feature is installed: nginx must not send the presenter
+        # link to a worker whose lecture has not registered its key exchange yet.
+        app.wait_ready()
+        print(f"RDL-WORKER-READY port={app.port}", flush=True)
+    elif config.verbose:
         _announce(app)
     stop = threading.Event()
+    code = 0
 
     def on_signal(_signum: int, _frame: Any) -> None:
         stop.set()
@@ -369,8 +391,11 @@ def serve(config: AppConfig) -> int:
     with contextlib.suppress(ValueError):  # not in the main thread
         signal.signal(signal.SIGTERM, on_signal)
     try:
-        while not stop.wait(0.5):
-            pass
+        while not stop.wait(0.2):
+            if app.fatal_error is not None:
+                print(f"error: {app.fatal_error}", file=sys.stderr, flush=True)
+                code = 1
+                break
     except KeyboardInterrupt:
         pass
     finally:
@@ -380,4 +405,4 @@ def serve(config: AppConfig) -> int:
         app.stop()
         if config.verbose:
             print(f"Stopped ({time.perf_counter() - started:.1f} s).", flush=True)
-    return 0
+    return code

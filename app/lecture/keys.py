@@ -37,6 +37,8 @@ from http.cookies import CookieError, SimpleCookie
 from typing import Any
 from urllib.parse import unquote
 
+from app.config import url_host
+
 __all__ = [
     "COOKIE_PREFIX",
     "KEY_BYTES",
@@ -88,18 +90,23 @@ def key_matches(ws_path: str | None, key: str) -> bool:
 
 
 def shown_host(host: str) -> str:
-    """The host to print in a URL: a wildcard bind address becomes 127.0.0.1."""
-    return "127.0.0.1" if host in ("0.0.0.0", "", "::") else host
+    """The host to print in a URL: a wildcard bind address becomes this computer's
+    loopback address, and an IPv6 address is put in brackets (``[::1]``)."""
+    return url_host(host)
 
 
 def student_url(host: str, port: int) -> str:
-    """The page students open."""
-    return f"http://{host}:{port}/"
+    """The page students open (an IPv6 ``host`` gets its brackets)."""
+    return f"http://{_bracketed(host)}:{port}/"
 
 
 def presenter_url(host: str, port: int, key: str) -> str:
     """The link the presenter opens once: it trades the key for the presenter cookie."""
-    return f"http://{host}:{port}{PRESENTER_PREFIX}{key}"
+    return f"http://{_bracketed(host)}:{port}{PRESENTER_PREFIX}{key}"
+
+
+def _bracketed(host: str) -> str:
+    return f"[{host}]" if ":" in host and not host.startswith("[") else host
 
 
 _NOT_VALID = (

@@ -47,6 +47,7 @@ IDENTITY_TIMEOUT_S = 5.0
 LESSON_POLL_S = 0.2
 TRIM_DELAY_S = 3.0
 _BANNER_DELAY_S = 0.3
+_GATE_LOCK = threading.Lock()  # creates a lecture's NewIdGate once (Lecture.identify)
 
 
 class _PresenterFollower(Follower):
@@ -115,6 +116,9 @@ class Lecture:
         self._watcher = threading.Thread(
             target=self._watch_lessons, name="rdl-lecture-lessons", daemon=True
         )
+        self.relay: Any = None
+        """With several workers (app.cluster.lecture): tells the others of the class
+        mode, the shared camera and poll changes made here."""
 
     # ------------------------------------------------------------------ lifecycle
 
@@ -229,6 +233,8 @@ class Lecture:
             from app.viser_compat import close_client
 
             close_client(self.app.server, client_id, "presenter rights revoked")
+        if self.relay is not None:
+            self.relay.presenters_revoked(self.guard.presenter_credential(me))
         log.warning(
             "presenter key revoked by client %s; %d other presenter(s) dropped", me, len(others)
         )
@@ -238,6 +244,18 @@ class Lecture:
                 f"link (keep it private): {self.presenter_url}"
             )
         return key
+
+    def drop_presenters_without_rights(self) -> None:
+        """After another worker revoked the key: presenters here whose cookie stopped
+        counting become students (their pages reconnect)."""
+        from app.viser_compat import close_client
+
+        with self._lock:
+            here = list(self.presenters)
+        for client_id in here:
+            if not self.keys.valid(self.guard.presenter_credential(client_id)):
+                self.guard.demote(client_id)
+                close_client(self.app.server, client_id, "presenter rights revoked")
 
     # ------------------------------------------------------------------ publishing
 
@@ -294,7 +312,9 @@ class Lecture:
         note = _PRESENTER_HOLD if session.client.client_id in self.presenters else _STUDENT_HOLD
         return asked[0], asked[1], f"<strong>Class poll.</strong> {html.escape(note)}"
 
-    def _polls_changed(self, poll: Any) -> None:
+    def _polls_changed(self, poll: Any, relay: bool = True) -> None:
+        if relay and self.relay is not None:
+            self.relay.polls_changed()
         with self._lock:
             sessions = [p.session for p in self.presenters.values()]
             sessions += [s.session for s in self.students.values()]
@@ -342,10 +362,15 @@ class Lecture:
         follower.forget_lesson()
         self.mirror.poke()
 
-    def set_mode(self, mode: Mode) -> None:
-        """The presenter's "Follow me" (everybody follows) or "Explore freely" (nobody)."""
+    def set_mode(self, mode: Mode, *, relay: bool = True) -> None:
+        """The presenter's "Follow me" (everybody follows) or "Explore freely" (nobody).
+
+        ``relay`` is False for a mode another worker's presenter chose.
+        """
         if mode not in ("follow", "explore"):
             raise ValueError(f"mode must be 'follow' or 'explore' (got {mode!r})")
+        if relay and self.relay is not None:
+            self.relay.mode_changed(mode)
         with self._lock:
             self.mode = mode
             students = list(self.students.values())
@@ -366,6 +391,13 @@ class Lecture:
             "up_direction": tuple(float(x) for x in camera.up_direction),
             "fov": float(camera.fov),
         }
+        if self.relay is not None:
+            self.relay.camera_shared(view)
+        self.share_view(view)
+
+    def share_view(self, view: dict[str, Any]) -> None:
+        """Give every following student the 3D view ``view`` (position, look_at,
+        up_direction, fov), as ``share_camera`` does with a camera."""
         with self._lock:
             self._camera = view
             students = [s for s in self.students.values() if s.follower.following]
@@ -443,8 +475,31 @@ class Lecture:
 
         The same id as the lessons use (local storage key ``rdl-student``), so a
         reload or a restarted server finds the student's answers again. A browser
-        without local storage gets an id for this connection only.
+        without local storage gets an id for this connection only. An id this
+        lecture has not seen before must pass the per-address gate
+        (``app.lecture.identity.NewIdGate``), which raises ``IdentityRefused``.
         """
+        sid = self._browser_id(session)
+        from app.lecture.identity import (
+            DEFAULT_NEW_IDS_PER_MINUTE,
+            NewIdGate,
+            client_address,
+        )
+
+        with _GATE_LOCK:
+            gate = getattr(self, "_id_gate", None)
+            if gate is None:
+                per_minute = getattr(
+                    self.app.config, "lecture_new_ids_per_minute", DEFAULT_NEW_IDS_PER_MINUTE
+                )
+                lecture_id = self.polls.lecture_id
+                gate = NewIdGate(int(per_minute), lambda s: self.store.has_student(lecture_id, s))
+                self._id_gate = gate
+        address = client_address(self.app.server, session.client.client_id)
+        gate.admit(sid, address)
+        return sid
+
+    def _browser_id(self, session: Any) -> str:
         tab = lessons_link.tab_for(session)
         deadline = time.monotonic() + IDENTITY_TIMEOUT_S
         while tab is not None and time.monotonic() < deadline and not session.closed:

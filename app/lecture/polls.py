@@ -17,6 +17,7 @@ Test hooks: ``poll-card`` (student), ``poll-histogram`` with ``poll-count-<i>``
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import html
 import logging
@@ -26,6 +27,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
+from app.lecture.identity import IdentityRefused
 from app.lecture.store import Poll, PollOption, PollStore
 
 if TYPE_CHECKING:
@@ -347,10 +349,12 @@ class PollBoard:
         *,
         identify: Callable[[Any], str],
         schedule: Callable[[Callable[[], None]], None] | None = None,
-        on_change: Callable[[Poll | None], None] | None = None,
+        on_change: Callable[[Poll | None, bool], None] | None = None,
     ) -> None:
         self.store = store
-        self._on_change = on_change  # called after a poll is asked, revealed or closed
+        # on_change(poll, relay): after a poll is asked, revealed or closed; relay is
+        # False when the change came from another worker (PollBoard.reload).
+        self._on_change = on_change
         self.lecture_id = lecture_id
         self._identify = identify
         self._schedule = schedule or (lambda fn: fn())
@@ -359,6 +363,9 @@ class PollBoard:
         self._views: dict[int, PollView] = {}
         self._presenters: dict[int, Callable[[], None]] = {}
         self._timer: threading.Timer | None = None
+        self.on_answer: Callable[[], None] | None = None
+        """Called after each answer stored here (other workers redraw their presenters'
+        histograms; app.cluster.lecture)."""
 
     # ------------------------------------------------------------------ registering
 
@@ -449,13 +456,30 @@ class PollBoard:
         index = LETTERS.index(letter)
         with view.lock:
             if view.student_id is None:
-                view.student_id = self._identify(view.session)
+                try:
+                    view.student_id = self._identify(view.session)
+                except IdentityRefused as exc:  # too many new ids from its address
+                    _tell(view.session, str(exc))
+                    return False
             if not self.store.answer(poll.poll_id, view.student_id, index):
                 return False
             if poll is self.current:
                 view.show(poll, index, None)
         self._presenters_changed()
+        if self.on_answer is not None:
+            self.on_answer()
         return True
+
+    def reload(self) -> None:
+        """Another worker asked, revealed or closed a poll: read the store, redraw here."""
+        poll = self.store.current_poll(self.lecture_id)
+        with self._lock:
+            self.current = poll
+        self._broadcast(relay=False)
+
+    def answers_changed(self) -> None:
+        """Another worker stored an answer: redraw the presenters' histograms (throttled)."""
+        self._presenters_changed()
 
     # ------------------------------------------------------------------ redrawing
 
@@ -467,13 +491,15 @@ class PollBoard:
             mine = None
             if poll is not None:
                 if view.student_id is None:
-                    view.student_id = self._identify(view.session)
-                mine = self.store.answer_of(poll.poll_id, view.student_id)
+                    with contextlib.suppress(IdentityRefused):  # asked again on a vote
+                        view.student_id = self._identify(view.session)
+                if view.student_id is not None:
+                    mine = self.store.answer_of(poll.poll_id, view.student_id)
             counts = self.counts() if poll is not None and poll.revealed else None
             if poll is self.current:
                 view.show(poll, mine, counts)
 
-    def _broadcast(self) -> None:
+    def _broadcast(self, *, relay: bool = True) -> None:
         poll = self.current
         with self._lock:
             views = list(self._views.values())
@@ -481,7 +507,7 @@ class PollBoard:
             self._schedule(functools.partial(self._refresh_student, view, poll))
         self._presenters_changed(now=True)
         if self._on_change is not None:
-            self._on_change(poll)
+            self._on_change(poll, relay)
 
     def _presenters_changed(self, *, now: bool = False) -> None:
         if now:
@@ -503,3 +529,14 @@ class PollBoard:
                 redraw()
             except Exception:
                 log.exception("redrawing a presenter's poll panel failed")
+
+
+def _tell(session: Any, text: str) -> None:
+    """Show a short notice in one student's browser (a vote that was not counted)."""
+    try:
+        session.client.add_notification(
+            "Your vote was not counted", text, auto_close_seconds=8.0, color="yellow"
+        )
+        session.client.flush()
+    except Exception:
+        log.warning("could not tell client %s: %s", session.client.client_id, text)
