@@ -161,3 +161,99 @@ def test_export_polls_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]
     assert "no lecture called 'Friday'" in capsys.readouterr().err
     assert export_main(["--db", str(tmp_path / "missing.sqlite3")]) == 1
     assert "no poll file" in capsys.readouterr().err
+
+
+_SCHEMA_1 = """
+CREATE TABLE lectures (id INTEGER PRIMARY KEY, name TEXT NOT NULL UNIQUE, started_at TEXT NOT NULL);
+CREATE TABLE polls (
+    id INTEGER PRIMARY KEY, lecture_id INTEGER NOT NULL REFERENCES lectures(id),
+    source TEXT NOT NULL, question_text TEXT NOT NULL, question_html TEXT NOT NULL,
+    options_json TEXT NOT NULL, correct_index INTEGER,
+    status TEXT NOT NULL CHECK (status IN ('open', 'revealed', 'closed')),
+    opened_at TEXT NOT NULL, revealed_at TEXT, closed_at TEXT
+);
+CREATE TABLE answers (
+    poll_id INTEGER NOT NULL REFERENCES polls(id), student TEXT NOT NULL,
+    option_index INTEGER NOT NULL, answered_at TEXT NOT NULL,
+    changes INTEGER NOT NULL DEFAULT 0, PRIMARY KEY (poll_id, student)
+);
+INSERT INTO lectures VALUES (1, 'Week 1', '2025-01-01T09:00:00+00:00');
+INSERT INTO polls VALUES (1, 1, 'typed', 'Which?', 'Which?',
+    '[{"text": "a", "html": "a"}, {"text": "b", "html": "b"}]', 1, 'revealed',
+    '2025-01-01T09:05:00+00:00', NULL, NULL);
+INSERT INTO answers VALUES (1, 'student-ann-0001', 1, '2025-01-01T09:06:00+00:00', 0);
+PRAGMA user_version = 1;
+"""
+
+
+def test_a_file_of_the_first_schema_opens_and_gains_sign_ins(tmp_path: Path) -> None:
+    path = tmp_path / "old.sqlite3"
+    db = sqlite3.connect(path)
+    db.executescript(_SCHEMA_1)
+    db.close()
+    store = PollStore(path)
+    summary = store.summary("Week 1")
+    assert summary is not None and (summary.polls, summary.answers) == (1, 1)
+    assert store.has_student(1, "student-ann-0001") and not store.has_student(1, "bob")
+    store.sign_in(1, "student-ann-0001", "Ann")
+    assert store.signed_in_as(1, "student-ann-0001") == "Ann"
+    rows = list(csv.DictReader(io.StringIO(store.export_csv_text())))
+    assert [(r["student"], r["signed_in_as"], r["is_correct"]) for r in rows] == [
+        ("student-ann-0001", "Ann", "yes")
+    ]
+    store.close()
+    with sqlite3.connect(path) as check:
+        assert check.execute("PRAGMA user_version").fetchone()[0] == 2
+
+
+def test_sign_ins_belong_to_one_lecture_and_a_later_one_replaces_the_first(
+    tmp_path: Path,
+) -> None:
+    store = PollStore(tmp_path / "p.sqlite3")
+    monday, tuesday = store.lecture("Monday"), store.lecture("Tuesday")
+    store.sign_in(monday, "student-ann-0001", "Ann")
+    store.sign_in(monday, "student-ann-0001", "Ann O'Brien")
+    assert store.signed_in_as(monday, "student-ann-0001") == "Ann O'Brien"
+    assert store.signed_in_as(tuesday, "student-ann-0001") is None
+    assert store.has_student(monday, "student-ann-0001")
+    assert not store.has_student(tuesday, "student-ann-0001")
+    with pytest.raises(ValueError):
+        store.sign_in(monday, "student-ann-0001", "")
+
+
+def test_the_lecture_file_lock_keeps_a_second_holder_out(tmp_path: Path) -> None:
+    from app.lecture.store import LectureFileLock
+
+    first = LectureFileLock(tmp_path / "p.sqlite3")
+    first.acquire()
+    first.describe("serving http://127.0.0.1:8123/")
+    second = LectureFileLock(tmp_path / "p.sqlite3")
+    with pytest.raises(PollStoreError, match=r"another lecture server is using this file") as exc:
+        second.acquire()
+    assert "serving http://127.0.0.1:8123/" in str(exc.value)
+    assert str(tmp_path / "p.sqlite3") in str(exc.value)
+    first.release()
+    second.acquire()  # free again
+    second.release()
+
+
+@pytest.mark.parametrize(
+    ("make", "reason"),
+    [
+        (lambda p: p.mkdir(), "is a folder"),
+        (lambda p: p.write_bytes(b"hello, not a database" * 100), "is not an SQLite file"),
+        (lambda p: sqlite3.connect(p).execute("CREATE TABLE t (x)").connection.commit(),
+         "belongs to another program"),
+    ],
+)  # fmt: skip
+def test_the_store_refuses_a_bad_file_and_leaves_it_alone(
+    tmp_path: Path, make: object, reason: str
+) -> None:
+    path = tmp_path / "bad.sqlite3"
+    make(path)  # type: ignore[operator]
+    before = path.read_bytes() if path.is_file() else None
+    with pytest.raises(PollStoreError, match=reason) as exc:
+        PollStore(path)
+    assert str(path) in str(exc.value) and "--lecture-db PATH" in str(exc.value)
+    if before is not None:
+        assert path.read_bytes() == before

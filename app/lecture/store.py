@@ -104,6 +104,7 @@ CREATE TABLE IF NOT EXISTS answers (
     changes INTEGER NOT NULL DEFAULT 0,
     PRIMARY KEY (poll_id, student)
 );
+CREATE INDEX IF NOT EXISTS answers_by_student ON answers (student);
 CREATE TABLE IF NOT EXISTS signins (
     lecture_id INTEGER NOT NULL REFERENCES lectures(id),
     student TEXT NOT NULL,
