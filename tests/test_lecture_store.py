@@ -257,3 +257,16 @@ def test_the_store_refuses_a_bad_file_and_leaves_it_alone(
     assert str(path) in str(exc.value) and "--lecture-db PATH" in str(exc.value)
     if before is not None:
         assert path.read_bytes() == before
+
+
+def test_closing_the_store_of_a_lecture_lets_its_file_go(tmp_path: Path) -> None:
+    from app.config import AppConfig
+    from app.lecture.setup import LectureStartError, prepare_lecture
+
+    config = AppConfig(lecture=True, lecture_db=str(tmp_path / "p.sqlite3"))
+    first = prepare_lecture(config)
+    with pytest.raises(LectureStartError, match="another lecture server"):
+        prepare_lecture(config)
+    first.store.close()  # what Lecture.stop does
+    second = prepare_lecture(config)
+    second.store.close()

@@ -126,6 +126,7 @@ def prepare_lecture(config: Any, *, hand_over: bool = False) -> PreparedLecture:
     except PollStoreError as exc:
         lock.release()
         raise LectureStartError(str(exc)) from None
+    store.file_lock = lock  # a stopped lecture (store.close) lets the file go
     try:
         prepared = _choose(config, db_path, store, lock)
     except Exception:

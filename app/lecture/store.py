@@ -208,6 +208,8 @@ class PollStore:
     def __init__(self, path: str | os.PathLike[str]) -> None:
         self.path = Path(path)
         self._lock = threading.Lock()
+        self.file_lock: LectureFileLock | None = None
+        """Released by ``close``: the lock of the server that uses this store."""
         memory = str(path) == ":memory:"
         if not memory:
             check_poll_file(self.path)
@@ -266,9 +268,12 @@ class PollStore:
             db.execute(f"PRAGMA user_version = {_SCHEMA_VERSION}")
 
     def close(self) -> None:
-        """Close the file."""
+        """Close the file (and let go of the lecture lock held with it, if any)."""
         with self._lock:
             self._db.close()
+        lock, self.file_lock = self.file_lock, None
+        if lock is not None:
+            lock.release()
 
     # ------------------------------------------------------------------ lectures
 
