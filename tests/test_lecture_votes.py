@@ -7,11 +7,13 @@ The rate limit is tested with raw websocket clients, each with a fresh local sto
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import time
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 import pytest
 from test_lecture_support import LectureClient, lecture_app, wait_until
@@ -22,6 +24,7 @@ from app.lecture.identity import (
     IdentityRefused,
     NewIdGate,
     check_sign_in,
+    client_address,
 )
 from app.lecture.store import CSV_COLUMNS, PollOption, PollStore, csv_safe
 from app.server import LabApp
@@ -104,6 +107,21 @@ def _notices(client: LectureClient) -> list[str]:
         ]
 
 
+@contextlib.contextmanager
+def _forwarded_for(header: str) -> Iterator[None]:
+    """Raw clients made inside send ``X-Forwarded-For: header``, as a proxy would."""
+    import websockets.sync.client as ws_client
+
+    original = ws_client.connect
+
+    def connect(*args: Any, **kwargs: Any) -> Any:
+        return original(*args, additional_headers={"X-Forwarded-For": header}, **kwargs)
+
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(ws_client, "connect", connect)
+        yield
+
+
 def test_thirty_fresh_ids_from_one_address_do_not_cast_thirty_votes(app: LabApp) -> None:
     assert DEFAULT_NEW_IDS_PER_MINUTE == 20 and app.config.lecture_new_ids_per_minute == 20
     lecture = app.lecture  # type: ignore[attr-defined]
@@ -111,6 +129,8 @@ def test_thirty_fresh_ids_from_one_address_do_not_cast_thirty_votes(app: LabApp)
     honest_storage: dict[str, str] = {}
     honest = LectureClient(app.port, storage=honest_storage)
     honest.html_with("lecture-status", timeout=120)
+    (client_id,) = list(lecture.students)
+    assert client_address(app.server, client_id) == "127.0.0.1"  # the websocket's peer
     poll = lecture.polls.ask(
         source="typed",
         question_text="Which term holds an arm at rest?",
@@ -157,6 +177,25 @@ def test_thirty_fresh_ids_from_one_address_do_not_cast_thirty_votes(app: LabApp)
             assert not _notices(again)
         finally:
             again.close()
+
+        # Through a reverse proxy on this computer, a student counts as the address
+        # the proxy saw (the last X-Forwarded-For entry), with an allowance of its own.
+        with _forwarded_for("203.0.113.50, 198.51.100.7"):
+            proxied = LectureClient(app.port, storage={})
+        try:
+            proxied.html_with("poll-card", timeout=60)
+            proxied_id = max(lecture.students)  # the newest client
+            assert client_address(app.server, proxied_id) == "198.51.100.7"
+            before = lecture.store.counts(poll.poll_id, 2)[1]
+            proxied.set_value(proxied.uuid_of("Answer"), "B")
+            wait_until(
+                lambda: lecture.store.counts(poll.poll_id, 2)[1] == before + 1,
+                30,
+                "the proxied student's vote",
+            )
+            assert not _notices(proxied)
+        finally:
+            proxied.close()
     finally:
         for client in clients:
             client.close()
