@@ -11,6 +11,8 @@ prints a student URL and a presenter URL that carries a secret key (see
 - ``lecture``: the room (roles, following, polls, banners);
 - ``presenter`` / ``student``: the per-browser panels; ``projector``: projector mode;
 - ``polls`` / ``store``: polls and their SQLite store; ``export``: the CSV command;
+- ``identity``: browser ids, the per-address limit on new ids, sign-in names;
+- ``setup``: the poll file checked and locked before the server listens, the notice;
 - ``qr``: the QR code of the student URL.
 
 ``install(app)`` is the feature entry point (``app.features``); it does nothing
