@@ -1,4 +1,4 @@
-"""Pure physics core of Robot Dynamics Lab: 2-DOF planar arm dynamics by Newton-Euler.
+"""Pure physics core of Robot Dynamics Lab: serial-arm dynamics by Newton-Euler.
 
 No viser, no I/O, and no sympy or trimesh at import time: the symbolic derivations
 (``app.physics.symbolic``, ``app.physics.lagrange``) are imported only where needed,
@@ -20,7 +20,9 @@ from app.physics.inertia import (
     solid_sphere_inertia,
 )
 from app.physics.params import ArmParams
+from app.physics.serial import Link, SerialArm
 from app.physics.simulate import SimulationResult, energy, simulate
+from app.physics.split import SplitTerms, term_split
 from app.physics.steps import DerivationStep, derivation_steps
 from app.physics.terms import TERM_NAMES, TorqueTerms, torque_terms
 from app.physics.wrenches import LinkWrench, link_wrenches
@@ -30,8 +32,11 @@ __all__ = [
     "ArmParams",
     "ChainCoefficients",
     "DerivationStep",
+    "Link",
     "LinkWrench",
+    "SerialArm",
     "SimulationResult",
+    "SplitTerms",
     "TorqueTerms",
     "box_inertia",
     "box_inertia_about_corner",
@@ -50,5 +55,6 @@ __all__ = [
     "simulate",
     "solid_cylinder_inertia",
     "solid_sphere_inertia",
+    "term_split",
     "torque_terms",
 ]

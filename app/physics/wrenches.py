@@ -13,12 +13,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Any
+from dataclasses import dataclass, field
+from typing import Any, overload
 
 import numpy as np
 
 from app.physics.params import ArmParams
+from app.physics.serial import SerialArm
 from app.physics.states import parse_state
 
 __all__ = ["LinkWrench", "chain_link_wrenches", "link_wrenches"]
@@ -68,6 +69,10 @@ class LinkWrench:
     - ``weight`` = m_i g (the vector (0, -m_i g, 0)), acting at C_i.
     - ``inertial_force`` = -m_i v_dot_ci and ``inertial_torque`` =
       -I_i omega_dot_i - omega_i x (I_i omega_i) (D'Alembert terms, at C_i).
+    - ``axis`` = b_i, the joint axis in the world frame; ``joint_type`` "revolute" or
+      "prismatic"; ``tau`` = b_i . n_in (revolute) or b_i . f_in (prismatic), eq. (6).
+    - ``gyroscopic_torque`` = -omega_i x (I_i omega_i), the part of ``inertial_torque``
+      that vanishes for a planar arm.
 
     With these, the diagram balances (eqs. 1 and 3): the forces add up to zero and
     so do the moments about C_i.
@@ -87,6 +92,16 @@ class LinkWrench:
     weight: np.ndarray
     inertial_force: np.ndarray
     inertial_torque: np.ndarray
+    axis: np.ndarray = field(default_factory=lambda: _vec((0.0, 0.0, 1.0)))
+    joint_type: str = "revolute"
+    tau: float = float("nan")
+    gyroscopic_torque: np.ndarray = field(default_factory=lambda: _vec((0.0, 0.0, 0.0)))
+
+    def __post_init__(self) -> None:
+        if math.isnan(self.tau):
+            # tau_i = b_i . N_{i-1,i} (revolute) or b_i . f_{i-1,i} (prismatic), eq. (6)
+            along = self.f_in if self.joint_type == "prismatic" else self.n_in
+            object.__setattr__(self, "tau", float(np.dot(self.axis, along)))
 
     def force_residual(self) -> np.ndarray:
         """f_in + f_out + weight + inertial_force; zero to round-off (eq. 1)."""
@@ -181,14 +196,32 @@ def chain_link_wrenches(
     return tuple(reversed(out))
 
 
-def link_wrenches(params: ArmParams, q: Any, qd: Any, qdd: Any) -> tuple[LinkWrench, LinkWrench]:
-    """Free-body diagrams of links 1 and 2 for one state, by the Newton-Euler recursion.
+@overload
+def link_wrenches(
+    params: ArmParams, q: Any, qd: Any, qdd: Any
+) -> tuple[LinkWrench, LinkWrench]: ...
 
-    ``q``, ``qd``, ``qdd`` have shape (2,) (rad, rad/s, rad/s^2). Raises ValueError
-    naming the argument for a wrong shape, a batch, or a non-finite value.
+
+@overload
+def link_wrenches(params: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[LinkWrench, ...]: ...
+
+
+def link_wrenches(params: Any, q: Any, qd: Any, qdd: Any) -> tuple[LinkWrench, ...]:
+    """Free-body diagrams of every link for one state, by the Newton-Euler recursion.
+
+    ``params`` is the 2-link arm's ArmParams (links 1 and 2) or any ``SerialArm`` (n
+    links, spatial recursion of ``app.physics.rnea``). ``q``, ``qd``, ``qdd`` have shape
+    (n,) (rad or m, per s, per s^2). Raises ValueError naming the argument for a wrong
+    shape, a batch, or a non-finite value.
     """
+    if isinstance(params, SerialArm):
+        from app.physics.split import serial_link_wrenches
+
+        return serial_link_wrenches(params, q, qd, qdd)
     if not isinstance(params, ArmParams):
-        raise TypeError(f"params must be an ArmParams (got {type(params).__name__})")
+        raise TypeError(
+            f"params must be an ArmParams or a SerialArm (got {type(params).__name__})"
+        )
     states = []
     for name, value in (("q", q), ("qd", qd), ("qdd", qdd)):
         parsed = parse_state(name, value, 2)

@@ -1,0 +1,241 @@
+"""``term_split``: the five groups of eq. (13) for any ``SerialArm``, by Newton-Euler passes.
+
+    tau_i = H_ii qdd_i + sum_{j!=i} H_ij qdd_j + sum_j h_ijj qd_j^2
+            inertial     coupling                centripetal
+          + sum_{j<k} 2 h_ijk qd_j qd_k + G_i                               (13)
+            Coriolis                      gravity
+
+with h_ijk the Christoffel symbols of the first kind, symmetric in j and k. The torque
+itself is one Newton-Euler pass at the given state; H, G and h_ijk come from passes
+with unit accelerations and rates (see ``app.physics.rnea``). The lecture's 2-link arm
+(``SerialArm.planar`` with n = 2) takes the generated closed form, ``torque_terms``.
+"""
+
+from __future__ import annotations
+
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from app.physics.rnea import forward_kinematics, newton_euler
+from app.physics.serial import SerialArm
+from app.physics.states import parse_state, parse_states
+from app.physics.terms import TERM_NAMES, torque_terms
+from app.physics.wrenches import LinkWrench
+
+__all__ = ["SplitTerms", "serial_link_wrenches", "term_split"]
+
+
+class SplitTerms(NamedTuple):
+    """tau = H qdd + C + G split into five groups, with the coefficients of eq. (13).
+
+    For one state the vectors have shape (n,), H (n, n) and christoffel (n, n, n); a
+    batch of N states adds a leading axis N. Every array is read-only.
+
+    - ``inertial``: H_ii qdd_i; ``coupling``: sum_{j!=i} H_ij qdd_j;
+    - ``centripetal``: sum_j h_ijj qd_j^2; ``coriolis``: sum_{j<k} 2 h_ijk qd_j qd_k;
+    - ``gravity``: G_i; ``total``: tau_i from a Newton-Euler pass at the state (it equals
+      the sum of the five groups to round-off);
+    - ``H``, ``C`` (the velocity-product vector, centripetal + Coriolis), ``G``;
+    - ``christoffel[..., i, j, k]`` = h_ijk (0-based), symmetric in j and k. The
+      Coriolis matrix of the skew-symmetry property is C_ij = sum_k h_ijk qd_k.
+    """
+
+    inertial: np.ndarray
+    coupling: np.ndarray
+    centripetal: np.ndarray
+    coriolis: np.ndarray
+    gravity: np.ndarray
+    total: np.ndarray
+    H: np.ndarray
+    C: np.ndarray
+    G: np.ndarray
+    christoffel: np.ndarray
+
+    def groups(self) -> dict[str, np.ndarray]:
+        """The five groups as a dict, in display order (see TERM_NAMES)."""
+        return {name: getattr(self, name) for name in TERM_NAMES}
+
+
+def _pass_patterns(n: int) -> tuple[np.ndarray, list[tuple[int, int]]]:
+    """Unit rates e_j + e_k for j <= k, as an (n, P) array, and the (j, k) of each column."""
+    pairs = [(j, kk) for j in range(n) for kk in range(j, n)]
+    qd = np.zeros((n, len(pairs)))
+    for col, (j, kk) in enumerate(pairs):
+        qd[j, col] += 1.0
+        qd[kk, col] += 1.0 if kk != j else 0.0
+    return qd, pairs
+
+
+def _patterns(arm: SerialArm) -> dict[str, Any]:
+    cache: dict[str, Any] = arm._cache  # type: ignore[attr-defined]
+    pat = cache.get("split")
+    if pat is None:
+        n = arm.n
+        qd_unit, pairs = _pass_patterns(n)
+        # accelerations: pass 0 is gravity alone, passes 1..n have qdd = e_j
+        qdd_acc = np.zeros((n, n + 1, 1))
+        qdd_acc[:, 1:, 0] = np.eye(n)
+        a0 = np.zeros((3, n + 1, 1))
+        a0[:, 0, 0] = -np.asarray(arm.gravity)
+        diag = [col for col, (j, kk) in enumerate(pairs) if j == kk]
+        jj = np.array([diag[j] for j, _ in pairs])
+        kk_ = np.array([diag[kk] for _, kk in pairs])
+        pat = {
+            "qd_unit": qd_unit[:, :, None],
+            "pairs": pairs,
+            "qdd_acc": qdd_acc,
+            "a0_acc": a0,
+            "a0": -np.asarray(arm.gravity).reshape(3, 1, 1),
+            "diag": np.array(diag),
+            "jj": jj,
+            "kk": kk_,
+        }
+        cache["split"] = pat
+    return pat
+
+
+def _readonly(*arrays: np.ndarray) -> None:
+    for a in arrays:
+        a.flags.writeable = False
+
+
+def _christoffel_2link(arm: SerialArm, q: np.ndarray) -> np.ndarray:
+    m, l, lc, _I, _g = arm.planar_params  # type: ignore[misc]
+    h = m[1] * l[0] * lc[1] * np.sin(q[..., 1])
+    out = np.zeros((*q.shape[:-1], 2, 2, 2))
+    out[..., 0, 0, 1] = out[..., 0, 1, 0] = out[..., 0, 1, 1] = -h
+    out[..., 1, 0, 0] = h
+    return out
+
+
+def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
+    """The five groups of eq. (13), tau, H, C, G and h_ijk for ``arm``.
+
+    ``q``, ``qd``, ``qdd`` (rad or m, per second, per second squared) have shape (n,) or
+    (N, n); a single state broadcasts against a batch. ValueError names a bad argument.
+    """
+    if not isinstance(arm, SerialArm):
+        raise TypeError(f"arm must be a SerialArm (got {type(arm).__name__})")
+    n = arm.n
+    single, values, _lead = parse_states(n, q=q, qd=qd, qdd=qdd)
+    Q, QD, QDD = (np.atleast_2d(np.asarray(v, dtype=np.float64)) for v in values)
+    params = arm.arm_params()
+    if params is not None:
+        t = torque_terms(params, Q[0] if single else Q, QD[0] if single else QD,
+                         QDD[0] if single else QDD)  # fmt: skip
+        h = _christoffel_2link(arm, Q[0] if single else Q)
+        _readonly(h)
+        return SplitTerms(*t, christoffel=h)
+    return _split(arm, Q, QD, QDD, single)
+
+
+def _split(arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool) -> SplitTerms:
+    n = arm.n
+    pat = _patterns(arm)
+    kin = forward_kinematics(arm, Q)
+    # the torque at the state: one pass with qd, qdd and gravity
+    tau = newton_euler(arm, kin, QD.T[:, None, :], QDD.T[:, None, :], pat["a0"])[:, 0, :]
+    # gravity (pass 0) and the columns of H (passes 1..n): no rates
+    acc = newton_euler(arm, kin, None, pat["qdd_acc"], pat["a0_acc"])  # (n, n+1, N)
+    G = acc[:, 0, :].T  # (N, n)
+    H = acc[:, 1:, :].transpose(2, 0, 1)  # (N, i, j)
+    # velocity passes: c(e_j + e_k) = h_.jj + h_.kk + 2 h_.jk
+    vel = newton_euler(arm, kin, pat["qd_unit"], None, None)  # (n, P, N)
+    vel = vel.transpose(2, 0, 1)  # (N, i, P)
+    h = np.empty((Q.shape[0], n, n, n))
+    diag = vel[:, :, pat["diag"]]  # h_ijj, (N, i, j)
+    for col, (j, kk) in enumerate(pat["pairs"]):
+        if j == kk:
+            h[:, :, j, j] = vel[:, :, col]
+        else:
+            h[:, :, j, kk] = h[:, :, kk, j] = 0.5 * (vel[:, :, col] - diag[:, :, j] - diag[:, :, kk])
+    inertial = np.einsum("nii,ni->ni", H, QDD)
+    coupling = np.einsum("nij,nj->ni", H, QDD) - inertial
+    centripetal = np.einsum("nij,nj->ni", diag, QD * QD)
+    upper = np.triu(np.ones((n, n)), 1)
+    coriolis = 2.0 * np.einsum("nijk,jk,nj,nk->ni", h, upper, QD, QD)
+    C = centripetal + coriolis
+    total = tau.T
+    out = [inertial, coupling, centripetal, coriolis, G, total, H, C, G, h]
+    if single:
+        out = [a[0] for a in out]
+        out[8] = out[4]
+    else:
+        out[8] = out[4]
+    _readonly(*out)
+    return SplitTerms(*out)
+
+
+def _ro(x: np.ndarray) -> np.ndarray:
+    out = np.array(x, dtype=np.float64)
+    out.flags.writeable = False
+    return out
+
+
+def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[LinkWrench, ...]:
+    """The free-body diagram of each of the n links of ``arm`` at one state (eqs. 1, 3, 6)."""
+    n = arm.n
+    states = []
+    for name, value in (("q", q), ("qd", qd), ("qdd", qdd)):
+        parsed = parse_state(name, value, n)
+        if type(parsed) is not list:
+            raise ValueError(
+                f"{name} must have shape ({n},): link_wrenches takes one state "
+                f"(got {np.shape(parsed)})"
+            )
+        states.append(np.asarray(parsed, dtype=np.float64))
+    Q, QD, QDD = states
+    kin = forward_kinematics(arm, Q[None, :])
+    # the true accelerations (no base acceleration); gravity is added as the weight
+    rec = newton_euler(arm, kin, QD[:, None, None], QDD[:, None, None], None, full=True)
+    g = np.asarray(arm.gravity)
+    p = kin.p[:, :, 0].T  # (n, 3)
+    c = kin.c[:, :, 0].T
+    b = kin.b[:, :, 0].T
+    omega = rec.omega[:, :, 0, 0].T  # type: ignore[union-attr]
+    omega_dot = rec.omega_dot[:, :, 0, 0].T  # type: ignore[union-attr]
+    a_c = rec.v_dot_com[:, :, 0, 0].T  # type: ignore[union-attr]
+    inertia = kin.inertia[:, :, :, 0].transpose(2, 0, 1)  # (n, 3, 3)
+    # inward again with the weights: f_{i-1,i} = sum_{k>=i} m_k (vdot_ck - g), and the
+    # moments about joint i
+    masses = np.array([link.mass for link in arm.links])
+    F = masses[:, None] * (a_c - g)
+    gyro = -np.cross(omega, np.einsum("iab,ib->ia", inertia, omega))
+    alpha = -np.einsum("iab,ib->ia", inertia, omega_dot)
+    p_end = np.vstack([p[1:], kin.p_tip[:, 0][None, :]])
+    f_in = np.cumsum(F[::-1], axis=0)[::-1]
+    n_in = np.zeros((n, 3))
+    f_next = np.zeros(3)
+    n_next = np.zeros(3)
+    for i in reversed(range(n)):
+        # eq. (3) about joint i: N_{i-1,i} = N_{i,i+1} + (p_e - p_j) x f_{i,i+1}
+        #   + (c_i - p_j) x m_i (vdot_ci - g) - inertial torque
+        n_in[i] = n_next + np.cross(p_end[i] - p[i], f_next) + np.cross(c[i] - p[i], F[i])
+        n_in[i] -= alpha[i] + gyro[i]
+        f_next, n_next = f_in[i], n_in[i]
+    out = []
+    for i, link in enumerate(arm.links):
+        last = i == n - 1
+        out.append(
+            LinkWrench(
+                index=i + 1,
+                p_joint=_ro(p[i]),
+                p_end=_ro(p_end[i]),
+                p_com=_ro(c[i]),
+                omega=_ro(omega[i]),
+                omega_dot=_ro(omega_dot[i]),
+                v_dot_com=_ro(a_c[i]),
+                f_in=_ro(f_in[i]),
+                n_in=_ro(n_in[i]),
+                f_out=_ro(np.zeros(3) if last else -f_in[i + 1]),
+                n_out=_ro(np.zeros(3) if last else -n_in[i + 1]),
+                weight=_ro(link.mass * g),
+                inertial_force=_ro(-link.mass * a_c[i]),
+                inertial_torque=_ro(alpha[i] + gyro[i]),
+                axis=_ro(b[i]),
+                joint_type="prismatic" if not link.revolute else "revolute",
+                gyroscopic_torque=_ro(gyro[i]),
+            )
+        )
+    return tuple(out)
