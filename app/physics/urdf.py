@@ -124,8 +124,11 @@ def urdf_problems(
     path: Any, lock_joints: Sequence[str] = ()
 ) -> tuple[list[str], dict[str, Any] | None]:
     """Every problem found in a URDF as a serial arm, and the parsed chain when there is none."""
-    name, data = _read(path)
-    robot = _parse(name, data).robot
+    try:
+        name, data = _read(path)
+        robot = _parse(name, data).robot
+    except UrdfError as exc:
+        return exc.problems, None
     problems: list[str] = []
     links = {link.name: link for link in robot.links}
     if len(robot.links) > MAX_LINKS:
