@@ -134,6 +134,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     if args_list and args_list[0] == "check-lessons":
         return _check_lessons(args_list[1:])
+    if args_list and args_list[0] == "check-robot":
+        from app.robots.check import main as check_robot_main
+
+        return int(check_robot_main(args_list[1:]))
     if args_list and args_list[0] == "export-polls":
         from app.lecture.export import main as export_main
 

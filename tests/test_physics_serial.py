@@ -38,17 +38,23 @@ def _general(arm: SerialArm) -> SerialArm:
 
 def _arm_from_spec(spec, gravity) -> SerialArm:
     links = tuple(
-        Link(name=f"link{i + 1}", joint=f"joint{i + 1}", joint_type=s["type"],
-             origin=s["origin"], axis=s["axis"], mass=s["mass"], com=s["com"],
-             inertia=s["inertia"])  # fmt: skip
+        Link(
+            name=f"link{i + 1}",
+            joint=f"joint{i + 1}",
+            joint_type=s["type"],
+            origin=s["origin"],
+            axis=s["axis"],
+            mass=s["mass"],
+            com=s["com"],
+            inertia=s["inertia"],
+        )
         for i, s in enumerate(spec)
     )
     return SerialArm(links=links, gravity=np.asarray(gravity, float))
 
 
 def _close(actual, expected, scale=1.0):
-    np.testing.assert_allclose(np.asarray(actual), np.asarray(expected), rtol=TOL,
-                               atol=TOL * scale)  # fmt: skip
+    np.testing.assert_allclose(np.asarray(actual), np.asarray(expected), rtol=TOL, atol=TOL * scale)
 
 
 def _check_against_pinocchio(arm, model, data, q, qd, qdd):
@@ -64,8 +70,12 @@ def _check_against_pinocchio(arm, model, data, q, qd, qdd):
     # the Christoffel sums: centripetal from h_ijj, Coriolis from h_ijk, j < k
     n = arm.n
     cent = np.array([sum(ref["h"][i, j, j] * qd[j] ** 2 for j in range(n)) for i in range(n)])
-    cor = np.array([sum(2 * ref["h"][i, j, k] * qd[j] * qd[k] for j in range(n)
-                        for k in range(j + 1, n)) for i in range(n)])  # fmt: skip
+    cor = np.array(
+        [
+            sum(2 * ref["h"][i, j, k] * qd[j] * qd[k] for j in range(n) for k in range(j + 1, n))
+            for i in range(n)
+        ]
+    )
     _close(t.centripetal, cent, scale)
     _close(t.coriolis, cor, scale)
     _close(t.inertial, np.diag(ref["H"]) * qdd, scale)
@@ -120,8 +130,9 @@ def test_batches_equal_single_states() -> None:
     for i in range(30):
         one = term_split(arm, Q[i], QD[i], QDD[i])
         for name in one._fields:
-            np.testing.assert_allclose(getattr(batch, name)[i], getattr(one, name),
-                                       rtol=1e-12, atol=1e-12)  # fmt: skip
+            np.testing.assert_allclose(
+                getattr(batch, name)[i], getattr(one, name), rtol=1e-12, atol=1e-12
+            )
     # one state broadcasts against a batch
     mixed = term_split(arm, Q, QD[0], QDD[0])
     _close(mixed.total[5], term_split(arm, Q[5], QD[0], QDD[0]).total)
@@ -132,8 +143,9 @@ def test_batches_equal_single_states() -> None:
 
 
 @settings(max_examples=60, deadline=None)
-@given(valid_params(), st.tuples(angles, angles), st.tuples(rates, rates),
-       st.tuples(accels, accels))  # fmt: skip
+@given(
+    valid_params(), st.tuples(angles, angles), st.tuples(rates, rates), st.tuples(accels, accels)
+)
 def test_two_links_equal_the_closed_form_and_torque_terms(p, q, qd, qdd) -> None:
     a = ArmParams(**p)
     arm = SerialArm.from_arm_params(a)
@@ -150,10 +162,24 @@ def test_two_links_equal_the_closed_form_and_torque_terms(p, q, qd, qdd) -> None
         _close(t.christoffel, [[[0, -h], [-h, -h]], [[h, 0], [0, 0]]], scale)
     # link_wrenches on ArmParams and on the SerialArm agree
     scale_f = scale + 10 * (p["m1"] + p["m2"]) * (1 + p["g"])
-    for old_w, new_w in zip(link_wrenches(a, q, qd, qdd), link_wrenches(arm, q, qd, qdd),
-                            strict=True):  # fmt: skip
-        for name in ("p_joint", "p_end", "p_com", "omega", "omega_dot", "v_dot_com", "f_in",
-                     "n_in", "f_out", "n_out", "weight", "inertial_force", "inertial_torque"):
+    for old_w, new_w in zip(
+        link_wrenches(a, q, qd, qdd), link_wrenches(arm, q, qd, qdd), strict=True
+    ):
+        for name in (
+            "p_joint",
+            "p_end",
+            "p_com",
+            "omega",
+            "omega_dot",
+            "v_dot_com",
+            "f_in",
+            "n_in",
+            "f_out",
+            "n_out",
+            "weight",
+            "inertial_force",
+            "inertial_torque",
+        ):
             _close(getattr(new_w, name), getattr(old_w, name), scale_f)
         assert math.isclose(new_w.tau, old_w.n_in[2], rel_tol=TOL, abs_tol=TOL * scale_f)
 
@@ -190,6 +216,7 @@ def test_properties_of_spatial_arms(seed, n, q, qd, qdd) -> None:
     C_mat = np.einsum("ijk,k->ij", t.christoffel, qd)
     Nm = Hdot - 2 * C_mat
     np.testing.assert_allclose(Nm + Nm.T, 0.0, atol=1e-6 * (1 + np.abs(Hdot).max()))
+
     # energy balance: d/dt (T + V) = qd . tau along the motion, T and V from the geometry
     def E(x, v):
         return kinetic_and_potential(spec, gravity, x, v)
@@ -218,7 +245,7 @@ def test_properties_of_planar_arms(arm_args, data) -> None:
 
 
 def test_spatial_diagrams_balance_and_show_the_gyroscopic_moment() -> None:
-    spec, gravity, arm = _random_spatial(5, 3)
+    _spec, _gravity, arm = _random_spatial(5, 3)
     q, qd, qdd = np.array([0.3, -0.2, 0.9]), np.array([2.0, -1.0, 1.5]), np.array([1, 2, 3.0])
     ws = link_wrenches(arm, q, qd, qdd)
     for i, w in enumerate(ws):
@@ -254,8 +281,16 @@ def test_planar_inputs_are_validated(kwargs, field) -> None:
 
 
 def test_links_and_states_are_validated() -> None:
-    base = {"name": "b", "joint": "j", "joint_type": "revolute", "origin": np.eye(4),
-            "axis": [0, 0, 1], "mass": 1.0, "com": [0, 0, 0], "inertia": np.eye(3)}  # fmt: skip
+    base = {
+        "name": "b",
+        "joint": "j",
+        "joint_type": "revolute",
+        "origin": np.eye(4),
+        "axis": [0, 0, 1],
+        "mass": 1.0,
+        "com": [0, 0, 0],
+        "inertia": np.eye(3),
+    }
     Link(**base)
     for change, message in [
         ({"joint_type": "ball"}, "joint type"),

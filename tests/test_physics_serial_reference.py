@@ -16,8 +16,14 @@ from hypothesis import strategies as st
 
 def rpy_matrix(roll: float, pitch: float, yaw: float) -> np.ndarray:
     """URDF's rpy: R = Rz(yaw) Ry(pitch) Rx(roll), written out."""
-    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch),
-                              math.sin(pitch), math.cos(yaw), math.sin(yaw))  # fmt: skip
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(roll),
+        math.sin(roll),
+        math.cos(pitch),
+        math.sin(pitch),
+        math.cos(yaw),
+        math.sin(yaw),
+    )
     Rx = np.array([[1, 0, 0], [0, cr, -sr], [0, sr, cr]])
     Ry = np.array([[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]])
     Rz = np.array([[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]])
@@ -78,8 +84,16 @@ def pinocchio_reference(model, data, q, qd, qdd) -> dict:
     h = np.empty((n, n, n))
     for k in range(n):
         h[:, :, k] = pin.computeCoriolisMatrix(model, data, q, np.eye(n)[k])
-    return {"tau": tau, "H": H, "G": G, "C": nle - G, "C_mat": C_mat, "h": h,
-            "forces": forces, "rotations": rotations}  # fmt: skip
+    return {
+        "tau": tau,
+        "H": H,
+        "G": G,
+        "C": nle - G,
+        "C_mat": C_mat,
+        "h": h,
+        "forces": forces,
+        "rotations": rotations,
+    }
 
 
 def random_link_specs(rng: np.random.Generator, n: int, prismatic: bool = True) -> list[dict]:
@@ -93,14 +107,16 @@ def random_link_specs(rng: np.random.Generator, n: int, prismatic: bool = True) 
         a, b = rng.uniform(0.2, 1.0, 2)
         moments = np.array([a, b, rng.uniform(abs(a - b) + 0.05, a + b)]) * rng.uniform(0.01, 0.3)
         Q = rpy_matrix(*rng.uniform(-math.pi, math.pi, 3))
-        spec.append({
-            "origin": T,
-            "axis": rng.normal(size=3),
-            "type": "prismatic" if prismatic and i % 3 == 1 else "revolute",
-            "mass": float(rng.uniform(0.2, 4.0)),
-            "com": rng.uniform(-0.3, 0.3, 3),
-            "inertia": Q @ np.diag(moments) @ Q.T,
-        })  # fmt: skip
+        spec.append(
+            {
+                "origin": T,
+                "axis": rng.normal(size=3),
+                "type": "prismatic" if prismatic and i % 3 == 1 else "revolute",
+                "mass": float(rng.uniform(0.2, 4.0)),
+                "com": rng.uniform(-0.3, 0.3, 3),
+                "inertia": Q @ np.diag(moments) @ Q.T,
+            }
+        )
     return spec
 
 
@@ -159,8 +175,16 @@ def test_pendulum_reference_by_hand() -> None:
     ref = pinocchio_reference(model, data, [0.4], [1.5], [2.5])
     assert math.isclose(ref["tau"][0], (I + m * lc**2) * 2.5 + m * g * lc * math.cos(0.4))
     # T + V of the same pendulum from the geometry helper
-    spec = [{"origin": np.eye(4), "axis": [0, 0, 1], "type": "revolute", "mass": m,
-             "com": [lc, 0, 0], "inertia": np.diag([0.0, I, I])}]  # fmt: skip
+    spec = [
+        {
+            "origin": np.eye(4),
+            "axis": [0, 0, 1],
+            "type": "revolute",
+            "mass": m,
+            "com": [lc, 0, 0],
+            "inertia": np.diag([0.0, I, I]),
+        }
+    ]
     E = kinetic_and_potential(spec, [0, -g, 0], [0.4], [1.5])
     expected = 0.5 * (I + m * lc**2) * 1.5**2 + m * g * lc * math.sin(0.4)
     assert math.isclose(E, expected, rel_tol=1e-12)

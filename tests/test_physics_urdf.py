@@ -16,15 +16,19 @@ from app.physics.urdf import MAX_FILE_BYTES, UrdfError, urdf_problems
 
 def _inertial(mass, xyz="0 0 0", rpy="0 0 0", I=(0.02, 0.001, -0.002, 0.03, 0.003, 0.025)):  # noqa: E741
     ixx, ixy, ixz, iyy, iyz, izz = I
-    return (f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{mass}"/>'
-            f'<inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" izz="{izz}"/>'
-            "</inertial>")  # fmt: skip
+    return (
+        f'<inertial><origin xyz="{xyz}" rpy="{rpy}"/><mass value="{mass}"/>'
+        f'<inertia ixx="{ixx}" ixy="{ixy}" ixz="{ixz}" iyy="{iyy}" iyz="{iyz}" izz="{izz}"/>'
+        "</inertial>"
+    )
 
 
 def _joint(name, kind, parent, child, xyz="0 0 0", rpy="0 0 0", axis="0 0 1", limit=True):
     lim = '<limit lower="-2.5" upper="2.5" effort="50" velocity="3"/>' if limit else ""
-    return (f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
-            f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>{lim}</joint>')  # fmt: skip
+    return (
+        f'<joint name="{name}" type="{kind}"><parent link="{parent}"/><child link="{child}"/>'
+        f'<origin xyz="{xyz}" rpy="{rpy}"/><axis xyz="{axis}"/>{lim}</joint>'
+    )
 
 
 def _robot(*parts: str) -> str:
@@ -36,11 +40,15 @@ def _robot(*parts: str) -> str:
 SPATIAL = _robot(
     '<link name="base"/>',
     '<link name="l1">' + _inertial(2.0, "0.05 0.02 0.1", "0.3 -0.2 0.5") + "</link>",
-    '<link name="l2">' + _inertial(1.5, "0.2 0 0", "0 0.4 0",
-                                   (0.01, -0.002, 0.001, 0.04, 0.0, 0.035)) + "</link>",  # fmt: skip
+    '<link name="l2">'
+    + _inertial(1.5, "0.2 0 0", "0 0.4 0", (0.01, -0.002, 0.001, 0.04, 0.0, 0.035))
+    + "</link>",
     '<link name="l3">' + _inertial(0.8, "0 0.1 -0.05", "1.0 0 -0.3") + "</link>",
-    '<link name="l4">' + _inertial(0.5, "0.05 0.05 0.05", "0.2 0.2 0.2",
-                                   (0.004, 0.0005, 0.0003, 0.005, -0.0004, 0.006)) + "</link>",  # fmt: skip
+    '<link name="l4">'
+    + _inertial(
+        0.5, "0.05 0.05 0.05", "0.2 0.2 0.2", (0.004, 0.0005, 0.0003, 0.005, -0.0004, 0.006)
+    )
+    + "</link>",
     _joint("j1", "revolute", "base", "l1", "0 0 0.2", "0 0 0.3", "0 0 1"),
     _joint("j2", "revolute", "l1", "l2", "0.1 0 0.3", "1.5707963 0 0", "0 0.6 0.8"),
     _joint("j3", "prismatic", "l2", "l3", "0.4 0.05 0", "0 -0.7 0.2", "1 0 0"),
@@ -53,8 +61,9 @@ FIXED = _robot(
     '<link name="world"/><link name="base"/>',
     '<link name="l1">' + _inertial(2.0, "0 0 0.15") + "</link>",
     '<link name="bracket">' + _inertial(0.7, "0.02 0 0.05", "0.1 0.2 0.3") + "</link>",
-    '<link name="sensor">' + _inertial(0.3, "0 0.03 0", "0 0 0",
-                                       (0.001, 0, 0, 0.001, 0, 0.001)) + "</link>",  # fmt: skip
+    '<link name="sensor">'
+    + _inertial(0.3, "0 0.03 0", "0 0 0", (0.001, 0, 0, 0.001, 0, 0.001))
+    + "</link>",
     '<link name="l2">' + _inertial(1.2, "0.25 0 0") + "</link>",
     '<link name="tool0"/>',
     _joint("mount", "fixed", "world", "base", "0 0 0.1", "0 0 0.5", limit=False),
@@ -97,11 +106,17 @@ def test_urdf_arms_match_pinocchio(tmp_path: Path, text: str) -> None:
         ref = pinocchio_reference(model, data, q, qd, qdd)
         t = term_split(arm, q, qd, qdd)
         scale = 1.0 + np.abs(ref["tau"]).max()
-        for name, key in (("total", "tau"), ("H", "H"), ("G", "G"), ("C", "C"),
-                          ("christoffel", "h")):  # fmt: skip
+        for name, key in (
+            ("total", "tau"),
+            ("H", "H"),
+            ("G", "G"),
+            ("C", "C"),
+            ("christoffel", "h"),
+        ):
             np.testing.assert_allclose(getattr(t, name), ref[key], rtol=1e-9, atol=1e-9 * scale)
-        for w, (f_lin, f_ang), R in zip(link_wrenches(arm, q, qd, qdd), ref["forces"],
-                                        ref["rotations"], strict=True):  # fmt: skip
+        for w, (f_lin, f_ang), R in zip(
+            link_wrenches(arm, q, qd, qdd), ref["forces"], ref["rotations"], strict=True
+        ):
             np.testing.assert_allclose(R.T @ w.f_in, f_lin, rtol=1e-9, atol=1e-9 * scale)
             np.testing.assert_allclose(R.T @ w.n_in, f_ang, rtol=1e-9, atol=1e-9 * scale)
 
@@ -143,37 +158,72 @@ def _problems(tmp_path: Path, text: str) -> list[str]:
 @pytest.mark.parametrize(
     ("text", "expected"),
     [
-        (_robot('<link name="b"/>', '<link name="l1">' + _inertial(1.0) + "</link>",
+        (
+            _robot(
+                '<link name="b"/>',
+                '<link name="l1">' + _inertial(1.0) + "</link>",
                 '<link name="l2">' + _inertial(1.0) + "</link>",
-                _joint("j1", "revolute", "b", "l1"), _joint("j2", "revolute", "b", "l2")),
-         "link 'b': carries 2 moving joints (j1, j2); the robot is a tree"),
-        (_robot('<link name="b"/>', '<link name="l1"/>', _joint("j1", "revolute", "b", "l1")),
-         "link 'l1': inertial is missing"),
-        (_robot('<link name="b"/>', '<link name="l1">' + _inertial(1.0, I=(1, 0, 0, 1, 0, -1))
-                + "</link>", _joint("j1", "revolute", "b", "l1")),
-         "link 'l1': inertial/inertia is not positive definite"),
-        (_robot('<link name="b"/>', '<link name="l1">' + _inertial(1.0, I=(1, 0, 0, 1, 0, 3))
-                + "</link>", _joint("j1", "revolute", "b", "l1")),
-         "link 'l1': inertial/inertia violates the triangle inequality"),
-        (_robot('<link name="b"/>', '<link name="l1">' + _inertial(0.0) + "</link>",
-                _joint("j1", "revolute", "b", "l1")),
-         "link 'l1': inertial/mass must be > 0 kg"),
-        (_robot('<link name="b"/>', '<link name="l1">' + _inertial(1.0) + "</link>",
-                _joint("j1", "floating", "b", "l1")),
-         "joint 'j1': type 'floating' is not supported"),
+                _joint("j1", "revolute", "b", "l1"),
+                _joint("j2", "revolute", "b", "l2"),
+            ),
+            "link 'b': carries 2 moving joints (j1, j2); the robot is a tree",
+        ),
+        (
+            _robot('<link name="b"/>', '<link name="l1"/>', _joint("j1", "revolute", "b", "l1")),
+            "link 'l1': inertial is missing",
+        ),
+        (
+            _robot(
+                '<link name="b"/>',
+                '<link name="l1">' + _inertial(1.0, I=(1, 0, 0, 1, 0, -1)) + "</link>",
+                _joint("j1", "revolute", "b", "l1"),
+            ),
+            "link 'l1': inertial/inertia is not positive definite",
+        ),
+        (
+            _robot(
+                '<link name="b"/>',
+                '<link name="l1">' + _inertial(1.0, I=(1, 0, 0, 1, 0, 3)) + "</link>",
+                _joint("j1", "revolute", "b", "l1"),
+            ),
+            "link 'l1': inertial/inertia violates the triangle inequality",
+        ),
+        (
+            _robot(
+                '<link name="b"/>',
+                '<link name="l1">' + _inertial(0.0) + "</link>",
+                _joint("j1", "revolute", "b", "l1"),
+            ),
+            "link 'l1': inertial/mass must be > 0 kg",
+        ),
+        (
+            _robot(
+                '<link name="b"/>',
+                '<link name="l1">' + _inertial(1.0) + "</link>",
+                _joint("j1", "floating", "b", "l1"),
+            ),
+            "joint 'j1': type 'floating' is not supported",
+        ),
         (_robot('<link name="b"/>'), "the robot has no moving joint"),
-        (_robot('<link name="b"/>', '<link name="l1">' + _inertial(1.0) + "</link>",
-                _joint("j1", "prismatic", "b", "l1", limit=False)),
-         "joint 'j1': limit/lower and limit/upper are required"),
+        (
+            _robot(
+                '<link name="b"/>',
+                '<link name="l1">' + _inertial(1.0) + "</link>",
+                _joint("j1", "prismatic", "b", "l1", limit=False),
+            ),
+            "joint 'j1': limit/lower and limit/upper are required",
+        ),
         ("<robot", "not a readable URDF"),
-        ('<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaa">]><robot name="r"/>',
-         "may not declare a DOCTYPE"),
+        (
+            '<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaa">]><robot name="r"/>',
+            "may not declare a DOCTYPE",
+        ),
     ],
-)  # fmt: skip
+)
 def test_bad_files_are_refused_with_the_link_and_field(tmp_path, text, expected) -> None:
     problems = _problems(tmp_path, text)
     assert any(expected in p for p in problems), problems
-    with pytest.raises(ValueError, match="robot.urdf"):
+    with pytest.raises(ValueError, match=r"robot\.urdf"):
         SerialArm.from_urdf(tmp_path / "robot.urdf")
 
 

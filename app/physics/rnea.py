@@ -43,7 +43,13 @@ import numpy as np
 
 from app.physics.serial import SerialArm
 
-__all__ = ["Kinematics", "forward_kinematics", "newton_euler"]
+__all__ = [
+    "Kinematics",
+    "Recursion",
+    "forward_kinematics",
+    "newton_euler",
+    "newton_euler_recursion",
+]
 
 
 @dataclass(frozen=True)
@@ -185,14 +191,36 @@ def newton_euler(
     qd: np.ndarray | None,
     qdd: np.ndarray | None,
     a0: np.ndarray | None,
-    full: bool = False,
-) -> np.ndarray | Recursion:
-    """Newton-Euler passes for every configuration of ``kin``.
+) -> np.ndarray:
+    """Newton-Euler passes for every configuration of ``kin``; tau of shape (n, P, N).
 
     ``qd``, ``qdd`` have shape (n, P, N) (P passes per configuration) or are None for
     zero; ``a0`` is the base acceleration, shape (3, P, N) or broadcastable, or None.
-    Returns tau of shape (n, P, N), or the whole ``Recursion`` with ``full``.
     """
+    out: np.ndarray = _recursion(arm, kin, qd, qdd, a0, False)
+    return out
+
+
+def newton_euler_recursion(
+    arm: SerialArm,
+    kin: Kinematics,
+    qd: np.ndarray | None,
+    qdd: np.ndarray | None,
+    a0: np.ndarray | None,
+) -> Recursion:
+    """Like ``newton_euler``, returning every quantity of the recursion."""
+    out: Recursion = _recursion(arm, kin, qd, qdd, a0, True)
+    return out
+
+
+def _recursion(
+    arm: SerialArm,
+    kin: Kinematics,
+    qd: np.ndarray | None,
+    qdd: np.ndarray | None,
+    a0: np.ndarray | None,
+    full: bool,
+) -> Any:
     k = _arm_constants(arm)
     rev, pri = k["rev"], k["pri"]
     b = kin.b[:, :, None, :]  # (3, n, 1, N)
@@ -200,6 +228,10 @@ def newton_euler(
     c = kin.c[:, :, None, :]
     d = c - p
     r = p - _shift_out(p)
+    omega: np.ndarray | None
+    omega_prev: np.ndarray | None
+    omega_dot: np.ndarray | None
+    omega_dot_prev: np.ndarray | None
     if qd is not None:
         w_rel = b * (qd * rev)  # b_i qd_i for revolute joints
         omega = np.cumsum(w_rel, axis=1)

@@ -143,8 +143,14 @@ class Link:
                     f"{where}: joint limits need lower <= upper "
                     f"(got lower {limits['lower']!r}, upper {limits['upper']!r})"
                 )
-        for key, value in (("origin", origin), ("axis", axis), ("mass", mass), ("com", com),
-                           ("inertia", inertia), *limits.items()):  # fmt: skip
+        for key, value in (
+            ("origin", origin),
+            ("axis", axis),
+            ("mass", mass),
+            ("com", com),
+            ("inertia", inertia),
+            *limits.items(),
+        ):
             object.__setattr__(self, key, value)
 
     @property
@@ -213,8 +219,9 @@ class SerialArm:
         if self.planar_params is None or self.n != 2:
             return None
         m, l, lc, I, g = self.planar_params  # noqa: E741
-        return ArmParams(m1=m[0], m2=m[1], l1=l[0], l2=l[1], lc1=lc[0], lc2=lc[1],
-                         I1=I[0], I2=I[1], g=g[0])  # fmt: skip
+        return ArmParams(
+            m1=m[0], m2=m[1], l1=l[0], l2=l[1], lc1=lc[0], lc2=lc[1], I1=I[0], I2=I[1], g=g[0]
+        )
 
     def describe(self) -> dict[str, Any]:
         """A JSON-ready description: name, n, joints (name, type, axis, limits), links."""
@@ -275,7 +282,9 @@ class SerialArm:
                 raise ValueError(f"{key} must have {n} entries like m (got {len(lists[key])})")
         ms = [check_positive(f"m{i + 1}", v, "kg") for i, v in enumerate(lists["m"])]
         ls = [check_positive(f"l{i + 1}", v, "m") for i, v in enumerate(lists["l"])]
-        lcs = [check_centroid(f"lc{i + 1}", v, f"l{i + 1}", ls[i]) for i, v in enumerate(lists["lc"])]
+        lcs = [
+            check_centroid(f"lc{i + 1}", v, f"l{i + 1}", ls[i]) for i, v in enumerate(lists["lc"])
+        ]
         Is = [check_non_negative(f"I{i + 1}", v, "kg m^2") for i, v in enumerate(lists["I"])]
         gv = check_non_negative("g", g, "m/s^2")
         links = []
@@ -306,8 +315,9 @@ class SerialArm:
     @classmethod
     def from_arm_params(cls, p: ArmParams) -> SerialArm:
         """The lecture's 2-link arm as a SerialArm (same numbers as ``torque_terms``)."""
-        return cls.planar((p.m1, p.m2), (p.l1, p.l2), (p.lc1, p.lc2), (p.I1, p.I2), p.g,
-                          name="lecture2")  # fmt: skip
+        return cls.planar(
+            (p.m1, p.m2), (p.l1, p.l2), (p.lc1, p.lc2), (p.I1, p.I2), p.g, name="lecture2"
+        )
 
     @classmethod
     def from_urdf(

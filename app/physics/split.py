@@ -17,7 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from app.physics.rnea import forward_kinematics, newton_euler
+from app.physics.rnea import forward_kinematics, newton_euler, newton_euler_recursion
 from app.physics.serial import SerialArm
 from app.physics.states import parse_state, parse_states
 from app.physics.terms import TERM_NAMES, torque_terms
@@ -101,8 +101,8 @@ def _readonly(*arrays: np.ndarray) -> None:
 
 
 def _christoffel_2link(arm: SerialArm, q: np.ndarray) -> np.ndarray:
-    m, l, lc, _I, _g = arm.planar_params  # type: ignore[misc]
-    h = m[1] * l[0] * lc[1] * np.sin(q[..., 1])
+    m, lengths, lc, _I, _g = arm.planar_params  # type: ignore[misc]
+    h = m[1] * lengths[0] * lc[1] * np.sin(q[..., 1])
     out = np.zeros((*q.shape[:-1], 2, 2, 2))
     out[..., 0, 0, 1] = out[..., 0, 1, 0] = out[..., 0, 1, 1] = -h
     out[..., 1, 0, 0] = h
@@ -122,15 +122,18 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
     Q, QD, QDD = (np.atleast_2d(np.asarray(v, dtype=np.float64)) for v in values)
     params = arm.arm_params()
     if params is not None:
-        t = torque_terms(params, Q[0] if single else Q, QD[0] if single else QD,
-                         QDD[0] if single else QDD)  # fmt: skip
+        t = torque_terms(
+            params, Q[0] if single else Q, QD[0] if single else QD, QDD[0] if single else QDD
+        )
         h = _christoffel_2link(arm, Q[0] if single else Q)
         _readonly(h)
         return SplitTerms(*t, christoffel=h)
     return _split(arm, Q, QD, QDD, single)
 
 
-def _split(arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool) -> SplitTerms:
+def _split(
+    arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
+) -> SplitTerms:
     n = arm.n
     pat = _patterns(arm)
     kin = forward_kinematics(arm, Q)
@@ -149,7 +152,9 @@ def _split(arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, singl
         if j == kk:
             h[:, :, j, j] = vel[:, :, col]
         else:
-            h[:, :, j, kk] = h[:, :, kk, j] = 0.5 * (vel[:, :, col] - diag[:, :, j] - diag[:, :, kk])
+            h[:, :, j, kk] = h[:, :, kk, j] = 0.5 * (
+                vel[:, :, col] - diag[:, :, j] - diag[:, :, kk]
+            )
     inertial = np.einsum("nii,ni->ni", H, QDD)
     coupling = np.einsum("nij,nj->ni", H, QDD) - inertial
     centripetal = np.einsum("nij,nj->ni", diag, QD * QD)
@@ -188,14 +193,14 @@ def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[Lin
     Q, QD, QDD = states
     kin = forward_kinematics(arm, Q[None, :])
     # the true accelerations (no base acceleration); gravity is added as the weight
-    rec = newton_euler(arm, kin, QD[:, None, None], QDD[:, None, None], None, full=True)
+    rec = newton_euler_recursion(arm, kin, QD[:, None, None], QDD[:, None, None], None)
     g = np.asarray(arm.gravity)
     p = kin.p[:, :, 0].T  # (n, 3)
     c = kin.c[:, :, 0].T
     b = kin.b[:, :, 0].T
-    omega = rec.omega[:, :, 0, 0].T  # type: ignore[union-attr]
-    omega_dot = rec.omega_dot[:, :, 0, 0].T  # type: ignore[union-attr]
-    a_c = rec.v_dot_com[:, :, 0, 0].T  # type: ignore[union-attr]
+    omega = rec.omega[:, :, 0, 0].T
+    omega_dot = rec.omega_dot[:, :, 0, 0].T
+    a_c = rec.v_dot_com[:, :, 0, 0].T
     inertia = kin.inertia[:, :, :, 0].transpose(2, 0, 1)  # (n, 3, 3)
     # inward again with the weights: f_{i-1,i} = sum_{k>=i} m_k (vdot_ck - g), and the
     # moments about joint i

@@ -225,7 +225,7 @@ def urdf_problems(
         if not m > 0.0:
             problems.append(f"link {body.link!r}: inertial/mass must be > 0 kg (got {m!r})")
             continue
-        com = sum(part[0] * part[1] for part in body.parts) / m
+        com = np.sum([part[0] * part[1] for part in body.parts], axis=0) / m
         tensor = np.zeros((3, 3))
         for mk, ck, Ik in body.parts:
             dv = ck - com

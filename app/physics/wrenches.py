@@ -219,9 +219,7 @@ def link_wrenches(params: Any, q: Any, qd: Any, qdd: Any) -> tuple[LinkWrench, .
 
         return serial_link_wrenches(params, q, qd, qdd)
     if not isinstance(params, ArmParams):
-        raise TypeError(
-            f"params must be an ArmParams or a SerialArm (got {type(params).__name__})"
-        )
+        raise TypeError(f"params must be an ArmParams or a SerialArm (got {type(params).__name__})")
     states = []
     for name, value in (("q", q), ("qd", qd), ("qdd", qdd)):
         parsed = parse_state(name, value, 2)
