@@ -3,6 +3,11 @@
     python -m app.physics.codegen            # rewrite the generated modules
     python -m app.physics.codegen --check    # exit 1 if they differ from a fresh build
 
+The check compares the code, not its layout: both texts are parsed with ``ast`` and
+every function (``terms_scalar``, ``terms_array``, ``energy_array``, ``rk4_free``, ...)
+and the module-level statements must be the same syntax tree. So it needs no formatter
+and gives the same answer whether or not ruff is installed; a test runs it.
+
 The app never runs sympy per call: it imports the generated modules, which hold
 plain Python (math) for single states and numpy for batches. Each kernel takes a
 tuple ``k`` of parameter-only subexpressions computed once per parameter set by
@@ -21,6 +26,7 @@ Outputs:
 from __future__ import annotations
 
 import argparse
+import ast
 import re
 import subprocess
 import sys
@@ -482,13 +488,33 @@ def _format(text: str, name: str) -> str:
     return done.stdout
 
 
-def build_all() -> dict[str, str]:
-    """Every generated module's text, by file name."""
+def build_all(format_code: bool = True) -> dict[str, str]:
+    """Every generated module's text, by file name (ruff-formatted when asked and available)."""
     out = {}
     for name, build in TARGETS.items():
         print(f"codegen: building {name} ...", file=sys.stderr, flush=True)
-        out[name] = _format(build(), name)
+        text = build()
+        out[name] = _format(text, name) if format_code else text
     return out
+
+
+def code_units(text: str) -> dict[str, str]:
+    """The syntax tree of each top-level function, and of the other statements together."""
+    units: dict[str, str] = {}
+    rest = []
+    for node in ast.parse(text).body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            units[node.name] = ast.dump(node)
+        else:
+            rest.append(ast.dump(node))
+    units["<module>"] = "\n".join(rest)
+    return units
+
+
+def differences(checked_in: str, fresh: str) -> list[str]:
+    """Names of the functions (or "<module>") whose code differs; [] when the same."""
+    old, new = code_units(checked_in), code_units(fresh)
+    return sorted(name for name in old.keys() | new.keys() if old.get(name) != new.get(name))
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -496,11 +522,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--check", action="store_true", help="compare, do not write")
     args = parser.parse_args(argv)
     stale = []
-    for name, text in build_all().items():
+    for name, text in build_all(format_code=not args.check).items():
         path = HERE / name
         if args.check:
-            if not path.exists() or path.read_text() != text:
-                stale.append(name)
+            if not path.exists():
+                stale.append(f"{name} (missing)")
+                continue
+            changed = differences(path.read_text(), text)
+            if changed:
+                stale.append(f"{name} ({', '.join(changed)})")
+            else:
+                print(f"codegen: {name} is up to date", file=sys.stderr)
         else:
             path.write_text(text)
             print(f"codegen: wrote {path.name} ({len(text.splitlines())} lines)", file=sys.stderr)
