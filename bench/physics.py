@@ -7,6 +7,13 @@ call, the time per state over 10,000 states, and the same work done by Pinocchio
 (rnea + crba + computeGeneralizedGravity) measured in this run, with the ratios.
 Targets: one state within 3x of Pinocchio; over 10,000 states at least 10x faster
 per state than a Python loop of Pinocchio calls; start-up well under 2 s.
+
+Then the n-joint arms (``term_split`` on a ``SerialArm``: Newton-Euler passes for tau,
+H, G and every Christoffel coefficient h_ijk) against Pinocchio's rnea + crba +
+computeGeneralizedGravity + computeCoriolisMatrix on the same arm: the planar 3- and
+6-link arms and the shipped spatial elbow3 and arm6. Targets: one state at most 4x
+Pinocchio; 10,000 states at least 5x faster per state than a Python loop of Pinocchio.
+The figures are ratios measured in this run, so a busy machine slows both sides.
 """
 
 from __future__ import annotations
@@ -114,11 +121,98 @@ def main() -> None:
     print(f"  speed-up per state              : {speedup:8.1f}x  (target >= 10x: "
           f"{'met' if speedup >= 10 else 'NOT met'})")  # fmt: skip
 
+    serial_arms()
+
     inside, total = startup_seconds()
     print("\nstart-up")
     print(f"  import app.physics              : {inside * 1e3:8.1f} ms (the kernels are generated")
     print(f"  python -c 'import app.physics'  : {total * 1e3:8.1f} ms  code, no sympy at start-up)")
     print(f"  target < 2000 ms                : {'met' if total < 2.0 else 'NOT met'}")
+
+
+def _serial_cases():  # type: ignore[no-untyped-def]
+    """(label, SerialArm, Pinocchio model) for n = 3 and n = 6, planar and spatial."""
+    import pinocchio as pin
+
+    from app.physics import SerialArm
+    from app.robots import ROBOTS, load_robot, robot_path
+
+    cases = []
+    for n in (3, 6):
+        m, lengths, lc, inertia = [1.5] * n, [0.5] * n, [0.25] * n, [0.03] * n
+        arm = SerialArm.planar(m, lengths, lc, inertia, 9.81)
+        model = pin.Model()
+        model.gravity.linear = np.array([0.0, -9.81, 0.0])
+        parent = 0
+        for i in range(n):
+            offset = pin.SE3(np.eye(3), np.array([lengths[i - 1] if i else 0.0, 0.0, 0.0]))
+            j = model.addJoint(parent, pin.JointModelRZ(), offset, f"joint{i + 1}")
+            body = pin.Inertia(m[i], np.array([lc[i], 0, 0]), np.diag([0, inertia[i], inertia[i]]))
+            model.appendBodyToJoint(j, body, pin.SE3.Identity())
+            parent = j
+        cases.append((f"planar, n = {n}", arm, model))
+        name = "elbow3" if n == 3 else "arm6"
+        model = pin.buildModelFromUrdf(str(robot_path(name)))
+        model.gravity.linear = np.array(ROBOTS[name].gravity)
+        cases.append((f"{name} (URDF), n = {n}", load_robot(name), model))
+    return pin, cases
+
+
+def _bench_case(pin, label: str, arm, model) -> None:  # type: ignore[no-untyped-def]
+    from app.physics import term_split
+
+    data = model.createData()
+    n = arm.n
+    rng = np.random.default_rng(n)
+    worst = 0.0
+    for _ in range(20):
+        a, b, c = (rng.normal(size=n) for _ in range(3))
+        t = term_split(arm, a, b, c)
+        C_ours = np.einsum("ijk,k->ij", t.christoffel, b)
+        worst = max(
+            worst,
+            float(np.abs(t.total - pin.rnea(model, data, a, b, c)).max()),
+            float(np.abs(np.triu(t.H) - np.triu(pin.crba(model, data, a))).max()),
+            float(np.abs(t.G - pin.computeGeneralizedGravity(model, data, a)).max()),
+            float(np.abs(C_ours - pin.computeCoriolisMatrix(model, data, a, b)).max()),
+        )
+    q, qd, qdd = (rng.normal(size=n) for _ in range(3))
+
+    def pin_once() -> None:
+        pin.rnea(model, data, q, qd, qdd)
+        pin.crba(model, data, q)
+        pin.computeGeneralizedGravity(model, data, q)
+        pin.computeCoriolisMatrix(model, data, q, qd)
+
+    t_pin = best(pin_once, 2000, repeat=5)
+    t_ours = best(lambda: term_split(arm, q, qd, qdd), 200, repeat=5)
+    N = 10_000
+    Q, QD, QDD = (rng.normal(size=(N, n)) for _ in range(3))
+
+    def pin_loop() -> None:
+        for i in range(N):
+            a, b = Q[i], QD[i]
+            pin.rnea(model, data, a, b, QDD[i])
+            pin.crba(model, data, a)
+            pin.computeGeneralizedGravity(model, data, a)
+            pin.computeCoriolisMatrix(model, data, a, b)
+
+    t_loop = best(pin_loop, 1, repeat=3) / N
+    t_batch = best(lambda: term_split(arm, Q, QD, QDD), 1, repeat=3) / N
+    one, many = t_ours / t_pin, t_loop / t_batch
+    print(f"  {label}  (max |difference| {worst:.1e})")
+    print(f"    one state : Pinocchio {t_pin * 1e6:8.1f} us, term_split {t_ours * 1e6:8.1f} us"
+          f" -> {one:6.1f}x  (target <= 4x: {'met' if one <= 4 else 'NOT met'})")  # fmt: skip
+    print(f"    {N} states: Pinocchio loop {t_loop * 1e6:7.2f} us/state, term_split "
+          f"{t_batch * 1e6:7.2f} us/state -> {many:5.2f}x faster  (target >= 5x: "
+          f"{'met' if many >= 5 else 'NOT met'})")  # fmt: skip
+
+
+def serial_arms() -> None:
+    pin, cases = _serial_cases()
+    print("\nn-joint arms: term_split vs Pinocchio rnea + crba + gravity + computeCoriolisMatrix")
+    for label, arm, model in cases:
+        _bench_case(pin, label, arm, model)
 
 
 if __name__ == "__main__":

@@ -151,9 +151,14 @@ def forward_kinematics(arm: SerialArm, q: np.ndarray) -> Kinematics:
 
 def _cross(a: Any, b: Any) -> np.ndarray:
     """Cross product of component-first arrays (3, ...), broadcasting the rest."""
-    return np.stack(
-        (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
-    )
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    x = a1 * b2
+    out = np.empty((3, *x.shape))
+    np.subtract(x, a2 * b1, out=out[0])
+    np.subtract(a2 * b0, a0 * b2, out=out[1])
+    np.subtract(a0 * b1, a1 * b0, out=out[2])
+    return out
 
 
 def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -196,6 +201,9 @@ def newton_euler(
 
     ``qd``, ``qdd`` have shape (n, P, N) (P passes per configuration) or are None for
     zero; ``a0`` is the base acceleration, shape (3, P, N) or broadcastable, or None.
+    For a single configuration (N = 1) they may have shape (n, P), ``a0`` (3, P), and
+    tau then has shape (n, P): the pass axis is then the innermost one, which is what
+    keeps numpy's loops long.
     """
     out: np.ndarray = _recursion(arm, kin, qd, qdd, a0, False)
     return out
@@ -222,10 +230,20 @@ def _recursion(
     full: bool,
 ) -> Any:
     k = _arm_constants(arm)
-    rev, pri = k["rev"], k["pri"]
-    b = kin.b[:, :, None, :]  # (3, n, 1, N)
-    p = kin.p[:, :, None, :]
-    c = kin.c[:, :, None, :]
+    lead = qd if qd is not None else qdd
+    ndim = 3 if lead is None else lead.ndim
+    per_link = (-1,) + (1,) * (ndim - 1)
+    rev, pri = k["rev"].reshape(per_link), k["pri"].reshape(per_link)
+    mass = k["mass"].reshape(per_link)
+    if ndim == 2:
+        # one configuration, passes (n, P): the pass axis is the last (and longest) axis
+        b, p, c = kin.b[:, :, :1], kin.p[:, :, :1], kin.c[:, :, :1]  # (3, n, 1)
+        I = kin.inertia[:, :, :, :1]  # noqa: E741
+    else:
+        b = kin.b[:, :, None, :]  # (3, n, 1, N)
+        p = kin.p[:, :, None, :]
+        c = kin.c[:, :, None, :]
+        I = kin.inertia[:, :, :, None, :]  # noqa: E741
     d = c - p
     r = p - _shift_out(p)
     omega: np.ndarray | None
@@ -273,8 +291,7 @@ def _recursion(
         lead = (qd if qd is not None else qdd).shape  # type: ignore[union-attr]
         v_dot_com = np.zeros((3, *lead))
     # inward: forces and moments (about the world origin) from the tip down
-    F = k["mass"] * v_dot_com
-    I = kin.inertia[:, :, :, None, :]  # noqa: E741
+    F = mass * v_dot_com
     moment = _cross(c, F)
     if omega_dot is not None:
         moment = moment + _matvec(I, omega_dot)

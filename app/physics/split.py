@@ -81,7 +81,23 @@ def _patterns(arm: SerialArm) -> dict[str, Any]:
         diag = [col for col, (j, kk) in enumerate(pairs) if j == kk]
         jj = np.array([diag[j] for j, _ in pairs])
         kk_ = np.array([diag[kk] for _, kk in pairs])
+        P = len(pairs)
+        # all passes of one state together: [state | gravity, e_j (qdd) | e_j + e_k (qd)]
+        qd_all = np.zeros((n, 1 + (n + 1) + P))
+        qd_all[:, n + 2 :] = qd_unit
+        qdd_all = np.zeros_like(qd_all)
+        qdd_all[:, 2 : n + 2] = np.eye(n)
+        a0_all = np.zeros((3, 1 + (n + 1) + P))
+        a0_all[:, 0:2] = -np.asarray(arm.gravity)[:, None]
+        J = np.array([j for j, _ in pairs])
+        K = np.array([kk for _, kk in pairs])
         pat = {
+            "qd_all": qd_all,
+            "qdd_all": qdd_all,
+            "a0_all": a0_all,
+            "J": J,
+            "K": K,
+            "off": np.flatnonzero(J != K),
             "qd_unit": qd_unit[:, :, None],
             "pairs": pairs,
             "qdd_acc": qdd_acc,
@@ -131,43 +147,70 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
     return _split(arm, Q, QD, QDD, single)
 
 
+CHUNK = 256
+"""States per block of a batch: the passes of a block stay in the processor's cache."""
+
+
+def _passes(
+    arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """tau (N, n), [G | H columns] (N, n, n+1) and the unit-rate passes (N, n, P)."""
+    pat = _patterns(arm)
+    n = arm.n
+    kin = forward_kinematics(arm, Q)
+    if Q.shape[0] == 1:
+        # one state: every pass in one call (fewer numpy calls is what counts here)
+        qd_all = pat["qd_all"].copy()
+        qdd_all = pat["qdd_all"].copy()
+        qd_all[:, 0] = QD[0]
+        qdd_all[:, 0] = QDD[0]
+        out = newton_euler(arm, kin, qd_all, qdd_all, pat["a0_all"])
+        return out[None, :, 0], out[None, :, 1 : n + 2], out[None, :, n + 2 :]
+    # the torque at the state: one pass with qd, qdd and gravity
+    tau = newton_euler(arm, kin, QD.T[:, None, :], QDD.T[:, None, :], pat["a0"])[:, 0, :]
+    # gravity (pass 0) and the columns of H (passes 1..n): no rates
+    acc = newton_euler(arm, kin, None, pat["qdd_acc"], pat["a0_acc"])
+    # unit rates e_j + e_k, no acceleration, no gravity
+    vel = newton_euler(arm, kin, pat["qd_unit"], None, None)
+    return tau.T, acc.transpose(2, 0, 1), vel.transpose(2, 0, 1)
+
+
 def _split(
     arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
 ) -> SplitTerms:
     n = arm.n
+    N = Q.shape[0]
     pat = _patterns(arm)
-    kin = forward_kinematics(arm, Q)
-    # the torque at the state: one pass with qd, qdd and gravity
-    tau = newton_euler(arm, kin, QD.T[:, None, :], QDD.T[:, None, :], pat["a0"])[:, 0, :]
-    # gravity (pass 0) and the columns of H (passes 1..n): no rates
-    acc = newton_euler(arm, kin, None, pat["qdd_acc"], pat["a0_acc"])  # (n, n+1, N)
-    G = acc[:, 0, :].T  # (N, n)
-    H = acc[:, 1:, :].transpose(2, 0, 1)  # (N, i, j)
-    # velocity passes: c(e_j + e_k) = h_.jj + h_.kk + 2 h_.jk
-    vel = newton_euler(arm, kin, pat["qd_unit"], None, None)  # (n, P, N)
-    vel = vel.transpose(2, 0, 1)  # (N, i, P)
-    h = np.empty((Q.shape[0], n, n, n))
+    if N <= CHUNK:
+        total, acc, vel = _passes(arm, Q, QD, QDD)
+    else:
+        total = np.empty((N, n))
+        acc = np.empty((N, n, n + 1))
+        vel = np.empty((N, n, len(pat["pairs"])))
+        for s in range(0, N, CHUNK):
+            e = min(N, s + CHUNK)
+            total[s:e], acc[s:e], vel[s:e] = _passes(arm, Q[s:e], QD[s:e], QDD[s:e])
+    G = acc[:, :, 0]
+    H = acc[:, :, 1:]  # H[:, i, j]: torque i of the pass with qdd = e_j
+    # c(e_j + e_k) = h_.jj + h_.kk + 2 h_.jk: every Christoffel coefficient exactly
     diag = vel[:, :, pat["diag"]]  # h_ijj, (N, i, j)
-    for col, (j, kk) in enumerate(pat["pairs"]):
-        if j == kk:
-            h[:, :, j, j] = vel[:, :, col]
-        else:
-            h[:, :, j, kk] = h[:, :, kk, j] = 0.5 * (
-                vel[:, :, col] - diag[:, :, j] - diag[:, :, kk]
-            )
+    hv = 0.5 * (vel - diag[:, :, pat["J"]] - diag[:, :, pat["K"]])
+    hv[:, :, pat["diag"]] = diag
+    h = np.empty((N, n, n, n))
+    J, K = pat["J"], pat["K"]
+    h[:, :, J, K] = hv
+    h[:, :, K, J] = hv
     inertial = np.einsum("nii,ni->ni", H, QDD)
     coupling = np.einsum("nij,nj->ni", H, QDD) - inertial
     centripetal = np.einsum("nij,nj->ni", diag, QD * QD)
-    upper = np.triu(np.ones((n, n)), 1)
-    coriolis = 2.0 * np.einsum("nijk,jk,nj,nk->ni", h, upper, QD, QD)
+    off = pat["off"]
+    coriolis = 2.0 * np.einsum("nip,np->ni", hv[:, :, off], QD[:, J[off]] * QD[:, K[off]])
     C = centripetal + coriolis
-    total = tau.T
+    H = np.ascontiguousarray(H)
     out = [inertial, coupling, centripetal, coriolis, G, total, H, C, G, h]
     if single:
         out = [a[0] for a in out]
-        out[8] = out[4]
-    else:
-        out[8] = out[4]
+    out[8] = out[4]
     _readonly(*out)
     return SplitTerms(*out)
 
@@ -193,14 +236,14 @@ def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[Lin
     Q, QD, QDD = states
     kin = forward_kinematics(arm, Q[None, :])
     # the true accelerations (no base acceleration); gravity is added as the weight
-    rec = newton_euler_recursion(arm, kin, QD[:, None, None], QDD[:, None, None], None)
+    rec = newton_euler_recursion(arm, kin, QD[:, None], QDD[:, None], None)
     g = np.asarray(arm.gravity)
     p = kin.p[:, :, 0].T  # (n, 3)
     c = kin.c[:, :, 0].T
     b = kin.b[:, :, 0].T
-    omega = rec.omega[:, :, 0, 0].T
-    omega_dot = rec.omega_dot[:, :, 0, 0].T
-    a_c = rec.v_dot_com[:, :, 0, 0].T
+    omega = rec.omega[:, :, 0].T
+    omega_dot = rec.omega_dot[:, :, 0].T
+    a_c = rec.v_dot_com[:, :, 0].T
     inertia = kin.inertia[:, :, :, 0].transpose(2, 0, 1)  # (n, 3, 3)
     # inward again with the weights: f_{i-1,i} = sum_{k>=i} m_k (vdot_ck - g), and the
     # moments about joint i
