@@ -287,9 +287,9 @@ def _recursion(
         v_dot_com = v_dot_com + _cross(omega_dot, d)
     if omega is not None:
         v_dot_com = v_dot_com + _cross(omega, _cross(omega, d))
-    if isinstance(v_dot_com, float):
-        lead = (qd if qd is not None else qdd).shape  # type: ignore[union-attr]
-        v_dot_com = np.zeros((3, *lead))
+    if isinstance(v_dot_com, float):  # no rates, accelerations or gravity: all zero
+        shape = (3, *lead.shape) if lead is not None else (3, k["n"], 1, 1)
+        v_dot_com = np.zeros(shape)
     # inward: forces and moments (about the world origin) from the tip down
     F = mass * v_dot_com
     moment = _cross(c, F)
