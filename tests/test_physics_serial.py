@@ -314,3 +314,33 @@ def test_links_and_states_are_validated() -> None:
         link_wrenches(arm, np.zeros((2, 3)), np.zeros(3), np.zeros(3))
     with pytest.raises(TypeError):
         term_split("arm", [0.0], [0.0], [0.0])  # type: ignore[arg-type]
+
+
+def test_loading_robots_and_splitting_never_imports_viser() -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import sys\n"
+        "from app.physics import term_split\n"
+        "from app.robots import load_robot\n"
+        "arm = load_robot('scara')\n"
+        "term_split(arm, [0.1] * arm.n, [0.2] * arm.n, [0.3] * arm.n)\n"
+        "print('viser' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_description_for_the_app() -> None:
+    arm = SerialArm.planar([2.0, 1.5, 1.0], [0.8, 0.6, 0.4], [0.4, 0.3, 0.2], [0.1, 0.05, 0.01])
+    d = arm.describe()
+    assert d["n"] == 3 and [j["name"] for j in d["joints"]] == ["joint1", "joint2", "joint3"]
+    assert d["gravity"] == [0.0, -9.81, 0.0] and d["links"][2]["mass"] == 1.0
+    assert arm.arm_params() is None
+    two = SerialArm.from_arm_params(ArmParams.default())
+    assert two.arm_params() == ArmParams.default()
+    moon = arm.with_gravity((0.0, -1.62, 0.0))
+    t = term_split(moon, [0.0] * 3, [0.0] * 3, [0.0] * 3)
+    earth = term_split(arm, [0.0] * 3, [0.0] * 3, [0.0] * 3)
+    np.testing.assert_allclose(t.G, earth.G * 1.62 / 9.81, rtol=1e-12)
