@@ -166,6 +166,26 @@ def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
     return M[:, 0] * v[0] + M[:, 1] * v[1] + M[:, 2] * v[2]
 
 
+def _prefix(x: np.ndarray, inplace: bool = False) -> np.ndarray:
+    """Sums over links 1..i (axis 1): the outward sums of the recursion.
+
+    Written as n - 1 additions of whole link slabs: numpy's cumsum along a middle axis
+    runs an inner loop of length n per element, which is slow for big batches.
+    """
+    out = x if inplace else x.copy()
+    for i in range(1, out.shape[1]):
+        out[:, i] += out[:, i - 1]
+    return out
+
+
+def _suffix(x: np.ndarray, inplace: bool = False) -> np.ndarray:
+    """Sums over links i..n (axis 1): the inward sums of the recursion."""
+    out = x if inplace else x.copy()
+    for i in range(out.shape[1] - 2, -1, -1):
+        out[:, i] += out[:, i + 1]
+    return out
+
+
 def _shift_out(x: np.ndarray) -> np.ndarray:
     """x_{i-1} along the link axis (axis 1), zero for the first link."""
     out = np.zeros_like(x)
@@ -252,7 +272,7 @@ def _recursion(
     omega_dot_prev: np.ndarray | None
     if qd is not None:
         w_rel = b * (qd * rev)  # b_i qd_i for revolute joints
-        omega = np.cumsum(w_rel, axis=1)
+        omega = _prefix(w_rel)
         omega_prev = omega - w_rel
     else:
         omega = omega_prev = None
@@ -264,7 +284,7 @@ def _recursion(
         terms.append(_cross(omega_prev, w_rel))
     if terms:
         wd_rel = terms[0] if len(terms) == 1 else terms[0] + terms[1]
-        omega_dot = np.cumsum(wd_rel, axis=1)
+        omega_dot = _prefix(wd_rel)
         omega_dot_prev = omega_dot - wd_rel
     else:
         omega_dot = omega_dot_prev = None
@@ -279,7 +299,7 @@ def _recursion(
             acc.append(b * (qdd * pri))
         if omega_prev is not None:
             acc.append(2.0 * _cross(omega_prev, b * (qd * pri)))
-    a_joint: Any = np.cumsum(sum(acc[1:], acc[0]), axis=1) if acc else 0.0
+    a_joint: Any = _prefix(sum(acc[1:], acc[0]), inplace=True) if acc else 0.0
     if a0 is not None:
         a_joint = a_joint + a0[:, None]
     v_dot_com = a_joint
@@ -297,8 +317,8 @@ def _recursion(
         moment = moment + _matvec(I, omega_dot)
     if omega is not None:
         moment = moment + _cross(omega, _matvec(I, omega))
-    f = np.cumsum(F[:, ::-1], axis=1)[:, ::-1]
-    n_origin = np.cumsum(moment[:, ::-1], axis=1)[:, ::-1]
+    f = _suffix(F, inplace=True)
+    n_origin = _suffix(moment, inplace=True)
     pb = _cross(p, b)
     tau = (b * n_origin).sum(axis=0) * rev + ((pb * rev + b * pri) * f).sum(axis=0)
     if not full:
