@@ -253,15 +253,10 @@ def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[Lin
     alpha = -np.einsum("iab,ib->ia", inertia, omega_dot)
     p_end = np.vstack([p[1:], kin.p_tip[:, 0][None, :]])
     f_in = np.cumsum(F[::-1], axis=0)[::-1]
-    n_in = np.zeros((n, 3))
-    f_next = np.zeros(3)
-    n_next = np.zeros(3)
-    for i in reversed(range(n)):
-        # eq. (3) about joint i: N_{i-1,i} = N_{i,i+1} + (p_e - p_j) x f_{i,i+1}
-        #   + (c_i - p_j) x m_i (vdot_ci - g) - inertial torque
-        n_in[i] = n_next + np.cross(p_end[i] - p[i], f_next) + np.cross(c[i] - p[i], F[i])
-        n_in[i] -= alpha[i] + gyro[i]
-        f_next, n_next = f_in[i], n_in[i]
+    # eq. (3) about joint i, unrolled: N_{i-1,i} = sum_{k>=i} [(c_k - p_i) x m_k (vdot_ck - g)
+    #   - inertial torque_k]; summed about the origin, then moved to p_i
+    n_origin = np.cumsum((np.cross(c, F) - alpha - gyro)[::-1], axis=0)[::-1]
+    n_in = n_origin - np.cross(p, f_in)
     out = []
     for i, link in enumerate(arm.links):
         last = i == n - 1
