@@ -123,12 +123,17 @@ def test_spatial_arms_with_prismatic_joints_and_full_tensors_match_pinocchio(n: 
 
 def test_batches_equal_single_states() -> None:
     rng = np.random.default_rng(7)
-    arm = _arm_from_spec(random_link_specs(rng, 4), [0, 0, -9.81])
+    spec = random_link_specs(rng, 4)
+    spec[0]["type"] = "prismatic"  # a sliding first joint, then revolute, prismatic, revolute
+    arm = _arm_from_spec(spec, [0, 0, -9.81])
+    model, data = pinocchio_from_links(spec, [0, 0, -9.81])
     Q, QD, QDD = rng.normal(size=(3, 30, 4))
     batch = term_split(arm, Q, QD, QDD)
     assert batch.christoffel.shape == (30, 4, 4, 4) and batch.H.shape == (30, 4, 4)
     for i in range(30):
         one = term_split(arm, Q[i], QD[i], QDD[i])
+        if i < 3:
+            _check_against_pinocchio(arm, model, data, Q[i], QD[i], QDD[i])
         for name in one._fields:
             np.testing.assert_allclose(
                 getattr(batch, name)[i], getattr(one, name), rtol=1e-12, atol=1e-12

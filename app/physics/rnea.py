@@ -112,6 +112,10 @@ def _arm_constants(arm: SerialArm) -> dict[str, Any]:
     return k
 
 
+_EYE3 = np.eye(3)[None]
+_EYE3.flags.writeable = False
+
+
 def forward_kinematics(arm: SerialArm, q: np.ndarray) -> Kinematics:
     """Poses of every link for q of shape (N, n): T_i = T_{i-1} origin_i joint_i(q_i)."""
     k = _arm_constants(arm)
@@ -119,7 +123,7 @@ def forward_kinematics(arm: SerialArm, q: np.ndarray) -> Kinematics:
     N = q.shape[0]
     R = np.empty((n, N, 3, 3))
     p = np.empty((n, N, 3))
-    R_prev = np.broadcast_to(np.eye(3), (N, 3, 3))
+    R_prev: np.ndarray = _EYE3  # (1, 3, 3): broadcasts against the (N, 3, 3) joints
     p_prev = np.zeros((N, 3))
     s = np.sin(q)
     cm = 1.0 - np.cos(q)
@@ -133,18 +137,18 @@ def forward_kinematics(arm: SerialArm, q: np.ndarray) -> Kinematics:
             )
             offset = k["trans"][i]
         else:
-            local = np.broadcast_to(k["rot0"][i], (N, 3, 3))
+            local = k["rot0"][i][None]
             offset = k["trans"][i] + q[:, i, None] * (k["rot0"][i] @ k["axis"][i])
         if offset.ndim == 1:
             p[i] = p_prev + R_prev @ offset
         else:
-            p[i] = p_prev + np.einsum("nab,nb->na", R_prev, offset)
+            p[i] = p_prev + (R_prev @ offset[:, :, None])[:, :, 0]
         R[i] = R_prev @ local
         R_prev, p_prev = R[i], p[i]
     # world axis (fixed in link i's frame), centroid, and tensor R I R^T
     b = np.einsum("inab,ib->ain", R, k["axis"])
     c = np.einsum("inab,ib->ain", R, k["com"]) + p.transpose(2, 0, 1)
-    inertia = np.einsum("inab,ibc,indc->adin", R, k["inertia"], R)
+    inertia = (R @ k["inertia"][:, None] @ R.swapaxes(-1, -2)).transpose(2, 3, 0, 1)
     p_tip = np.einsum("nab,b->an", R[-1], k["tip"]) + p[-1].T
     return Kinematics(R=R, p=p.transpose(2, 0, 1), b=b, c=c, inertia=inertia, p_tip=p_tip)
 
