@@ -147,6 +147,33 @@ def test_batches_equal_single_states() -> None:
         one.christoffel[0, 0, 0] = 1.0
 
 
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 6])
+def test_the_jacobian_form_equals_the_newton_euler_passes(n: int) -> None:
+    """term_split's H, G, h_ijk (Jacobian form) equal the unit-rate and -acceleration passes."""
+    from app.physics.split import CHUNK, _split, _split_by_passes
+
+    rng = np.random.default_rng(300 + n)
+    for kind in ("spatial", "all prismatic", "planar"):
+        if kind == "planar":
+            m, l, I = rng.uniform(0.2, 1.0, (3, n))  # noqa: E741
+            arm = _general(SerialArm.planar(m, l, l * rng.uniform(0, 1, n), I, 9.81))
+        else:
+            spec = random_link_specs(rng, n)
+            if kind == "all prismatic":
+                for s in spec:
+                    s["type"] = "prismatic"
+            arm = _arm_from_spec(spec, rng.normal(size=3) * 5.0)
+        for N in (1, 7, CHUNK + 9):  # one state, a block, and more than one block
+            Q, QD, QDD = rng.normal(size=(3, N, n)) * np.array([[[1.5]], [[2.0]], [[4.0]]])
+            fast = _split(arm, Q, QD, QDD, N == 1)
+            ref = _split_by_passes(arm, Q, QD, QDD, N == 1)
+            scale = 1.0 + np.abs(ref.total).max() + np.abs(ref.H).max()
+            for name in fast._fields:
+                got, want = getattr(fast, name), getattr(ref, name)
+                assert got.shape == want.shape, name
+                _close(got, want, scale)
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     valid_params(), st.tuples(angles, angles), st.tuples(rates, rates), st.tuples(accels, accels)

@@ -175,9 +175,13 @@ def _passes(
     return tau.T, acc.transpose(2, 0, 1), vel.transpose(2, 0, 1)
 
 
-def _split(
+def _split_by_passes(
     arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
 ) -> SplitTerms:
+    """The definition: tau, H, G and every h_ijk from Newton-Euler passes (module docstring).
+
+    ``term_split`` takes the equal, faster ``_split``; the tests hold the two together.
+    """
     n = arm.n
     N = Q.shape[0]
     pat = _patterns(arm)
@@ -210,6 +214,147 @@ def _split(
     out = [inertial, coupling, centripetal, coriolis, G, total, H, C, G, h]
     if single:
         out = [a[0] for a in out]
+    out[8] = out[4]
+    _readonly(*out)
+    return SplitTerms(*out)
+
+
+def _jacobian_constants(arm: SerialArm) -> dict[str, Any]:
+    """Index arrays and masks of the Jacobian form, built once per arm."""
+    cache: dict[str, Any] = arm._cache  # type: ignore[attr-defined]
+    k = cache.get("jacobian")
+    if k is None:
+        n = arm.n
+        idx = np.arange(n)
+        rev = np.array([1.0 if link.revolute else 0.0 for link in arm.links])
+        k = {
+            "rev": rev[:, None],
+            "pri": (1.0 - rev)[:, None],
+            "mass": np.array([link.mass for link in arm.links])[:, None, None],
+            # below[l, j] = 1 where joint j is at or before link l (j <= l)
+            "below": (idx[None, :] <= idx[:, None]).astype(float)[:, :, None],
+            "lo": np.minimum(idx[:, None], idx[None, :]),
+            "hi": np.maximum(idx[:, None], idx[None, :]),
+            "g": np.asarray(arm.gravity, dtype=float),
+            "has_prismatic": bool((rev == 0.0).any()),
+            "pair_a": np.array([a for a in range(n) for j in range(a + 1, n)], dtype=int),
+            "pair_j": np.array([j for a in range(n) for j in range(a + 1, n)], dtype=int),
+            # le[k, i] = [k <= i], lt[k, i] = [k < i], over (k, i, j, N)
+            "le": (idx[:, None] <= idx[None, :]).astype(float)[:, :, None, None],
+            "lt": (idx[:, None] < idx[None, :]).astype(float)[:, :, None, None],
+        }
+        cache["jacobian"] = k
+    return k
+
+
+def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of component-first arrays (3, ...) that broadcast."""
+    a0, a1, a2 = a
+    b0, b1, b2 = b
+    x = a1 * b2
+    out = np.empty((3, *x.shape))
+    np.subtract(x, a2 * b1, out=out[0])
+    np.subtract(a2 * b0, a0 * b2, out=out[1])
+    np.subtract(a0 * b1, a1 * b0, out=out[2])
+    return out
+
+
+def _coefficients(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """H (n, n, N), G (n, N) and h_ijk (n, n, n, N), equal to the Newton-Euler passes.
+
+    The passes are linear in qdd and quadratic in qd, so they are written once for all
+    unit vectors with the Jacobians of the links (w_j = b_j for a revolute joint, 0 for
+    a prismatic one; Jv_lj = w_j x (c_l - p_j) + b_j for a prismatic j; zero for j > l):
+
+    - the pass with qdd = e_j: H_ij = sum_l m_l Jv_li . Jv_lj + w_i . Ic_max(i,j) w_j,
+      with Ic_k = sum_{l >= k} I_l (the composite rotational inertia);
+    - the gravity pass: G_j = -g . sum_l m_l Jv_lj;
+    - the rate passes: c_i(qd) = sum_jk h_ijk qd_j qd_k with the Christoffel symbols
+      h_ijk = (dH_ij/dq_k + dH_ik/dq_j - dH_jk/dq_i) / 2, where, from the chain's
+      kinematics, dJv_li/dq_k = w_min(i,k) x Jv_l,max(i,k) and the rotational part of
+      dH_ij/dq_k is -(B_kij + B_kji), B_kij = [i <= k] (w_k x w_i) . Ic_max(k,j) w_j.
+
+    The state axis N is the last one (numpy's inner loops run along it). The tests
+    (tests/test_physics_serial.py) hold these against the passes (``_split_by_passes``)
+    and Pinocchio at 1e-9.
+    """
+    c = _jacobian_constants(arm)
+    n = arm.n
+    b, p, com = kin.b, kin.p, kin.c  # (3, n, N)
+    N = b.shape[2]
+    w = b * c["rev"]  # (3, n, N): the rotational Jacobian columns
+    # Jv[:, l, j, :] = w_j x (c_l - p_j) + (1 - sigma_j) b_j, zero for j > l
+    d = com[:, :, None, :] - p[:, None, :, :]  # (3, l, j, N)
+    Jv = _cross3(w[:, None], d)
+    if c["has_prismatic"]:
+        Jv += (b * c["pri"])[:, None]
+    Jv *= c["below"]
+    mJv = Jv * c["mass"]
+    H = np.einsum("alin,aljn->ijn", mJv, Jv)
+    G = -np.einsum("a,aljn->jn", c["g"], mJv)
+    # composite rotational inertia Ic_k = sum_{l >= k} I_l, taken at max(i, j)
+    Ic = np.cumsum(kin.inertia[:, :, ::-1], axis=2)[:, :, ::-1]  # (3, 3, n, N)
+    Icw = np.einsum("abijn,bjn->aijn", Ic[:, :, c["hi"]], w)  # Ic_max(i,j) w_j
+    H += np.einsum("ain,aijn->ijn", w, Icw)
+    # translational part of dH_ij/dq_k: A_kij + A_kji, with A_kij = w_lo . X_hi,j
+    # (lo, hi = min, max of k, i) and X_aj = sum_l m_l Jv_la x Jv_lj, antisymmetric
+    X = np.zeros((3, n, n, N))
+    if n > 1:
+        ra, rj = c["pair_a"], c["pair_j"]  # the pairs a < j
+        Xu = _cross3(mJv[:, :, ra], Jv[:, :, rj]).sum(axis=1)  # (3, pairs, N)
+        X[:, ra, rj] = Xu
+        X[:, rj, ra] = -Xu
+    E = np.einsum("akn,aijn->kijn", w, X)  # w_k . X_ij; A_kij = E_lo,hi,j
+    D = E * c["le"] + (E * c["lt"]).transpose(1, 0, 2, 3)
+    # rotational part: -(B_kij + B_kji)
+    ww = _cross3(w[:, :, None], w[:, None, :]) * c["below"]  # [i <= k] w_k x w_i
+    D -= np.einsum("akin,akjn->kijn", ww, Icw)
+    dH = D + D.transpose(0, 2, 1, 3)  # dH[k, i, j] = dH_ij / dq_k
+    h = dH.transpose(1, 2, 0, 3) + dH.transpose(1, 0, 2, 3)  # [i, j, k]: dH_ij/dq_k + dH_ik/dq_j
+    h -= dH
+    h *= 0.5
+    return H, G, h
+
+
+def _split(
+    arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
+) -> SplitTerms:
+    """tau by one Newton-Euler pass at the state; H, G, h_ijk by ``_coefficients``."""
+    n = arm.n
+    N = Q.shape[0]
+    pat = _patterns(arm)
+    qd, qdd = QD.T, QDD.T  # (n, N)
+
+    def block(s: slice) -> tuple[np.ndarray, ...]:
+        kin = forward_kinematics(arm, Q[s])
+        tau = newton_euler(arm, kin, qd[:, None, s], qdd[:, None, s], pat["a0"])
+        return (tau[:, 0, :], *_coefficients(arm, kin))
+
+    if N <= CHUNK:
+        total, H, G, h = block(slice(None))
+    else:
+        total, H, G = np.empty((n, N)), np.empty((n, n, N)), np.empty((n, N))
+        h = np.empty((n, n, n, N))
+        for s in range(0, N, CHUNK):
+            sl = slice(s, min(N, s + CHUNK))
+            total[:, sl], H[:, :, sl], G[:, sl], h[..., sl] = block(sl)
+    Hd = np.einsum("iin->in", H)
+    inertial = Hd * qdd
+    coupling = np.einsum("ijn,jn->in", H, qdd) - inertial
+    centripetal = np.einsum("ijjn,jn->in", h, qd * qd)
+    C = np.einsum("ijkn,jn,kn->in", h, qd, qd)
+    coriolis = C - centripetal
+    vectors = [inertial, coupling, centripetal, coriolis, G, total]
+    if single:
+        out = [v[:, 0] for v in vectors] + [H[:, :, 0], C[:, 0], G[:, 0], h[..., 0]]
+    else:
+        out = [np.ascontiguousarray(v.T) for v in vectors]
+        out += [
+            np.ascontiguousarray(H.transpose(2, 0, 1)),
+            np.ascontiguousarray(C.T),
+            out[4],
+            np.ascontiguousarray(h.transpose(3, 0, 1, 2)),
+        ]
     out[8] = out[4]
     _readonly(*out)
     return SplitTerms(*out)
