@@ -107,6 +107,14 @@ def _arm_constants(arm: SerialArm) -> dict[str, Any]:
         "has_prismatic": bool((revolute == 0.0).any()),
         "gravity": np.array(arm.gravity),
         "tip": np.array(arm.tip),
+        "frame0": np.array([link.origin for link in arm.links]),
+        # a prismatic joint slides its frame along origin rotation times axis
+        "slide": np.array(
+            [
+                np.zeros(3) if link.revolute else link.origin[:3, :3] @ link.axis
+                for link in arm.links
+            ]
+        ),
     }
     cache["rnea"] = k
     return k
@@ -121,6 +129,8 @@ def forward_kinematics(arm: SerialArm, q: np.ndarray) -> Kinematics:
     k = _arm_constants(arm)
     n = k["n"]
     N = q.shape[0]
+    if N == 1:
+        return _forward_kinematics_one(k, q[0])
     R = np.empty((n, N, 3, 3))
     p = np.empty((n, N, 3))
     R_prev: np.ndarray = _EYE3  # (1, 3, 3): broadcasts against the (N, 3, 3) joints
@@ -153,6 +163,40 @@ def forward_kinematics(arm: SerialArm, q: np.ndarray) -> Kinematics:
     return Kinematics(R=R, p=p.transpose(2, 0, 1), b=b, c=c, inertia=inertia, p_tip=p_tip)
 
 
+def _forward_kinematics_one(k: dict[str, Any], q: np.ndarray) -> Kinematics:
+    """``forward_kinematics`` for one configuration with few numpy calls.
+
+    Every joint's 4x4 transform (origin times joint motion) is built at once; the chain
+    is then n - 1 products of 4x4 matrices.
+    """
+    n = k["n"]
+    s = np.sin(q)[:, None, None]
+    cm = 1.0 - np.cos(q)[:, None, None]
+    A = k["frame0"].copy()  # (n, 4, 4): origin_i at q_i = 0
+    A[:, :3, :3] += s * k["rotk"] + cm * k["rotk2"]
+    if k["has_prismatic"]:
+        A[:, :3, 3] += q[:, None] * k["slide"]
+    T = np.empty((n, 4, 4))
+    T[0] = A[0]
+    for i in range(1, n):
+        np.matmul(T[i - 1], A[i], out=T[i])
+    R = T[:, :3, :3]
+    p = T[:, :3, 3]
+    b = R @ k["axis"][:, :, None]  # (n, 3, 1)
+    c = R @ k["com"][:, :, None]
+    c += p[:, :, None]
+    inertia = R @ k["inertia"] @ R.transpose(0, 2, 1)
+    p_tip = R[-1] @ k["tip"] + p[-1]
+    return Kinematics(
+        R=R[:, None],
+        p=p.T[:, :, None],
+        b=b.transpose(1, 0, 2),
+        c=c.transpose(1, 0, 2),
+        inertia=inertia.transpose(1, 2, 0)[..., None],
+        p_tip=p_tip[:, None],
+    )
+
+
 def _cross(a: Any, b: Any) -> np.ndarray:
     """Cross product of component-first arrays (3, ...), broadcasting the rest."""
     a0, a1, a2 = a
@@ -170,12 +214,18 @@ def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
     return M[:, 0] * v[0] + M[:, 1] * v[1] + M[:, 2] * v[2]
 
 
+_SMALL = 4096
+"""Arrays up to this size take numpy's cumsum for the link sums (one call)."""
+
+
 def _prefix(x: np.ndarray, inplace: bool = False) -> np.ndarray:
     """Sums over links 1..i (axis 1): the outward sums of the recursion.
 
     Written as n - 1 additions of whole link slabs: numpy's cumsum along a middle axis
     runs an inner loop of length n per element, which is slow for big batches.
     """
+    if x.size <= _SMALL:  # one call beats n - 1 when the slabs are short
+        return np.cumsum(x, axis=1)
     out = x if inplace else x.copy()
     for i in range(1, out.shape[1]):
         out[:, i] += out[:, i - 1]
@@ -184,6 +234,8 @@ def _prefix(x: np.ndarray, inplace: bool = False) -> np.ndarray:
 
 def _suffix(x: np.ndarray, inplace: bool = False) -> np.ndarray:
     """Sums over links i..n (axis 1): the inward sums of the recursion."""
+    if x.size <= _SMALL:
+        return np.cumsum(x[:, ::-1], axis=1)[:, ::-1]
     out = x if inplace else x.copy()
     for i in range(out.shape[1] - 2, -1, -1):
         out[:, i] += out[:, i + 1]
