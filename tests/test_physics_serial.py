@@ -174,6 +174,33 @@ def test_the_jacobian_form_equals_the_newton_euler_passes(n: int) -> None:
                 _close(got, want, scale)
 
 
+@pytest.mark.parametrize("n", [1, 3, 4])
+def test_planar_arms_take_the_generated_kernels_equal_to_the_passes(n: int) -> None:
+    """Planar n = 1, 3, 4 go to the generated closed form; it equals the passes."""
+    from app.physics.split import _split_by_passes
+
+    rng = np.random.default_rng(400 + n)
+    for _ in range(4):
+        m, l, I = rng.uniform(0.2, 1.5, (3, n))  # noqa: E741
+        arm = SerialArm.planar(m, l, l * rng.uniform(0, 1, n), I, float(rng.choice([0, 9.81])))
+        for N in (1, 9):
+            Q, QD, QDD = rng.normal(size=(3, N, n)) * np.array([[[1.5]], [[2.0]], [[4.0]]])
+            args = (Q[0], QD[0], QDD[0]) if N == 1 else (Q, QD, QDD)
+            fast = term_split(arm, *args)
+            ref = _split_by_passes(_general(arm), Q, QD, QDD, N == 1)
+            scale = 1.0 + np.abs(ref.total).max() + np.abs(ref.H).max()
+            for name in fast._fields:
+                got, want = getattr(fast, name), getattr(ref, name)
+                assert got.shape == want.shape, name
+                assert not got.flags.writeable, name
+                _close(got, want, scale)
+        # a single rate broadcasts against a batch of configurations
+        mixed = term_split(arm, Q, QD[0], QDD[0])
+        ref = _split_by_passes(_general(arm), Q, np.broadcast_to(QD[0], Q.shape),
+                               np.broadcast_to(QDD[0], Q.shape), False)  # fmt: skip
+        _close(mixed.total, ref.total, 1.0 + np.abs(ref.total).max())
+
+
 @settings(max_examples=60, deadline=None)
 @given(
     valid_params(), st.tuples(angles, angles), st.tuples(rates, rates), st.tuples(accels, accels)

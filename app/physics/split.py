@@ -17,6 +17,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from app.physics import _generated_chain as _gen
 from app.physics.rnea import forward_kinematics, newton_euler, newton_euler_recursion
 from app.physics.serial import SerialArm
 from app.physics.states import parse_state, parse_states
@@ -136,6 +137,8 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
     n = arm.n
     single, values, _lead = parse_states(n, q=q, qd=qd, qdd=qdd)
     Q, QD, QDD = (np.atleast_2d(np.asarray(v, dtype=np.float64)) for v in values)
+    if arm.planar_params is not None and arm.n in _gen.TERMS and arm.n != 2:
+        return _split_planar(arm, Q, QD, QDD, single)
     params = arm.arm_params()
     if params is not None:
         t = torque_terms(
@@ -145,6 +148,52 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
         _readonly(h)
         return SplitTerms(*t, christoffel=h)
     return _split(arm, Q, QD, QDD, single)
+
+
+def _split_planar(
+    arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
+) -> SplitTerms:
+    """A planar arm of 1, 3 or 4 links: the generated closed form (app.physics.chain).
+
+    The kernels come from the Lagrangian of the chain (app/physics/lagrange.py, checked
+    by ``python -m app.physics.codegen --check``); the tests hold them against the
+    Newton-Euler passes and Pinocchio at 1e-9. tau is the sum of the five groups.
+    """
+    n = arm.n
+    cache: dict[str, Any] = arm._cache  # type: ignore[attr-defined]
+    k = cache.get("planar")
+    if k is None:
+        m, lengths, lc, inertia, g = arm.planar_params  # type: ignore[misc]
+        prepared = _gen.PREPARE[n](*m, *lengths, *lc, *inertia, *g)
+        k = cache["planar"] = (prepared[f"terms_{n}"], prepared[f"coefficients_{n}"])
+    terms_k, coef_k = k
+    N = Q.shape[0]
+    if single:
+        q = Q[0].tolist()
+        raw = _gen.TERMS[n](terms_k, *q, *QD[0].tolist(), *QDD[0].tolist())
+        terms = np.array(raw[: 5 * n], dtype=np.float64).reshape(5, 1, n)
+        coef = np.array(_gen.COEFFICIENTS[n](coef_k, *q), dtype=np.float64)[:, None]
+    else:
+        cols = [*Q.T, *QD.T, *QDD.T]
+        raw = _gen.TERMS[n](terms_k, *cols)
+        terms = np.empty((5 * n, N))
+        for i in range(5 * n):
+            terms[i] = raw[i]  # a constant term broadcasts
+        terms = terms.reshape(5, n, N).transpose(0, 2, 1)
+        raw_c = _gen.COEFFICIENTS[n](coef_k, *cols[:n])
+        coef = np.empty((len(raw_c), N))
+        for i, v in enumerate(raw_c):
+            coef[i] = v
+    coef = coef.T  # (N, n*n + n**3 + n): H, h_ijk, G, row by row
+    H = coef[:, : n * n].reshape(N, n, n)
+    h = coef[:, n * n : n * n + n**3].reshape(N, n, n, n)
+    G = coef[:, n * n + n**3 :]
+    inertial, coupling, centripetal, coriolis, gravity = terms
+    total = terms.sum(axis=0)
+    out = [inertial, coupling, centripetal, coriolis, gravity, total, H, centripetal + coriolis]
+    out = [np.ascontiguousarray(a[0] if single else a) for a in (*out, G, h)]
+    _readonly(*out)
+    return SplitTerms(*out)
 
 
 CHUNK = 256
