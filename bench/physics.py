@@ -14,6 +14,10 @@ computeGeneralizedGravity + computeCoriolisMatrix on the same arm: the planar 3-
 6-link arms and the shipped spatial elbow3 and arm6. Targets: one state at most 4x
 Pinocchio; 10,000 states at least 5x faster per state than a Python loop of Pinocchio.
 The figures are ratios measured in this run, so a busy machine slows both sides.
+
+Times are the processor time of this process (time.process_time), for our code and
+Pinocchio alike: on a machine shared with other work, wall-clock time mostly measures
+the waits for a core. ``--wall`` measures wall-clock time instead.
 """
 
 from __future__ import annotations
@@ -29,6 +33,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from app.physics import ArmParams, torque_terms
+
+TIMER = time.perf_counter if "--wall" in sys.argv else time.process_time
 
 
 def pinocchio_arm(p: ArmParams):  # type: ignore[no-untyped-def]
@@ -49,8 +55,8 @@ def pinocchio_arm(p: ArmParams):  # type: ignore[no-untyped-def]
 
 
 def best(fn, number: int, repeat: int = 7) -> float:  # type: ignore[no-untyped-def]
-    """Best time per call in seconds."""
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
+    """Best time per call in seconds: processor time of this process (see the docstring)."""
+    return min(timeit.repeat(fn, number=number, repeat=repeat, timer=TIMER)) / number
 
 
 def startup_seconds() -> tuple[float, float]:

@@ -7,8 +7,12 @@
 
 with h_ijk the Christoffel symbols of the first kind, symmetric in j and k. The torque
 itself is one Newton-Euler pass at the given state; H, G and h_ijk come from passes
-with unit accelerations and rates (see ``app.physics.rnea``). The lecture's 2-link arm
-(``SerialArm.planar`` with n = 2) takes the generated closed form, ``torque_terms``.
+with unit accelerations and rates (see ``app.physics.rnea``; ``_split_by_passes`` runs
+them literally). ``term_split`` evaluates those passes for every unit vector at once in
+their Jacobian form (``_coefficients``), which the tests hold equal to the passes. The
+lecture's 2-link arm (``SerialArm.planar`` with n = 2) takes the generated closed form,
+``torque_terms``; planar arms of 1, 3 or 4 links take the generated kernels of
+``app.physics.chain``.
 """
 
 from __future__ import annotations
@@ -196,8 +200,8 @@ def _split_planar(
     return SplitTerms(*out)
 
 
-CHUNK = 256
-"""States per block of a batch: the passes of a block stay in the processor's cache."""
+CHUNK = 512
+"""States per block of a batch (the arrays of a block stay small enough for the cache)."""
 
 
 def _passes(
