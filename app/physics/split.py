@@ -140,8 +140,11 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
         raise TypeError(f"arm must be a SerialArm (got {type(arm).__name__})")
     n = arm.n
     single, values, _lead = parse_states(n, q=q, qd=qd, qdd=qdd)
+    planar = arm.planar_params is not None and n in _gen.TERMS and n != 2
+    if planar and single:
+        return _split_planar_one(arm, *values)
     Q, QD, QDD = (np.atleast_2d(np.asarray(v, dtype=np.float64)) for v in values)
-    if arm.planar_params is not None and arm.n in _gen.TERMS and arm.n != 2:
+    if planar:
         return _split_planar(arm, Q, QD, QDD, single)
     params = arm.arm_params()
     if params is not None:
@@ -154,6 +157,38 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
     return _split(arm, Q, QD, QDD, single)
 
 
+def _planar_constants(arm: SerialArm) -> tuple[Any, Any]:
+    """The generated kernels' constants for a planar arm, computed once per arm."""
+    cache: dict[str, Any] = arm._cache  # type: ignore[attr-defined]
+    k = cache.get("planar")
+    if k is None:
+        n = arm.n
+        m, lengths, lc, inertia, g = arm.planar_params  # type: ignore[misc]
+        prepared = _gen.PREPARE[n](*m, *lengths, *lc, *inertia, *g)
+        k = cache["planar"] = (prepared[f"terms_{n}"], prepared[f"coefficients_{n}"])
+    return k
+
+
+def _split_planar_one(
+    arm: SerialArm, q: list[float], qd: list[float], qdd: list[float]
+) -> SplitTerms:
+    """``_split_planar`` for one state given as lists of floats (few numpy calls)."""
+    n = arm.n
+    terms_k, coef_k = _planar_constants(arm)
+    terms = np.array(_gen.TERMS[n](terms_k, *q, *qd, *qdd)[: 5 * n], dtype=np.float64)
+    coef = np.array(_gen.COEFFICIENTS[n](coef_k, *q), dtype=np.float64)
+    terms.flags.writeable = False
+    coef.flags.writeable = False  # the views below are read-only too
+    groups = terms.reshape(5, n)
+    nn = n * n
+    H, h, G = coef[:nn].reshape(n, n), coef[nn : nn + n**3].reshape(n, n, n), coef[nn + n**3 :]
+    total = groups.sum(axis=0)
+    C = groups[2] + groups[3]
+    _readonly(total, C)
+    inertial, coupling, centripetal, coriolis, gravity = groups
+    return SplitTerms(inertial, coupling, centripetal, coriolis, gravity, total, H, C, G, h)
+
+
 def _split_planar(
     arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
 ) -> SplitTerms:
@@ -164,13 +199,7 @@ def _split_planar(
     Newton-Euler passes and Pinocchio at 1e-9. tau is the sum of the five groups.
     """
     n = arm.n
-    cache: dict[str, Any] = arm._cache  # type: ignore[attr-defined]
-    k = cache.get("planar")
-    if k is None:
-        m, lengths, lc, inertia, g = arm.planar_params  # type: ignore[misc]
-        prepared = _gen.PREPARE[n](*m, *lengths, *lc, *inertia, *g)
-        k = cache["planar"] = (prepared[f"terms_{n}"], prepared[f"coefficients_{n}"])
-    terms_k, coef_k = k
+    terms_k, coef_k = _planar_constants(arm)
     N = Q.shape[0]
     if single:
         q = Q[0].tolist()
