@@ -197,8 +197,19 @@ def _forward_kinematics_one(k: dict[str, Any], q: np.ndarray) -> Kinematics:
     )
 
 
+_SMALL = 4096
+"""Arrays up to this size take one numpy call (cumsum, einsum) where long ones take several."""
+
+_LEVI_CIVITA = np.zeros((3, 3, 3))
+_LEVI_CIVITA[0, 1, 2] = _LEVI_CIVITA[1, 2, 0] = _LEVI_CIVITA[2, 0, 1] = 1.0
+_LEVI_CIVITA[0, 2, 1] = _LEVI_CIVITA[2, 1, 0] = _LEVI_CIVITA[1, 0, 2] = -1.0
+_LEVI_CIVITA.flags.writeable = False
+
+
 def _cross(a: Any, b: Any) -> np.ndarray:
     """Cross product of component-first arrays (3, ...), broadcasting the rest."""
+    if a.size <= _SMALL and b.size <= _SMALL:  # one call for short arrays
+        return np.einsum("ijk,j...,k...->i...", _LEVI_CIVITA, a, b)
     a0, a1, a2 = a
     b0, b1, b2 = b
     x = a1 * b2
@@ -211,11 +222,9 @@ def _cross(a: Any, b: Any) -> np.ndarray:
 
 def _matvec(M: np.ndarray, v: np.ndarray) -> np.ndarray:
     """M v for component-first M (3, 3, ...) and v (3, ...)."""
+    if M.size <= _SMALL and v.size <= _SMALL:
+        return np.einsum("ij...,j...->i...", M, v)
     return M[:, 0] * v[0] + M[:, 1] * v[1] + M[:, 2] * v[2]
-
-
-_SMALL = 4096
-"""Arrays up to this size take numpy's cumsum for the link sums (one call)."""
 
 
 def _prefix(x: np.ndarray, inplace: bool = False) -> np.ndarray:

@@ -22,7 +22,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from app.physics import _generated_chain as _gen
-from app.physics.rnea import forward_kinematics, newton_euler, newton_euler_recursion
+from app.physics.rnea import _cross, forward_kinematics, newton_euler, newton_euler_recursion
 from app.physics.serial import SerialArm
 from app.physics.states import parse_state, parse_states
 from app.physics.terms import TERM_NAMES, torque_terms
@@ -329,18 +329,6 @@ def _jacobian_constants(arm: SerialArm) -> dict[str, Any]:
     return k
 
 
-def _cross3(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of component-first arrays (3, ...) that broadcast."""
-    a0, a1, a2 = a
-    b0, b1, b2 = b
-    x = a1 * b2
-    out = np.empty((3, *x.shape))
-    np.subtract(x, a2 * b1, out=out[0])
-    np.subtract(a2 * b0, a0 * b2, out=out[1])
-    np.subtract(a0 * b1, a1 * b0, out=out[2])
-    return out
-
-
 def _coefficients(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """H (n, n, N), G (n, N) and h_ijk (n, n, n, N), equal to the Newton-Euler passes.
 
@@ -367,7 +355,7 @@ def _coefficients(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.
     w = b * c["rev"]  # (3, n, N): the rotational Jacobian columns
     # Jv[:, l, j, :] = w_j x (c_l - p_j) + (1 - sigma_j) b_j, zero for j > l
     d = com[:, :, None, :] - p[:, None, :, :]  # (3, l, j, N)
-    Jv = _cross3(w[:, None], d)
+    Jv = _cross(w[:, None], d)
     if c["has_prismatic"]:
         Jv += (b * c["pri"])[:, None]
     Jv *= c["below"]
@@ -383,13 +371,13 @@ def _coefficients(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.
     X = np.zeros((3, n, n, N))
     if n > 1:
         ra, rj = c["pair_a"], c["pair_j"]  # the pairs a < j
-        Xu = _cross3(mJv[:, :, ra], Jv[:, :, rj]).sum(axis=1)  # (3, pairs, N)
+        Xu = _cross(mJv[:, :, ra], Jv[:, :, rj]).sum(axis=1)  # (3, pairs, N)
         X[:, ra, rj] = Xu
         X[:, rj, ra] = -Xu
     E = np.einsum("akn,aijn->kijn", w, X)  # w_k . X_ij; A_kij = E_lo,hi,j
     D = E * c["le"] + (E * c["lt"]).transpose(1, 0, 2, 3)
     # rotational part: -(B_kij + B_kji)
-    ww = _cross3(w[:, :, None], w[:, None, :]) * c["below"]  # [i <= k] w_k x w_i
+    ww = _cross(w[:, :, None], w[:, None, :]) * c["below"]  # [i <= k] w_k x w_i
     D -= np.einsum("akin,akjn->kijn", ww, Icw)
     dH = D + D.transpose(0, 2, 1, 3)  # dH[k, i, j] = dH_ij / dq_k
     h = dH.transpose(1, 2, 0, 3) + dH.transpose(1, 0, 2, 3)  # [i, j, k]: dH_ij/dq_k + dH_ik/dq_j
