@@ -407,9 +407,14 @@ class Lecture:
         return sid
 
     def _browser_id(self, session: Any) -> str:
-        tab = lessons_link.tab_for(session)
+        # With the lessons installed, their tab (maybe still loading) keeps the id:
+        # wait for it, or the two would each make one and the browser keep only one.
+        lessons = getattr(self.app, "lessons_loader", None) is not None
         deadline = time.monotonic() + IDENTITY_TIMEOUT_S
-        while tab is not None and time.monotonic() < deadline and not session.closed:
+        while time.monotonic() < deadline and not session.closed:
+            tab = lessons_link.tab_for(session)
+            if tab is None and not lessons:
+                break
             sid = getattr(tab, "student_id", None)
             if sid:
                 return str(sid)
