@@ -102,6 +102,7 @@ http {{
             proxy_set_header Connection $connection_upgrade;
             proxy_set_header Host $http_host;
             proxy_set_header X-Real-IP $remote_addr;
+            proxy_set_header X-Forwarded-For $remote_addr;
             proxy_buffering off;
             proxy_connect_timeout 2s;
             proxy_read_timeout 1h;
