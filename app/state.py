@@ -30,6 +30,7 @@ from app.physics import (
     link_wrenches,
     torque_terms,
 )
+from app.views.palette import TERM_COLOURS  # the one palette; re-exported here
 
 __all__ = [
     "DEFAULT_QD",
@@ -54,16 +55,6 @@ __all__ = [
 
 TERMS: tuple[str, ...] = tuple(TERM_NAMES)
 """The five term groups, in display order (inertial, coupling, centripetal, coriolis, gravity)."""
-
-TERM_COLOURS: dict[str, str] = {
-    "inertial": "#0072B2",
-    "coupling": "#CC79A7",
-    "centripetal": "#E69F00",
-    "coriolis": "#D55E00",
-    "gravity": "#009E73",
-    "total": "#000000",
-}
-"""Okabe-Ito colours, one per term, used by every view."""
 
 TERM_TITLES: dict[str, str] = {
     "inertial": "inertial",

@@ -184,7 +184,10 @@ def label_target_id(page: Any, label_start: str) -> str:
     target = page.evaluate(
         """(start) => {
             for (const el of document.querySelectorAll('label')) {
-                if (el.textContent.trim().startsWith(start) && el.htmlFor) return el.htmlFor;
+                // data-rdl-for: the slider's root, kept when the page points `for`
+                // at the slider's number box (app/views/a11y.py)
+                const target = el.dataset.rdlFor || el.htmlFor;
+                if (el.textContent.trim().startsWith(start) && target) return target;
             }
             return null;
         }""",

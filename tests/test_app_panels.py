@@ -61,7 +61,9 @@ STATE = ArmState(
 
 
 def test_torque_panel_has_one_hook_per_term_with_full_precision_values() -> None:
-    found = _by_testid(render_torques(STATE, recompute(STATE)))
+    hooks = _by_testid(render_torques(STATE, recompute(STATE)))
+    assert {"sum-tau1", "sum-tau2", "bar-scale"} <= set(hooks)
+    found = {k: v for k, v in hooks.items() if k.startswith("tau")}
     core = torque_terms(STATE.params, STATE.q, STATE.qd, STATE.qdd)
     expected_ids = {f"tau{i}-{t}" for i in (1, 2) for t in (*TERMS, "total")}
     assert set(found) == expected_ids
@@ -86,7 +88,8 @@ def test_hidden_terms_keep_their_hooks_but_are_not_displayed() -> None:
     assert len(hidden_bodies) == 2  # one centripetal row per joint
     assert all("#E69F00" in (a["style"] or "") for a in hidden_bodies)
     assert "Hidden: centripetal (still counted in τ)." in "".join(parsed.text)
-    assert set(_by_testid(text)) == {f"tau{i}-{t}" for i in (1, 2) for t in (*TERMS, "total")}
+    tau_hooks = {k for k in _by_testid(text) if k.startswith("tau")}
+    assert tau_hooks == {f"tau{i}-{t}" for i in (1, 2) for t in (*TERMS, "total")}
 
 
 def test_term_colours_follow_the_conventions() -> None:

@@ -101,6 +101,12 @@ pair = st.tuples(st.floats(-3.1, 3.1, **finite), st.floats(-3.1, 3.1, **finite))
 rates = st.tuples(st.floats(-9.0, 9.0, **finite), st.floats(-9.0, 9.0, **finite))
 
 
+def _screen_number(text: str) -> float:
+    """A number as drawn: negative values carry U+2212, never an ASCII hyphen."""
+    assert "-" not in text, f"ASCII hyphen in {text!r}"
+    return float(text.replace("\u2212", "-"))
+
+
 def fbd_state(p: ArmParams, q: Any, qd: Any, qdd: Any, exploded: bool = False) -> ArmState:
     view = ViewOptions(mode="fbd").with_option(EXPLODED_OPTION, exploded)
     return ArmState(q=q, qd=qd, qdd=qdd, params=p, view=view)
@@ -195,7 +201,9 @@ def test_drawn_vectors_equal_link_wrenches(
             longest = max(longest, float(np.linalg.norm(tip - tail)))
             text = view.label(f"/fbd/link{k + 1}/{name}").text
             assert text.startswith(fbd_label(k + 1, name) + " ") and text.endswith(" N")
-            assert float(text.split()[-2]) == pytest.approx(np.linalg.norm(v), rel=6e-3, abs=1e-9)
+            assert _screen_number(text.split()[-2]) == pytest.approx(
+                np.linalg.norm(v), rel=6e-3, abs=1e-9
+            )
         for name in MOMENT_NAMES:
             mz = float(getattr(w, name)[2])
             node = view.node(f"/fbd/link{k + 1}/{name}")
@@ -230,7 +238,7 @@ def test_drawn_vectors_equal_link_wrenches(
             )
             text = view.label(f"/fbd/link{k + 1}/{name}").text
             assert text.startswith(fbd_label(k + 1, name) + " ") and text.endswith(" N·m")
-            assert float(text.split()[-2]) == pytest.approx(mz, rel=6e-3, abs=1e-9)
+            assert _screen_number(text.split()[-2]) == pytest.approx(mz, rel=6e-3, abs=1e-9)
     if longest > 0:  # the auto-scale: the biggest arrow between 0.2 R and 0.5 R long
         assert 0.2 * reach * (1 - 1e-9) <= longest <= 0.5 * reach * (1 + 1e-9)
         mantissa = npm / 10 ** math.floor(math.log10(npm) + 1e-12)

@@ -56,6 +56,13 @@ from app.views.arrows import (
     rotate_z,
     wxyz_about_z,
 )
+from app.views.palette import (
+    FBD_COLOURS,
+    GEOMETRY_COLOUR,
+    TERM_TEXT,
+    VELOCITY_COLOUR,
+    hex_rgb,
+)
 from app.views.scene import arm_label_places
 
 __all__ = [
@@ -67,6 +74,7 @@ __all__ = [
     "INTERP_MODE_PREFIX",
     "MOMENT_NAMES",
     "PRESET_BUTTONS",
+    "PRESET_TERMS",
     "VIEW_CHOICES",
     "FbdFeature",
     "FbdPanel",
@@ -95,19 +103,6 @@ FORCE_NAMES: tuple[str, ...] = ("f_in", "f_out", "weight", "inertial_force")
 MOMENT_NAMES: tuple[str, ...] = ("n_in", "n_out", "inertial_torque")
 FBD_NAMES: tuple[str, ...] = FORCE_NAMES + MOMENT_NAMES
 
-FBD_COLOURS: dict[str, str] = {
-    "f_in": "#3A8FD0",  # from the link before (or the base)
-    "n_in": "#3A8FD0",
-    "f_out": "#7B3294",  # from the link after
-    "n_out": "#7B3294",
-    "weight": TERM_COLOURS["gravity"],  # the weight is the gravity term's force
-    "inertial_force": "#5A5A5A",  # D'Alembert terms: not real forces, drawn grey
-    "inertial_torque": "#5A5A5A",
-}
-"""Arrow colours: the gravity term's colour for the weight, distinct greys/blues otherwise."""
-
-GEOMETRY_COLOUR = "#8C8C8C"
-VELOCITY_COLOUR = "#56B4E9"
 
 _SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 
@@ -155,20 +150,32 @@ def preset_of_mode(mode: str) -> str | None:
     return None
 
 
-def _rgb(hex_colour: str) -> tuple[int, int, int]:
-    h = hex_colour.lstrip("#")
-    return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
-
-
 def _fmt(x: float) -> str:
-    """Three significant digits, no exponent for everyday sizes; -0 shown as 0."""
+    """Three significant digits, no exponent for everyday sizes; -0 shown as 0.
+
+    Negative values carry the minus sign U+2212, as everywhere on screen.
+    """
     if x == 0.0 or abs(x) < 5e-13:
         return "0"
     ax = abs(x)
     if 1e-3 <= ax < 1e5:
         digits = max(0, 2 - math.floor(math.log10(ax)))
-        return f"{x:.{digits}f}"
-    return f"{x:.2e}"
+        text = f"{x:.{digits}f}"
+    else:
+        text = f"{x:.2e}"
+    return text.replace("-", "\u2212")
+
+
+def _unit(unit: str) -> str:
+    """A unit as shown on screen: N·m, not "N m" (the physics core writes plain ASCII)."""
+    return unit.replace("N m", "N·m").replace("kg m^2", "kg·m²").replace("m^2", "m²")
+
+
+def _vector_colour(v: InterpVector) -> str:
+    """The colour of an interpretation vector: its term's, else velocity or geometry."""
+    if v.kind == "velocity":
+        return VELOCITY_COLOUR
+    return TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
 
 
 def _norm(v: Any) -> float:
@@ -323,11 +330,11 @@ def interp_panel_html(it: Interpretation, scales: FrameScales) -> str:
         )
     parts.append('<table style="width:100%;border-collapse:collapse">')
     for v in it.vectors:
-        colour = TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
+        colour = _vector_colour(v)
         if v.kind in ("moment", "angular_velocity"):
-            shown = f"z {_fmt(v.vector[2])} {v.unit}"
+            shown = f"z {_fmt(v.vector[2])} {_unit(v.unit)}"
         else:
-            shown = f"({_fmt(v.vector[0])}, {_fmt(v.vector[1])}) {v.unit}"
+            shown = f"({_fmt(v.vector[0])}, {_fmt(v.vector[1])}) {_unit(v.unit)}"
         parts.append(
             f"<tr data-testid=\"interp-{html.escape(v.key)}\" data-value='{_vec_json(v.vector)}'"
             f" data-point='{_vec_json(v.point)}'>"
@@ -338,7 +345,7 @@ def interp_panel_html(it: Interpretation, scales: FrameScales) -> str:
     for label, value, unit in it.quantities:
         parts.append(
             f"<tr><td>{html.escape(label)}</td>"
-            f'<td style="white-space:nowrap">{_fmt(value)} {unit}</td></tr>'
+            f'<td style="white-space:nowrap">{_fmt(value)} {_unit(unit)}</td></tr>'
         )
     parts.append("</table>")
     parts.append('<table style="width:100%;border-collapse:collapse;margin-top:0.3em">')
@@ -440,7 +447,7 @@ class _Arrow(_Labelled):
         self.node = scene.add_arrows(
             path,
             points=np.array([[[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]]], dtype=np.float32),
-            colors=_rgb(colour),
+            colors=hex_rgb(colour),
             shaft_radius=(0.0035 if thin else 0.0075) * size,
             head_radius=(0.01 if thin else 0.02) * size,
             head_length=(0.028 if thin else 0.05) * size,
@@ -498,7 +505,7 @@ class _Arc(_Labelled):
         self.node = scene.add_line_segments(
             path,
             points=arc_segments(self.center, radius, 0.0, 1.0, self.head).astype(np.float32),
-            colors=_rgb(colour),
+            colors=hex_rgb(colour),
             thickness=0.0075 * size,
             visible=False,
         )
@@ -846,9 +853,7 @@ class FbdView:
         arcs_at: dict[Point, int] = {}
         for v in it.vectors:
             path = f"/interp/{preset}/{v.key}"
-            colour = TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
-            if v.kind == "velocity":
-                colour = VELOCITY_COLOUR
+            colour = _vector_colour(v)
             if v.kind in ("moment", "angular_velocity"):
                 # Arcs about the same point get growing radii so they do not overlap.
                 k = arcs_at.get(v.point, 0)
@@ -922,7 +927,7 @@ class FbdView:
             sweep = scales.drawn_sweep(mz)
         else:  # an angular velocity: a quarter turn that shows the sense only
             sweep = math.copysign(0.5 * math.pi, mz)
-        node.draw(sweep, f"{v.label} {_fmt(mz)} {v.unit}", 0.0)
+        node.draw(sweep, f"{v.label} {_fmt(mz)} {_unit(v.unit)}", 0.0)
         return True
 
     @staticmethod
@@ -940,7 +945,7 @@ class FbdView:
             return False
         tail = (v.point[0], v.point[1], _Z_LIFT)
         delta = (v.vector[0] * factor, v.vector[1] * factor, 0.0)
-        text = f"{v.label} {_fmt(v.magnitude)} {v.unit}"
+        text = f"{v.label} {_fmt(v.magnitude)} {_unit(v.unit)}"
         node.draw(tail, delta, text, (v.vector[0], v.vector[1]))
         return True
 
@@ -954,15 +959,25 @@ VIEW_CHOICES: tuple[tuple[str, str], ...] = (
 )
 """(dropdown label, ViewOptions mode) of the 3D view selector."""
 
-PRESET_BUTTONS: dict[str, tuple[str, str]] = {
-    "inertia_h11": ("H11 θ̈1 · inertia", "blue"),
-    "coupling_h12": ("H12 θ̈2 · coupling", "pink"),
-    "centripetal_j2": ("h θ̇1² · centripetal at joint 2", "orange"),
-    "centripetal_j1": ("−h θ̇2² · centripetal at joint 1", "orange"),
-    "coriolis_j1": ("−2h θ̇1θ̇2 · Coriolis", "red"),
-    "gravity": ("G1, G2 · gravity", "teal"),
+PRESET_TERMS: dict[str, str] = {
+    "inertia_h11": "inertial",
+    "coupling_h12": "coupling",
+    "centripetal_j2": "centripetal",
+    "centripetal_j1": "centripetal",
+    "coriolis_j1": "coriolis",
+    "gravity": "gravity",
 }
-"""Button text and colour per preset (colours follow the term colours)."""
+"""The torque term each preset explains (its button wears that term's colour)."""
+
+PRESET_BUTTONS: dict[str, tuple[str, str]] = {
+    "inertia_h11": ("H11 θ̈1 · inertia", TERM_COLOURS["inertial"]),
+    "coupling_h12": ("H12 θ̈2 · coupling", TERM_COLOURS["coupling"]),
+    "centripetal_j2": ("h θ̇1² · centripetal at joint 2", TERM_COLOURS["centripetal"]),
+    "centripetal_j1": ("−h θ̇2² · centripetal at joint 1", TERM_COLOURS["centripetal"]),
+    "coriolis_j1": ("−2h θ̇1θ̇2 · Coriolis", TERM_COLOURS["coriolis"]),
+    "gravity": ("G1, G2 · gravity", TERM_COLOURS["gravity"]),
+}
+"""Button text and exact term colour (#RRGGBB, app.views.palette) per preset."""
 
 
 def preset_state(state: ArmState, preset: str) -> ArmState:
@@ -986,6 +1001,14 @@ _HINT_HTML = (
     '<div style="font-size:0.8em;padding:0.2em 0.6em;color:#444">Choose "Free-body'
     ' diagrams" or a preset above to see the vectors and their values here.</div>'
 )
+
+
+def _preset_text_css(buttons: dict[str, Any]) -> str:
+    rules = "".join(
+        f'[id="{button._impl.uuid}"]{{color:{TERM_TEXT[PRESET_TERMS[preset]]} !important}}'
+        for preset, button in buttons.items()
+    )
+    return f'<style data-rdl="preset-text">{rules}</style>'
 
 
 class FbdPanel:
@@ -1020,9 +1043,11 @@ class FbdPanel:
         self.buttons: dict[str, Any] = {}
         for preset in PRESETS:
             text, colour = PRESET_BUTTONS[preset]
-            button = gui.add_button(text, color=colour, hint=PRESET_TITLES[preset])
+            button = gui.add_button(text, color=hex_rgb(colour), hint=PRESET_TITLES[preset])
             button.on_click(self._preset_callback(preset))
             self.buttons[preset] = button
+        # Text on each button in black or white, whichever reads better on its colour.
+        gui.add_html(_preset_text_css(self.buttons))
         self.table = gui.add_html(_HINT_HTML)
         self._shown = _HINT_HTML
 

@@ -17,12 +17,14 @@ import functools
 import html
 import json
 import math
+import threading
 from collections.abc import Callable
 from functools import cache
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived, recompute
 from app.views import wire
+from app.views.a11y import A11Y_HTML
 from app.views.mathml import (
     DDOT,
     DOT,
@@ -57,15 +59,18 @@ __all__ = [
     "render_torques",
 ]
 
-PANEL_CSS = """
+PANEL_CSS = (
+    """
 <style>
 .rdl{font-family:inherit;font-size:14px;line-height:1.35;color:#1d1d22;padding:4px 12px 10px 12px}
 .rdl math{font-family:"STIX Two Math","Cambria Math","Latin Modern Math","DejaVu Math TeX Gyre",
  math;font-size:1.12em}
 .rdl-top{padding-bottom:0}
 .rdl-bottom{padding-top:0;margin-bottom:8px}
-.rdl-numeric{margin:0 0 4px 0;overflow-x:auto;overflow-y:hidden}
-.rdl-numeric math{font-size:1.02em}
+.rdl-numeric{margin:0 0 4px 0}
+.rdl-sum{font-size:15px;line-height:1.6;overflow-wrap:anywhere;font-variant-numeric:tabular-nums}
+.rdl-nt{white-space:nowrap}
+.rdl-nt sub{font-size:0.75em}
 .rdl-entries{font-size:13px;border-collapse:collapse;margin:2px 0}
 .rdl-entries td{padding:1px 10px 1px 0;font-variant-numeric:tabular-nums}
 .rdl-head{display:flex;justify-content:space-between;align-items:baseline;
@@ -75,18 +80,17 @@ PANEL_CSS = """
 .rdl-formula{margin:6px 0 8px 0;overflow-x:auto;overflow-y:hidden}
 .rdl-formula math{font-size:1.2em}
 .rdl-t{border-bottom:3px solid var(--c);padding:0 1px}
-.rdl-row{display:grid;grid-template-columns:100px 1fr 78px;align-items:center;height:21px;
- white-space:nowrap}
+.rdl-row{display:grid;grid-template-columns:100px minmax(40px,1fr) minmax(78px,max-content);
+ align-items:center;min-height:21px;white-space:nowrap}
 .rdl-name{font-size:13.5px;overflow:hidden}
 .rdl-sw{display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:6px;
  background:var(--c);vertical-align:-1px}
-.rdl-sub{padding:0 2px 5px 19px;font-size:13px;color:#333;height:18px;white-space:nowrap;
- overflow:hidden}
+.rdl-sub{padding:0 2px 5px 19px;font-size:13px;color:#333;min-height:18px;overflow-wrap:anywhere}
 .rdl-val{text-align:right;font-variant-numeric:tabular-nums;font-weight:600;font-size:14.5px}
 .rdl-track{position:relative;height:12px;background:#eeeef2;border-radius:2px;margin:0 4px}
 .rdl-zero{position:absolute;left:50%;top:-3px;bottom:-3px;width:1px;background:#777}
 .rdl-fill{position:absolute;top:0;bottom:0;background:var(--c);border-radius:1px}
-.rdl-total{border-top:1px solid #b9b9c2;font-weight:700;padding-top:3px;height:24px}
+.rdl-total{border-top:1px solid #b9b9c2;font-weight:700;padding-top:3px;min-height:24px}
 .rdl-dim{opacity:.18}
 .rdl-note{font-size:12px;color:#555;margin:4px 0 0 0}
 .rdl-mat{margin:6px 0 10px 0;overflow-x:auto;overflow-y:hidden}
@@ -96,7 +100,10 @@ PANEL_CSS = """
 .rdl-h3{font-weight:600;font-size:13px;margin:10px 0 2px 0;color:#333}
 </style>
 """
-"""Shared styles, sent once per browser in its own (never updated) HTML element."""
+    + A11Y_HTML
+)
+"""Shared styles, the live region and the accessibility script (app.views.a11y): sent once
+per browser in its own (never updated) HTML element."""
 
 _UNIT_TORQUE = "N·m"
 
@@ -273,18 +280,24 @@ def render_formula(joint: int, hidden: frozenset[str]) -> str:
 
 
 def _numeric_formula(joint: int, derived: Derived, hidden: frozenset[str]) -> str:
-    """τ_i = the five values, signed and coloured, = the total (MathML)."""
-    parts = [sym("τ", str(joint)), mo("=")]
+    """τ_i = the five values, signed and coloured, = the total (HTML that wraps).
+
+    Plain HTML rather than MathML: the line breaks between terms when the numbers
+    are long, so "= total" never runs out of the panel.
+    """
+    parts = [f'<span class="rdl-nt">τ<sub>{joint}</sub> =</span>']
     for k, term in enumerate(t for t in TERMS if (joint, t) != (2, "coriolis")):
         value = derived.term(joint, term)
         text = fmt(value, 3)
         negative = text.startswith(MINUS)
-        if k > 0 or negative:
-            parts.append(mo(MINUS if negative else "+"))
         magnitude = text[1:] if negative else text
-        parts.append(_chip(term, f"<mn>{magnitude}</mn>", term in hidden))
-    parts += [mo("="), f"<mn><b>{fmt(derived.term(joint, 'total'), 3)}</b></mn>"]
-    return math_block(*parts)
+        op = (MINUS if negative else "+") if (k > 0 or negative) else ""
+        dim = " rdl-dim" if term in hidden else ""
+        chip = f'<span class="rdl-t{dim}" style="--c:{TERM_COLOURS[term]}">{magnitude}</span>'
+        parts.append(f'<span class="rdl-nt">{op + " " if op else ""}{chip}</span>')
+    total = fmt(derived.term(joint, "total"), 3)
+    parts.append(f'<span class="rdl-nt">= <b>{total}</b></span>')
+    return f'<div class="rdl-sum" data-testid="sum-tau{joint}">' + " ".join(parts) + "</div>"
 
 
 def render_ledger(joint: int, state: ArmState, derived: Derived, scale: float) -> str:
@@ -310,7 +323,16 @@ def render_ledger(joint: int, state: ArmState, derived: Derived, scale: float) -
         f"{_bar(total, scale)}{_value_cell(joint, 'total', total)}</div>"
     )
     if joint == 2:
-        notes = [f"Bars: half width = {scale:g} {_UNIT_TORQUE}."]
+        notes = [
+            f'<span data-testid="bar-scale" data-value="{scale!r}">Bars: half width = '
+            f"{fmt_scale(scale)} {_UNIT_TORQUE}, kept until you press “Rescale bars”.</span>"
+        ]
+        peak = max(abs(derived.term(j, t)) for j in (1, 2) for t in (*TERMS, "total"))
+        if peak > scale * (1.0 + 1e-12):
+            notes.append(
+                '<b data-testid="bar-beyond">Some values are beyond the bars\' ends '
+                "(press Rescale bars).</b>"
+            )
         if hidden:
             names = ", ".join(TERM_TITLES[t] for t in TERMS if t in hidden)
             notes.append(f"Hidden: {names} (still counted in τ).")
@@ -323,10 +345,15 @@ def render_ledger(joint: int, state: ArmState, derived: Derived, scale: float) -
     return "".join(out)
 
 
-def render_torques(state: ArmState, derived: Derived) -> str:
+def fmt_scale(scale: float) -> str:
+    """A bar scale for the screen (1, 2 or 5 × 10^k; a true minus in the exponent)."""
+    return f"{scale:g}".replace("-", MINUS)
+
+
+def render_torques(state: ArmState, derived: Derived, scale: float | None = None) -> str:
     """The whole torque panel as one string (formulas and ledgers of both joints)."""
     hidden = hidden_terms(state)
-    scale = torque_scale(state, derived)
+    scale = torque_scale(state, derived) if scale is None else scale
     return "".join(
         render_formula(j, hidden) + render_ledger(j, state, derived, scale) for j in (1, 2)
     )
@@ -638,15 +665,14 @@ _VALUES_HIDDEN_HTML = (
 )
 
 
-@_shared
-def _torque_contents(state: ArmState) -> tuple[str, str, str, str]:
-    """Formula and ledger of joints 1 and 2 for ``state``."""
+@functools.lru_cache(maxsize=16)
+def _torque_contents(state: ArmState, scale: float) -> tuple[str, str, str, str]:
+    """Formula and ledger of joints 1 and 2 for ``state`` with bars of half width ``scale``."""
     hidden = hidden_terms(state)
     formulas = (render_formula(1, hidden), render_formula(2, hidden))
     if state.view.option(VALUES_HIDDEN_OPTION, False):  # a lesson exercise asks for them
         return (formulas[0], _VALUES_HIDDEN_HTML, formulas[1], "")
     derived = recompute(state)
-    scale = torque_scale(state, derived)
     return (
         formulas[0],
         render_ledger(1, state, derived, scale),
@@ -657,7 +683,14 @@ def _torque_contents(state: ArmState) -> tuple[str, str, str, str]:
 
 class TorquePanelView:
     """Per joint: the symbolic τ_i (MathML, redrawn only when the shown terms change),
-    then τ_i with numbers, each term's value, substitution and signed bar."""
+    then τ_i with numbers, each term's value, substitution and signed bar.
+
+    The bars keep one scale (half width in N·m) so that poses can be compared: it is
+    chosen at the first drawing and after Reset, and changes only when the student
+    presses "Rescale bars". Below the ledgers, a polite live region states both
+    totals for screen readers; the page updates it once a value has settled
+    (app.views.a11y), not on every frame of a drag.
+    """
 
     def __init__(self, gui: viser.GuiApi) -> None:
         self._handles = []
@@ -665,12 +698,63 @@ class TorquePanelView:
             self._handles.append(gui.add_html(""))  # formula
             self._handles.append(gui.add_html(""))  # ledger
         self._last: list[str | None] = [None] * 4
+        self._lock = threading.RLock()
+        self.scale: float | None = None
+        self._state: ArmState | None = None
+        self._derived: Derived | None = None
+        self.rescale_button = gui.add_button(
+            "Rescale bars", hint="Fit the bars' scale to the values shown now"
+        )
+        self.rescale_button.on_click(lambda _event: self.rescale())
+        self.totals = gui.add_html("")
+        self._last_totals = ""
+
+    def rescale(self) -> None:
+        """Fit the bar scale to the values shown now and redraw the ledgers."""
+        with self._lock:
+            if self._state is None or self._derived is None:
+                return
+            self.scale = torque_scale(self._state, self._derived)
+            self._draw(self._state)
+
+    def reset(self) -> None:
+        """Reset: the next drawing chooses the scale again."""
+        with self._lock:
+            self.scale = None
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
-        for k, content in enumerate(_torque_contents(state)):
+        with self._lock:
+            self._state, self._derived = state, derived
+            if self.scale is None:
+                self.scale = torque_scale(state, derived)
+            self._draw(state)
+
+    def _draw(self, state: ArmState) -> None:
+        assert self.scale is not None
+        for k, content in enumerate(_torque_contents(state, self.scale)):
             if self._last[k] is not content and self._last[k] != content:
                 wire.set_content(self._handles[k], content)
                 self._last[k] = content
+        totals = _totals_html(state)
+        if totals != self._last_totals:
+            wire.set_content(self.totals, totals)
+            self._last_totals = totals
+
+
+@_shared
+def _totals_html(state: ArmState) -> str:
+    """The totals for the live region, as data the page announces once they settle."""
+    if state.view.option(VALUES_HIDDEN_OPTION, False):
+        text = "Torque values are hidden for the lesson's exercise."
+    else:
+        derived = recompute(state)
+        t1 = fmt(derived.term(1, "total"), 3)
+        t2 = fmt(derived.term(2, "total"), 3)
+        text = f"Joint torques: τ1 = {t1} {_UNIT_TORQUE}, τ2 = {t2} {_UNIT_TORQUE}."
+    return (
+        f'<div data-testid="torque-totals" data-text="{html.escape(text, quote=True)}"'
+        ' style="display:none"></div>'
+    )
 
 
 class MatrixPanelView(_HtmlView):

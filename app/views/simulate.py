@@ -77,6 +77,7 @@ from app.sim_player import (
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
 from app.views import wire
 from app.views.controls import error_html
+from app.views.palette import GHOST_COLOUR, TRACKING_COLOURS, hex_rgb
 
 __all__ = [
     "CHART_EVERY",
@@ -101,7 +102,7 @@ STEP_S = 0.01
 _MAX_FRAME_S = 0.1  # a late frame moves at most this much wall time forward
 
 GHOST_PATHS = ("/sim/ghost/link1", "/sim/ghost/link2", "/sim/ghost/label")
-_GHOST_COLOUR = (150, 105, 215)  # violet: no term uses it
+_GHOST_COLOUR = hex_rgb(GHOST_COLOUR)  # violet: no term uses it
 _GHOST_OPACITY = 0.45
 _GHOST_Z = -0.008  # each ghost link sits just behind its link ...
 _GHOST_WIDEN = 1.8  # ... and wider, so a halo shows round the arm where the two coincide
@@ -297,8 +298,8 @@ def _torque_series(joint: int, hidden: frozenset[str]) -> tuple[dict[str, Any], 
 
 _ERROR_SERIES: tuple[dict[str, Any], ...] = (
     {"label": "t (s)"},
-    {"label": "e1 = θr1 − θ1", "stroke": "#332288", "width": 1.8},
-    {"label": "e2 = θr2 − θ2", "stroke": "#888888", "width": 1.8, "dash": (6, 3)},
+    {"label": "e1 = θr1 − θ1", "stroke": TRACKING_COLOURS[0], "width": 1.8},
+    {"label": "e2 = θr2 − θ2", "stroke": TRACKING_COLOURS[1], "width": 1.8, "dash": (6, 3)},
     {"label": "now", "stroke": "#7a7a7a", "width": 1.2, "dash": (5, 4), "auto": False},
 )
 

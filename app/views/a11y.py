@@ -1,0 +1,116 @@
+"""Accessible names for viser's widgets, and a polite live region with the torque totals.
+
+viser 1.1.1 draws a slider as ``<label for=UUID>`` beside ``<div id=UUID>``: the label
+points at an element that cannot be labelled, the slider thumb (``role="slider"``)
+has no name, and neither has the number box next to it. Icon-only buttons have no
+name either. viser offers no option for these, so the page mends them itself: a
+small static script, sent once with the panel styles, watches the DOM and
+
+- gives every slider thumb the text of its label (``aria-label``), points the
+  label's ``for`` at the slider's number box (a real ``<input>``) and names that box;
+  the original target stays in ``data-rdl-for`` (the slider's root, which tests use);
+- names icon-only buttons after their icon (or their ``title``) and hides the
+  decorative icons from screen readers;
+- copies the torque totals (``data-testid="torque-totals"``, written by the torque
+  panel on every update) into the live region ``data-testid="torque-live"``
+  (``aria-live="polite"``) once they have not changed for ``SETTLE_MS``: a drag
+  is announced once, when it stops, not on every frame.
+
+The script is a constant of this module (no user text reaches it). It runs from an
+``onerror`` handler because ``add_html`` inserts its content with innerHTML, which
+does not run ``<script>`` elements.
+"""
+
+from __future__ import annotations
+
+import html
+
+__all__ = ["A11Y_HTML", "LIVE_TEST_ID", "SETTLE_MS"]
+
+SETTLE_MS = 900
+"""How long (ms) the totals must stay the same before the live region is updated."""
+LIVE_TEST_ID = "torque-live"
+
+_SCRIPT = """
+(function () {
+  if (window.__rdlA11y) return;
+  window.__rdlA11y = true;
+  var SETTLE = @SETTLE@;
+  function named(el) {
+    return el.getAttribute('aria-label') || el.getAttribute('aria-labelledby');
+  }
+  function fixLabels() {
+    var labels = document.querySelectorAll('label[for]');
+    for (var i = 0; i < labels.length; i++) {
+      var label = labels[i];
+      var target = document.getElementById(label.htmlFor);
+      if (!target || target.matches('input,select,textarea,button,meter,output,progress')) {
+        continue;
+      }
+      var text = label.textContent.trim();
+      var thumb = target.querySelector('[role=slider]');
+      if (thumb && !named(thumb)) thumb.setAttribute('aria-label', text);
+      var row = target.parentElement;
+      var box = row && row.querySelector('input:not([type=hidden])');
+      if (box) {
+        if (!box.id) box.id = label.htmlFor + '-entry';
+        if (!named(box)) box.setAttribute('aria-label', text + ', typed value');
+        label.setAttribute('data-rdl-for', label.htmlFor);
+        label.htmlFor = box.id;
+      }
+    }
+  }
+  function fixButtons() {
+    var buttons = document.querySelectorAll('button,[role=button]');
+    for (var i = 0; i < buttons.length; i++) {
+      var b = buttons[i];
+      if (named(b) || b.textContent.trim()) continue;
+      var name = b.getAttribute('title');
+      var icon = b.querySelector('svg[class*="tabler-icon-"]');
+      if (!name && icon) {
+        var m = /tabler-icon-([a-z0-9-]+)/.exec(icon.getAttribute('class'));
+        if (m) name = m[1] === 'adjustments' ? 'viewer settings' : m[1].replace(/-/g, ' ');
+      }
+      if (name) b.setAttribute('aria-label', name);
+    }
+    var icons = document.querySelectorAll(
+      'button svg, [role=tab] svg, svg.tabler-icon');
+    for (var j = 0; j < icons.length; j++) icons[j].setAttribute('aria-hidden', 'true');
+  }
+  var seen = null, timer = null;
+  function watchTotals() {
+    var source = document.querySelector('[data-testid=torque-totals]');
+    var text = source ? source.getAttribute('data-text') : null;
+    if (text === null || text === seen) return;
+    seen = text;
+    clearTimeout(timer);
+    timer = setTimeout(function () {
+      var live = document.querySelector('[data-testid=@LIVE@]');
+      if (live && live.textContent !== text) live.textContent = text;
+    }, SETTLE);
+  }
+  var queued = false;
+  function pass() {
+    queued = false;
+    try { fixLabels(); fixButtons(); watchTotals(); } catch (e) {}
+  }
+  new MutationObserver(function () {
+    if (!queued) { queued = true; requestAnimationFrame(pass); }
+  }).observe(document.body, {childList: true, subtree: true, attributes: true,
+                             attributeFilter: ['data-text']});
+  pass();
+})();
+""".replace("@SETTLE@", str(SETTLE_MS)).replace("@LIVE@", LIVE_TEST_ID)
+
+_SR_ONLY = (
+    "position:absolute;width:1px;height:1px;padding:0;margin:-1px;overflow:hidden;"
+    "clip:rect(0,0,0,0);white-space:nowrap;border:0"
+)
+
+A11Y_HTML = (
+    f'<div data-testid="{LIVE_TEST_ID}" role="status" aria-live="polite" aria-atomic="true"'
+    f' style="{_SR_ONLY}"></div>'
+    f'<img alt="" aria-hidden="true" src="data:," style="display:none"'
+    f' onerror="{html.escape(" ".join(_SCRIPT.split()), quote=True)}">'
+)
+"""The live region and the script: add once per page, never update."""
