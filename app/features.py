@@ -21,6 +21,7 @@ DEFAULT_FEATURES: tuple[str, ...] = (
     "app.views.fbd:install",
     "app.lessons.tab:install",
     "app.views.simulate:install",
+    "app.lecture.projector:install",  # "Large text (projector mode)" for every browser
     "app.lecture:install",  # does nothing unless --lecture
 )
 """Features every server installs unless AppConfig.features says otherwise."""

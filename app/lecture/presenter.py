@@ -22,7 +22,7 @@ import logging
 from typing import TYPE_CHECKING, Any
 
 from app.lecture.polls import LETTERS, POLL_CSS, histogram_html, lesson_source, typed_poll
-from app.lecture.projector import Projector
+from app.lecture.projector import projector_of
 from app.lecture.qr import qr_svg
 from app.lecture.student import STUDENT_CSS
 
@@ -67,7 +67,7 @@ class PresenterPanel:
     def __init__(self, lecture: Lecture, session: Any) -> None:
         self.lecture = lecture
         self.session = session
-        self.projector = Projector(session)
+        self.projector = projector_of(session)  # shared with the Large text box
         self._questions: list[LessonQuestion] = lecture.lesson_questions()
         gui = session.gui
         with session.lock, session.batch():
@@ -96,6 +96,7 @@ class PresenterPanel:
             "Projector mode", False, hint="Large type, thick lines and high contrast, here only"
         )
         self.projector_box.on_update(self._on_projector)
+        self.projector.boxes.append(self.projector_box)
 
     def _build_poll_controls(self, gui: Any) -> None:
         with gui.add_folder("Poll: predict, then reveal"):

@@ -68,36 +68,36 @@ PANEL_CSS = (
 .rdl-top{padding-bottom:0}
 .rdl-bottom{padding-top:0;margin-bottom:8px}
 .rdl-numeric{margin:0 0 4px 0}
-.rdl-sum{font-size:15px;line-height:1.6;overflow-wrap:anywhere;font-variant-numeric:tabular-nums}
+.rdl-sum{font-size:1.07em;line-height:1.6;overflow-wrap:anywhere;font-variant-numeric:tabular-nums}
 .rdl-nt{white-space:nowrap}
 .rdl-nt sub{font-size:0.75em}
-.rdl-entries{font-size:13px;border-collapse:collapse;margin:2px 0}
+.rdl-entries{font-size:0.93em;border-collapse:collapse;margin:2px 0}
 .rdl-entries td{padding:1px 10px 1px 0;font-variant-numeric:tabular-nums}
 .rdl-head{display:flex;justify-content:space-between;align-items:baseline;
  border-bottom:1px solid #d5d5db;padding-bottom:2px;margin-bottom:4px}
-.rdl-head b{font-size:15px}
-.rdl-head span{font-size:12px;color:#666}
+.rdl-head b{font-size:1.07em}
+.rdl-head span{font-size:0.86em;color:#666}
 .rdl-formula{margin:6px 0 8px 0;overflow-x:auto;overflow-y:hidden}
 .rdl-formula math{font-size:1.2em}
 .rdl-t{border-bottom:3px solid var(--c);padding:0 1px}
-.rdl-row{display:grid;grid-template-columns:100px minmax(40px,1fr) minmax(78px,max-content);
- align-items:center;min-height:21px;white-space:nowrap}
-.rdl-name{font-size:13.5px;overflow:hidden}
+.rdl-row{display:grid;grid-template-columns:7.2em minmax(40px,1fr) minmax(5.6em,max-content);
+ align-items:center;min-height:1.5em;white-space:nowrap}
+.rdl-name{font-size:0.96em;overflow:hidden}
 .rdl-sw{display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:6px;
  background:var(--c);vertical-align:-1px}
-.rdl-sub{padding:0 2px 5px 19px;font-size:13px;color:#333;min-height:18px;overflow-wrap:anywhere}
-.rdl-val{text-align:right;font-variant-numeric:tabular-nums;font-weight:600;font-size:14.5px}
+.rdl-sub{padding:0 2px 5px 19px;font-size:0.93em;color:#333;min-height:1.3em;overflow-wrap:anywhere}
+.rdl-val{text-align:right;font-variant-numeric:tabular-nums;font-weight:600;font-size:1.04em}
 .rdl-track{position:relative;height:12px;background:#eeeef2;border-radius:2px;margin:0 4px}
 .rdl-zero{position:absolute;left:50%;top:-3px;bottom:-3px;width:1px;background:#777}
 .rdl-fill{position:absolute;top:0;bottom:0;background:var(--c);border-radius:1px}
 .rdl-total{border-top:1px solid #b9b9c2;font-weight:700;padding-top:3px;min-height:24px}
 .rdl-dim{opacity:.18}
-.rdl-note{font-size:12px;color:#555;margin:4px 0 0 0}
+.rdl-note{font-size:0.86em;color:#555;margin:4px 0 0 0}
 .rdl-mat{margin:6px 0 10px 0;overflow-x:auto;overflow-y:hidden}
 .rdl-mat math{font-size:1.08em}
-.rdl-defs{font-size:13px;margin:4px 0}
+.rdl-defs{font-size:0.93em;margin:4px 0}
 .rdl-defs div{margin:3px 0}
-.rdl-h3{font-weight:600;font-size:13px;margin:10px 0 2px 0;color:#333}
+.rdl-h3{font-weight:600;font-size:0.93em;margin:10px 0 2px 0;color:#333}
 </style>
 """
     + A11Y_HTML

@@ -76,7 +76,7 @@ from app.sim_player import (
 )
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
 from app.views import wire
-from app.views.controls import error_html
+from app.views.controls import error_html as _plain_error_html
 from app.views.palette import GHOST_COLOUR, TRACKING_COLOURS, hex_rgb
 
 __all__ = [
@@ -143,6 +143,36 @@ def _sci(value: float) -> str:
     if value == 0.0:
         return "0"
     return f"{value:.2e}".replace("-", "−")
+
+
+def error_html(message: str) -> str:
+    """The message box under a field, with units in the screen's style (N·m)."""
+    return _plain_error_html(message.replace("N m", "N·m"))
+
+
+def _start_note(settings: SimSettings) -> str:
+    """What a reference mode does to the joint state: it starts on q_r(0), q̇_r(0)."""
+    try:
+        q, qd, _qdd = reference_of(settings).at_scalar(0.0)
+    except (ValueError, ArithmeticError):
+        return ""
+    deg = 180.0 / math.pi
+    return (
+        '<div class="n" data-testid="sim-start-note" role="note"'
+        f' data-q="{_attr([float(q[0]), float(q[1])])}"'
+        f' data-qd="{_attr([float(qd[0]), float(qd[1])])}">'
+        "<b>The run starts on the reference</b>: the sliders are set to θ1 = "
+        f"{_num(float(q[0]) * deg, 1)}°, θ2 = {_num(float(q[1]) * deg, 1)}°, θ̇1 = "
+        f"{_num(float(qd[0]), 3)} rad/s, θ̇2 = {_num(float(qd[1]), 3)} rad/s (q_r(0), q̇_r(0)).</div>"
+    )
+
+
+def _deg_text(value_rad: float) -> str:
+    """An angle error in degrees: 4 decimals, or 3 significant digits when tiny."""
+    value = value_rad * 180.0 / math.pi
+    if value != 0.0 and abs(value) < 1e-3:
+        return _sci(value)
+    return _num(value, 4)
 
 
 def _attr(value: object) -> str:
@@ -871,17 +901,16 @@ class SimulateFeature:
             e1, e2 = sample.error
             now = max(abs(e1), abs(e2))
             worst = sample.error_max or 0.0
-        deg = 180.0 / math.pi
         dropped = ", ".join(TERM_TITLES[t] for t in TERMS if t in self.settings.drop)
         model = f"model without: {dropped}" if dropped else "full model"
         return (
             '<div class="h">Tracking error e = q_r − q</div><table>'
-            f"<tr><td>e1, e2 now</td><td class='v'>{_num(e1 * deg, 4)}°, "
-            f"{_num(e2 * deg, 4)}°</td><td></td></tr>"
+            f"<tr><td>e1, e2 now</td><td class='v'>{_deg_text(e1)}, "
+            f"{_deg_text(e2)}</td><td>°</td></tr>"
             f'<tr><td>largest |e| now</td><td class="v" data-testid="sim-tracking-error" '
-            f'data-value="{_attr(now)}" data-max="{_attr(worst)}">{_sci(now)}</td>'
-            "<td>rad</td></tr>"
-            f"<tr><td>largest |e| so far</td><td class='v'>{_sci(worst)}</td><td>rad</td></tr>"
+            f'data-value="{_attr(now)}" data-max="{_attr(worst)}">{_deg_text(now)}</td>'
+            "<td>°</td></tr>"
+            f"<tr><td>largest |e| so far</td><td class='v'>{_deg_text(worst)}</td><td>°</td></tr>"
             f'</table><div class="n">Controller: {html.escape(model)}.</div>'
         )
 
@@ -918,10 +947,12 @@ class SimulateFeature:
         for name, visible in wanted.items():
             if self.folders[name].visible != visible:
                 self.folders[name].visible = visible
+        note = _start_note(self.settings) if mode in REFERENCE_MODES else ""
         self._set_html(
             "formula",
             self.formula,
-            f'<div class="rdl-sim"><div class="n">{html.escape(MODE_FORMULAS[mode])}</div></div>',
+            f'<div class="rdl-sim"><div class="n">{html.escape(MODE_FORMULAS[mode])}</div>'
+            f"{note}</div>",
         )
 
     def _write_widgets(self) -> None:
