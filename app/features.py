@@ -22,6 +22,7 @@ DEFAULT_FEATURES: tuple[str, ...] = (
     "app.lessons.tab:install",
     "app.views.simulate:install",
     "app.lecture.projector:install",  # "Large text (projector mode)" for every browser
+    "app.views.framing:install",  # the camera frames the arm; "Fit view"
     "app.lecture:install",  # does nothing unless --lecture
 )
 """Features every server installs unless AppConfig.features says otherwise."""

@@ -10,7 +10,8 @@ small static script, sent once with the panel styles, watches the DOM and
   label's ``for`` at the slider's number box (a real ``<input>``) and names that box;
   the original target stays in ``data-rdl-for`` (the slider's root, which tests use);
 - names icon-only buttons after their icon (or their ``title``) and hides the
-  decorative icons from screen readers;
+  decorative icons from screen readers; gives the "Fit view" button its test hook
+  ``data-testid="fit-view"`` (viser buttons take no attributes);
 - copies the torque totals (``data-testid="torque-totals"``, written by the torque
   panel on every update) into the live region ``data-testid="torque-live"``
   (``aria-live="polite"``) once they have not changed for ``SETTLE_MS``: a drag
@@ -60,10 +61,13 @@ _SCRIPT = """
       }
     }
   }
+  var TEST_IDS = {'Fit view': 'fit-view'};
   function fixButtons() {
     var buttons = document.querySelectorAll('button,[role=button]');
     for (var i = 0; i < buttons.length; i++) {
       var b = buttons[i];
+      var id = TEST_IDS[b.textContent.trim()];
+      if (id && !b.hasAttribute('data-testid')) b.setAttribute('data-testid', id);
       if (named(b) || b.textContent.trim()) continue;
       var name = b.getAttribute('title');
       var icon = b.querySelector('svg[class*="tabler-icon-"]');

@@ -585,6 +585,46 @@ class _LinkGhost:
         self.com.position = (lc, 0.0, 0.0)
 
 
+_HEAD_PX = 6.0  # half the size of the box kept clear around an arrow head, in pixels
+
+
+def _head_boxes(
+    arrows: list[tuple[_Arrow, Point, float]], m: float
+) -> list[tuple[float, float, float, float]]:
+    """World boxes around the heads of ``arrows`` (node, frame origin, frame angle), so
+    that no label is laid over an arrow head. ``m`` is metres per pixel."""
+    out = []
+    r = _HEAD_PX * m
+    for node, origin, phi in arrows:
+        tip = node.points[0, 1]
+        x, y, _z = rotate_z(phi, (float(tip[0]), float(tip[1]), 0.0))
+        x, y = origin[0] + x, origin[1] + y
+        out.append((x - r, y - r, x + r, y + r))
+    return out
+
+
+def _node_items(
+    path: str, node: _Arrow | _Arc, origin: Point, angle: float
+) -> list[tuple[str, list[Point], tuple[Point, str, str, float] | None]]:
+    """One drawn arrow or arc (if visible) in world coordinates; see FbdView.drawn_items."""
+    if node._visible is not True:
+        return []
+    c, s = math.cos(angle), math.sin(angle)
+
+    def world(p: Any) -> Point:
+        x, y, z = float(p[0]), float(p[1]), float(p[2])
+        return (origin[0] + c * x - s * y, origin[1] + s * x + c * y, origin[2] + z)
+
+    raw = np.asarray(node.node.points, dtype=np.float64).reshape(-1, 3)
+    points = [world(p) for p in raw]
+    label = None
+    if node._sent_pos is not None and node.text:
+        props = getattr(getattr(node.label, "_impl", None), "props", None)
+        scale = float(getattr(props, "font_screen_scale", _LABEL_FONT_SCALE))
+        label = (world(node._sent_pos), node.anchor, node.text, scale)
+    return [(path, points, label)]
+
+
 def _free_angle(a: float, b: float) -> float:
     """The direction (rad) farthest from both directions a and b: opposite their bisector."""
     x, y = math.cos(a) + math.cos(b), math.sin(a) + math.sin(b)
@@ -661,6 +701,37 @@ class FbdView:
             return self.arcs[path].label
         parts = path.split("/")
         return self._interp_nodes[parts[2]][parts[3]].label
+
+    def drawn_items(self) -> list[tuple[str, list[Point], tuple[Point, str, str, float] | None]]:
+        """What this view shows now, in world coordinates, for framing the camera:
+        (path, points of the arrow or arc, (label position, anchor, text, font scale)).
+
+        Nothing while neither drawing is shown.
+        """
+        out: list[tuple[str, list[Point], tuple[Point, str, str, float] | None]] = []
+        mode = self._mode or ""
+        preset = preset_of_mode(mode)
+        if mode == FBD_MODE:
+            for k in (0, 1):
+                pose = self._frame_poses[k]
+                if pose is None:
+                    continue
+                origin, wxyz = pose
+                angle = 2.0 * math.atan2(wxyz[3], wxyz[0])
+                base = f"/fbd/link{k + 1}/"
+                nodes: list[tuple[str, _Arrow | _Arc]] = [
+                    (path, node)
+                    for path, node in (*self.arrows.items(), *self.arcs.items())
+                    if path.startswith(base)
+                ]
+                for path, node in nodes:
+                    out += _node_items(path, node, origin, angle)
+            out += _node_items("/fbd/legend", self.legend, (0.0, 0.0, 0.0), 0.0)
+        elif preset is not None:
+            for key, node in self._interp_nodes.get(preset, {}).items():
+                out += _node_items(f"/interp/{preset}/{key}", node, (0.0, 0.0, 0.0), 0.0)
+            out += _node_items("/interp/legend", self.interp_legend, (0.0, 0.0, 0.0), 0.0)
+        return out
 
     # -------------------------------------------------------------- geometry
 
@@ -784,7 +855,11 @@ class FbdView:
                     boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
                     items.append((node, origin, phi))
         m = self._m_per_px() * self._label_scale()
-        shifts = layout_labels(boxes, m, self._obstacles(links, m, self._params, q))
+        obstacles = self._obstacles(links, m, self._params, q)
+        obstacles += _head_boxes(
+            [(node, origin, phi) for node, origin, phi in items if isinstance(node, _Arrow)], m
+        )
+        shifts = layout_labels(boxes, m, obstacles)
         for (node, _origin, phi), (dx, dy) in zip(items, shifts, strict=True):
             shift = rotate_z(-phi, (dx, dy, 0.0)) if dx or dy else (0.0, 0.0, 0.0)
             node.commit(shift, 0.3 * m)
@@ -908,9 +983,11 @@ class FbdView:
                 drawn.append(node)
         boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
         m = self._m_per_px() * self._label_scale()
-        shifts = layout_labels(
-            boxes, m, self._obstacles(derived.links, m, state.params, (state.q[0], state.q[1]))
+        obstacles = self._obstacles(derived.links, m, state.params, (state.q[0], state.q[1]))
+        obstacles += _head_boxes(
+            [(n, (0.0, 0.0, 0.0), 0.0) for n in drawn if isinstance(n, _Arrow)], m
         )
+        shifts = layout_labels(boxes, m, obstacles)
         for node, (dx, dy) in zip(drawn, shifts, strict=True):
             node.commit((dx, dy, 0.0), 0.3 * m)
         self._draw_legend(self.interp_legend, scales, state.params)

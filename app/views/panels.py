@@ -81,16 +81,17 @@ PANEL_CSS = (
 .rdl-formula math{font-size:1.2em}
 .rdl-t{border-bottom:3px solid var(--c);padding:0 1px}
 .rdl-row{display:grid;grid-template-columns:7.2em minmax(40px,1fr) minmax(5.6em,max-content);
- align-items:center;min-height:1.5em;white-space:nowrap}
+ align-items:center;height:1.5em;white-space:nowrap}
 .rdl-name{font-size:0.96em;overflow:hidden}
 .rdl-sw{display:inline-block;width:11px;height:11px;border-radius:2px;margin-right:6px;
  background:var(--c);vertical-align:-1px}
-.rdl-sub{padding:0 2px 5px 19px;font-size:0.93em;color:#333;min-height:1.3em;overflow-wrap:anywhere}
+.rdl-sub{padding:0 2px 5px 19px;font-size:0.93em;color:#333;height:1.4em;white-space:nowrap;
+ overflow:hidden}
 .rdl-val{text-align:right;font-variant-numeric:tabular-nums;font-weight:600;font-size:1.04em}
 .rdl-track{position:relative;height:12px;background:#eeeef2;border-radius:2px;margin:0 4px}
 .rdl-zero{position:absolute;left:50%;top:-3px;bottom:-3px;width:1px;background:#777}
 .rdl-fill{position:absolute;top:0;bottom:0;background:var(--c);border-radius:1px}
-.rdl-total{border-top:1px solid #b9b9c2;font-weight:700;padding-top:3px;min-height:24px}
+.rdl-total{border-top:1px solid #b9b9c2;font-weight:700;padding-top:3px;height:1.7em}
 .rdl-dim{opacity:.18}
 .rdl-note{font-size:0.86em;color:#555;margin:4px 0 0 0}
 .rdl-mat{margin:6px 0 10px 0;overflow-x:auto;overflow-y:hidden}

@@ -1,0 +1,285 @@
+"""Frame the arm in the part of the 3D view that no panel covers.
+
+viser docks the control panel (right) and the readouts (left) beside the canvas, so
+the canvas is the uncovered part, and its size is what the browser reports with its
+camera (``image_width`` x ``image_height``). ``ViewFramer`` collects what the scene
+shows, in world coordinates:
+
+- the arm: the base, both joints, the tip and the centroids, and the circle of the
+  arm's reach around joint 1 (so the arm stays in view at every pose);
+- the arm view's labels (axes, g, C1, C2, θ1, θ2), the free-body and interpretation
+  arrows, arcs and labels (``FbdView.drawn_items``) and the ghost arm's
+  "reference q_r(t)" label;
+
+and puts the camera straight in front of the x-y plane (looking along −z, y up) at
+the distance and offset that fit all of it, labels with their pixel size, inside the
+canvas with a margin. It frames again when the canvas changes size (a window resize,
+projector mode, a panel docked or resized), when the scene mode or the arm's size
+changes, and when the student presses "Fit view". Moving a joint does not move the
+camera.
+
+Test hook: ``data-testid="view-frame"`` (hidden) with ``data-camera`` (JSON:
+position, look_at, fov, width, height, as the browser reported them after the last
+framing), ``data-items`` (JSON: [x, y, z, left, right, down, up] per item; the pixel
+extents of a label around its anchor point) and ``data-count`` (framings so far).
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import logging
+import math
+import threading
+from typing import Any
+
+from app.state import ArmState, Derived
+from app.views.arrows import CHAR_PX, LINE_PX, PAD_PX
+from app.views.scene import arm_label_places
+
+__all__ = [
+    "FIT_VIEW_LABEL",
+    "MARGIN_PX",
+    "Item",
+    "ViewFramer",
+    "attach",
+    "fit_camera",
+    "install",
+    "label_item",
+]
+
+log = logging.getLogger(__name__)
+
+FIT_VIEW_LABEL = "Fit view"
+MARGIN_PX = 14.0
+_FBD_LABEL_FONT = 0.8  # arrows.CHAR_PX and LINE_PX are measured at this font scale
+_BASE_BELOW_M = 0.2  # the pedestal and its ground bar reach this far below joint 1
+
+Item = tuple[float, float, float, float, float, float, float]
+"""(x, y, z, left, right, down, up): a world point and the pixels around it that it covers."""
+
+
+def label_item(x: float, y: float, z: float, anchor: str, text: str, font_scale: float) -> Item:
+    """A label's anchor point and the pixels its text covers (viser anchor names)."""
+    k = font_scale / _FBD_LABEL_FONT
+    w = (len(text) * CHAR_PX + PAD_PX) * k
+    h = LINE_PX * k
+    vertical, _, horizontal = anchor.partition("-")
+    left, right = {"left": (0.0, w), "center": (0.5 * w, 0.5 * w), "right": (w, 0.0)}[horizontal]
+    down, up = {"bottom": (0.0, h), "center": (0.5 * h, 0.5 * h), "top": (h, 0.0)}[vertical]
+    return (x, y, z, left, right, down, up)
+
+
+def _point(x: float, y: float, z: float = 0.0) -> Item:
+    return (x, y, z, 0.0, 0.0, 0.0, 0.0)
+
+
+def fit_camera(
+    items: list[Item], width: int, height: int, fov: float, margin: float = MARGIN_PX
+) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """Camera position and look-at point (looking along −z) that fit every item inside a
+    ``width`` x ``height`` pixel view with vertical field of view ``fov`` (rad)."""
+    f = 0.5 * height / math.tan(0.5 * fov)
+    room_x, room_y = max(1.0, width - 2 * margin), max(1.0, height - 2 * margin)
+
+    def extent(s: float) -> tuple[float, float, float, float]:
+        x0 = min(s * it[0] - it[3] for it in items)
+        x1 = max(s * it[0] + it[4] for it in items)
+        y0 = min(s * it[1] - it[5] for it in items)
+        y1 = max(s * it[1] + it[6] for it in items)
+        return x0, x1, y0, y1
+
+    lo, hi = 1.0, 5000.0  # pixels per metre in the arm's plane
+    for _ in range(48):
+        mid = math.sqrt(lo * hi)
+        x0, x1, y0, y1 = extent(mid)
+        if x1 - x0 <= room_x and y1 - y0 <= room_y:
+            lo = mid
+        else:
+            hi = mid
+    s = lo
+    x0, x1, y0, y1 = extent(s)
+    cx, cy = 0.5 * (x0 + x1) / s, 0.5 * (y0 + y1) / s
+    distance = min(60.0, max(0.5, f / s))
+    return (cx, cy, distance), (cx, cy, 0.0)
+
+
+class ViewFramer:
+    """Keeps one browser's camera framed on the arm (see the module docstring)."""
+
+    def __init__(self, session: Any) -> None:
+        self._session = session
+        self._camera = session.client.camera
+        self._lock = threading.RLock()
+        self._size: tuple[int, int] | None = None
+        self._key: tuple[Any, ...] | None = None
+        self._sent: tuple[float, float, float] | None = None
+        self._items: list[Item] = []
+        self.count = 0
+        self.element = session.gui.add_html(self._element_html(None))
+        self._camera.on_update(self._on_camera)
+
+    # ------------------------------------------------------------------ what is drawn
+
+    def items(self) -> list[Item]:
+        """Everything the camera must show, as items (world point + pixel extents)."""
+        session = self._session
+        state: ArmState = session.state
+        p = state.params
+        q1, q2 = state.q
+        out: list[Item] = []
+        reach = p.l1 + p.l2
+        for k in range(16):
+            a = 2.0 * math.pi * k / 16
+            out.append(_point(reach * math.cos(a), reach * math.sin(a)))
+        out.append(_point(0.0, -_BASE_BELOW_M))
+        jx, jy = p.l1 * math.cos(q1), p.l1 * math.sin(q1)
+        out.append(_point(jx, jy))
+        out.append(_point(jx + p.l2 * math.cos(q1 + q2), jy + p.l2 * math.sin(q1 + q2)))
+        scale = self._font_factor()
+        for x, y, anchor, text in arm_label_places(p, (q1, q2)):
+            out.append(label_item(x, y, 0.0, anchor, text, 1.0 * scale))
+        from app.views import fbd
+
+        feature = fbd.feature_of(session)
+        if feature is not None:
+            for _path, points, label in feature.drawing.drawn_items():
+                out += [_point(*pt) for pt in points]
+                if label is not None:
+                    (x, y, z), anchor, text, font = label
+                    out.append(label_item(x, y, z, anchor, text, font))
+        ghost = _handle(session.scene, "/sim/ghost/label")
+        if ghost is not None and bool(getattr(ghost, "visible", False)):
+            props = ghost._impl.props
+            x, y, z = (float(c) for c in ghost.position)
+            out.append(
+                label_item(x, y, z, props.anchor, props.text, float(props.font_screen_scale))
+            )
+        return out
+
+    def _font_factor(self) -> float:
+        """How much bigger than created the arm view's labels are now (projector mode)."""
+        label = _handle(self._session.scene, "/world/x_label")
+        props = getattr(getattr(label, "_impl", None), "props", None)
+        value = getattr(props, "font_screen_scale", None)
+        return float(value) if isinstance(value, (int, float)) and value > 0 else 1.0
+
+    # ------------------------------------------------------------------ framing
+
+    def frame(self) -> bool:
+        """Frame the camera now; False while the browser has not reported its view."""
+        with self._lock:
+            camera = self._camera
+            try:
+                if camera.update_timestamp == 0.0:
+                    return False
+                width, height = int(camera.image_width), int(camera.image_height)
+                fov = float(camera.fov)
+            except (AttributeError, AssertionError, TypeError, ValueError):
+                return False
+            if width < 8 or height < 8:
+                return False
+            with self._session.lock:
+                items = self.items()
+            position, look_at = fit_camera(items, width, height, fov)
+            self._items = items
+            self._size = (width, height)
+            self._sent = position
+            self.count += 1
+            client = self._session.client
+            with client.atomic():
+                camera.up_direction = (0.0, 1.0, 0.0)
+                camera.position = position
+                camera.look_at = look_at
+            client.flush()
+            return True
+
+    def _on_camera(self, camera: Any) -> None:
+        try:
+            self._camera_changed(camera)
+        except Exception:  # a callback's error would vanish in viser's thread pool
+            log.exception("framing the camera failed")
+
+    def _camera_changed(self, camera: Any) -> None:
+        with self._lock:
+            size = (int(camera.image_width), int(camera.image_height))
+            if size != self._size:
+                self.frame()
+                return
+            sent = self._sent
+            if sent is not None:
+                here = tuple(float(c) for c in camera.position)
+                if max(abs(a - b) for a, b in zip(here, sent, strict=True)) < 1e-4:
+                    self._sent = None  # the browser shows the framing: report it
+                    self._write(camera)
+
+    def _write(self, camera: Any) -> None:
+        content = self._element_html(camera)
+        with self._session.batch():
+            self.element.content = content
+
+    def _element_html(self, camera: Any) -> str:
+        if camera is None:
+            data = "null"
+        else:
+            data = json.dumps(
+                {
+                    "position": [float(c) for c in camera.position],
+                    "look_at": [float(c) for c in camera.look_at],
+                    "up": [float(c) for c in camera.up_direction],
+                    "fov": float(camera.fov),
+                    "width": int(camera.image_width),
+                    "height": int(camera.image_height),
+                }
+            )
+        items = json.dumps([[round(v, 6) for v in it] for it in self._items])
+        return (
+            f'<div data-testid="view-frame" style="display:none" data-count="{self.count}"'
+            f' data-camera="{html.escape(data, quote=True)}"'
+            f' data-items="{html.escape(items, quote=True)}"></div>'
+        )
+
+    # ------------------------------------------------------------------ view protocol
+
+    def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
+        """Frame again when the scene mode, the exploded view or the arm's size changed."""
+        key = (state.view.mode, state.view.option("fbd.exploded"), state.params)
+        if key != self._key:
+            first, self._key = self._key is None, key
+            if not first:
+                # On a thread of its own: it waits for the session's lock, so the
+                # drawing views have placed this state's arrows and labels by then.
+                threading.Thread(target=self.frame, daemon=True).start()
+
+
+def _handle(scene: Any, path: str) -> Any:
+    handles = getattr(scene, "_handle_from_node_name", {})
+    return handles.get(path)
+
+
+def attach(session: Any) -> ViewFramer:
+    """Add the framer and the "Fit view" button (above the control tabs) to a session."""
+    gui = session.gui
+    with session.lock, session.batch():
+        tabs = getattr(session, "_tab_groups", {}).get("controls")
+        order = getattr(getattr(tabs, "_impl", None), "order", None)
+        button = gui.add_button(
+            FIT_VIEW_LABEL,
+            hint="Frame the arm, its labels and arrows in the free part of the 3D view",
+            order=None if order is None else float(order) - 0.5,
+        )
+        framer = ViewFramer(session)
+    button.on_click(lambda _event: framer.frame())
+    framer.button = button  # type: ignore[attr-defined]
+    session.add_view(framer, draw=False)
+    framer.frame()  # the browser's first camera report came before the hook existed
+    from app.lecture.projector import projector_of
+
+    # Labels grow in projector mode: frame again once they have.
+    projector_of(session).after.append(lambda _on: framer.frame())
+    return framer
+
+
+def install(app: Any) -> None:
+    """Feature entry point (``app.views.framing:install``): frame every browser's view."""
+    app.on_session(attach)
