@@ -720,10 +720,9 @@ class FbdView:
                 angle = 2.0 * math.atan2(wxyz[3], wxyz[0])
                 base = f"/fbd/link{k + 1}/"
                 nodes: list[tuple[str, _Arrow | _Arc]] = [
-                    (path, node)
-                    for path, node in (*self.arrows.items(), *self.arcs.items())
-                    if path.startswith(base)
+                    (path, arrow) for path, arrow in self.arrows.items() if path.startswith(base)
                 ]
+                nodes += [(path, arc) for path, arc in self.arcs.items() if path.startswith(base)]
                 for path, node in nodes:
                     out += _node_items(path, node, origin, angle)
             out += _node_items("/fbd/legend", self.legend, (0.0, 0.0, 0.0), 0.0)

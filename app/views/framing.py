@@ -276,7 +276,10 @@ def attach(session: Any) -> ViewFramer:
     from app.lecture.projector import projector_of
 
     # Labels grow in projector mode: frame again once they have.
-    projector_of(session).after.append(lambda _on: framer.frame())
+    def reframe(_on: bool) -> None:
+        framer.frame()
+
+    projector_of(session).after.append(reframe)
     return framer
 
 

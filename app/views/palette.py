@@ -68,10 +68,12 @@ def contrast_ratio(a: str, b: str) -> float:
     return (la + 0.05) / (lb + 0.05)
 
 
-TERM_TEXT: dict[str, str] = {
-    term: max(("#000000", "#FFFFFF"), key=lambda text, c=colour: contrast_ratio(text, c))
-    for term, colour in TERM_COLOURS.items()
-}
+def _text_on(colour: str) -> str:
+    black, white = contrast_ratio("#000000", colour), contrast_ratio("#FFFFFF", colour)
+    return "#000000" if black >= white else "#FFFFFF"
+
+
+TERM_TEXT: dict[str, str] = {term: _text_on(colour) for term, colour in TERM_COLOURS.items()}
 """Text colour on each term colour (the higher-contrast one of black and white)."""
 
 # Colours that are not terms. None of them is one of the term colours above.
