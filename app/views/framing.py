@@ -20,8 +20,9 @@ camera.
 
 Test hook: ``data-testid="view-frame"`` (hidden) with ``data-camera`` (JSON:
 position, look_at, fov, width, height, as the browser reported them after the last
-framing), ``data-items`` (JSON: [x, y, z, left, right, down, up] per item; the pixel
-extents of a label around its anchor point) and ``data-count`` (framings so far).
+framing, or as set until the browser reports it), ``data-items`` (JSON: [x, y, z,
+left, right, down, up] per item; the pixel extents of a label around its anchor
+point) and ``data-count`` (framings so far).
 """
 
 from __future__ import annotations
@@ -191,6 +192,9 @@ class ViewFramer:
                 camera.up_direction = (0.0, 1.0, 0.0)
                 camera.position = position
                 camera.look_at = look_at
+                # The camera as set (with the canvas size and fov the browser
+                # reported); the browser's own report replaces it when it comes.
+                self.element.content = self._element_html(camera)
             client.flush()
             return True
 
@@ -209,7 +213,7 @@ class ViewFramer:
             sent = self._sent
             if sent is not None:
                 here = tuple(float(c) for c in camera.position)
-                if max(abs(a - b) for a, b in zip(here, sent, strict=True)) < 1e-4:
+                if max(abs(a - b) for a, b in zip(here, sent, strict=True)) < 1e-3:
                     self._sent = None  # the browser shows the framing: report it
                     self._write(camera)
 
