@@ -166,6 +166,11 @@ def _fmt(x: float) -> str:
     return text.replace("-", "\u2212")
 
 
+def _sci1(x: float) -> str:
+    """A residual, e.g. 3.0e−15 (two significant digits, U+2212 in the exponent)."""
+    return f"{x:.1e}".replace("-", "\u2212")
+
+
 def _unit(unit: str) -> str:
     """A unit as shown on screen: N·m, not "N m" (the physics core writes plain ASCII)."""
     return unit.replace("N m", "N·m").replace("kg m^2", "kg·m²").replace("m^2", "m²")
@@ -298,8 +303,8 @@ def fbd_panel_html(links: tuple[LinkWrench, ...], scales: FrameScales) -> str:
         rows.append(
             f"<tr data-testid=\"fbd{i}-balance\" data-force='{_vec_json(force_res)}'"
             f" data-moment='{_vec_json(moment_res)}' data-ok=\"{str(ok).lower()}\">"
-            f"<td>balance</td><td>ΣF = {_norm(force_res):.1e} N</td>"
-            f"<td>ΣM<sub>C{i}</sub> = {_norm(moment_res):.1e} N·m {'✓' if ok else '✗'}</td></tr>"
+            f"<td>balance</td><td>ΣF = {_sci1(_norm(force_res))} N</td>"
+            f"<td>ΣM<sub>C{i}</sub> = {_sci1(_norm(moment_res))} N·m {'✓' if ok else '✗'}</td></tr>"
         )
     return (
         '<div class="fbd-panel" style="font-size:0.8em;padding:0.2em 0.6em">'
