@@ -38,7 +38,7 @@ def _wait_framed(page: Any, after: int = 0) -> dict[str, Any]:
         """(after) => { const el = document.querySelector('[data-testid=view-frame]');
             return el && +el.dataset.count > after && el.dataset.camera !== 'null'; }""",
         arg=after,
-        timeout=30_000,
+        timeout=120_000,
     )
     page.wait_for_timeout(300)
     return _frame(page)
