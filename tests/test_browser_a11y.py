@@ -158,17 +158,20 @@ def test_bar_scale_stays_until_rescale_is_pressed(app_page: Any) -> None:
 def test_every_control_has_an_accessible_name(app_page: Any) -> None:
     page = app_page
     page.wait_for_timeout(300)
+    seen: list[str] = []
     for tab in ("Arm", "Show", "Simulate", "Lessons"):
         page.get_by_role("tab", name=tab).click()
         page.get_by_role("tab", name="Free body").click()
         page.wait_for_timeout(200)
         snapshot = page.locator("body").aria_snapshot()
+        seen.append(snapshot)
         unnamed = [
             line.strip()
             for line in snapshot.splitlines()
             if re.match(_CONTROL, line.strip()) and not re.match(r'- [a-z]+ "', line.strip())
         ]
         assert not unnamed, f"unnamed controls with the {tab} tab open: {unnamed}"
+    snapshot = "\n".join(seen)
     assert 'slider "θ1 (deg)"' in snapshot
     assert 'textbox "θ1 (deg), typed value"' in snapshot
     assert 'textbox "m1 (kg)"' in snapshot

@@ -39,6 +39,7 @@ def _wait_framed(page: Any, after: int = 0) -> dict[str, Any]:
             return el && +el.dataset.count > after && el.dataset.camera !== 'null'; }""",
         arg=after,
         timeout=120_000,
+        polling=250,
     )
     page.wait_for_timeout(300)
     return _frame(page)
