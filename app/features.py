@@ -23,6 +23,8 @@ DEFAULT_FEATURES: tuple[str, ...] = (
     "app.views.simulate:install",
     "app.views.grab:install",  # drag the tip (inverse kinematics) or turn one joint
     "app.viser_compat.keys:install",  # arrow keys on a control leave the camera alone
+    "app.lecture.projector:install",  # "Large text (projector mode)" for every browser
+    "app.views.framing:install",  # the camera frames the arm; "Fit view"
     "app.lecture:install",  # does nothing unless --lecture
     "app.cluster.sync:install",  # does nothing unless --redis
 )

@@ -56,6 +56,13 @@ from app.views.arrows import (
     rotate_z,
     wxyz_about_z,
 )
+from app.views.palette import (
+    FBD_COLOURS,
+    GEOMETRY_COLOUR,
+    TERM_TEXT,
+    VELOCITY_COLOUR,
+    hex_rgb,
+)
 from app.views.scene import arm_label_places
 
 __all__ = [
@@ -67,6 +74,7 @@ __all__ = [
     "INTERP_MODE_PREFIX",
     "MOMENT_NAMES",
     "PRESET_BUTTONS",
+    "PRESET_TERMS",
     "VIEW_CHOICES",
     "FbdFeature",
     "FbdPanel",
@@ -95,19 +103,6 @@ FORCE_NAMES: tuple[str, ...] = ("f_in", "f_out", "weight", "inertial_force")
 MOMENT_NAMES: tuple[str, ...] = ("n_in", "n_out", "inertial_torque")
 FBD_NAMES: tuple[str, ...] = FORCE_NAMES + MOMENT_NAMES
 
-FBD_COLOURS: dict[str, str] = {
-    "f_in": "#3A8FD0",  # from the link before (or the base)
-    "n_in": "#3A8FD0",
-    "f_out": "#7B3294",  # from the link after
-    "n_out": "#7B3294",
-    "weight": TERM_COLOURS["gravity"],  # the weight is the gravity term's force
-    "inertial_force": "#5A5A5A",  # D'Alembert terms: not real forces, drawn grey
-    "inertial_torque": "#5A5A5A",
-}
-"""Arrow colours: the gravity term's colour for the weight, distinct greys/blues otherwise."""
-
-GEOMETRY_COLOUR = "#8C8C8C"
-VELOCITY_COLOUR = "#56B4E9"
 
 _SUB = str.maketrans("0123456789", "₀₁₂₃₄₅₆₇₈₉")
 
@@ -155,20 +150,37 @@ def preset_of_mode(mode: str) -> str | None:
     return None
 
 
-def _rgb(hex_colour: str) -> tuple[int, int, int]:
-    h = hex_colour.lstrip("#")
-    return (int(h[0:2], 16), int(h[2:4], 16), int(h[4:6], 16))
-
-
 def _fmt(x: float) -> str:
-    """Three significant digits, no exponent for everyday sizes; -0 shown as 0."""
+    """Three significant digits, no exponent for everyday sizes; -0 shown as 0.
+
+    Negative values carry the minus sign U+2212, as everywhere on screen.
+    """
     if x == 0.0 or abs(x) < 5e-13:
         return "0"
     ax = abs(x)
     if 1e-3 <= ax < 1e5:
         digits = max(0, 2 - math.floor(math.log10(ax)))
-        return f"{x:.{digits}f}"
-    return f"{x:.2e}"
+        text = f"{x:.{digits}f}"
+    else:
+        text = f"{x:.2e}"
+    return text.replace("-", "\u2212")
+
+
+def _sci1(x: float) -> str:
+    """A residual, e.g. 3.0e−15 (two significant digits, U+2212 in the exponent)."""
+    return f"{x:.1e}".replace("-", "\u2212")
+
+
+def _unit(unit: str) -> str:
+    """A unit as shown on screen: N·m, not "N m" (the physics core writes plain ASCII)."""
+    return unit.replace("N m", "N·m").replace("kg m^2", "kg·m²").replace("m^2", "m²")
+
+
+def _vector_colour(v: InterpVector) -> str:
+    """The colour of an interpretation vector: its term's, else velocity or geometry."""
+    if v.kind == "velocity":
+        return VELOCITY_COLOUR
+    return TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
 
 
 def _norm(v: Any) -> float:
@@ -291,8 +303,8 @@ def fbd_panel_html(links: tuple[LinkWrench, ...], scales: FrameScales) -> str:
         rows.append(
             f"<tr data-testid=\"fbd{i}-balance\" data-force='{_vec_json(force_res)}'"
             f" data-moment='{_vec_json(moment_res)}' data-ok=\"{str(ok).lower()}\">"
-            f"<td>balance</td><td>ΣF = {_norm(force_res):.1e} N</td>"
-            f"<td>ΣM<sub>C{i}</sub> = {_norm(moment_res):.1e} N·m {'✓' if ok else '✗'}</td></tr>"
+            f"<td>balance</td><td>ΣF = {_sci1(_norm(force_res))} N</td>"
+            f"<td>ΣM<sub>C{i}</sub> = {_sci1(_norm(moment_res))} N·m {'✓' if ok else '✗'}</td></tr>"
         )
     return (
         '<div class="fbd-panel" style="font-size:0.8em;padding:0.2em 0.6em">'
@@ -323,11 +335,11 @@ def interp_panel_html(it: Interpretation, scales: FrameScales) -> str:
         )
     parts.append('<table style="width:100%;border-collapse:collapse">')
     for v in it.vectors:
-        colour = TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
+        colour = _vector_colour(v)
         if v.kind in ("moment", "angular_velocity"):
-            shown = f"z {_fmt(v.vector[2])} {v.unit}"
+            shown = f"z {_fmt(v.vector[2])} {_unit(v.unit)}"
         else:
-            shown = f"({_fmt(v.vector[0])}, {_fmt(v.vector[1])}) {v.unit}"
+            shown = f"({_fmt(v.vector[0])}, {_fmt(v.vector[1])}) {_unit(v.unit)}"
         parts.append(
             f"<tr data-testid=\"interp-{html.escape(v.key)}\" data-value='{_vec_json(v.vector)}'"
             f" data-point='{_vec_json(v.point)}'>"
@@ -338,7 +350,7 @@ def interp_panel_html(it: Interpretation, scales: FrameScales) -> str:
     for label, value, unit in it.quantities:
         parts.append(
             f"<tr><td>{html.escape(label)}</td>"
-            f'<td style="white-space:nowrap">{_fmt(value)} {unit}</td></tr>'
+            f'<td style="white-space:nowrap">{_fmt(value)} {_unit(unit)}</td></tr>'
         )
     parts.append("</table>")
     parts.append('<table style="width:100%;border-collapse:collapse;margin-top:0.3em">')
@@ -440,7 +452,7 @@ class _Arrow(_Labelled):
         self.node = scene.add_arrows(
             path,
             points=np.array([[[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]]], dtype=np.float32),
-            colors=_rgb(colour),
+            colors=hex_rgb(colour),
             shaft_radius=(0.0035 if thin else 0.0075) * size,
             head_radius=(0.01 if thin else 0.02) * size,
             head_length=(0.028 if thin else 0.05) * size,
@@ -498,7 +510,7 @@ class _Arc(_Labelled):
         self.node = scene.add_line_segments(
             path,
             points=arc_segments(self.center, radius, 0.0, 1.0, self.head).astype(np.float32),
-            colors=_rgb(colour),
+            colors=hex_rgb(colour),
             thickness=0.0075 * size,
             visible=False,
         )
@@ -578,6 +590,46 @@ class _LinkGhost:
         self.com.position = (lc, 0.0, 0.0)
 
 
+_HEAD_PX = 6.0  # half the size of the box kept clear around an arrow head, in pixels
+
+
+def _head_boxes(
+    arrows: list[tuple[_Arrow, Point, float]], m: float
+) -> list[tuple[float, float, float, float]]:
+    """World boxes around the heads of ``arrows`` (node, frame origin, frame angle), so
+    that no label is laid over an arrow head. ``m`` is metres per pixel."""
+    out = []
+    r = _HEAD_PX * m
+    for node, origin, phi in arrows:
+        tip = node.points[0, 1]
+        x, y, _z = rotate_z(phi, (float(tip[0]), float(tip[1]), 0.0))
+        x, y = origin[0] + x, origin[1] + y
+        out.append((x - r, y - r, x + r, y + r))
+    return out
+
+
+def _node_items(
+    path: str, node: _Arrow | _Arc, origin: Point, angle: float
+) -> list[tuple[str, list[Point], tuple[Point, str, str, float] | None]]:
+    """One drawn arrow or arc (if visible) in world coordinates; see FbdView.drawn_items."""
+    if node._visible is not True:
+        return []
+    c, s = math.cos(angle), math.sin(angle)
+
+    def world(p: Any) -> Point:
+        x, y, z = float(p[0]), float(p[1]), float(p[2])
+        return (origin[0] + c * x - s * y, origin[1] + s * x + c * y, origin[2] + z)
+
+    raw = np.asarray(node.node.points, dtype=np.float64).reshape(-1, 3)
+    points = [world(p) for p in raw]
+    label = None
+    if node._sent_pos is not None and node.text:
+        props = getattr(getattr(node.label, "_impl", None), "props", None)
+        scale = float(getattr(props, "font_screen_scale", _LABEL_FONT_SCALE))
+        label = (world(node._sent_pos), node.anchor, node.text, scale)
+    return [(path, points, label)]
+
+
 def _free_angle(a: float, b: float) -> float:
     """The direction (rad) farthest from both directions a and b: opposite their bisector."""
     x, y = math.cos(a) + math.cos(b), math.sin(a) + math.sin(b)
@@ -654,6 +706,36 @@ class FbdView:
             return self.arcs[path].label
         parts = path.split("/")
         return self._interp_nodes[parts[2]][parts[3]].label
+
+    def drawn_items(self) -> list[tuple[str, list[Point], tuple[Point, str, str, float] | None]]:
+        """What this view shows now, in world coordinates, for framing the camera:
+        (path, points of the arrow or arc, (label position, anchor, text, font scale)).
+
+        Nothing while neither drawing is shown.
+        """
+        out: list[tuple[str, list[Point], tuple[Point, str, str, float] | None]] = []
+        mode = self._mode or ""
+        preset = preset_of_mode(mode)
+        if mode == FBD_MODE:
+            for k in (0, 1):
+                pose = self._frame_poses[k]
+                if pose is None:
+                    continue
+                origin, wxyz = pose
+                angle = 2.0 * math.atan2(wxyz[3], wxyz[0])
+                base = f"/fbd/link{k + 1}/"
+                nodes: list[tuple[str, _Arrow | _Arc]] = [
+                    (path, arrow) for path, arrow in self.arrows.items() if path.startswith(base)
+                ]
+                nodes += [(path, arc) for path, arc in self.arcs.items() if path.startswith(base)]
+                for path, node in nodes:
+                    out += _node_items(path, node, origin, angle)
+            out += _node_items("/fbd/legend", self.legend, (0.0, 0.0, 0.0), 0.0)
+        elif preset is not None:
+            for key, node in self._interp_nodes.get(preset, {}).items():
+                out += _node_items(f"/interp/{preset}/{key}", node, (0.0, 0.0, 0.0), 0.0)
+            out += _node_items("/interp/legend", self.interp_legend, (0.0, 0.0, 0.0), 0.0)
+        return out
 
     # -------------------------------------------------------------- geometry
 
@@ -777,7 +859,11 @@ class FbdView:
                     boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
                     items.append((node, origin, phi))
         m = self._m_per_px() * self._label_scale()
-        shifts = layout_labels(boxes, m, self._obstacles(links, m, self._params, q))
+        obstacles = self._obstacles(links, m, self._params, q)
+        obstacles += _head_boxes(
+            [(node, origin, phi) for node, origin, phi in items if isinstance(node, _Arrow)], m
+        )
+        shifts = layout_labels(boxes, m, obstacles)
         for (node, _origin, phi), (dx, dy) in zip(items, shifts, strict=True):
             shift = rotate_z(-phi, (dx, dy, 0.0)) if dx or dy else (0.0, 0.0, 0.0)
             node.commit(shift, 0.3 * m)
@@ -846,9 +932,7 @@ class FbdView:
         arcs_at: dict[Point, int] = {}
         for v in it.vectors:
             path = f"/interp/{preset}/{v.key}"
-            colour = TERM_COLOURS[v.term] if v.term else GEOMETRY_COLOUR
-            if v.kind == "velocity":
-                colour = VELOCITY_COLOUR
+            colour = _vector_colour(v)
             if v.kind in ("moment", "angular_velocity"):
                 # Arcs about the same point get growing radii so they do not overlap.
                 k = arcs_at.get(v.point, 0)
@@ -903,9 +987,11 @@ class FbdView:
                 drawn.append(node)
         boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
         m = self._m_per_px() * self._label_scale()
-        shifts = layout_labels(
-            boxes, m, self._obstacles(derived.links, m, state.params, (state.q[0], state.q[1]))
+        obstacles = self._obstacles(derived.links, m, state.params, (state.q[0], state.q[1]))
+        obstacles += _head_boxes(
+            [(n, (0.0, 0.0, 0.0), 0.0) for n in drawn if isinstance(n, _Arrow)], m
         )
+        shifts = layout_labels(boxes, m, obstacles)
         for node, (dx, dy) in zip(drawn, shifts, strict=True):
             node.commit((dx, dy, 0.0), 0.3 * m)
         self._draw_legend(self.interp_legend, scales, state.params)
@@ -922,7 +1008,7 @@ class FbdView:
             sweep = scales.drawn_sweep(mz)
         else:  # an angular velocity: a quarter turn that shows the sense only
             sweep = math.copysign(0.5 * math.pi, mz)
-        node.draw(sweep, f"{v.label} {_fmt(mz)} {v.unit}", 0.0)
+        node.draw(sweep, f"{v.label} {_fmt(mz)} {_unit(v.unit)}", 0.0)
         return True
 
     @staticmethod
@@ -940,7 +1026,7 @@ class FbdView:
             return False
         tail = (v.point[0], v.point[1], _Z_LIFT)
         delta = (v.vector[0] * factor, v.vector[1] * factor, 0.0)
-        text = f"{v.label} {_fmt(v.magnitude)} {v.unit}"
+        text = f"{v.label} {_fmt(v.magnitude)} {_unit(v.unit)}"
         node.draw(tail, delta, text, (v.vector[0], v.vector[1]))
         return True
 
@@ -954,15 +1040,25 @@ VIEW_CHOICES: tuple[tuple[str, str], ...] = (
 )
 """(dropdown label, ViewOptions mode) of the 3D view selector."""
 
-PRESET_BUTTONS: dict[str, tuple[str, str]] = {
-    "inertia_h11": ("H11 θ̈1 · inertia", "blue"),
-    "coupling_h12": ("H12 θ̈2 · coupling", "pink"),
-    "centripetal_j2": ("h θ̇1² · centripetal at joint 2", "orange"),
-    "centripetal_j1": ("−h θ̇2² · centripetal at joint 1", "orange"),
-    "coriolis_j1": ("−2h θ̇1θ̇2 · Coriolis", "red"),
-    "gravity": ("G1, G2 · gravity", "teal"),
+PRESET_TERMS: dict[str, str] = {
+    "inertia_h11": "inertial",
+    "coupling_h12": "coupling",
+    "centripetal_j2": "centripetal",
+    "centripetal_j1": "centripetal",
+    "coriolis_j1": "coriolis",
+    "gravity": "gravity",
 }
-"""Button text and colour per preset (colours follow the term colours)."""
+"""The torque term each preset explains (its button wears that term's colour)."""
+
+PRESET_BUTTONS: dict[str, tuple[str, str]] = {
+    "inertia_h11": ("H11 θ̈1 · inertia", TERM_COLOURS["inertial"]),
+    "coupling_h12": ("H12 θ̈2 · coupling", TERM_COLOURS["coupling"]),
+    "centripetal_j2": ("h θ̇1² · centripetal at joint 2", TERM_COLOURS["centripetal"]),
+    "centripetal_j1": ("−h θ̇2² · centripetal at joint 1", TERM_COLOURS["centripetal"]),
+    "coriolis_j1": ("−2h θ̇1θ̇2 · Coriolis", TERM_COLOURS["coriolis"]),
+    "gravity": ("G1, G2 · gravity", TERM_COLOURS["gravity"]),
+}
+"""Button text and exact term colour (#RRGGBB, app.views.palette) per preset."""
 
 
 def preset_state(state: ArmState, preset: str) -> ArmState:
@@ -986,6 +1082,14 @@ _HINT_HTML = (
     '<div style="font-size:0.8em;padding:0.2em 0.6em;color:#444">Choose "Free-body'
     ' diagrams" or a preset above to see the vectors and their values here.</div>'
 )
+
+
+def _preset_text_css(buttons: dict[str, Any]) -> str:
+    rules = "".join(
+        f'[id="{button._impl.uuid}"]{{color:{TERM_TEXT[PRESET_TERMS[preset]]} !important}}'
+        for preset, button in buttons.items()
+    )
+    return f'<style data-rdl="preset-text">{rules}</style>'
 
 
 class FbdPanel:
@@ -1020,9 +1124,11 @@ class FbdPanel:
         self.buttons: dict[str, Any] = {}
         for preset in PRESETS:
             text, colour = PRESET_BUTTONS[preset]
-            button = gui.add_button(text, color=colour, hint=PRESET_TITLES[preset])
+            button = gui.add_button(text, color=hex_rgb(colour), hint=PRESET_TITLES[preset])
             button.on_click(self._preset_callback(preset))
             self.buttons[preset] = button
+        # Text on each button in black or white, whichever reads better on its colour.
+        gui.add_html(_preset_text_css(self.buttons))
         self.table = gui.add_html(_HINT_HTML)
         self._shown = _HINT_HTML
 
