@@ -719,7 +719,9 @@ def test_while_playing_the_panels_are_light_and_come_back_whole_on_pause(
         sample = f.player.sample()  # type: ignore[union-attr]
         ledgers = [session.torque_panel._last[k] for k in (1, 3)]
         matrices = session.matrix_panel._last
-    assert all(text is not None and "<math" not in text for text in ledgers)
+    # light rows only: no worked substitutions, no sum line
+    assert all(text is not None and 'class="rdl-sub"' not in text for text in ledgers)
+    assert all("sum-tau" not in (text or "") for text in ledgers)
     assert 'data-testid="matrices-playing"' in matrices
     shown = values_from_html([t for t in ledgers if t is not None])
     for joint in (1, 2):  # the ledger shows this frame's sample (9 significant digits)
@@ -731,7 +733,8 @@ def test_while_playing_the_panels_are_light_and_come_back_whole_on_pause(
     with session.lock:
         assert session.state.view.option(PLAYING_OPTION) is False
         ledgers = [session.torque_panel._last[k] for k in (1, 3)]
-        assert all(text is not None and "<math" in text for text in ledgers)
+        assert all(text is not None and 'class="rdl-sub"' in text for text in ledgers)
+        assert all("sum-tau" in (text or "") for text in ledgers)
         assert "matrices-playing" not in session.matrix_panel._last
 
 
@@ -741,10 +744,10 @@ def test_a_playing_mark_that_nobody_refreshes_is_cleared(browser: Browser) -> No
     session = browser.session
     session.update(view=session.state.view.with_option(PLAYING_OPTION, True), q=(0.3, 0.4))
     with session.lock:
-        assert "<math" not in (session.torque_panel._last[1] or "")
+        assert 'class="rdl-sub"' not in (session.torque_panel._last[1] or "")
     browser.wait(lambda: session.state.view.option(PLAYING_OPTION) is False, timeout=5.0)
     with session.lock:
-        assert "<math" in (session.torque_panel._last[1] or "")
+        assert 'class="rdl-sub"' in (session.torque_panel._last[1] or "")
         assert session.state.q == (0.3, 0.4)
 
 
