@@ -18,6 +18,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import math
+import re
 from collections.abc import Hashable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
@@ -45,8 +46,10 @@ __all__ = [
     "JointInput",
     "ParamInput",
     "ViewOptions",
+    "format_param",
     "joint_input",
     "param_input",
+    "parse_param_text",
     "recompute",
     "validate_joint",
     "validate_param",
@@ -212,6 +215,52 @@ def validate_param(params: ArmParams, name: str, value: Any) -> ArmParams:
             f"(got {_show(value)})"
         )
     return params.replace(**{name: x})
+
+
+MAX_NUMBER_TEXT = 40
+"""Longest text a parameter box may hold, in characters (``-1.2345678901234567e-300`` fits)."""
+
+_NUMBER_TEXT = re.compile(r"[+-]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][+-]?\d{1,3})?")
+
+
+def parse_param_text(name: str, text: Any) -> float:
+    """The number a parameter box's text stands for, or ValueError naming the box.
+
+    Accepts plain and scientific notation exactly as written (``2``, ``-0.5``, ``.25``,
+    ``1e9``, ``2.5e-3``; a single comma may stand for the decimal point) and nothing
+    else: no units, no spaces inside, no expressions. The exponent has at most three
+    digits, so nothing big is ever built. A number sent by a raw client (not text)
+    is passed through for ``validate_param`` to judge. The range is not checked here.
+    """
+    if isinstance(text, bool):
+        raise ValueError(f"{name} must be a number (got {text!r})")
+    if isinstance(text, (int, float)):
+        return float(text)
+    if not isinstance(text, str):
+        raise ValueError(f"{name} must be a number (got a {type(text).__name__})")
+    raw = text.strip()
+    if len(raw) > MAX_NUMBER_TEXT:
+        raise ValueError(f"{name} must be a number of at most {MAX_NUMBER_TEXT} characters")
+    if not raw:
+        raise ValueError(f"{name} is empty: type a number such as 2.5 or 1e-3")
+    candidate = raw.replace(",", ".", 1) if raw.count(",") == 1 and "." not in raw else raw
+    if candidate.lower().lstrip("+-") in ("nan", "inf", "infinity"):
+        raise ValueError(f"{name} must be a finite number (got {raw!r})")
+    if _NUMBER_TEXT.fullmatch(candidate) is None:
+        raise ValueError(f"{name} must be a number such as 2.5 or 1e-3 (got {raw!r})")
+    value = float(candidate)
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number (got {raw!r})")
+    mantissa = candidate.lower().split("e")[0]
+    if value == 0.0 and any(c in "123456789" for c in mantissa):
+        raise ValueError(f"{name} = {raw} is too small to hold (it would become 0)")
+    return value
+
+
+def format_param(value: float) -> str:
+    """A parameter as its box shows it: the shortest text that reads back as ``value``."""
+    text = repr(float(value))
+    return text[:-2] if text.endswith(".0") else text
 
 
 # --------------------------------------------------------------------------- state

@@ -215,8 +215,20 @@ def slider_entry(page: Any, label_start: str) -> Any:
 
 
 def number_input(page: Any, label_start: str) -> Any:
-    """A number input (a real <input>) by the beginning of its label."""
-    return page.locator(f'[id="{label_target_id(page, label_start)}"]')
+    """A number or parameter box (a real <input>) by the beginning of its label.
+
+    A viser number input carries the id its label's ``for`` names; a text input
+    (the arm-parameter boxes, read on the server) does not, so the box is then the
+    input in the label's row.
+    """
+    target = label_target_id(page, label_start)
+    by_id = page.locator(f'[id="{target}"]')
+    row = (
+        page.locator(f'label[for="{target}"]')
+        .locator("xpath=ancestor::div[.//input][1]")
+        .locator("input")
+    )
+    return by_id.or_(row).first
 
 
 def read_state(page: Any) -> dict[str, Any]:

@@ -220,7 +220,7 @@ def test_reset_and_programmatic_changes_reach_the_widgets(lab: LabApp) -> None:
         session.reset()
         assert session.state == ArmState.default()
         client.wait_for(lambda: client.gui[uuid_q1].get("value") == pytest.approx(30.0))
-        client.wait_for(lambda: client.gui[uuid_m1].get("value") == 2.0)
+        client.wait_for(lambda: client.gui[uuid_m1].get("value") == "2")  # the box's text
         client.wait_for(lambda: not client.html_containing('role="alert"'))
     finally:
         client.close()

@@ -178,3 +178,76 @@ def test_recompute_matches_the_core_and_an_independent_derivation(
     assert tuple(link1.p_com[:2]) == pytest.approx(c1, abs=1e-12)
     assert tuple(link2.p_com[:2]) == pytest.approx(c2, abs=1e-12)
     assert derived.phi == (q1, q1 + q2)
+
+
+# ----------------------------------------------------------------------------- box text
+
+
+@pytest.mark.parametrize(
+    ("text", "value"),
+    [
+        ("2", 2.0),
+        ("-0.5", -0.5),
+        (".25", 0.25),
+        ("5.", 5.0),
+        ("1e9", 1e9),
+        ("1E9", 1e9),
+        ("2.5e-3", 0.0025),
+        ("1.5e-1", 0.15),
+        ("+3e+2", 300.0),
+        ("1,5", 1.5),
+        ("  0.6 ", 0.6),
+    ],
+)
+def test_box_text_becomes_exactly_the_number_written(text: str, value: float) -> None:
+    from app.state import parse_param_text
+
+    assert parse_param_text("m1", text) == value  # exact: the same float Python reads
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "abc",
+        "",
+        "   ",
+        "1e",
+        "e5",
+        "1e9999",
+        "1e999",
+        "1e-999",
+        "--1",
+        "1.2.3",
+        "1,5,6",
+        "2 kg",
+        "1_000",
+        "0x10",
+        "nan",
+        "inf",
+        "1/2",
+        "x" * 41,
+        "1" * 41,
+    ],
+)
+def test_box_text_that_is_not_a_plain_number_is_refused_with_the_name(text: str) -> None:
+    from app.state import parse_param_text
+
+    with pytest.raises(ValueError) as info:
+        parse_param_text("lc2", text)
+    assert str(info.value).startswith("lc2 ")
+
+
+def test_a_refused_box_text_never_reaches_the_parameters() -> None:
+    from app.state import parse_param_text
+
+    params = ArmParams.default()
+    with pytest.raises(ValueError, match="m1 must be between"):
+        validate_param(params, "m1", parse_param_text("m1", "1e9"))  # parsed exactly, refused
+    assert validate_param(params, "m1", parse_param_text("m1", "2.5e0")).m1 == 2.5
+
+
+@given(st.floats(min_value=-1e300, max_value=1e300, allow_nan=False))
+def test_a_box_shows_text_that_reads_back_as_the_same_number(value: float) -> None:
+    from app.state import format_param, parse_param_text
+
+    assert parse_param_text("g", format_param(value)) == value

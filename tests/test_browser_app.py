@@ -88,6 +88,41 @@ def test_invalid_mass_shows_a_message_and_changes_nothing(app_page: Any) -> None
     _assert_page_matches_physics(page)
 
 
+def test_number_boxes_take_exactly_what_is_typed_or_say_why_not(app_page: Any) -> None:
+    """Each text either becomes exactly that number (scientific notation too) or gets
+    the refusal under its field, naming the field, with the state unchanged."""
+    page = app_page
+    page.get_by_role("tab", name="Arm").click()
+    m2 = number_input(page, "m2")
+    lc1 = number_input(page, "lc1")
+    alerts = page.get_by_role("alert")
+
+    for text, field in (("abc", "m2"), ("1e9", "m2"), ("2 kg", "m2"), ("1e", "lc1")):
+        before = read_state(page)
+        (m2 if field == "m2" else lc1).fill(text)
+        alert = alerts.filter(has_text=field)
+        alert.wait_for(timeout=10_000)
+        message = alert.inner_text()
+        assert message.lstrip("⚠ ").startswith(field + " "), message
+        if text == "1e9":  # read as 1e9 (not 19) and refused as out of range
+            assert "must be between" in message and "1000000000" in message, message
+        page.wait_for_timeout(300)  # a wrong update has every chance to arrive
+        assert read_state(page) == before
+        assert (m2 if field == "m2" else lc1).input_value() == text  # the text stays, flagged
+
+    for text, value in (("1.5e-1", 0.15), ("2.5E0", 2.5), ("4e-3", 0.004)):
+        m2.fill(text)
+        state = wait_for_state(page, lambda s, v=value: s["params"]["m2"] == v)
+        assert state["params"]["m2"] == value  # exactly, not rounded
+        alerts.filter(has_text="m2").wait_for(state="detached", timeout=10_000)
+        _assert_page_matches_physics(page)
+    lc1.fill("1.25e-1")
+    state = wait_for_state(page, lambda s: s["params"]["lc1"] == 0.125)
+    alerts.filter(has_text="lc1").wait_for(state="detached", timeout=10_000)
+    assert state["params"]["m2"] == 0.004
+    _assert_page_matches_physics(page)
+
+
 def test_centroid_beyond_link_is_refused_with_both_names(app_page: Any) -> None:
     page = app_page
     before = read_state(page)

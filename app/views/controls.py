@@ -28,7 +28,9 @@ from app.state import (
     TERMS,
     ArmState,
     Derived,
+    format_param,
     joint_input,
+    parse_param_text,
     validate_joint,
     validate_param,
 )
@@ -72,6 +74,16 @@ def _close(a: float, b: float) -> bool:
     return abs(a - b) <= 1e-9 * (1.0 + abs(b))
 
 
+def _shows(text: Any, name: str, value: float) -> bool:
+    """True when a box's text already reads as ``value`` (kept as the user typed it)."""
+    if not isinstance(text, str):
+        return False  # a raw client's number: write the canonical text back
+    try:
+        return parse_param_text(name, text) == value
+    except ValueError:
+        return False
+
+
 class ControlsView:
     """Builds the widgets into the current GUI container and keeps them in sync."""
 
@@ -109,12 +121,17 @@ class ControlsView:
         self.reset_button.on_click(lambda _event: self._session.reset())
 
     def build_param_controls(self, state: ArmState) -> None:
-        """Number boxes for m1, m2, l1, l2, lc1, lc2, I1, I2 and g (SI, unit in the label)."""
+        """Number boxes for m1, m2, l1, l2, lc1, lc2, I1, I2 and g (SI, unit in the label).
+
+        They are text fields read on the server (``parse_param_text``): a browser's
+        number field drops the characters it does not expect before anything is
+        sent, so "1e9" arrived as 19 and "abc" as nothing at all.
+        """
         gui = self._gui
         values = state.params.as_dict()
         for spec in PARAM_INPUTS:
-            handle = gui.add_number(
-                spec.label, float(values[spec.name]), step=spec.step, hint=spec.description
+            handle = gui.add_text(
+                spec.label, format_param(values[spec.name]), hint=spec.description
             )
             handle.on_update(self._number_callback(spec.name))
             self.numbers[spec.name] = handle
@@ -181,11 +198,11 @@ class ControlsView:
                 raw = self.numbers[name].value
                 current = session.state.params
                 try:
-                    params = validate_param(current, name, raw)
+                    params = validate_param(current, name, parse_param_text(name, raw))
                 except ValueError as exc:
                     message = str(exc)
                     if not message.startswith(name):
-                        message = f"{name} = {raw!r} was not accepted: {message}"
+                        message = f"{name} = {str(raw)[:40]!r} was not accepted: {message}"
                     with session.batch():
                         self._show_error(name, message)
                     self._pending.add(name)
@@ -197,7 +214,8 @@ class ControlsView:
                     # after l1 grew): apply it now so box and state agree.
                     for other in sorted(self._pending):
                         try:
-                            params = validate_param(params, other, self.numbers[other].value)
+                            typed = parse_param_text(other, self.numbers[other].value)
+                            params = validate_param(params, other, typed)
                         except ValueError:
                             continue
                         self._clear_error(other)
@@ -245,8 +263,8 @@ class ControlsView:
             for name, handle in self.numbers.items():
                 if before is not None and before[name] == params[name]:
                     continue
-                if float(handle.value) != params[name]:
-                    handle.value = params[name]
+                if not _shows(handle.value, name, params[name]):
+                    handle.value = format_param(params[name])
                 self._clear_error(name)
                 self._pending.discard(name)
             for term, handle in self.toggles.items():
