@@ -192,7 +192,7 @@ def test_walk_a_lesson_answer_right_and_wrong_and_reload(
     assert _step(page) == 5
 
     # Free exploration is one click away, and the lesson is one click back.
-    page.get_by_role("button", name="Explore freely").click()
+    page.get_by_role("button", name="Leave the lesson").click()
     page.get_by_test_id("lesson-step").wait_for(state="hidden")
     page.get_by_test_id("tau2-total").wait_for(state="visible")
     page.get_by_role("tab", name="Lessons").click()

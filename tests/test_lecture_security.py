@@ -164,7 +164,7 @@ def test_explore_freely_releases_the_class_and_follow_me_brings_it_back(
     app: LabApp, presenter: LectureClient, student: LectureClient
 ) -> None:
     group = presenter.uuid_for_label("Students")
-    presenter.set_value(group, "Explore freely")
+    presenter.set_value(group, "Release the class")
     wait_until(lambda: not follows(app, student), 20, "class released")
     assert app.lecture.mode == "explore"
     # The presenter's buttons say which mode is on.
@@ -191,7 +191,7 @@ def test_a_student_naming_presenter_handles_changes_nothing(
     polls_before = app.lecture.polls.current
     for label in ("θ1 (", "θ2 (", "m1 (", "Students", "Ask the class", "Projector mode"):
         uuid = presenter.uuid_for_label(label)
-        student.set_value(uuid, "Explore freely" if label == "Students" else 99.0)
+        student.set_value(uuid, "Release the class" if label == "Students" else 99.0)
         student.send({"type": "GuiUpdateMessage", "uuid": uuid, "updates": {"value": True}})
     time.sleep(1.0)
     assert presenter_session(app).state == before

@@ -14,7 +14,7 @@ Following rules (docs/lecture.md):
   student's input and the mirror never fight;
 - any other change of a following student's state (a feature restoring a saved
   position) is undone by giving the student the presenter's state again;
-- the presenter's "Explore freely" detaches the whole class, "Follow me" brings
+- the presenter's "Release the class" detaches the whole class, "Follow me" brings
   everybody back.
 """
 
@@ -281,7 +281,7 @@ class Lecture:
         self.mirror.poke()
 
     def set_mode(self, mode: Mode) -> None:
-        """The presenter's "Follow me" (everybody follows) or "Explore freely" (nobody)."""
+        """The presenter's "Follow me" (everybody follows) or "Release the class" (nobody)."""
         if mode not in ("follow", "explore"):
             raise ValueError(f"mode must be 'follow' or 'explore' (got {mode!r})")
         with self._lock:

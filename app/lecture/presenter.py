@@ -4,7 +4,7 @@ Everything here is built with the presenter session's ``client.gui``, so no othe
 browser has these widgets and no message from another browser can reach them.
 
 - a banner at the top: how many students are connected and how many follow;
-- a **Lecture** tab: "Follow me" / "Explore freely" for the class, sending the
+- a **Lecture** tab: "Follow me" / "Release the class" for the class, sending the
   camera view, projector mode, the poll controls with a live histogram and a CSV
   download, and the student URL with its QR code;
 - the presenter's ordinary sliders, tabs and lesson panel *are* the lecture's
@@ -34,7 +34,9 @@ __all__ = ["MODE_OPTIONS", "TYPED", "PresenterPanel"]
 
 log = logging.getLogger(__name__)
 
-MODE_OPTIONS = ("Follow me", "Explore freely")
+MODE_OPTIONS = ("Follow me", "Release the class")
+"""The class-mode buttons: every student follows you, or every student is let go to
+explore alone (not to be confused with the lesson panel's "Leave the lesson")."""
 TYPED = "Type a question"
 _ORDER = -1000.0
 _ERROR_STYLE = (

@@ -8,7 +8,7 @@ the progress store, and gives each browser:
   "Back to the lesson", and any lesson file that failed to load;
 - a **lesson panel** docked above the torque panel (left) while a lesson is open:
   title, step k of n, the step's text, its exercise (answer box, Check, Hint, Show
-  solution, feedback), Previous/Next and "Explore freely".
+  solution, feedback), Previous/Next and "Leave the lesson" (explore freely).
 
 Opening a step applies its preset through ``session.apply``, the same path as the
 sliders: q, q̇, q̈, the arm, the view mode and the visible terms. While a numeric or
@@ -68,7 +68,7 @@ from app.lessons.render import MATRIX_CSS
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
 
-__all__ = ["STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
+__all__ = ["LEAVE_LABEL", "STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
 
 log = logging.getLogger(__name__)
 
@@ -80,6 +80,8 @@ browser still busy building a heavy page (a loaded machine) can take over 10 s, 
 giving up means a new id, so the student's saved place would be lost."""
 _LETTERS = "ABCDEFGH"
 _NAV = ("◀ Previous", "Next ▶")
+LEAVE_LABEL = "Leave the lesson"
+"""The lesson panel's button that closes the panel (the lesson can be resumed)."""
 
 _CSS = """
 <style>
@@ -325,7 +327,9 @@ class LessonTab:
             self.reveal_button = gui.add_button("Show solution", visible=False)
             self.solution_html = gui.add_html("")
             self.nav = gui.add_button_group("Step", _NAV)
-            self.explore_button = gui.add_button("Explore freely")
+            self.explore_button = gui.add_button(
+                LEAVE_LABEL, hint="Close the lesson panel and explore; the lesson can be resumed"
+            )
         readouts = getattr(self.session, "readouts", None)
         if readouts is not None:
             self.panel.dock_above(readouts)
