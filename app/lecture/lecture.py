@@ -107,6 +107,7 @@ class Lecture:
         self._questions: list[LessonQuestion] | None = None
         self._stopped = threading.Event()
         self._positions: dict[int, LessonPosition | None] = {}
+        self._touched_early: set[int] = set()
         self._watcher = threading.Thread(
             target=self._watch_lessons, name="rdl-lecture-lessons", daemon=True
         )
@@ -117,6 +118,8 @@ class Lecture:
         """Guard the server, start the mirror and give every browser its panel."""
         self.guard.install()
         self.app.exercise_hold = self.exercise_hold
+        self.app.lesson_arm = self.lesson_arm
+        self.app.lesson_tab_ready = self.lesson_tab_ready
         self.mirror.start()
         self.app.on_session(self.join)
         self._watcher.start()
@@ -155,8 +158,11 @@ class Lecture:
             panel, follower = student, student.follower
             with self._lock:
                 self.students[client_id] = student
-            if self.mode == "explore":
+                touched = client_id in self._touched_early
+                self._touched_early.discard(client_id)
+            if self.mode == "explore" or touched:
                 follower.set_following(False)
+        follower.personalise = lessons_link.personal_state
         with self._lock:
             self._followers[client_id] = follower
         session.add_view(panel, draw=False)
@@ -170,6 +176,7 @@ class Lecture:
             self.students.pop(client_id, None)
             self.presenters.pop(client_id, None)
             self._positions.pop(client_id, None)
+            self._touched_early.discard(client_id)
             follower = self._followers.pop(client_id, None)
         if follower is not None:
             self.mirror.remove(follower)
@@ -236,8 +243,9 @@ class Lecture:
         with self._lock:
             sessions = [p.session for p in self.presenters.values()]
             sessions += [s.session for s in self.students.values()]
+        answer_of = self.polls.store.answer_of
         for session in sessions:
-            self._submit(lambda s=session: lessons_link.refresh_hold(s))
+            self._submit(lambda s=session: lessons_link.after_poll(s, poll, answer_of))
 
     def lesson_questions(self) -> list[LessonQuestion]:
         """The multiple-choice exercises of the loaded lessons (computed once)."""
@@ -247,13 +255,35 @@ class Lecture:
 
     # ------------------------------------------------------------------ following
 
+    def lesson_arm(self, session: Any) -> str | None:
+        """``app.lesson_arm``: the seed of the class's arm for a browser that shows the
+        class's arm (a presenter, or a student who follows), else None.
+
+        A lesson exercise is posed on the arm its student sees: following, that is the
+        presenter's arm, the same for everybody (as a poll is); exploring, the
+        student's own randomised one (app.lessons.tab).
+        """
+        client_id = session.client.client_id
+        with self._lock:
+            presenting = client_id in self.presenters
+            student = self.students.get(client_id)
+        if presenting or (student is not None and student.follower.following):
+            return f"lecture|{self.name}"
+        return None
+
     def set_following(self, student: StudentPanel, following: bool) -> None:
-        """A student's button: follow again (at once) or explore alone."""
+        """A student's button: follow again (at once) or explore alone.
+
+        Exploring, an open randomised exercise moves to the student's own arm (on
+        the card and on screen); following again, it is posed on the presenter's.
+        """
         follower = student.follower
         if follower.set_following(following):
             if following:
                 self._give_camera(student.session)
                 self.mirror.poke()
+            else:
+                lessons_link.pose_own_arm(student.session)
             self._banners_changed()
 
     def detach_on_touch(self, student: StudentPanel) -> None:
@@ -274,6 +304,14 @@ class Lecture:
                 student.refresh()
         self._banners_changed()
 
+    def lesson_tab_ready(self, session: Any) -> None:
+        """``app.lesson_tab_ready``: the session's lesson tab knows its student now, so
+        a follower is given the presenter's lesson step again (it may have joined
+        before the tab could take it)."""
+        follower = self._followers.get(session.client.client_id)
+        if follower is not None and follower.following:
+            self.resync(follower)
+
     def resync(self, follower: Follower) -> None:
         """Give a following session the presenter's state again."""
         follower.applied_version = -1
@@ -289,10 +327,13 @@ class Lecture:
             students = list(self.students.values())
         for student in students:
             with student.session.lock:
-                if not student.follower.set_following(mode == "follow"):
+                changed = student.follower.set_following(mode == "follow")
+                if not changed:
                     student.refresh()
             if mode == "follow":
                 self._give_camera(student.session)
+            elif changed:
+                lessons_link.pose_own_arm(student.session)
         self.mirror.poke()
         self._banners_changed(now=True)
 
@@ -326,8 +367,17 @@ class Lecture:
 
     def _on_input(self, client_id: int, widget_uuid: str) -> None:
         student = self.students.get(client_id)
-        if student is not None:
-            student.input(widget_uuid)
+        if student is None:
+            # The page is up but the browser has not joined the lecture yet: its first
+            # move is its own, so it joins exploring (see ``join``) rather than have
+            # the mirror overwrite the move under a "Following" banner.
+            if not self.guard.is_presenter(client_id):
+                with self._lock:
+                    self._touched_early.add(client_id)
+            return
+        if widget_uuid in lessons_link.answer_uuids(student.session):
+            return  # answering the lesson's exercise is not leaving the presenter
+        student.input(widget_uuid)
 
     def _trim_later(self) -> None:
         """Once students stop leaving for a few seconds, hand freed memory back.

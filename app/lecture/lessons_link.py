@@ -4,19 +4,32 @@ The lecture mirrors *where* the presenter is in the lessons (lesson id and step)
 the lessons tab of each browser does the rest (text, exercise, preset). Only the
 tab's public names are used: ``tab_of(session)``, and on a tab ``lesson``,
 ``step_index``, ``active``, ``lessons``, ``open_lesson(lesson, step)``,
-``go_to(step)``, ``explore()`` and ``refresh_hold()``. Without the lessons feature every function
-here does nothing and the lecture mirrors the arm alone.
+``go_to(step)``, ``explore()``, ``refresh_hold()``, ``personal_state(state)``,
+``pose_own_arm()``, ``answer_uuids`` and ``count_poll_answer(lesson, step, index)``.
+Without the lessons feature every function here does nothing and the lecture
+mirrors the arm alone.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 from app.lecture.mirror import LessonPosition
+from app.state import ArmState
 
-__all__ = ["apply_position", "catalogue_lessons", "position_of", "refresh_hold", "tab_for"]
+__all__ = [
+    "after_poll",
+    "answer_uuids",
+    "apply_position",
+    "catalogue_lessons",
+    "personal_state",
+    "pose_own_arm",
+    "position_of",
+    "refresh_hold",
+    "tab_for",
+]
 
 log = logging.getLogger(__name__)
 
@@ -74,6 +87,53 @@ def refresh_hold(session: Any) -> None:
     refresh = getattr(tab, "refresh_hold", None)
     if callable(refresh):
         refresh()
+
+
+def after_poll(session: Any, poll: Any, answer_of: Callable[[int, str], int | None]) -> None:
+    """A poll changed: once it is revealed, a lesson-step poll's answer counts as the
+    student's answer to that step; then the tab re-reads the hold.
+
+    ``answer_of(poll_id, student_id)`` is the student's stored poll answer (an
+    option index) or None. A poll closed without a reveal counts nothing: the step
+    is left as it was before the poll.
+    """
+    from app.lecture.polls import lesson_step
+
+    tab = tab_for(session)
+    if tab is None:
+        return
+    asked = lesson_step(poll) if poll is not None and poll.revealed else None
+    sid = getattr(tab, "student_id", None)
+    count = getattr(tab, "count_poll_answer", None)
+    if asked is not None and sid and callable(count):
+        index = answer_of(poll.poll_id, str(sid))
+        if index is not None:
+            count(asked[0], asked[1], int(index))
+    refresh_hold(session)
+
+
+def personal_state(session: Any, state: ArmState) -> ArmState:
+    """The presenter's ``state`` as this student draws it (their own lesson view options)."""
+    tab = tab_for(session)
+    own = getattr(tab, "personal_state", None)
+    return own(state) if callable(own) else state
+
+
+def answer_uuids(session: Any) -> frozenset[str]:
+    """The uuids of the session's exercise widgets (answering is not leaving the presenter)."""
+    tab = tab_for(session)
+    try:
+        return frozenset(getattr(tab, "answer_uuids", frozenset()))
+    except AttributeError:  # a tab still being built
+        return frozenset()
+
+
+def pose_own_arm(session: Any) -> None:
+    """The student explores now: an open randomised exercise moves to their own arm."""
+    tab = tab_for(session)
+    pose = getattr(tab, "pose_own_arm", None)
+    if callable(pose):
+        pose()
 
 
 def catalogue_lessons(app: Any) -> Sequence[Any]:

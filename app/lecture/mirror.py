@@ -65,7 +65,11 @@ class Follower:
 
     ``apply_lesson(session, position)`` moves the session's lesson tab to
     ``position`` (None: no lesson open). ``on_change(following)`` runs, under the session lock, when
-    the follow flag flips (to redraw the student's banner).
+    the follow flag flips (to redraw the student's banner). ``personalise(session,
+    state)``, if set, gives the state this session is to draw for the presenter's
+    ``state``: the arm and the view are the presenter's, but what belongs to the
+    student (whether their own lesson exercise still hides the torque numbers) is
+    the student's.
     """
 
     def __init__(
@@ -82,6 +86,7 @@ class Follower:
         """True while the mirror itself changes the session (not the student)."""
         self._apply_lesson = apply_lesson
         self._on_change = on_change
+        self.personalise: Callable[[Any, ArmState], ArmState] | None = None
         self._lesson: LessonPosition | bool | None = False  # False: never applied
 
     @property
@@ -115,15 +120,20 @@ class Follower:
                     with session.batch():
                         self._apply_lesson(session, lesson)
                         self._lesson = lesson
-                        session.set_state(snapshot.state)
+                        session.set_state(self._own(snapshot.state))
                 else:
                     window = getattr(session, "one_window", None)
                     with window() if callable(window) else contextlib.nullcontext():
-                        session.set_state(snapshot.state)  # one redraw, one window
+                        session.set_state(self._own(snapshot.state))  # one redraw, one window
             finally:
                 self.mirroring = False
             self.applied_version = snapshot.version
             return True
+
+    def _own(self, state: ArmState) -> ArmState:
+        """The presenter's ``state`` as this session draws it (see ``personalise``)."""
+        personalise = self.personalise
+        return state if personalise is None else personalise(self.session, state)
 
     def wait_sent(self, timeout_s: float) -> None:
         """Wait (at most ``timeout_s``) until the session's queued messages have gone out."""

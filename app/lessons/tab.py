@@ -29,6 +29,8 @@ exercise-solution, lesson-list, lesson-errors, lesson-notice.
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import html
 import logging
 import os
@@ -240,6 +242,47 @@ def _hides_answer(step: Step) -> bool:
     return False
 
 
+@functools.lru_cache(maxsize=256)
+def posed_on(
+    exercise: NumericExercise, preset: Preset, lesson_id: str, step_index: int
+) -> ExerciseInstance:
+    """A numeric exercise posed on exactly ``preset`` (no randomisation).
+
+    Cached: every follower of a lecture is shown the same arm, so the expected value
+    and the givens (MathML) are worked out once per arm, not once per student.
+    """
+    fixed = dataclasses.replace(exercise, randomize=None)
+    return dataclasses.replace(
+        instantiate(fixed, preset, lesson_id, step_index, ""), exercise=exercise
+    )
+
+
+def _same_arm(preset: Preset, state: Any) -> bool:
+    return (preset.q, preset.qd, preset.qdd, preset.params) == (
+        tuple(state.q),
+        tuple(state.qd),
+        tuple(state.qdd),
+        state.params,
+    )
+
+
+class _ScreenPose:
+    """A session view: while the arm on screen is the class's (a lecture's presenter
+    and followers), the open numeric exercise is posed on the arm that is drawn."""
+
+    def __init__(self, tab: LessonTab) -> None:
+        self._tab = tab
+
+    def update(self, state: Any, derived: Any, previous: Any) -> None:
+        if previous is not None and _same_arm_states(previous, state):
+            return
+        self._tab.pose_on_screen(state)
+
+
+def _same_arm_states(a: Any, b: Any) -> bool:
+    return (a.q, a.qd, a.qdd, a.params) == (b.q, b.qd, b.qdd, b.params)
+
+
 def apply_preset_to_state(state: Any, preset: Preset, *, hide_values: bool = False) -> Any:
     """``state`` with the preset's q, q̇, q̈, arm, view mode, terms and box (pure).
 
@@ -294,6 +337,7 @@ class LessonTab:
             session.add_view(self.inertia_view)
             self._build_list_tab(gui)
             self._build_panel(gui)
+            session.add_view(_ScreenPose(self), draw=False)
         threading.Thread(target=self._identify, name="rdl-lesson-id", daemon=True).start()
 
     # ------------------------------------------------------------------ building
@@ -377,6 +421,14 @@ class LessonTab:
         with self.lock:
             self.student_id = sid
         self._restore()
+        # A lecture mirrors the presenter's lesson step into this tab; it could not
+        # do so before the tab knew its student (no exercise without one).
+        ready = getattr(getattr(self.session, "app", None), "lesson_tab_ready", None)
+        if callable(ready):
+            try:
+                ready(self.session)
+            except Exception:
+                log.exception("lesson_tab_ready failed")
 
     def _restore(self) -> None:
         sid = self.student_id
@@ -425,8 +477,11 @@ class LessonTab:
             sid = self.student_id
             self.instance = None
             if step.exercise is not None and sid is not None:
+                # In a lecture the class shares one arm (the presenter's), as it shares
+                # a poll; exploring, each student has their own.
+                seed = self._class_seed() or sid
                 self.instance = instantiate(
-                    step.exercise, step.preset, lesson.lesson_id, index, sid
+                    step.exercise, step.preset, lesson.lesson_id, index, seed
                 )
             record = self.store.answer(sid, lesson.lesson_id, index) if sid else None
             self.hints_shown = record.hints_shown if record else 0
@@ -448,6 +503,102 @@ class LessonTab:
                 and not self._is_held()
             ):
                 self._check_async(record.last_answer, self._token, save=False)
+
+    # ------------------------------------------------------------------ whose arm
+
+    def _class_seed(self) -> str | None:
+        """The class's seed while this browser shows the class's arm (a lecture's
+        presenter, or a student who follows), else None (``app.lesson_arm``)."""
+        provider = getattr(getattr(self.session, "app", None), "lesson_arm", None)
+        if not callable(provider):
+            return None
+        try:
+            seed = provider(self.session)
+        except Exception:
+            log.exception("lesson_arm failed")
+            return None
+        return None if seed is None else str(seed)
+
+    def pose_on_screen(self, state: Any) -> None:
+        """While the arm shown is the class's, pose the open numeric exercise on it.
+
+        Runs inside the session's redraw (its lock held), so it does not take the
+        tab's lock; the last redraw wins, and a redraw always follows a step change.
+        """
+        instance = self.instance
+        if instance is None or not self.active:
+            return
+        ex = instance.exercise
+        if not isinstance(ex, NumericExercise) or QUANTITIES[ex.quantity].source == "box":
+            return
+        if _same_arm(instance.preset, state) or self._class_seed() is None:
+            return
+        preset = instance.preset.replace(
+            q=tuple(state.q), qd=tuple(state.qd), qdd=tuple(state.qdd), params=state.params
+        )
+        posed = posed_on(ex, preset, instance.lesson_id, instance.step_index)
+        self.instance = posed
+        step = self._step()
+        if step is not None and step.exercise is ex and self.lesson is not None:
+            if (self.lesson.lesson_id, self.step_index) == (posed.lesson_id, posed.step_index):
+                self.exercise_html.content = self._exercise_block(step)
+
+    def pose_own_arm(self) -> None:
+        """The student stopped following: a randomised exercise that is open is posed on
+        the student's own arm again, and that arm is set up on screen (sliders, Arm
+        tab, 3D view), as when the step is opened while exploring."""
+        with self.lock:
+            step = self._step()
+            if not self.active or step is None:
+                return
+            ex = step.exercise
+            if isinstance(ex, NumericExercise) and ex.randomize is not None:
+                self.go_to(self.step_index)
+
+    def personal_state(self, state: Any) -> Any:
+        """``state`` (a presenter's) with this student's own lesson view options: the
+        torque numbers are hidden exactly while *this* student's exercise is open."""
+        step = self._step() if self.active else None
+        hide = step is not None and self._must_hide(step)
+        if bool(state.view.option(VALUES_HIDDEN_OPTION, False)) == hide:
+            return state
+        return state.replace(view=state.view.with_option(VALUES_HIDDEN_OPTION, hide))
+
+    @property
+    def answer_uuids(self) -> frozenset[str]:
+        """The widgets that answer the open exercise (box, Check, choices, Hint, Show
+        solution): using them is not leaving the presenter."""
+        handles = (
+            self.answer_text,
+            self.check_button,
+            self.choice_buttons,
+            self.hint_button,
+            self.reveal_button,
+        )
+        return frozenset(str(h._impl.uuid) for h in handles)
+
+    def count_poll_answer(self, lesson_id: str, step_index: int, index: int) -> None:
+        """A revealed class poll asked this lesson step: the student's poll answer is
+        their answer to the step (unless they had solved it already)."""
+        with self.lock:
+            sid = self.student_id
+            lesson = next((x for x in self.lessons if x.lesson_id == lesson_id), None)
+            if sid is None or lesson is None or not 0 <= step_index < len(lesson.steps):
+                return
+            step = lesson.steps[step_index]
+            ex = step.exercise
+            if not isinstance(ex, ChoiceExercise) or not 0 <= index < len(ex.options):
+                return
+            record = self.store.answer(sid, lesson_id, step_index)
+            if record is not None and record.solved:
+                return
+            instance = instantiate(ex, step.preset, lesson_id, step_index, sid)
+            feedback = check_answer(instance, index)
+            self._save(
+                lambda: self.store.record_attempt(
+                    sid, lesson_id, step_index, str(index), feedback.status
+                )
+            )
 
     def refresh_hold(self) -> None:
         """Redraw the open step if whether its exercise is held has changed.
