@@ -138,6 +138,10 @@ def test_walk_a_lesson_answer_right_and_wrong_and_reload(
     assert status == "correct", text
     assert "Right" in text
     assert page.get_by_test_id("lesson-progress").get_attribute("data-solved") == "1"
+    # A right answer brings the worked solution with it, without asking.
+    worked = page.get_by_test_id("exercise-solution")
+    worked.wait_for()
+    assert worked.inner_text().startswith("Worked solution.")
     page.screenshot(path=str(shots / "step5_right.png"))
 
     # Step 6: a different arm for this student; answer it wrongly (forgetting m1).
@@ -196,8 +200,8 @@ def test_walk_a_lesson_answer_right_and_wrong_and_reload(
     page.get_by_test_id("lesson-step").wait_for(state="hidden")
     page.get_by_test_id("tau2-total").wait_for(state="visible")
     page.get_by_role("tab", name="Lessons").click()
-    list_text = page.get_by_test_id("lesson-list").inner_text()
-    assert "Newton" in list_text and "step 5 of 6" in list_text and "1/2 exercises" in list_text
+    row = page.locator(f'[data-testid=lesson-row][data-lesson="{LESSON}"]').inner_text()
+    assert row == "step 5 of 6 · 6/6 steps, 1/2 exercises"
     page.get_by_role("button", name="Back to the lesson").click()
     page.get_by_test_id("lesson-step").wait_for(state="visible")
     assert _step(page) == 5
@@ -237,3 +241,97 @@ def test_symbolic_answer_is_checked_safely_in_the_browser(
 def test_the_server_reports_no_lesson_errors(lesson_server: AppProcess) -> None:
     assert "lesson error" not in lesson_server.text()
     assert json.dumps(lesson_server.text()).count("Traceback") == 0
+
+
+def _pick(page: Any, letter: str) -> tuple[str, str]:
+    page.evaluate(
+        "() => { const f = document.querySelector('[data-testid=exercise-feedback]');"
+        " if (f) f.dataset.status = 'stale'; }"
+    )
+    page.get_by_role("button", name=letter, exact=True).click()
+    page.wait_for_function(
+        "() => { const f = document.querySelector('[data-testid=exercise-feedback]');"
+        " return f && ['correct', 'wrong', 'invalid'].includes(f.dataset.status); }"
+    )
+    feedback = page.get_by_test_id("exercise-feedback")
+    return feedback.get_attribute("data-status"), feedback.inner_text()
+
+
+def _chosen(page: Any) -> list[str]:
+    return page.evaluate(
+        "() => [...document.querySelectorAll('[data-testid=exercise-options] li')]"
+        ".filter(li => li.dataset.chosen === '1').map(li => li.dataset.letter)"
+    )
+
+
+def test_the_list_opens_lessons_and_a_finished_lesson_leads_to_the_next(
+    lesson_server: AppProcess, browser_context: Any, artifacts_dir: Path
+) -> None:
+    """Click a lesson in the list, see its progress, keep a choice highlighted, finish
+    the lesson and go on to the next one."""
+    page = _open(browser_context, lesson_server.url)
+    page.get_by_role("tab", name="Lessons").click()
+    first = page.locator('[data-testid=lesson-row][data-lesson="01_why_dynamics"]')
+    assert first.inner_text() == "not started · 0/6 steps, 0/1 exercises"
+
+    # The list itself opens a lesson: a click on its entry.
+    page.get_by_role("button", name="1. Why robot dynamics?").click()
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=lesson-panel]')?.dataset.lesson"
+        " === '01_why_dynamics'"
+    )
+    assert _step(page) == 1
+    assert page.get_by_test_id("lesson-complete").count() == 0
+    for _ in range(5):
+        _next(page)
+    assert _step(page) == 6
+    assert page.get_by_test_id("exercise").get_attribute("data-kind") == "choice"
+    assert page.get_by_test_id("lesson-complete").count() == 0  # not finished yet
+    assert _chosen(page) == []
+
+    # At rest (the step's preset) only gravity acts: A, the inertial term, is wrong.
+    status, _text = _pick(page, "A")
+    assert status == "wrong"
+    assert _chosen(page) == ["A"]  # the pick stays marked, with its feedback
+    assert page.get_by_test_id("lesson-complete").count() == 0
+    status, text = _pick(page, "D")
+    assert status == "correct", text
+    assert _chosen(page) == ["D"]
+    assert page.locator("[data-testid=exercise-options] li[data-chosen='1']").inner_text()
+    assert page.get_by_test_id("exercise-solution").inner_text().startswith("Worked solution.")
+
+    # The last step is done: the lesson says it is complete and offers the next one.
+    done = page.get_by_test_id("lesson-complete")
+    done.wait_for()
+    assert done.inner_text().startswith("Lesson 1 complete.")
+    assert "1 of its 1 exercises" in done.inner_text()
+    assert done.get_attribute("data-next") == "02_newton_euler"
+    dismiss_notifications(page)
+    page.screenshot(path=str(artifacts_dir / "lessons" / "lesson_complete.png"))
+    page.get_by_role("tab", name="Lessons").click()
+    first.wait_for()
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=lesson-row][data-lesson=\"01_why_dynamics\"]')"
+        "?.innerText === 'step 6 of 6 · 6/6 steps, 1/1 exercises'"
+    )
+    page.get_by_role("button", name="Next lesson: 2.").click()
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=lesson-panel]')?.dataset.lesson"
+        " === '02_newton_euler'"
+    )
+    assert page.get_by_test_id("lesson-complete").count() == 0 or not (
+        page.get_by_test_id("lesson-complete").is_visible()
+    )
+    # Back to lesson 1 by its entry in the list: the choice is still marked.
+    page.get_by_role("tab", name="Lessons").click()
+    page.get_by_role("button", name="1. Why robot dynamics?").click()
+    page.wait_for_function(
+        "() => document.querySelector('[data-testid=lesson-panel]')?.dataset.lesson"
+        " === '01_why_dynamics'"
+    )
+    assert _step(page) == 6
+    page.wait_for_function(
+        "() => [...document.querySelectorAll('[data-testid=exercise-options] li')]"
+        ".some(li => li.dataset.chosen === '1' && li.dataset.letter === 'D')"
+    )
+    page.close()

@@ -118,6 +118,11 @@ _CSS = """
 .rdl-note{font-size:0.85em;color:#444;margin-top:0.3em}
 .rdl-notice{font-size:0.8rem;color:#4b2d6b}
 .rdl-errors{font-size:0.8rem;color:#7a3300}
+.rdl-opts li{padding:1px 4px;border-radius:3px}
+.rdl-opts li.rdl-chosen{background:#e7f0fa;outline:2px solid #0072B2}
+.rdl-done-box{margin:4px 10px;padding:6px 8px;border-radius:4px;background:#e3f4ec;
+ color:#0b5d3f;font-size:0.9rem}
+.rdl-row{font-size:0.78rem;color:#555;padding:0 12px 4px 12px;margin-top:-4px}
 </style>
 """
 
@@ -229,6 +234,26 @@ def _step_done(record: Any) -> bool:
     return bool(record.solved or record.revealed)
 
 
+def _progress_text(n_steps: int, n_exercises: int, saved: Any, solved: int) -> str:
+    """One lesson's progress, e.g. ``step 3 of 8 · 5/8 steps, 2/3 exercises``."""
+    if saved is None:
+        text = f"not started · 0/{n_steps} steps"
+    else:
+        text = f"step {saved.step + 1} of {n_steps} · {saved.furthest + 1}/{n_steps} steps"
+    if n_exercises:
+        text += f", {solved}/{n_exercises} exercises"
+    return text
+
+
+def _choice_index(step: Step, answer: str) -> int | None:
+    """The option index a stored choice answer names, or None."""
+    ex = step.exercise
+    if not isinstance(ex, ChoiceExercise) or not answer.isdigit():
+        return None
+    index = int(answer)
+    return index if index < len(ex.options) else None
+
+
 def _hides_answer(step: Step) -> bool:
     """True when the torque or matrix panel would show the exercise's answer.
 
@@ -328,6 +353,8 @@ class LessonTab:
         self.hints_shown = 0
         self.revealed = False
         self.solved = False
+        self.chosen: int | None = None
+        """The option the student last picked in the open choice exercise."""
         self._token = 0  # bumps on every step change; stale async results are dropped
         self._held: tuple[str, int, str] | None = None  # as last drawn: see refresh_hold
         self._storage_ok = True
@@ -346,6 +373,15 @@ class LessonTab:
         with self.session.add_tab("Lessons"):
             gui.add_html(_CSS)
             self.list_html = gui.add_html(self._list_html())
+            # The list itself: one button per lesson (it opens the lesson where the
+            # student left it) with that lesson's progress under it.
+            self.lesson_buttons: list[Any] = []
+            self.lesson_rows: list[Any] = []
+            for lesson in self.lessons:
+                button = gui.add_button(self._option(lesson), hint="Open this lesson")
+                button.on_click(lambda _e, x=lesson: self._on_pick(x))
+                self.lesson_buttons.append(button)
+                self.lesson_rows.append(gui.add_html(self._row_html(lesson, None, {})))
             options = [self._option(x) for x in self.lessons] or ["(no lessons)"]
             self.chooser = gui.add_dropdown("Lesson", options, initial_value=options[0])
             self.open_button = gui.add_button("Open this lesson", disabled=not self.lessons)
@@ -371,6 +407,8 @@ class LessonTab:
             self.reveal_button = gui.add_button("Show solution", visible=False)
             self.solution_html = gui.add_html("")
             self.nav = gui.add_button_group("Step", _NAV)
+            self.complete_html = gui.add_html("")
+            self.next_lesson_button = gui.add_button("Next lesson", visible=False)
             self.explore_button = gui.add_button(
                 LEAVE_LABEL, hint="Close the lesson panel and explore; the lesson can be resumed"
             )
@@ -386,6 +424,7 @@ class LessonTab:
         self.nav.on_click(self._on_nav)
         self.nav_top.on_click(self._on_nav)
         self.explore_button.on_click(self._on_explore)
+        self.next_lesson_button.on_click(self._on_next_lesson)
 
     @staticmethod
     def _option(lesson: Lesson) -> str:
@@ -487,6 +526,7 @@ class LessonTab:
             self.hints_shown = record.hints_shown if record else 0
             self.revealed = bool(record.revealed) if record else False
             self.solved = bool(record.solved) if record else False
+            self.chosen = _choice_index(step, record.last_answer if record else "")
             if sid is not None:
                 # also marks the lesson as the student's current one (not exploring)
                 self._save(lambda: self.store.set_position(sid, lesson.lesson_id, index))
@@ -696,6 +736,26 @@ class LessonTab:
 
         self._guarded(run)
 
+    def _on_pick(self, lesson: Lesson) -> None:
+        """A lesson in the list was clicked: open it where the student left it."""
+
+        def run() -> None:
+            sid = self.student_id
+            saved = self.store.position(sid, lesson.lesson_id) if sid else None
+            self.open_lesson(lesson, saved.step if saved else 0)
+
+        self._guarded(run)
+
+    def _on_next_lesson(self, _event: Any) -> None:
+        def run() -> None:
+            nxt = self._next_lesson()
+            if nxt is not None:
+                sid = self.student_id
+                saved = self.store.position(sid, nxt.lesson_id) if sid else None
+                self.open_lesson(nxt, saved.step if saved else 0)
+
+        self._guarded(run)
+
     def _on_back(self, _event: Any) -> None:
         def run() -> None:
             if self.lesson is not None:
@@ -729,7 +789,19 @@ class LessonTab:
         letters = _LETTERS[: len(ex.options)]
         if len(value) != 1 or value not in letters:
             return
-        self._guarded(lambda: self._check_async(str(letters.index(value)), self._token, save=True))
+        index = letters.index(value)
+
+        def run() -> None:
+            with self.lock:
+                step = self._step()
+                if step is None or step.exercise is not ex:
+                    return
+                self.chosen = index  # highlighted at once, and while the check runs
+                with self.session.batch():
+                    self.exercise_html.content = self._exercise_block(step)
+                self._check_async(str(index), self._token, save=True)
+
+        self._guarded(run)
 
     def _on_hint(self, _event: Any) -> None:
         if self._is_held():
@@ -770,6 +842,7 @@ class LessonTab:
                     self._show_values()
                     self.exercise_html.content = self._exercise_block(step)
                     self._refresh_header(step)
+                    self._render_complete(step)
                     self._refresh_list()
 
         self._guarded(run)
@@ -834,7 +907,9 @@ class LessonTab:
                     if self.solved:
                         self._show_values()
                         self.exercise_html.content = self._exercise_block(step)
+                        self._render_solution()  # a right answer shows the worked solution
                     self._refresh_header(step)
+                    self._render_complete(step)
                 self._refresh_list()
 
     def _save(self, write: Callable[[], object]) -> None:
@@ -895,9 +970,11 @@ class LessonTab:
         if held:
             self.hints_html.content = ""
             self.solution_html.content = ""
+            self._render_complete(step)
             return
         self._render_hints(step)
         self._render_solution()
+        self._render_complete(step)
 
     def _render_hints(self, step: Step) -> None:
         ex = step.exercise
@@ -924,14 +1001,59 @@ class LessonTab:
         )
 
     def _render_solution(self) -> None:
-        if not self.revealed or self.instance is None:
+        """The worked solution: once shown on request, or once answered right."""
+        if not (self.revealed or self.solved) or self.instance is None or self._is_held():
             self.solution_html.content = ""
             return
+        title = "Solution." if self.revealed and not self.solved else "Worked solution."
         self.solution_html.content = (
-            '<div class="rdl-sol" data-testid="exercise-solution"><strong>Solution.</strong> '
+            f'<div class="rdl-sol" data-testid="exercise-solution"><strong>{title}</strong> '
             + solution_html(self.instance)
             + "</div>"
         )
+
+    def _next_lesson(self) -> Lesson | None:
+        lesson = self.lesson
+        if lesson is None or lesson not in self.lessons:
+            return None
+        index = self.lessons.index(lesson)
+        return self.lessons[index + 1] if index + 1 < len(self.lessons) else None
+
+    def _render_complete(self, step: Step) -> None:
+        """On the last step, once it is done, say the lesson is complete; offer the next."""
+        lesson = self.lesson
+        last = lesson is not None and self.step_index == len(lesson.steps) - 1
+        done = step.exercise is None or self.solved or self.revealed
+        if lesson is None or not last or not done:
+            if self.complete_html.content:
+                self.complete_html.content = ""
+            self.next_lesson_button.visible = False
+            return
+        sid = self.student_id
+        records = self.store.answers(sid, lesson.lesson_id) if sid else {}
+        n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
+        solved = sum(
+            1
+            for i, s in enumerate(lesson.steps)
+            if s.exercise is not None and i in records and records[i].solved
+        )
+        nxt = self._next_lesson()
+        exercises = f" You solved {solved} of its {n_ex} exercises." if n_ex else ""
+        offer = (
+            f" Next: Lesson {nxt.number}, {html.escape(nxt.title)}."
+            if nxt is not None
+            else " That was the last lesson: well done."
+        )
+        self.complete_html.content = (
+            f'<div class="rdl-done-box" data-testid="lesson-complete" '
+            f'data-lesson="{_attr(lesson.lesson_id)}" '
+            f'data-next="{_attr(nxt.lesson_id if nxt is not None else "")}">'
+            f"<strong>Lesson {lesson.number} complete.</strong> You have worked through all "
+            f"{len(lesson.steps)} steps.{exercises}{offer}</div>"
+        )
+        if nxt is not None:
+            self.next_lesson_button.label = f"Next lesson: {nxt.number}. {nxt.title}"
+        self.next_lesson_button.visible = nxt is not None
 
     def _exercise_block(self, step: Step) -> str:
         ex = step.exercise
@@ -941,8 +1063,15 @@ class LessonTab:
             parts.append(self.instance.givens_html)
         if isinstance(ex, ChoiceExercise):
             items = "".join(
-                f'<li data-letter="{_LETTERS[i]}"><strong>{_LETTERS[i]}.</strong> '
-                f"{o.label_html}</li>"
+                f'<li data-letter="{_LETTERS[i]}"'
+                + (
+                    ' class="rdl-chosen" data-chosen="1"'
+                    if i == self.chosen and not self._is_held()
+                    else ""
+                )
+                + f"><strong>{_LETTERS[i]}.</strong> {o.label_html}"
+                + (" <em>(your answer)</em>" if i == self.chosen and not self._is_held() else "")
+                + "</li>"
                 for i, o in enumerate(ex.options)
             )
             parts.append(f'<ul class="rdl-opts" data-testid="exercise-options">{items}</ul>')
@@ -1013,32 +1142,10 @@ class LessonTab:
         )
 
     def _list_html(self) -> str:
-        sid = self.student_id
-        positions = self.store.all_positions(sid) if sid else {}
-        rows = []
-        for lesson in self.lessons:
-            n = len(lesson.steps)
-            saved = positions.get(lesson.lesson_id)
-            n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
-            solved = 0
-            if sid and saved is not None:
-                records = self.store.answers(sid, lesson.lesson_id)
-                solved = sum(1 for r in records.values() if r.solved)
-            if saved is None:
-                status = f"{n} steps"
-            else:
-                status = f"step {saved.step + 1} of {n}"
-            if n_ex:
-                status += f", {solved}/{n_ex} exercises"
-            rows.append(
-                f'<li data-lesson="{_attr(lesson.lesson_id)}"><strong>{lesson.number}.</strong> '
-                f"{html.escape(lesson.title)} "
-                f'<span class="rdl-muted">({html.escape(status)})</span></li>'
-            )
         return (
             '<div class="rdl-list" data-testid="lesson-list"><p>Work through the lecture step '
-            "by step. Each step sets the arm up for you; the sliders stay yours to explore.</p>"
-            "<ol>" + "".join(rows) + "</ol></div>"
+            "by step. Each step sets the arm up for you; the sliders stay yours to explore. "
+            "Click a lesson to open it where you left it.</p></div>"
         )
 
     def _errors_html(self) -> str:
@@ -1061,8 +1168,24 @@ class LessonTab:
             )
         return "".join(parts)
 
+    def _row_html(self, lesson: Lesson, saved: Any, records: dict[int, Any]) -> str:
+        n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
+        solved = sum(1 for r in records.values() if r.solved)
+        text = _progress_text(len(lesson.steps), n_ex, saved, solved)
+        return (
+            f'<div class="rdl-row" data-testid="lesson-row" data-lesson="{_attr(lesson.lesson_id)}"'
+            f">{html.escape(text)}</div>"
+        )
+
     def _refresh_list(self) -> None:
-        self.list_html.content = self._list_html()
+        sid = self.student_id
+        positions = self.store.all_positions(sid) if sid else {}
+        for lesson, row in zip(self.lessons, getattr(self, "lesson_rows", ()), strict=False):
+            saved = positions.get(lesson.lesson_id)
+            records = self.store.answers(sid, lesson.lesson_id) if sid and saved else {}
+            content = self._row_html(lesson, saved, records)
+            if row.content != content:
+                row.content = content
         errors = self._errors_html()
         if self.errors_html.content != errors:
             self.errors_html.content = errors
