@@ -230,3 +230,109 @@ def test_a_poll_round_trip_and_projector_mode(pages: tuple[Any, Any], artifacts_
     presenter.wait_for_function(
         "() => getComputedStyle(document.documentElement).fontSize !== '21px'"
     )
+
+
+def _h11(p: dict[str, float], q2: float) -> float:
+    """Lecture eq. (12a), written out here."""
+    return (
+        p["m1"] * p["lc1"] ** 2
+        + p["I1"]
+        + p["m2"] * (p["l1"] ** 2 + p["lc2"] ** 2 + 2 * p["l1"] * p["lc2"] * math.cos(q2))
+        + p["I2"]
+    )
+
+
+def _givens(page: Any) -> str:
+    return str(page.get_by_test_id("exercise-givens").inner_text()).replace("\n", " ")
+
+
+def _check(page: Any, text: str) -> str:
+    page.evaluate(
+        "() => { const f = document.querySelector('[data-testid=exercise-feedback]');"
+        " if (f) f.dataset.status = 'stale'; }"
+    )
+    box = page.locator("label", has_text="Your answer").locator("xpath=../../..").locator("input")
+    box.fill(text)
+    page.get_by_role("button", name="Check").click()
+    page.wait_for_function(
+        "() => ['correct', 'wrong', 'invalid'].includes("
+        "document.querySelector('[data-testid=exercise-feedback]')?.dataset.status)"
+    )
+    return str(page.get_by_test_id("exercise-feedback").get_attribute("data-status"))
+
+
+def _arm_in_givens(page: Any, state: dict[str, Any]) -> None:
+    """The card's givens name the randomised values of the arm in ``state``."""
+    text = _givens(page)
+    p = state["params"]
+    for value in (p["m2"], p["lc2"], math.degrees(state["q"][1])):
+        assert f"{value:.4g}" in text, (value, text)
+
+
+def test_the_exercise_is_posed_on_the_arm_each_student_sees(
+    pages: tuple[Any, Any], artifacts_dir: Path
+) -> None:
+    """Lesson 8, step 3 ("H11 for your arm"), randomised per student: following, the
+    card and the screen are the presenter's arm for both; answering keeps following;
+    exploring, the student's own arm is on card and screen alike."""
+    presenter, student = pages
+    presenter.get_by_role("tab", name="Lessons").click()
+    presenter.get_by_role("button", name="8. What each term means").click()
+    presenter.wait_for_function(
+        "() => document.querySelector('[data-testid=lesson-panel]')?.dataset.lesson"
+        " === '08_meaning_of_terms'"
+    )
+    student.get_by_role("button", name="Follow the presenter").or_(
+        student.get_by_role("button", name="Explore on my own")
+    ).first.wait_for()
+    if not following(student):
+        student.get_by_role("button", name="Follow the presenter").click()
+        wait_following(student, True)
+    while presenter.get_by_test_id("lesson-step").get_attribute("data-step") != "3":
+        before = presenter.get_by_test_id("lesson-step").get_attribute("data-step")
+        delta = "Next ▶" if int(str(before)) < 3 else "◀ Previous"
+        presenter.get_by_role("button", name=delta).last.click()
+        presenter.wait_for_function(
+            "(s) => document.querySelector('[data-testid=lesson-step]')?.dataset.step !== s",
+            arg=before,
+        )
+    student.wait_for_function(
+        "() => document.querySelector('[data-testid=lesson-step]')?.dataset.step === '3'"
+    )
+    class_arm = wait_for_state(student, same_arm(read_state(presenter)), timeout=30)
+    student.get_by_test_id("exercise-givens").wait_for()
+    assert _givens(student) == _givens(presenter)
+    _arm_in_givens(student, class_arm)
+
+    # Judged against the numbers on screen, and answering does not detach.
+    right = _h11(class_arm["params"], class_arm["q"][1])
+    assert _check(student, f"{right * 1.3:.5f}") == "wrong"
+    assert following(student)
+    assert _check(student, f"{right:.5f}") == "correct"
+    assert following(student)
+    student.wait_for_timeout(500)
+    assert following(student) and read_state(student) == class_arm
+    shot(student, artifacts_dir / "lecture-student-exercise-following.png")
+
+    # The presenter's page names its two ways out by what they do.
+    assert presenter.get_by_role("button", name="Leave the lesson").is_visible()
+    assert presenter.get_by_role("button", name="Explore freely", exact=True).count() == 0
+    presenter.get_by_role("tab", name="Lecture").click()
+    assert presenter.get_by_role("button", name="Release the class").is_visible()
+
+    # Exploring: the student's own randomised arm, on the card and in the sliders.
+    student.get_by_role("button", name="Explore on my own").click()
+    wait_following(student, False)
+    own = wait_for_state(student, lambda s: s != class_arm, timeout=30)
+    assert own["params"]["l1"] == class_arm["params"]["l1"]  # only ranged values vary
+    student.wait_for_function(
+        "(g) => document.querySelector('[data-testid=exercise-givens]')?.innerText"
+        ".replace(/\\n/g, ' ') !== g",
+        arg=_givens(presenter),
+    )
+    _arm_in_givens(student, own)
+    thumb = slider_thumb(student, "θ2").get_attribute("aria-valuenow")
+    assert math.isclose(float(thumb), math.degrees(own["q"][1]), abs_tol=1e-6)
+    assert _check(student, f"{_h11(own['params'], own['q'][1]):.5f}") == "correct"
+    assert read_state(presenter) == class_arm
+    shot(student, artifacts_dir / "lecture-student-exercise-exploring.png")
