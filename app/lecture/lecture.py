@@ -9,9 +9,13 @@ where it was), but only presenters publish.
 Following rules (docs/lecture.md):
 - students follow by default; "Explore on my own" detaches, "Follow the
   presenter" re-follows and takes the presenter's current state at once;
-- touching any control (a slider, a box, a lesson button...) while following
+- touching any control (a slider, a box, a lesson step button...) while following
   detaches first (the guard sees the message before viser applies it), so a
-  student's input and the mirror never fight;
+  student's input and the mirror never fight; answering the lesson's exercise
+  (its box, Check, choices, Hint, Show solution) is not touching; a move made
+  before the browser has joined the lecture makes it join exploring;
+- a lesson exercise is posed on the arm the student sees: following, the
+  presenter's (``lesson_arm``); exploring, the student's own;
 - any other change of a following student's state (a feature restoring a saved
   position) is undone by giving the student the presenter's state again;
 - the presenter's "Release the class" detaches the whole class, "Follow me" brings
@@ -46,6 +50,8 @@ IDENTITY_TIMEOUT_S = 5.0
 LESSON_POLL_S = 0.2
 TRIM_DELAY_S = 3.0
 _BANNER_DELAY_S = 0.3
+_EARLY_TOUCH_LIMIT = 10_000
+"""At most this many not-yet-joined browsers are remembered as having moved first."""
 
 
 class _PresenterFollower(Follower):
@@ -373,6 +379,8 @@ class Lecture:
             # the mirror overwrite the move under a "Following" banner.
             if not self.guard.is_presenter(client_id):
                 with self._lock:
+                    if len(self._touched_early) >= _EARLY_TOUCH_LIMIT:
+                        self._touched_early.clear()  # pages that never joined
                     self._touched_early.add(client_id)
             return
         if widget_uuid in lessons_link.answer_uuids(student.session):

@@ -4,11 +4,20 @@ Feature entry point ``app.lessons.tab:install`` (see app/features.py). It loads 
 lesson once when the server starts (broken files are reported and skipped), opens
 the progress store, and gives each browser:
 
-- a **Lessons** tab in the controls (right): the lesson list with progress, "Open",
-  "Back to the lesson", and any lesson file that failed to load;
+- a **Lessons** tab in the controls (right): the lesson list, one button per lesson
+  (a click opens it where the student left it) with its progress under it ("step 3
+  of 8 · 5/8 steps, 2/3 exercises"), the chooser with "Open this lesson", "Back to
+  the lesson", and any lesson file that failed to load;
 - a **lesson panel** docked above the torque panel (left) while a lesson is open:
   title, step k of n, the step's text, its exercise (answer box, Check, Hint, Show
-  solution, feedback), Previous/Next and "Leave the lesson" (explore freely).
+  solution, feedback; a right answer also shows the worked solution, a picked
+  option stays marked), Previous/Next, on the last step once it is done "Lesson N
+  complete" with a "Next lesson" button, and "Leave the lesson" (explore freely).
+
+In a lecture (``app.lesson_arm``, app/lecture/lecture.py) a presenter and every
+following student are asked about the class's arm: a randomised step draws one arm
+for the class, and while following, a numeric exercise is re-posed on the arm that
+is drawn (the presenter's), so the card, the screen and the check agree.
 
 Opening a step applies its preset through ``session.apply``, the same path as the
 sliders: q, q̇, q̈, the arm, the view mode and the visible terms. While a numeric or
@@ -24,7 +33,9 @@ a GUI callback.
 Test hooks (``data-testid``): lesson-panel, lesson-title, lesson-step, lesson-progress,
 lesson-text, exercise, exercise-prompt, exercise-givens, exercise-options,
 exercise-symbols, exercise-feedback (``data-status``), exercise-hints,
-exercise-solution, lesson-list, lesson-errors, lesson-notice.
+exercise-solution, lesson-list, lesson-row (``data-lesson``), lesson-complete
+(``data-lesson``, ``data-next``), lesson-errors, lesson-notice; a picked choice is
+the ``exercise-options`` item with ``data-chosen="1"``.
 """
 
 from __future__ import annotations
