@@ -243,3 +243,25 @@ def test_wait_sent_gives_up_on_a_socket_that_never_drains() -> None:
     session = Stuck(7)
     Follower(session).wait_sent(0.01)
     assert session.looks >= 2  # it looked, slept, looked again, then returned
+
+
+def test_a_follower_draws_the_presenters_state_with_its_own_options(mirror: Mirror) -> None:
+    """``personalise`` keeps what is the student's (here a view option) while the arm
+    is the presenter's."""
+    session = FakeSession(41)
+    follower = Follower(session)
+
+    def own(s: Any, state: ArmState) -> ArmState:
+        assert s is session
+        return state.replace(view=state.view.with_option("values.hidden", False))
+
+    follower.personalise = own
+    presenter = state_at(0.7).replace(
+        view=ArmState.default().view.with_option("values.hidden", True)
+    )
+    mirror.add(follower)
+    mirror.publish(presenter)
+    wait_until(lambda: bool(session.applied) and session.applied[-1].q == presenter.q)
+    drawn = session.applied[-1]
+    assert drawn.q == presenter.q and drawn.params == presenter.params
+    assert drawn.view.option("values.hidden", None) is False

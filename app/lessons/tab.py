@@ -650,6 +650,8 @@ class LessonTab:
                     sid, lesson_id, step_index, str(index), feedback.status
                 )
             )
+            if self.lesson is lesson and self.step_index == step_index:
+                self.chosen = index
 
     def refresh_hold(self) -> None:
         """Redraw the open step if whether its exercise is held has changed.
@@ -1073,15 +1075,12 @@ class LessonTab:
         if self.instance is not None and self.instance.givens_html:
             parts.append(self.instance.givens_html)
         if isinstance(ex, ChoiceExercise):
+            chosen = None if self._is_held() else self.chosen  # a poll asks it: no marks
             items = "".join(
                 f'<li data-letter="{_LETTERS[i]}"'
-                + (
-                    ' class="rdl-chosen" data-chosen="1"'
-                    if i == self.chosen and not self._is_held()
-                    else ""
-                )
+                + (' class="rdl-chosen" data-chosen="1"' if i == chosen else "")
                 + f"><strong>{_LETTERS[i]}.</strong> {o.label_html}"
-                + (" <em>(your answer)</em>" if i == self.chosen and not self._is_held() else "")
+                + (" <em>(your answer)</em>" if i == chosen else "")
                 + "</li>"
                 for i, o in enumerate(ex.options)
             )
