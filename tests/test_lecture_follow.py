@@ -195,14 +195,28 @@ def test_an_explorer_sees_their_own_randomised_arm_on_card_and_screen(
 ) -> None:
     _open_on_presenter(app, H11_LESSON, H11_STEP)
     _at_step(student, H11_STEP)
-    wait_until(lambda: state_in(student) == state_in(presenter), 30, "mirrored")
-    class_arm = state_in(presenter)
+    drawn = _presenter_session(app).state  # the class's arm, as the presenter drew it
+    class_arm = {
+        "q": list(drawn.q),
+        "qd": list(drawn.qd),
+        "qdd": list(drawn.qdd),
+        "params": drawn.params.as_dict(),
+    }
+    wait_until(lambda: state_in(student) == class_arm == state_in(presenter), 30, "mirrored")
     session = _session_of(app, student)
     tab = _tab(session)
 
+    def on_own_arm() -> bool:
+        shown, preset = state_in(student), tab.instance.preset
+        return (
+            shown != class_arm
+            and shown["q"] == list(preset.q)
+            and shown["params"] == preset.params.as_dict()
+        )
+
     student.click(UNFOLLOW_LABEL)
     wait_until(lambda: not _following(student), 30, "exploring")
-    wait_until(lambda: state_in(student) != class_arm, 30, "own arm on screen")
+    wait_until(on_own_arm, 30, "own arm on screen")
     own = state_in(student)
     preset = tab.instance.preset
     # The sliders, the Arm tab and the 3D view draw the state element's arm: the card's.
