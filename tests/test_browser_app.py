@@ -97,10 +97,12 @@ def test_number_boxes_take_exactly_what_is_typed_or_say_why_not(app_page: Any) -
     lc1 = number_input(page, "lc1")
     alerts = page.get_by_role("alert")
 
-    for text, field in (("abc", "m2"), ("1e9", "m2"), ("2 kg", "m2"), ("1e", "lc1")):
+    cases = (("abc", "m2", "'abc'"), ("1e9", "m2", "1000000000"), ("2 kg", "m2", "'2 kg'"))
+    for text, field, shows in (*cases, ("1e", "lc1", "'1e'")):
         before = read_state(page)
         (m2 if field == "m2" else lc1).fill(text)
-        alert = alerts.filter(has_text=field)
+        # This text's own message (the previous one may still be on its way out).
+        alert = alerts.filter(has_text=field).filter(has_text=shows)
         alert.wait_for(timeout=10_000)
         message = alert.inner_text()
         assert message.lstrip("⚠ ").startswith(field + " "), message
