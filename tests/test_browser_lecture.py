@@ -330,7 +330,17 @@ def test_the_exercise_is_posed_on_the_arm_each_student_sees(
         ".replace(/\\n/g, ' ') !== g",
         arg=_givens(presenter),
     )
-    _arm_in_givens(student, own)
+    deadline = student.evaluate("() => Date.now()") + 30_000
+    while True:  # the card and the screen settle on the same own arm
+        own = read_state(student)
+        try:
+            _arm_in_givens(student, own)
+            break
+        except AssertionError:
+            if student.evaluate("() => Date.now()") > deadline:
+                raise
+            student.wait_for_timeout(200)
+    assert own != class_arm
     thumb = slider_thumb(student, "θ2").get_attribute("aria-valuenow")
     assert math.isclose(float(thumb), math.degrees(own["q"][1]), abs_tol=1e-6)
     assert _check(student, f"{_h11(own['params'], own['q'][1]):.5f}") == "correct"
