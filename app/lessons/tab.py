@@ -4,11 +4,20 @@ Feature entry point ``app.lessons.tab:install`` (see app/features.py). It loads 
 lesson once when the server starts (broken files are reported and skipped), opens
 the progress store, and gives each browser:
 
-- a **Lessons** tab in the controls (right): the lesson list with progress, "Open",
-  "Back to the lesson", and any lesson file that failed to load;
+- a **Lessons** tab in the controls (right): the lesson list, one button per lesson
+  (a click opens it where the student left it) with its progress under it ("step 3
+  of 8 · 5/8 steps, 2/3 exercises"), the chooser with "Open this lesson", "Back to
+  the lesson", and any lesson file that failed to load;
 - a **lesson panel** docked above the torque panel (left) while a lesson is open:
   title, step k of n, the step's text, its exercise (answer box, Check, Hint, Show
-  solution, feedback), Previous/Next and "Explore freely".
+  solution, feedback; a right answer also shows the worked solution, a picked
+  option stays marked), Previous/Next, on the last step once it is done "Lesson N
+  complete" with a "Next lesson" button, and "Leave the lesson" (explore freely).
+
+In a lecture (``app.lesson_arm``, app/lecture/lecture.py) a presenter and every
+following student are asked about the class's arm: a randomised step draws one arm
+for the class, and while following, a numeric exercise is re-posed on the arm that
+is drawn (the presenter's), so the card, the screen and the check agree.
 
 Opening a step applies its preset through ``session.apply``, the same path as the
 sliders: q, q̇, q̈, the arm, the view mode and the visible terms. While a numeric or
@@ -24,11 +33,15 @@ a GUI callback.
 Test hooks (``data-testid``): lesson-panel, lesson-title, lesson-step, lesson-progress,
 lesson-text, exercise, exercise-prompt, exercise-givens, exercise-options,
 exercise-symbols, exercise-feedback (``data-status``), exercise-hints,
-exercise-solution, lesson-list, lesson-errors, lesson-notice.
+exercise-solution, lesson-list, lesson-row (``data-lesson``), lesson-complete
+(``data-lesson``, ``data-next``), lesson-errors, lesson-notice; a picked choice is
+the ``exercise-options`` item with ``data-chosen="1"``.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import functools
 import html
 import logging
 import os
@@ -69,7 +82,7 @@ from app.lessons.sandbox import check_executor
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
 
-__all__ = ["STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
+__all__ = ["LEAVE_LABEL", "STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
 
 log = logging.getLogger(__name__)
 
@@ -81,6 +94,8 @@ browser still busy building a heavy page (a loaded machine) can take over 10 s, 
 giving up means a new id, so the student's saved place would be lost."""
 _LETTERS = "ABCDEFGH"
 _NAV = ("◀ Previous", "Next ▶")
+LEAVE_LABEL = "Leave the lesson"
+"""The lesson panel's button that closes the panel (the lesson can be resumed)."""
 
 _CSS = """
 <style>
@@ -115,6 +130,11 @@ _CSS = """
 .rdl-note{font-size:0.85em;color:#444;margin-top:0.3em}
 .rdl-notice{font-size:0.8rem;color:#4b2d6b}
 .rdl-errors{font-size:0.8rem;color:#7a3300}
+.rdl-opts li{padding:1px 4px;border-radius:3px}
+.rdl-opts li.rdl-chosen{background:#e7f0fa;outline:2px solid #0072B2}
+.rdl-done-box{margin:4px 10px;padding:6px 8px;border-radius:4px;background:#e3f4ec;
+ color:#0b5d3f;font-size:0.9rem}
+.rdl-row{font-size:0.78rem;color:#555;padding:0 12px 4px 12px;margin-top:-4px}
 </style>
 """
 
@@ -224,6 +244,26 @@ def _step_done(record: Any) -> bool:
     return bool(record.solved or record.revealed)
 
 
+def _progress_text(n_steps: int, n_exercises: int, saved: Any, solved: int) -> str:
+    """One lesson's progress, e.g. ``step 3 of 8 · 5/8 steps, 2/3 exercises``."""
+    if saved is None:
+        text = f"not started · 0/{n_steps} steps"
+    else:
+        text = f"step {saved.step + 1} of {n_steps} · {saved.furthest + 1}/{n_steps} steps"
+    if n_exercises:
+        text += f", {solved}/{n_exercises} exercises"
+    return text
+
+
+def _choice_index(step: Step, answer: str) -> int | None:
+    """The option index a stored choice answer names, or None."""
+    ex = step.exercise
+    if not isinstance(ex, ChoiceExercise) or not answer.isdigit():
+        return None
+    index = int(answer)
+    return index if index < len(ex.options) else None
+
+
 def _hides_answer(step: Step) -> bool:
     """True when the torque or matrix panel would show the exercise's answer.
 
@@ -235,6 +275,47 @@ def _hides_answer(step: Step) -> bool:
     if isinstance(ex, ChoiceExercise):
         return any(QUANTITIES[o.quantity].source == "terms" for o in ex.options)
     return False
+
+
+@functools.lru_cache(maxsize=256)
+def posed_on(
+    exercise: NumericExercise, preset: Preset, lesson_id: str, step_index: int
+) -> ExerciseInstance:
+    """A numeric exercise posed on exactly ``preset`` (no randomisation).
+
+    Cached: every follower of a lecture is shown the same arm, so the expected value
+    and the givens (MathML) are worked out once per arm, not once per student.
+    """
+    fixed = dataclasses.replace(exercise, randomize=None)
+    return dataclasses.replace(
+        instantiate(fixed, preset, lesson_id, step_index, ""), exercise=exercise
+    )
+
+
+def _same_arm(preset: Preset, state: Any) -> bool:
+    return (preset.q, preset.qd, preset.qdd, preset.params) == (
+        tuple(state.q),
+        tuple(state.qd),
+        tuple(state.qdd),
+        state.params,
+    )
+
+
+class _ScreenPose:
+    """A session view: while the arm on screen is the class's (a lecture's presenter
+    and followers), the open numeric exercise is posed on the arm that is drawn."""
+
+    def __init__(self, tab: LessonTab) -> None:
+        self._tab = tab
+
+    def update(self, state: Any, derived: Any, previous: Any) -> None:
+        if previous is not None and _same_arm_states(previous, state):
+            return
+        self._tab.pose_on_screen(state)
+
+
+def _same_arm_states(a: Any, b: Any) -> bool:
+    return (a.q, a.qd, a.qdd, a.params) == (b.q, b.qd, b.qdd, b.params)
 
 
 def apply_preset_to_state(state: Any, preset: Preset, *, hide_values: bool = False) -> Any:
@@ -282,6 +363,8 @@ class LessonTab:
         self.hints_shown = 0
         self.revealed = False
         self.solved = False
+        self.chosen: int | None = None
+        """The option the student last picked in the open choice exercise."""
         self._token = 0  # bumps on every step change; stale async results are dropped
         self._held: tuple[str, int, str] | None = None  # as last drawn: see refresh_hold
         self._storage_ok = True
@@ -291,6 +374,7 @@ class LessonTab:
             session.add_view(self.inertia_view)
             self._build_list_tab(gui)
             self._build_panel(gui)
+            session.add_view(_ScreenPose(self), draw=False)
         threading.Thread(target=self._identify, name="rdl-lesson-id", daemon=True).start()
 
     # ------------------------------------------------------------------ building
@@ -299,6 +383,15 @@ class LessonTab:
         with self.session.add_tab("Lessons"):
             gui.add_html(_CSS)
             self.list_html = gui.add_html(self._list_html())
+            # The list itself: one button per lesson (it opens the lesson where the
+            # student left it) with that lesson's progress under it.
+            self.lesson_buttons: list[Any] = []
+            self.lesson_rows: list[Any] = []
+            for lesson in self.lessons:
+                button = gui.add_button(self._option(lesson), hint="Open this lesson")
+                button.on_click(lambda _e, x=lesson: self._on_pick(x))
+                self.lesson_buttons.append(button)
+                self.lesson_rows.append(gui.add_html(self._row_html(lesson, None, {})))
             options = [self._option(x) for x in self.lessons] or ["(no lessons)"]
             self.chooser = gui.add_dropdown("Lesson", options, initial_value=options[0])
             self.open_button = gui.add_button("Open this lesson", disabled=not self.lessons)
@@ -324,7 +417,11 @@ class LessonTab:
             self.reveal_button = gui.add_button("Show solution", visible=False)
             self.solution_html = gui.add_html("")
             self.nav = gui.add_button_group("Step", _NAV)
-            self.explore_button = gui.add_button("Explore freely")
+            self.complete_html = gui.add_html("")
+            self.next_lesson_button = gui.add_button("Next lesson", visible=False)
+            self.explore_button = gui.add_button(
+                LEAVE_LABEL, hint="Close the lesson panel and explore; the lesson can be resumed"
+            )
         readouts = getattr(self.session, "readouts", None)
         if readouts is not None:
             self.panel.dock_above(readouts)
@@ -337,6 +434,7 @@ class LessonTab:
         self.nav.on_click(self._on_nav)
         self.nav_top.on_click(self._on_nav)
         self.explore_button.on_click(self._on_explore)
+        self.next_lesson_button.on_click(self._on_next_lesson)
 
     @staticmethod
     def _option(lesson: Lesson) -> str:
@@ -372,6 +470,14 @@ class LessonTab:
         with self.lock:
             self.student_id = sid
         self._restore()
+        # A lecture mirrors the presenter's lesson step into this tab; it could not
+        # do so before the tab knew its student (no exercise without one).
+        ready = getattr(getattr(self.session, "app", None), "lesson_tab_ready", None)
+        if callable(ready):
+            try:
+                ready(self.session)
+            except Exception:
+                log.exception("lesson_tab_ready failed")
 
     def _restore(self) -> None:
         sid = self.student_id
@@ -420,13 +526,17 @@ class LessonTab:
             sid = self.student_id
             self.instance = None
             if step.exercise is not None and sid is not None:
+                # In a lecture the class shares one arm (the presenter's), as it shares
+                # a poll; exploring, each student has their own.
+                seed = self._class_seed() or sid
                 self.instance = instantiate(
-                    step.exercise, step.preset, lesson.lesson_id, index, sid
+                    step.exercise, step.preset, lesson.lesson_id, index, seed
                 )
             record = self.store.answer(sid, lesson.lesson_id, index) if sid else None
             self.hints_shown = record.hints_shown if record else 0
             self.revealed = bool(record.revealed) if record else False
             self.solved = bool(record.solved) if record else False
+            self.chosen = _choice_index(step, record.last_answer if record else "")
             if sid is not None:
                 # also marks the lesson as the student's current one (not exploring)
                 self._save(lambda: self.store.set_position(sid, lesson.lesson_id, index))
@@ -443,6 +553,104 @@ class LessonTab:
                 and not self._is_held()
             ):
                 self._check_async(record.last_answer, self._token, save=False)
+
+    # ------------------------------------------------------------------ whose arm
+
+    def _class_seed(self) -> str | None:
+        """The class's seed while this browser shows the class's arm (a lecture's
+        presenter, or a student who follows), else None (``app.lesson_arm``)."""
+        provider = getattr(getattr(self.session, "app", None), "lesson_arm", None)
+        if not callable(provider):
+            return None
+        try:
+            seed = provider(self.session)
+        except Exception:
+            log.exception("lesson_arm failed")
+            return None
+        return None if seed is None else str(seed)
+
+    def pose_on_screen(self, state: Any) -> None:
+        """While the arm shown is the class's, pose the open numeric exercise on it.
+
+        Runs inside the session's redraw (its lock held), so it does not take the
+        tab's lock; the last redraw wins, and a redraw always follows a step change.
+        """
+        instance = self.instance
+        if instance is None or not self.active:
+            return
+        ex = instance.exercise
+        if not isinstance(ex, NumericExercise) or QUANTITIES[ex.quantity].source == "box":
+            return
+        if _same_arm(instance.preset, state) or self._class_seed() is None:
+            return
+        preset = instance.preset.replace(
+            q=tuple(state.q), qd=tuple(state.qd), qdd=tuple(state.qdd), params=state.params
+        )
+        posed = posed_on(ex, preset, instance.lesson_id, instance.step_index)
+        self.instance = posed
+        step = self._step()
+        if step is not None and step.exercise is ex and self.lesson is not None:
+            if (self.lesson.lesson_id, self.step_index) == (posed.lesson_id, posed.step_index):
+                self.exercise_html.content = self._exercise_block(step)
+
+    def pose_own_arm(self) -> None:
+        """The student stopped following: a randomised exercise that is open is posed on
+        the student's own arm again, and that arm is set up on screen (sliders, Arm
+        tab, 3D view), as when the step is opened while exploring."""
+        with self.lock:
+            step = self._step()
+            if not self.active or step is None:
+                return
+            ex = step.exercise
+            if isinstance(ex, NumericExercise) and ex.randomize is not None:
+                self.go_to(self.step_index)
+
+    def personal_state(self, state: Any) -> Any:
+        """``state`` (a presenter's) with this student's own lesson view options: the
+        torque numbers are hidden exactly while *this* student's exercise is open."""
+        step = self._step() if self.active else None
+        hide = step is not None and self._must_hide(step)
+        if bool(state.view.option(VALUES_HIDDEN_OPTION, False)) == hide:
+            return state
+        return state.replace(view=state.view.with_option(VALUES_HIDDEN_OPTION, hide))
+
+    @property
+    def answer_uuids(self) -> frozenset[str]:
+        """The widgets that answer the open exercise (box, Check, choices, Hint, Show
+        solution): using them is not leaving the presenter."""
+        handles = (
+            self.answer_text,
+            self.check_button,
+            self.choice_buttons,
+            self.hint_button,
+            self.reveal_button,
+        )
+        return frozenset(str(h._impl.uuid) for h in handles)
+
+    def count_poll_answer(self, lesson_id: str, step_index: int, index: int) -> None:
+        """A revealed class poll asked this lesson step: the student's poll answer is
+        their answer to the step (unless they had solved it already)."""
+        with self.lock:
+            sid = self.student_id
+            lesson = next((x for x in self.lessons if x.lesson_id == lesson_id), None)
+            if sid is None or lesson is None or not 0 <= step_index < len(lesson.steps):
+                return
+            step = lesson.steps[step_index]
+            ex = step.exercise
+            if not isinstance(ex, ChoiceExercise) or not 0 <= index < len(ex.options):
+                return
+            record = self.store.answer(sid, lesson_id, step_index)
+            if record is not None and record.solved:
+                return
+            instance = instantiate(ex, step.preset, lesson_id, step_index, sid)
+            feedback = check_answer(instance, index)
+            self._save(
+                lambda: self.store.record_attempt(
+                    sid, lesson_id, step_index, str(index), feedback.status
+                )
+            )
+            if self.lesson is lesson and self.step_index == step_index:
+                self.chosen = index
 
     def refresh_hold(self) -> None:
         """Redraw the open step if whether its exercise is held has changed.
@@ -540,6 +748,26 @@ class LessonTab:
 
         self._guarded(run)
 
+    def _on_pick(self, lesson: Lesson) -> None:
+        """A lesson in the list was clicked: open it where the student left it."""
+
+        def run() -> None:
+            sid = self.student_id
+            saved = self.store.position(sid, lesson.lesson_id) if sid else None
+            self.open_lesson(lesson, saved.step if saved else 0)
+
+        self._guarded(run)
+
+    def _on_next_lesson(self, _event: Any) -> None:
+        def run() -> None:
+            nxt = self._next_lesson()
+            if nxt is not None:
+                sid = self.student_id
+                saved = self.store.position(sid, nxt.lesson_id) if sid else None
+                self.open_lesson(nxt, saved.step if saved else 0)
+
+        self._guarded(run)
+
     def _on_back(self, _event: Any) -> None:
         def run() -> None:
             if self.lesson is not None:
@@ -573,7 +801,19 @@ class LessonTab:
         letters = _LETTERS[: len(ex.options)]
         if len(value) != 1 or value not in letters:
             return
-        self._guarded(lambda: self._check_async(str(letters.index(value)), self._token, save=True))
+        index = letters.index(value)
+
+        def run() -> None:
+            with self.lock:
+                step = self._step()
+                if step is None or step.exercise is not ex:
+                    return
+                self.chosen = index  # highlighted at once, and while the check runs
+                with self.session.batch():
+                    self.exercise_html.content = self._exercise_block(step)
+                self._check_async(str(index), self._token, save=True)
+
+        self._guarded(run)
 
     def _on_hint(self, _event: Any) -> None:
         if self._is_held():
@@ -614,6 +854,7 @@ class LessonTab:
                     self._show_values()
                     self.exercise_html.content = self._exercise_block(step)
                     self._refresh_header(step)
+                    self._render_complete(step)
                     self._refresh_list()
 
         self._guarded(run)
@@ -678,7 +919,9 @@ class LessonTab:
                     if self.solved:
                         self._show_values()
                         self.exercise_html.content = self._exercise_block(step)
+                        self._render_solution()  # a right answer shows the worked solution
                     self._refresh_header(step)
+                    self._render_complete(step)
                 self._refresh_list()
 
     def _save(self, write: Callable[[], object]) -> None:
@@ -739,9 +982,11 @@ class LessonTab:
         if held:
             self.hints_html.content = ""
             self.solution_html.content = ""
+            self._render_complete(step)
             return
         self._render_hints(step)
         self._render_solution()
+        self._render_complete(step)
 
     def _render_hints(self, step: Step) -> None:
         ex = step.exercise
@@ -768,14 +1013,59 @@ class LessonTab:
         )
 
     def _render_solution(self) -> None:
-        if not self.revealed or self.instance is None:
+        """The worked solution: once shown on request, or once answered right."""
+        if not (self.revealed or self.solved) or self.instance is None or self._is_held():
             self.solution_html.content = ""
             return
+        title = "Solution." if self.revealed and not self.solved else "Worked solution."
         self.solution_html.content = (
-            '<div class="rdl-sol" data-testid="exercise-solution"><strong>Solution.</strong> '
+            f'<div class="rdl-sol" data-testid="exercise-solution"><strong>{title}</strong> '
             + solution_html(self.instance)
             + "</div>"
         )
+
+    def _next_lesson(self) -> Lesson | None:
+        lesson = self.lesson
+        if lesson is None or lesson not in self.lessons:
+            return None
+        index = self.lessons.index(lesson)
+        return self.lessons[index + 1] if index + 1 < len(self.lessons) else None
+
+    def _render_complete(self, step: Step) -> None:
+        """On the last step, once it is done, say the lesson is complete; offer the next."""
+        lesson = self.lesson
+        last = lesson is not None and self.step_index == len(lesson.steps) - 1
+        done = step.exercise is None or self.solved or self.revealed
+        if lesson is None or not last or not done:
+            if self.complete_html.content:
+                self.complete_html.content = ""
+            self.next_lesson_button.visible = False
+            return
+        sid = self.student_id
+        records = self.store.answers(sid, lesson.lesson_id) if sid else {}
+        n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
+        solved = sum(
+            1
+            for i, s in enumerate(lesson.steps)
+            if s.exercise is not None and i in records and records[i].solved
+        )
+        nxt = self._next_lesson()
+        exercises = f" You solved {solved} of its {n_ex} exercises." if n_ex else ""
+        offer = (
+            f" Next: Lesson {nxt.number}, {html.escape(nxt.title)}."
+            if nxt is not None
+            else " That was the last lesson: well done."
+        )
+        self.complete_html.content = (
+            f'<div class="rdl-done-box" data-testid="lesson-complete" '
+            f'data-lesson="{_attr(lesson.lesson_id)}" '
+            f'data-next="{_attr(nxt.lesson_id if nxt is not None else "")}">'
+            f"<strong>Lesson {lesson.number} complete.</strong> You have worked through all "
+            f"{len(lesson.steps)} steps.{exercises}{offer}</div>"
+        )
+        if nxt is not None:
+            self.next_lesson_button.label = f"Next lesson: {nxt.number}. {nxt.title}"
+        self.next_lesson_button.visible = nxt is not None
 
     def _exercise_block(self, step: Step) -> str:
         ex = step.exercise
@@ -784,9 +1074,13 @@ class LessonTab:
         if self.instance is not None and self.instance.givens_html:
             parts.append(self.instance.givens_html)
         if isinstance(ex, ChoiceExercise):
+            chosen = None if self._is_held() else self.chosen  # a poll asks it: no marks
             items = "".join(
-                f'<li data-letter="{_LETTERS[i]}"><strong>{_LETTERS[i]}.</strong> '
-                f"{o.label_html}</li>"
+                f'<li data-letter="{_LETTERS[i]}"'
+                + (' class="rdl-chosen" data-chosen="1"' if i == chosen else "")
+                + f"><strong>{_LETTERS[i]}.</strong> {o.label_html}"
+                + (" <em>(your answer)</em>" if i == chosen else "")
+                + "</li>"
                 for i, o in enumerate(ex.options)
             )
             parts.append(f'<ul class="rdl-opts" data-testid="exercise-options">{items}</ul>')
@@ -857,32 +1151,10 @@ class LessonTab:
         )
 
     def _list_html(self) -> str:
-        sid = self.student_id
-        positions = self.store.all_positions(sid) if sid else {}
-        rows = []
-        for lesson in self.lessons:
-            n = len(lesson.steps)
-            saved = positions.get(lesson.lesson_id)
-            n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
-            solved = 0
-            if sid and saved is not None:
-                records = self.store.answers(sid, lesson.lesson_id)
-                solved = sum(1 for r in records.values() if r.solved)
-            if saved is None:
-                status = f"{n} steps"
-            else:
-                status = f"step {saved.step + 1} of {n}"
-            if n_ex:
-                status += f", {solved}/{n_ex} exercises"
-            rows.append(
-                f'<li data-lesson="{_attr(lesson.lesson_id)}"><strong>{lesson.number}.</strong> '
-                f"{html.escape(lesson.title)} "
-                f'<span class="rdl-muted">({html.escape(status)})</span></li>'
-            )
         return (
             '<div class="rdl-list" data-testid="lesson-list"><p>Work through the lecture step '
-            "by step. Each step sets the arm up for you; the sliders stay yours to explore.</p>"
-            "<ol>" + "".join(rows) + "</ol></div>"
+            "by step. Each step sets the arm up for you; the sliders stay yours to explore. "
+            "Click a lesson to open it where you left it.</p></div>"
         )
 
     def _errors_html(self) -> str:
@@ -905,8 +1177,24 @@ class LessonTab:
             )
         return "".join(parts)
 
+    def _row_html(self, lesson: Lesson, saved: Any, records: dict[int, Any]) -> str:
+        n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
+        solved = sum(1 for r in records.values() if r.solved)
+        text = _progress_text(len(lesson.steps), n_ex, saved, solved)
+        return (
+            f'<div class="rdl-row" data-testid="lesson-row" data-lesson="{_attr(lesson.lesson_id)}"'
+            f">{html.escape(text)}</div>"
+        )
+
     def _refresh_list(self) -> None:
-        self.list_html.content = self._list_html()
+        sid = self.student_id
+        positions = self.store.all_positions(sid) if sid else {}
+        for lesson, row in zip(self.lessons, getattr(self, "lesson_rows", ()), strict=False):
+            saved = positions.get(lesson.lesson_id)
+            records = self.store.answers(sid, lesson.lesson_id) if sid and saved else {}
+            content = self._row_html(lesson, saved, records)
+            if row.content != content:
+                row.content = content
         errors = self._errors_html()
         if self.errors_html.content != errors:
             self.errors_html.content = errors
