@@ -20,7 +20,7 @@ Extension points for features (free-body arrows, lessons, simulation, lecture mo
 - ``session.apply(fn)`` / ``session.set_state(state)`` / ``session.reset()``: change it.
 - ``session.batch()``: group widget updates made outside a redraw into one message.
 - ``session.one_window()`` / ``session.wait_sent(timeout)``: send a redraw as one
-  pre-encoded window and wait for it (the lecture mirror; app/views/window.py).
+  pre-encoded window and wait for it (the lecture mirror; app/viser_compat/window.py).
 - ``session.on_close(fn)``: run ``fn()`` when the browser goes away.
 """
 
@@ -163,11 +163,11 @@ class Session:
         """Send everything drawn inside the block as one pre-encoded window.
 
         For the lecture's mirror, which redraws many followers in turn: it skips
-        viser's per-message buffering (app.views.window explains how order is kept).
+        viser's per-message buffering (app.viser_compat.window explains how order is kept).
         ``wait_sent`` then waits for that window. Do not wait inside the block for a
         reply from the browser: nothing is sent before the block ends.
         """
-        from app.views import window
+        from app.viser_compat import window
 
         with self.lock:
             if self._capture is not None:  # nested: the outer block sends
@@ -247,15 +247,10 @@ class Session:
         return group.add_tab(label, icon)
 
     def has_unsent(self) -> bool:
-        """True while messages queued for this browser have not been sent yet.
+        """True while messages queued for this browser have not been sent yet."""
+        from app.viser_compat import window
 
-        (viser's per-client buffer drops each message once its window goes out.)
-        """
-        try:
-            buffer = self.client._websock_connection.get_message_buffer()
-            return bool(buffer.message_from_id)
-        except AttributeError:  # a stand-in client (tests) or another viser version
-            return False
+        return window.has_unsent(self.client)
 
     def on_close(self, callback: Callable[[], None]) -> None:
         """Run ``callback()`` once when the browser disconnects."""

@@ -125,18 +125,19 @@ def test_garbage_on_a_slider_is_refused_with_a_message(lab: LabApp, bad: float) 
 @pytest.mark.parametrize(
     ("label", "value", "fragment"),
     [
-        ("m1", math.nan, "m1 must be a finite number"),
-        ("m1", -1.0, "m1 must be > 0"),
-        ("m2", -1e300, "m2 must be > 0"),
-        ("l1", math.inf, "l1 must be a finite number"),
-        ("lc1", 5.0, "lc1"),
-        ("I2", -0.5, "I2"),
-        ("g", -1.0, "g"),
+        ("m1", "nan", "m1"),
+        ("m1", "-1", "m1 must be > 0"),
+        ("m2", "-1e300", "m2 must be > 0"),
+        ("l1", "inf", "l1"),
+        ("lc1", "5", "lc1"),
+        ("I2", "-0.5", "I2"),
+        ("g", "-1", "g"),
     ],
 )
 def test_garbage_in_a_parameter_box_is_refused_with_a_message(
-    lab: LabApp, label: str, value: float, fragment: str
+    lab: LabApp, label: str, value: str, fragment: str
 ) -> None:
+    """The boxes are text fields read on the server: what a browser sends is text."""
     client, session = _connect(lab)
     try:
         before = session.state
@@ -150,12 +151,25 @@ def test_garbage_in_a_parameter_box_is_refused_with_a_message(
         client.close()
 
 
+def test_a_number_sent_to_a_text_box_is_dropped_before_viser_casts_it(lab: LabApp) -> None:
+    """Only a hostile client sends a float to a text field: the guard drops the frame."""
+    client, session = _connect(lab)
+    try:
+        before = session.state
+        for value in (math.nan, math.inf, -1e300, 2.0):
+            client.set_value(client.uuid_for_label("m1 ("), value)
+        _settle()
+        assert session.state == before
+    finally:
+        client.close()
+
+
 def test_panel_values_follow_the_state_and_the_physics(lab: LabApp) -> None:
     client, session = _connect(lab)
     try:
         client.set_value(client.uuid_for_label("θ2"), 100.0)
         client.set_value(client.uuid_for_label("θ\u03071"), -2.5)
-        client.set_value(client.uuid_for_label("m2 ("), 4.0)
+        client.set_value(client.uuid_for_label("m2 ("), "4.0")
         client.wait_for(lambda: session.state.params.m2 == 4.0 and session.state.qd[0] == -2.5)
         client.wait_for(lambda: session.state.q[1] == pytest.approx(math.radians(100.0)))
         state = session.state
@@ -210,7 +224,7 @@ def test_reset_and_programmatic_changes_reach_the_widgets(lab: LabApp) -> None:
     client, session = _connect(lab)
     try:
         uuid_m1 = client.uuid_for_label("m1 (")
-        client.set_value(uuid_m1, -3.0)  # leaves an error under m1
+        client.set_value(uuid_m1, "-3.0")  # leaves an error under m1
         client.wait_for(lambda: bool(client.html_containing('role="alert"')))
         changed = session.state.replace(qd=(2.0, -1.0)).with_joint("q1", math.radians(-30))
         assert session.set_state(changed) is True
@@ -229,10 +243,10 @@ def test_reset_and_programmatic_changes_reach_the_widgets(lab: LabApp) -> None:
 def test_pending_invalid_entry_is_applied_once_it_becomes_valid(lab: LabApp) -> None:
     client, session = _connect(lab)
     try:
-        client.set_value(client.uuid_for_label("lc2 ("), 0.8)  # l2 = 0.6 m: refused
+        client.set_value(client.uuid_for_label("lc2 ("), "0.8")  # l2 = 0.6 m: refused
         client.wait_for(lambda: bool(client.html_containing('role="alert"')))
         assert session.state.params.lc2 == ArmParams.default().lc2
-        client.set_value(client.uuid_for_label("l2 ("), 1.0)  # now lc2 = 0.8 m fits
+        client.set_value(client.uuid_for_label("l2 ("), "1.0")  # now lc2 = 0.8 m fits
         client.wait_for(lambda: session.state.params.l2 == 1.0)
         client.wait_for(lambda: session.state.params.lc2 == 0.8)
         client.wait_for(lambda: not client.html_containing('role="alert"'))

@@ -229,7 +229,7 @@ def test_drawn_vectors_equal_link_wrenches(
             if MIN_SWEEP < abs(true_sweep) < MAX_SWEEP:
                 assert sweep / (0.5 * math.pi) * nmq == pytest.approx(mz, rel=1e-4)
             # The link frame's pose is sent only when it moves beyond np.allclose's
-            # default tolerance (viser's rule, kept by app.views.wire.set_pose), and
+            # default tolerance (viser's rule, kept by app.viser_compat.wire.set_pose), and
             # this view is reused across examples: compare with that tolerance.
             np.testing.assert_allclose(
                 to_world(frame, centre)[:2],

@@ -1,4 +1,4 @@
-"""app.views.window: one pre-encoded window per follower update.
+"""app.viser_compat.window: one pre-encoded window per follower update.
 
 The bytes are compared with what viser's own producer sends for the same messages,
 and real raw websocket clients check that the window arrives, in order, on both of
@@ -25,7 +25,7 @@ from viser.infra._infra import _message_producer
 from app.config import AppConfig
 from app.server import LabApp, start
 from app.session import Session
-from app.views import window
+from app.viser_compat import window
 
 
 @pytest.fixture(scope="module")

@@ -1,4 +1,4 @@
-"""app.views.wire against viser's own property setters.
+"""app.viser_compat.wire against viser's own property setters.
 
 Each case writes the same sequence of values to two handles of the same kind, one
 through viser's setter and one through the wire function, and compares what each
@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import viser
 
-from app.views import wire
+from app.viser_compat import wire
 
 
 @pytest.fixture

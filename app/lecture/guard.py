@@ -42,7 +42,6 @@ from collections.abc import Callable
 from typing import Any, Literal, Union, get_args, get_origin
 
 import msgspec
-from viser import _messages
 
 from app import viser_compat
 
@@ -361,9 +360,13 @@ class MessageGuard:
     def _wrap_handlers(self, interface: Any, *, shared: bool) -> None:
         table = viser_compat.handlers(interface)
         for message_cls, policy, notify in (
-            (_messages.GuiUpdateMessage, self._gui_update_policy(shared), not shared),
-            (_messages.FileTransferStartUpload, self._upload_policy, False),
-            (_messages.ViewerCameraMessage, _camera_policy, False),
+            (
+                viser_compat.message_class("GuiUpdateMessage"),
+                self._gui_update_policy(shared),
+                not shared,
+            ),
+            (viser_compat.message_class("FileTransferStartUpload"), self._upload_policy, False),
+            (viser_compat.message_class("ViewerCameraMessage"), _camera_policy, False),
         ):
             callbacks = table.get(message_cls)
             if not callbacks:

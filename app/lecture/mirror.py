@@ -10,7 +10,7 @@ time its own session changes. One worker thread brings the followers up to date:
 - each follower is changed through its session's ordinary path
   (``Session.set_state``), so its scene, sliders and panels agree with each other
   and it can detach from exactly what it was shown; a state change goes out as one
-  pre-encoded window (``Session.one_window``, app/views/window.py);
+  pre-encoded window (``Session.one_window``, app/viser_compat/window.py);
 - the next follower is drawn while the previous one's window is written, and not
   before the one before that has gone out, so the event loop never falls behind.
 

@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.lecture.identity import IdentityRefused
 from app.lecture.store import Poll, PollOption, PollStore
+from app.viser_compat import handle_uuid
 
 if TYPE_CHECKING:
     from app.lessons.model import ChoiceExercise, Lesson
@@ -307,7 +308,7 @@ class PollView:
             "Answer", letters, visible=poll is not None and poll.accepting, order=order + 0.02
         )
         self.buttons.on_click(self._on_click)
-        self.input_uuids = (self.buttons._impl.uuid,)
+        self.input_uuids = (handle_uuid(self.buttons),)
         self._shown: tuple[object, ...] | None = None
 
     @staticmethod

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.lecture.identity import IdentityRefused, check_sign_in
 from app.lecture.mirror import Follower
+from app.viser_compat import handle_uuid
 
 if TYPE_CHECKING:
     from app.lecture.lecture import Lecture
@@ -114,10 +115,12 @@ class StudentPanel:
                 self.sign_in_button = gui.add_button(SIGN_IN_BUTTON, order=_ORDER + 0.22)
                 self.sign_in_status = gui.add_html(_sign_in_html(None), order=_ORDER + 0.23)
                 self.sign_in_button.on_click(self._on_sign_in)
-                sign_in_uuids = (self.sign_in_text._impl.uuid, self.sign_in_button._impl.uuid)
+                sign_in_uuids = (handle_uuid(self.sign_in_text), handle_uuid(self.sign_in_button))
             self.poll: PollView = lecture.polls.student_view(session, order=_ORDER + 0.3)
         self.button.on_click(self._on_button)
-        self.own_uuids = frozenset({self.button._impl.uuid, *self.poll.input_uuids, *sign_in_uuids})
+        self.own_uuids = frozenset(
+            {handle_uuid(self.button), *self.poll.input_uuids, *sign_in_uuids}
+        )
         """Widgets of the lecture itself: pressing them is not "touching" the arm."""
         if self.sign_in_text is not None:
             lecture._submit(self._show_known_sign_in)

@@ -81,6 +81,7 @@ from app.lessons.render import MATRIX_CSS
 from app.lessons.sandbox import check_executor
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
+from app.viser_compat import handle_uuid
 
 __all__ = ["LEAVE_LABEL", "STORAGE_KEY", "Catalogue", "LessonTab", "attach", "install", "tab_of"]
 
@@ -625,7 +626,7 @@ class LessonTab:
             self.hint_button,
             self.reveal_button,
         )
-        return frozenset(str(h._impl.uuid) for h in handles)
+        return frozenset(handle_uuid(h) for h in handles)
 
     def count_poll_answer(self, lesson_id: str, step_index: int, index: int) -> None:
         """A revealed class poll asked this lesson step: the student's poll answer is

@@ -64,6 +64,7 @@ from app.views.palette import (
     hex_rgb,
 )
 from app.views.scene import arm_label_places
+from app.viser_compat import handle_uuid
 
 __all__ = [
     "EXPLODED_OPTION",
@@ -1086,7 +1087,7 @@ _HINT_HTML = (
 
 def _preset_text_css(buttons: dict[str, Any]) -> str:
     rules = "".join(
-        f'[id="{button._impl.uuid}"]{{color:{TERM_TEXT[PRESET_TERMS[preset]]} !important}}'
+        f'[id="{handle_uuid(button)}"]{{color:{TERM_TEXT[PRESET_TERMS[preset]]} !important}}'
         for preset, button in buttons.items()
     )
     return f'<style data-rdl="preset-text">{rules}</style>'

@@ -37,6 +37,7 @@ from typing import Any
 from app.state import ArmState, Derived
 from app.views.arrows import CHAR_PX, LINE_PX, PAD_PX
 from app.views.scene import arm_label_places
+from app.viser_compat import node_props
 
 __all__ = [
     "FIT_VIEW_LABEL",
@@ -151,7 +152,7 @@ class ViewFramer:
                     out.append(label_item(x, y, z, anchor, text, font))
         ghost = _handle(session.scene, "/sim/ghost/label")
         if ghost is not None and bool(getattr(ghost, "visible", False)):
-            props = ghost._impl.props
+            props = node_props(ghost)
             x, y, z = (float(c) for c in ghost.position)
             out.append(
                 label_item(x, y, z, props.anchor, props.text, float(props.font_screen_scale))
@@ -161,7 +162,7 @@ class ViewFramer:
     def _font_factor(self) -> float:
         """How much bigger than created the arm view's labels are now (projector mode)."""
         label = _handle(self._session.scene, "/world/x_label")
-        props = getattr(getattr(label, "_impl", None), "props", None)
+        props = node_props(label)
         value = getattr(props, "font_screen_scale", None)
         return float(value) if isinstance(value, (int, float)) and value > 0 else 1.0
 

@@ -23,7 +23,6 @@ from functools import cache
 from typing import TYPE_CHECKING, Any, TypeVar
 
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived, recompute
-from app.views import wire
 from app.views.a11y import A11Y_HTML
 from app.views.mathml import (
     DDOT,
@@ -41,6 +40,7 @@ from app.views.mathml import (
     sym,
     theta,
 )
+from app.viser_compat import wire
 
 _T = TypeVar("_T")
 

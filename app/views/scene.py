@@ -43,7 +43,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.state import ArmState, Derived
-from app.views import meshes, wire
+from app.views import meshes
+from app.viser_compat import wire
 
 if TYPE_CHECKING:
     import viser
@@ -363,7 +364,7 @@ class ArmSceneView:
         """Set ``handle.attr = value`` unless the same value (or ``key``) was set last time.
 
         A plain compare here skips unchanged values cheaply; changed ones go through
-        ``app.views.wire`` (viser's generic setters cost tens of µs per write).
+        ``app.viser_compat.wire`` (viser's generic setters cost tens of µs per write).
         """
         marker = value if key is None else key
         slot = (name, attr)

@@ -95,10 +95,10 @@ from app.sim_player import (
     validate_input,
 )
 from app.state import TERM_COLOURS, TERM_TITLES, TERMS, ArmState, Derived
-from app.views import wire
 from app.views.controls import error_html as _plain_error_html
 from app.views.palette import GHOST_COLOUR, TRACKING_COLOURS, hex_rgb
 from app.views.panels import PLAYING_OPTION
+from app.viser_compat import wire
 
 __all__ = [
     "CHART_EVERY",

@@ -5,7 +5,7 @@ HTTP request and websocket handshake (Host and Origin checks, the presenter's ke
 exchange, a per-connection message rate limit), the handler lists of incoming
 messages (the message guard), the handshake request of a live client (its cookie),
 and closing one client's connection. This module reaches those internals, and
-nothing else in the app does (app/views/wire.py and app/views/window.py, older,
+nothing else in the app does (app/viser_compat/wire.py and app/viser_compat/window.py, older,
 hold the outgoing-message internals). ``app.viser_compat.keys`` keeps the camera's
 arrow keys away from focused controls in the page.
 
@@ -32,19 +32,23 @@ from typing import Any
 import viser
 
 __all__ = [
+    "TESTED",
     "VISER_VERSION",
     "Gate",
     "ViserCompatError",
     "close_client",
     "current_value",
+    "handle_uuid",
     "handlers",
     "handshake_headers",
     "handshake_path",
     "input_handles",
     "limit_recv",
+    "message_class",
     "message_fields",
     "message_type",
     "missing",
+    "node_props",
     "on_websocket_close",
     "on_websocket_open",
     "refuse_share_url",
@@ -56,6 +60,10 @@ log = logging.getLogger(__name__)
 
 VISER_VERSION = "1.1.1"
 """The viser version these hooks were written and tested against."""
+TESTED = viser.__version__ == VISER_VERSION
+"""True with that version. Otherwise the guards still start if every internal they
+need is found (``missing()``), and the quick writes and pre-encoded windows
+(``wire``, ``window``) fall back to viser's public path."""
 
 Gate = Callable[[Any, Any, Callable[[Any, Any], Any] | None], Any]
 """``gate(connection, request, viser_handler)``: websockets' ``process_request``
@@ -184,6 +192,25 @@ def input_handles(callback: Any) -> dict[str, Any] | None:
     """For a GUI handler (a bound method of viser's GuiApi), its uuid -> input handle map."""
     table = getattr(getattr(callback, "__self__", None), "_gui_input_handle_from_uuid", None)
     return table if isinstance(table, dict) else None
+
+
+def handle_uuid(handle: Any) -> str:
+    """The uuid viser gave a GUI handle (what its update messages name)."""
+    return str(handle._impl.uuid)
+
+
+def node_props(handle: Any) -> Any:
+    """A scene node handle's props as viser keeps them (None when not laid out so)."""
+    return getattr(getattr(handle, "_impl", None), "props", None)
+
+
+def message_class(name: str) -> type:
+    """One of viser's message classes, by name (``missing()`` checks they exist)."""
+    from viser import _messages
+
+    cls = getattr(_messages, name)
+    assert isinstance(cls, type)
+    return cls
 
 
 def current_value(handle: Any) -> Any:

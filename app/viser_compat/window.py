@@ -22,7 +22,9 @@ slow client). Messages fed to viser's recorders (``.viser`` files) are not recor
 the app records nothing.
 
 This reads internals of viser and websockets, which is why pyproject.toml pins both;
-tests/test_views_window.py checks the bytes against viser's own producer.
+tests/test_views_window.py checks the bytes against viser's own producer. With
+another viser version (``app.viser_compat.TESTED``) nothing is captured: every
+message takes viser's own path, which is slower for a lecture but the same on screen.
 """
 
 from __future__ import annotations
@@ -40,7 +42,9 @@ import zstandard
 from viser.infra._messages import wire_field_names
 from websockets.protocol import State
 
-__all__ = ["BACKLOG_LIMIT_BYTES", "captured", "encode_window", "send_window"]
+from app.viser_compat import TESTED
+
+__all__ = ["BACKLOG_LIMIT_BYTES", "captured", "encode_window", "has_unsent", "send_window"]
 
 log = logging.getLogger(__name__)
 
@@ -137,7 +141,7 @@ def captured(client: Any) -> Iterator[list[Any] | None]:
     ``send_window`` afterwards, or the messages are lost.
     """
     connection = getattr(client, "_websock_connection", None)
-    if connection is None or not hasattr(connection, "get_message_buffer"):
+    if not TESTED or connection is None or not hasattr(connection, "get_message_buffer"):
         yield None
         return
     messages: list[Any] = []
@@ -208,3 +212,13 @@ def _write(socket: Any, payload: bytes, done: threading.Event) -> None:
             socket.transport.abort()
     finally:
         done.set()
+
+
+def has_unsent(client: Any) -> bool:
+    """True while messages queued for ``client`` have not been sent yet (viser's
+    per-client buffer drops each message once its window goes out)."""
+    try:
+        buffer = client._websock_connection.get_message_buffer()
+        return bool(buffer.message_from_id)
+    except AttributeError:  # a stand-in client (tests) or another viser version
+        return False

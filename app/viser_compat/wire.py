@@ -9,7 +9,9 @@ viser's setter does and queues the same message, and does nothing when the value
 unchanged; nothing else is skipped. Anything not covered here (slider values, which
 also run callbacks; colours; points of a new shape) goes through viser's own setter.
 These functions read viser's handle internals, which is why pyproject.toml pins viser
-below 1.2.
+below 1.2. With another viser version (``app.viser_compat.TESTED``), or a handle that
+is not laid out as expected, each function uses viser's public setter instead, and
+the first such write logs once that the quick path is off.
 
 tests/test_views_wire.py checks every function against viser's setter: the same
 stored value and the same queued messages.
@@ -17,12 +19,37 @@ stored value and the same queued messages.
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
 from viser import _messages
 
-__all__ = ["set_content", "set_points", "set_pose", "set_prop", "set_visible"]
+from app.viser_compat import TESTED
+
+__all__ = ["QUICK", "set_content", "set_points", "set_pose", "set_prop", "set_visible"]
+
+log = logging.getLogger(__name__)
+
+QUICK = TESTED
+"""True when the quick writes are on (the viser version they were written for)."""
+_SAID: list[bool] = []
+
+
+def _public(handle: Any) -> bool:
+    """True when this write must take viser's public setter (said once)."""
+    if QUICK and getattr(getattr(handle, "_impl", None), "props", None) is not None:
+        return False
+    if not _SAID:
+        _SAID.append(True)
+        log.warning("quick writes are off (viser %s): using viser's setters", _version())
+    return True
+
+
+def _version() -> str:
+    import viser
+
+    return str(viser.__version__)
 
 
 def _alive(handle: Any, name: str) -> Any:
@@ -34,6 +61,10 @@ def _alive(handle: Any, name: str) -> Any:
 
 def set_content(handle: Any, content: str) -> None:
     """``handle.content = content`` for a GUI HTML (or markdown) handle."""
+    if _public(handle):
+        if handle.content != content:
+            handle.content = content
+        return
     impl = _alive(handle, "content")
     if impl.props.content == content:
         return
@@ -45,6 +76,10 @@ def set_content(handle: Any, content: str) -> None:
 
 def set_prop(handle: Any, name: str, value: str | float | bool) -> None:
     """``handle.<name> = value`` for a scene node's plain (str, number, bool) prop, e.g. text."""
+    if _public(handle):
+        if getattr(handle, name) != value:
+            setattr(handle, name, value)
+        return
     impl = _alive(handle, name)
     if getattr(impl.props, name) == value:
         return
@@ -59,6 +94,9 @@ def set_pose(handle: Any, name: str, value: tuple[float, ...]) -> None:
     """
     if name not in ("wxyz", "position"):
         raise ValueError(f"set_pose sets wxyz or position (got {name!r})")
+    if _public(handle):
+        setattr(handle, name, tuple(map(float, value)))  # viser skips unchanged poses
+        return
     impl = _alive(handle, name)
     current = impl.wxyz if name == "wxyz" else impl.position
     floats = tuple(map(float, value))
@@ -85,6 +123,13 @@ def set_points(handle: Any, points: np.ndarray) -> None:
     itself, so pass an array nobody writes to afterwards (the scene's line builders
     return read-only ones).
     """
+    if _public(handle):
+        if points.dtype != np.float32 or points.ndim != 3 or points.shape[1:] != (2, 3):
+            raise ValueError(
+                f"points must be float32 (N, 2, 3) (got {points.dtype} {points.shape})"
+            )
+        handle.points = points
+        return
     impl = _alive(handle, "points")
     if points.dtype != np.float32 or points.ndim != 3 or points.shape[1:] != (2, 3):
         raise ValueError(f"points must be float32 (N, 2, 3) (got {points.dtype} {points.shape})")
@@ -97,6 +142,10 @@ def set_points(handle: Any, points: np.ndarray) -> None:
 
 def set_visible(handle: Any, visible: bool) -> None:
     """``handle.visible = visible`` for a scene node."""
+    if _public(handle):
+        if bool(handle.visible) != visible:
+            handle.visible = visible
+        return
     impl = _alive(handle, "visible")
     if impl.visible == visible:
         return
