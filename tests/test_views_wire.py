@@ -189,3 +189,42 @@ def test_set_points_matches_viser(server: viser.ViserServer, queued: list[Any]) 
     assert moved[0, 0, 0] == 0.0
     with pytest.raises(ValueError, match="float32"):
         wire.set_points(b, np.zeros((3, 2, 3)))
+
+
+def test_with_another_viser_version_the_writes_take_viser_setters(
+    server: viser.ViserServer,
+    queued: list[Any],
+    monkeypatch: pytest.MonkeyPatch,
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    """The fallback (``QUICK`` off): the same stored values, said once in the log."""
+    monkeypatch.setattr(wire, "QUICK", False)
+    monkeypatch.setattr(wire, "_SAID", [])
+    html_a, html_b = server.gui.add_html("start"), server.gui.add_html("start")
+    label_a = server.scene.add_label("/wire_fallback/a", "x")
+    label_b = server.scene.add_label("/wire_fallback/b", "x")
+    with caplog.at_level("WARNING"):
+        sent = _compare(
+            queued,
+            html_a,
+            html_b,
+            ["one", "one", "two"],
+            lambda h, v: setattr(h, "content", v),
+            wire.set_content,
+            lambda h: h.content,
+        )
+        assert sent == 2
+        _compare(
+            queued,
+            label_a,
+            label_b,
+            ["y", "z"],
+            lambda h, v: setattr(h, "text", v),
+            lambda h, v: wire.set_prop(h, "text", v),
+            lambda h: h.text,
+        )
+        wire.set_visible(label_b, False)
+        assert label_b.visible is False
+        wire.set_pose(label_b, "position", (1.0, 2.0, 3.0))
+        assert tuple(label_b.position) == (1.0, 2.0, 3.0)
+    assert sum("quick writes are off" in r.getMessage() for r in caplog.records) == 1
