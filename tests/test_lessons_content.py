@@ -454,7 +454,6 @@ def test_every_new_item_has_a_checked_exercise() -> None:
         "box_parallel_z",
         "moment_f_in_c2",  # eq. (3)
         "f12_along_link2",  # prismatic joint
-        "vdot_c2_y",  # eq. (10)
         "fcor_along_link2",  # Coriolis direction
         "Hdot11",  # ice skater
         "skew12",  # Hdot - 2C
@@ -467,7 +466,9 @@ def test_every_new_item_has_a_checked_exercise() -> None:
         for s in lesson.steps
         if s.exercise is not None and s.exercise.kind == "symbolic"
     }
-    assert {"G1", "tau2", "h"} <= symbolic  # elimination, acceleration, cross product
+    # elimination, the acceleration of eq. (10) typed as a formula, the τ2 that uses
+    # it, and a cross product
+    assert {"G1", "vdot_c2_y", "tau2", "h"} <= symbolic
     choices = {
         o.quantity
         for lesson in LESSONS
@@ -622,3 +623,47 @@ def test_listed_slips_and_5_percent_off_are_refused_for_99_percent_of_students(
             accepted["5% off"] += 1
     for slip, count in accepted.items():
         assert count <= 0.01 * draws, (slip, count, draws)
+
+
+def test_the_acceleration_of_c2_is_typed_and_checked_as_a_derivation() -> None:
+    """06: the student types (v̇_c2)_y; the target is eq. (9d) differentiated twice,
+    which must equal the core's centroid acceleration at any state."""
+    from app.lessons import check_answer
+    from app.lessons.exercises import instantiate
+    from app.lessons.loader import _closed_form
+    from app.physics import link_wrenches
+
+    lesson = BY_NAME["example_two_link"]
+    step = _step("example_two_link", "Check: an acceleration of eq. (10)")
+    index = lesson.steps.index(step)
+    assert step.exercise is not None and step.exercise.target == "vdot_c2_y"  # type: ignore[union-attr]
+    expr = _closed_form()["vdot_c2_y"]
+    rng = random.Random(7)
+    for _ in range(20):
+        p = _random_params(rng)
+        q = (rng.uniform(-3, 3), rng.uniform(-3, 3))
+        qd = (rng.uniform(-2, 2), rng.uniform(-2, 2))
+        qdd = (rng.uniform(-2, 2), rng.uniform(-2, 2))
+        values = {
+            "theta1": q[0],
+            "theta2": q[1],
+            "dtheta1": qd[0],
+            "dtheta2": qd[1],
+            "ddtheta1": qdd[0],
+            "ddtheta2": qdd[1],
+            "l1": p.l1,
+            "lc2": p.lc2,
+        }
+        derived = float(expr.subs({SYMBOLS[k]: v for k, v in values.items()}))
+        core = float(link_wrenches(p, q, qd, qdd)[1].v_dot_com[1])
+        assert derived == pytest.approx(core, rel=1e-12, abs=1e-12)
+    instance = instantiate(step.exercise, step.preset, lesson.lesson_id, index, "student")
+    right = (
+        "l1*(ddtheta1*cos(theta1) - dtheta1^2*sin(theta1)) + "
+        "lc2*((ddtheta1 + ddtheta2)*cos(theta1 + theta2)"
+        " - (dtheta1 + dtheta2)^2*sin(theta1 + theta2))"
+    )
+    assert check_answer(instance, right).correct
+    slip = right.replace("(dtheta1 + dtheta2)^2", "(dtheta1^2 + dtheta2^2)")
+    feedback = check_answer(instance, slip)
+    assert not feedback.correct and "cross term" in feedback.html

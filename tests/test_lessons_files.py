@@ -360,6 +360,7 @@ def test_exercise_expected_answer_matches_independent_derivation(lesson, index, 
         I2, g, th1 = sp.Symbol("I2"), sp.Symbol("g"), sp.Symbol("theta1")
         m1, lc1 = sp.Symbol("m1"), sp.Symbol("lc1")
         d1, dd1, dd2 = (sp.Symbol(n) for n in ("dtheta1", "ddtheta1", "ddtheta2"))
+        d2 = sp.Symbol("dtheta2")
         by_hand = {
             "H22": m2 * lc2**2 + I2,
             "H12": m2 * (lc2**2 + l1 * lc2 * sp.cos(th2)) + I2,
@@ -373,6 +374,9 @@ def test_exercise_expected_answer_matches_independent_derivation(lesson, index, 
             + (m2 * lc2**2 + I2) * dd2
             + m2 * l1 * lc2 * sp.sin(th2) * d1**2
             + m2 * g * lc2 * sp.cos(th1 + th2),
+            # eq. (10), written out by hand: the y component of C2's acceleration
+            "vdot_c2_y": l1 * (dd1 * sp.cos(th1) - d1**2 * sp.sin(th1))
+            + lc2 * ((dd1 + dd2) * sp.cos(th1 + th2) - (d1 + d2) ** 2 * sp.sin(th1 + th2)),
         }
         assert ex.expected.free_symbols
         assert sp.simplify(ex.expected - by_hand[ex.target]) == 0

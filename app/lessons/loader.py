@@ -241,11 +241,46 @@ def _closed_form() -> dict[str, Any]:
     from app.physics.symbolic import closed_form_2dof
 
     forms = dict(closed_form_2dof())
+    forms.update(_centroid_accelerations())
     _H, h, _G = chain_coefficients_symbolic(2)
     for i in range(2):
         for j in range(2):
             for k in range(2):
                 forms[f"h{i + 1}{j + 1}{k + 1}"] = h[i][j][k]
+    return forms
+
+
+def _centroid_accelerations() -> dict[str, Any]:
+    """``vdot_c1_x`` ... ``vdot_c2_y``: the centroids' accelerations (eq. 10, re-derived:
+    the positions of eq. 9 differentiated twice in time by the chain rule), so a
+    student can type an acceleration derivation and have it checked."""
+    import sympy
+
+    from app.physics.symbolic import SYMBOLS as S
+
+    q = (S["theta1"], S["theta2"])
+    qd = (S["dtheta1"], S["dtheta2"])
+    qdd = (S["ddtheta1"], S["ddtheta2"])
+    a12 = q[0] + q[1]
+    positions = {
+        1: (S["lc1"] * sympy.cos(q[0]), S["lc1"] * sympy.sin(q[0])),
+        2: (
+            S["l1"] * sympy.cos(q[0]) + S["lc2"] * sympy.cos(a12),
+            S["l1"] * sympy.sin(q[0]) + S["lc2"] * sympy.sin(a12),
+        ),
+    }
+
+    def d_dt(expr: Any, rates: tuple[Any, ...], next_rates: tuple[Any, ...]) -> Any:
+        """Time derivative of ``expr`` in q and ``rates`` (chain rule)."""
+        out = sum(sympy.diff(expr, qi) * qdi for qi, qdi in zip(q, qd, strict=True))
+        out += sum(sympy.diff(expr, r) * nr for r, nr in zip(rates, next_rates, strict=True))
+        return out
+
+    forms: dict[str, Any] = {}
+    for link, (x, y) in positions.items():
+        for comp, p in (("x", x), ("y", y)):
+            velocity = d_dt(p, (), ())
+            forms[f"vdot_c{link}_{comp}"] = sympy.expand(d_dt(velocity, qd, qdd))
     return forms
 
 

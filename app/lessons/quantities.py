@@ -528,6 +528,11 @@ _TARGET_LATEX: dict[str, str] = {
     "h": "h",
     "G1": r"G_{1}",
     "G2": r"G_{2}",
+    **{
+        f"vdot_c{link}_{comp}": rf"\dot{{v}}_{{c{link},{comp}}}"
+        for link in (1, 2)
+        for comp in ("x", "y")
+    },
 }
 
 
