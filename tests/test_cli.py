@@ -154,7 +154,7 @@ def test_printed_urls_bracket_ipv6_addresses(host: str, shown: str) -> None:
     assert student_url(shown, 8080) == f"http://{shown}:8080/"
     assert student_url(host.strip("[]"), 8080).count("[") == (1 if ":" in host else 0)
     url = presenter_url(shown, 8080, "KEY")
-    assert url == f"http://{shown}:8080/?websocket=ws://{shown}:8080/presenter/KEY"
+    assert url == f"http://{shown}:8080/presenter/KEY"  # traded once for the presenter cookie
 
 
 def test_host_problem_binds_locally_and_explains() -> None:

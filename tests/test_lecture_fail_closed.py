@@ -284,7 +284,7 @@ def test_ipv6_loopback_urls_have_brackets(tmp_path: Path) -> None:
         text = app.text()
         assert f"ready: open http://[::1]:{port}\n" in text
         assert f"Students open: http://[::1]:{port}/\n" in text
-        assert presenter.startswith(f"http://[::1]:{port}/?websocket=ws://[::1]:{port}/presenter/")
+        assert presenter.startswith(f"http://[::1]:{port}/presenter/")
         assert "http://::1" not in text and "ws://::1" not in text
         assert "listens on this computer only" in text
         wait_http(f"http://[::1]:{port}")
