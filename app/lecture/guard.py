@@ -19,7 +19,11 @@ guard installed here, on every server (plain mode too, from app.server.start):
 - drops every update of a *shared* (``server.gui``) handle that does not come
   from a presenter, so no student can reach anything another browser shows;
 - drops file uploads aimed at anything but an upload button of the sender's GUI;
-- refuses share-URL requests (viser's handler would open a public tunnel).
+- refuses share-URL requests (viser's handler would open a public tunnel);
+- lets each client have at most one GUI update whose callbacks are still
+  running on viser's shared thread pool; further ones wait, only the newest per
+  control kept (app.viser_compat.lanes), so no number of clients sending at the
+  allowed rate can queue an honest student's move behind thousands of theirs.
 
 A message naming another client's handle uuid needs no code here: it is looked up
 in the sender's own GUI and ignored by viser (tests/test_lecture_security.py
@@ -45,6 +49,7 @@ import msgspec
 from viser import _messages
 
 from app import viser_compat
+from app.viser_compat.lanes import CallbackLanes, count_pool_work, run_counting
 
 __all__ = [
     "MAX_TEXT_LENGTH",
@@ -248,7 +253,9 @@ class MessageGuard:
     ``set_roles(classify, on_input)`` (the lecture) decides each websocket's role
     from its handshake headers. ``on_input(client_id, uuid)`` is told of every
     update a client sends to one of its own controls that passed the checks,
-    before viser applies it (it runs on the event loop, so it must not block).
+    just before viser applies it (after that client's earlier updates finished;
+    one replaced by a newer value of the same control is not applied and not
+    told). It runs on the event loop, so it must not block.
     Updates naming a uuid the client does not have are left to viser, which
     ignores them.
     """
@@ -265,6 +272,9 @@ class MessageGuard:
         self.dropped: dict[str, int] = {}
         """Dropped messages by reason class (for logs and tests)."""
         self.share_url_refusals = 0
+        self.lanes = CallbackLanes()
+        """Per client, at most ``lanes.cap`` GUI updates whose callbacks are still
+        running; newer ones wait, the newest per control kept (app.viser_compat.lanes)."""
         self.installed = False
         self.finite_only = False
         """Drop NaN and infinities too (lecture mode: a dropped message does not touch a
@@ -321,11 +331,13 @@ class MessageGuard:
             self._paths.pop(client_id, None)
             for key in [k for k in self._reports if k[0] == client_id]:
                 del self._reports[key]
+        self.lanes.forget(client_id)
 
     def known_clients(self) -> int:
         """How many clients the guard holds state for (for leak tests)."""
         with self._lock:
-            return len({*self._paths, *(k[0] for k in self._reports)})
+            known = {*self._paths, *(k[0] for k in self._reports)}
+        return len(known | self.lanes.clients())
 
     # ------------------------------------------------------------------ install
 
@@ -360,38 +372,63 @@ class MessageGuard:
 
     def _wrap_handlers(self, interface: Any, *, shared: bool) -> None:
         table = viser_compat.handlers(interface)
-        for message_cls, policy, notify in (
-            (_messages.GuiUpdateMessage, self._gui_update_policy(shared), not shared),
-            (_messages.FileTransferStartUpload, self._upload_policy, False),
-            (_messages.ViewerCameraMessage, _camera_policy, False),
+        for message_cls, policy, notify, lane in (
+            (_messages.GuiUpdateMessage, self._gui_update_policy(shared), not shared, True),
+            (_messages.FileTransferStartUpload, self._upload_policy, False, False),
+            (_messages.ViewerCameraMessage, _camera_policy, False, False),
         ):
             callbacks = table.get(message_cls)
             if not callbacks:
                 continue
-            callbacks[:] = [self._wrap(cb, policy, notify) for cb in callbacks]
+            callbacks[:] = [self._wrap(cb, policy, notify, lane) for cb in callbacks]
 
     def _wrap(
-        self, callback: Callable[..., Any], policy: Callable[..., str | None], notify: bool
+        self,
+        callback: Callable[..., Any],
+        policy: Callable[..., str | None],
+        notify: bool,
+        lane: bool = False,
     ) -> Any:
         if getattr(callback, _GUARDED, False):
             return callback
+        lane = lane and count_pool_work(callback)
 
         async def guarded(client_id: int, message: Any) -> None:
             reason = policy(client_id, message, callback)
             if reason is not None:
                 self._report(client_id, type(message).__name__, reason)
                 return
-            if notify and self._on_input is not None and _owns(callback, message.uuid):
-                try:
-                    self._on_input(client_id, message.uuid)
-                except Exception:
-                    log.exception("input listener failed")
+            owned = _owns(callback, message.uuid) if lane or notify else False
+            if lane and owned:
+                # At most lanes.cap updates of this client on viser's shared pool;
+                # the rest wait, newest value per control (app.viser_compat.lanes).
+                # The listener hears of an update when it is applied, after this
+                # client's earlier ones finished: a toggle button pressed just before
+                # a slider has flipped its flag by then.
+                async def job() -> list[Any]:
+                    if notify:
+                        self._notify(client_id, message.uuid)
+                    return await run_counting(callback, client_id, message)
+
+                await self.lanes.offer(client_id, message.uuid, job)
+                return
+            if notify and owned:
+                self._notify(client_id, message.uuid)
             out = callback(client_id, message)
             if inspect.isawaitable(out):
                 await out
 
         setattr(guarded, _GUARDED, True)
         return guarded
+
+    def _notify(self, client_id: int, uuid: str) -> None:
+        listener = self._on_input
+        if listener is None:
+            return
+        try:
+            listener(client_id, uuid)
+        except Exception:
+            log.exception("input listener failed")
 
     def _gui_update_policy(self, shared: bool) -> Callable[..., str | None]:
         def policy(client_id: int, message: Any, callback: Any) -> str | None:

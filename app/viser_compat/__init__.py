@@ -4,9 +4,11 @@ viser 1.1.1 has no public hooks for what a classroom server needs: a look at eac
 HTTP request and websocket handshake (Host and Origin checks, the presenter's key
 exchange, a per-connection message rate limit), the handler lists of incoming
 messages (the message guard), the handshake request of a live client (its cookie),
-and closing one client's connection. This module reaches those internals, and
-nothing else in the app does (app/views/wire.py and app/views/window.py, older,
-hold the outgoing-message internals).
+closing one client's connection, and knowing when a GUI update's callbacks on
+viser's shared thread pool have finished (app.viser_compat.lanes, the per-client
+cap on them). This package reaches those internals, and nothing else in the app
+does (app/views/wire.py and app/views/window.py, older, hold the outgoing-message
+internals).
 
 Version policy: the code was written and tested against viser ``VISER_VERSION``
 (pyproject.toml pins it). With another version, ``missing()`` lists the internals
