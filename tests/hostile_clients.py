@@ -1,7 +1,7 @@
 """Hostile websocket clients for tests and benchmarks, in a process of their own.
 
     python tests/hostile_clients.py PORT [--clients 60] [--seconds 20] [--rate 200]
-                                         [--mode mixed|flood|churn] [--churn 500]
+                                         [--mode mixed|flood|updates|churn] [--churn 500]
 
 ``mixed``: each client connects (one camera message, as a browser), learns its own
 slider uuids from what the server sends, then at about ``--rate`` messages a
@@ -9,8 +9,10 @@ second sends what a hostile script would: NaN, inf, strings and lists for its
 sliders, ``update_cb`` replacements, camera messages with strings and NaN,
 share-URL requests, bytes that are not msgpack, and bursts of camera messages far
 over the server's message rate. ``flood``: one kind only, strings where numbers
-belong, as fast as the rate allows. ``churn``: ``--churn`` connects that each send
-a camera message and close at once.
+belong, as fast as the rate allows. ``updates``: only well-formed updates that
+pass every check (finite numbers inside each slider's range), so each one runs a
+callback on the server; the attack on viser's shared callback pool. ``churn``:
+``--churn`` connects that each send a camera message and close at once.
 
 It prints one line of counts at the end. It only ever connects to 127.0.0.1.
 A separate process, so the attack does not share the GIL with the test that
@@ -66,8 +68,11 @@ async def _connect(port: int) -> Any:
     )
 
 
-async def _read_uuids(ws: Any, uuids: list[str], stop: asyncio.Event) -> None:
-    """Collect the uuids of the sliders and number boxes the server gives this client."""
+async def _read_uuids(
+    ws: Any, uuids: list[str], stop: asyncio.Event, ranges: dict[str, tuple[float, float]]
+) -> None:
+    """Collect the uuids of the sliders and number boxes the server gives this client
+    (and the range of each slider)."""
     decompressor = zstandard.ZstdDecompressor()
     with contextlib.suppress(Exception):
         while not stop.is_set():
@@ -80,20 +85,32 @@ async def _read_uuids(ws: Any, uuids: list[str], stop: asyncio.Event) -> None:
             for message in msgspec.msgpack.decode(inner).get("messages", ()):
                 if message.get("type") in ("GuiSliderMessage", "GuiNumberMessage"):
                     uuids.append(str(message.get("uuid")))
+                props = message.get("props") or {}
+                low, high = props.get("min"), props.get("max")
+                if message.get("type") == "GuiSliderMessage" and all(
+                    isinstance(x, (int, float)) and math.isfinite(x) for x in (low, high)
+                ):
+                    ranges[str(message.get("uuid"))] = (float(low), float(high))
 
 
 async def hostile(
     port: int, seconds: float, rate: float, mode: str, seed: int, counts: dict[str, int]
 ) -> None:
     rng = random.Random(seed)
-    try:
-        ws = await _connect(port)
-    except Exception:
-        counts["refused"] = counts.get("refused", 0) + 1
+    ws = None
+    for _ in range(120):  # as an attacker would: retry while new sessions are refused
+        try:
+            ws = await _connect(port)
+            break
+        except Exception:
+            counts["refused"] = counts.get("refused", 0) + 1
+            await asyncio.sleep(0.5)
+    if ws is None:
         return
     stop = asyncio.Event()
     uuids: list[str] = []
-    reader = asyncio.create_task(_read_uuids(ws, uuids, stop))
+    ranges: dict[str, tuple[float, float]] = {}
+    reader = asyncio.create_task(_read_uuids(ws, uuids, stop, ranges))
     camera = encode(CAMERA)
     sent = 0
     try:
@@ -101,9 +118,18 @@ async def hostile(
         deadline = time.monotonic() + seconds
         while time.monotonic() < deadline:
             target = rng.choice(uuids) if uuids else "no-such-uuid"
-            kind = 0 if mode == "flood" else rng.randrange(8)
+            kind = {"flood": 0, "updates": -1}.get(mode, rng.randrange(8))
             batch: list[bytes] = []
-            if kind == 0:
+            if kind == -1:
+                if ranges:
+                    slider = rng.choice(sorted(ranges))
+                    low, high = ranges[slider]
+                    value = rng.uniform(low, high)
+                    message = {"type": "GuiUpdateMessage", "uuid": slider}
+                    batch.append(encode({**message, "updates": {"value": value}}))
+                else:
+                    await asyncio.sleep(0.05)
+            elif kind == 0:
                 value = "12.5" if mode == "flood" else rng.choice(JUNK)
                 batch.append(encode({"type": "GuiUpdateMessage", "uuid": target,
                                      "updates": {"value": value}}))  # fmt: skip
@@ -126,7 +152,8 @@ async def hostile(
             for frame in batch:
                 await ws.send(frame)
             sent += len(batch)
-            await asyncio.sleep(len(batch) / rate)
+            if batch:
+                await asyncio.sleep(len(batch) / rate)
     except Exception:
         counts["closed by the server"] = counts.get("closed by the server", 0) + 1
     finally:
@@ -173,7 +200,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--clients", type=int, default=60)
     parser.add_argument("--seconds", type=float, default=20.0)
     parser.add_argument("--rate", type=float, default=200.0, help="messages a second per client")
-    parser.add_argument("--mode", choices=("mixed", "flood", "churn"), default="mixed")
+    parser.add_argument("--mode", choices=("mixed", "flood", "updates", "churn"), default="mixed")
     parser.add_argument("--churn", type=int, default=500)
     args = parser.parse_args(argv)
     counts = asyncio.run(main_async(args))

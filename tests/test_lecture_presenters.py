@@ -191,20 +191,30 @@ def test_sixty_hostile_clients_do_not_reach_an_honest_student(app: LabApp) -> No
     presenter = LectureClient(app.port, presenter_path(app.lecture.presenter_url))
     honest = LectureClient(app.port, "/")
     attack: subprocess.Popen[str] | None = None
+    updates: subprocess.Popen[str] | None = None
     try:
         assert is_presenter(presenter) and not is_presenter(honest)
         connected = len(app.server.get_clients())
-        # 60 scripts, each sending junk at about the rate a browser sends updates
-        # (bursts of 100 camera messages included), for longer than the checks take.
-        attack = hostile_process(app.port, "--clients", "60", "--seconds", "600", "--rate", "25")
+        students = len(app.lecture.students)
+        # 60 scripts for longer than the checks take: 30 send junk at about the rate a
+        # browser sends updates (bursts of 100 camera messages included), 30 send
+        # well-formed slider moves at the allowed rate, each of which runs a callback.
+        args = ("--clients", "30", "--seconds", "600", "--rate", "25")
+        attack = hostile_process(app.port, *args)
+        updates = hostile_process(app.port, *args, "--mode", "updates")
         # All 60 connected and sending (their sessions are built two at a time,
         # which on a loaded machine goes on while the presenter moves: harsher).
         wait_until(
-            lambda: len(app.server.get_clients()) >= connected + 60 or attack.poll() is not None,
+            lambda: (
+                len(app.server.get_clients()) >= connected + 60
+                or attack.poll() is not None
+                or updates.poll() is not None
+            ),
             300,
             "the attackers in",
         )
         assert attack.poll() is None, attack.communicate()[0]
+        assert updates.poll() is None, updates.communicate()[0]
         shown: list[tuple[float, ...]] = []
         published: set[tuple[float, ...]] = {tuple(state_in(honest)["q"])}
         slider = presenter.uuid_for_label("θ1 (")
@@ -234,13 +244,36 @@ def test_sixty_hostile_clients_do_not_reach_an_honest_student(app: LabApp) -> No
         for q in shown:
             assert all(math.isfinite(x) for x in q)
             assert q[0] in allowed_q1 and q[1] in allowed_q2, q
+        # The honest student's own controls still answer promptly: each client has at
+        # most one update's callbacks on viser's shared pool (app.viser_compat.lanes),
+        # so its move waits behind at most one per attacker, not all of theirs. (The
+        # move right after the button also checks that the button's toggle is done
+        # before the move is applied: the move must not be undone by a re-follow.)
+        assert attack.poll() is None and updates.poll() is None, "the attack ended early"
+        # By now every attacker has a session of its own, so each of their slider
+        # moves runs the app's callbacks (60 builds, two at a time, can take minutes
+        # on a loaded machine).
+        wait_until(
+            lambda: len(app.lecture.students) >= students + 60 or updates.poll() is not None,
+            400,
+            "the attackers' sessions built",
+        )
+        honest.click("Explore on my own")
+        honest.set_value(honest.uuid_for_label("θ2 ("), -12.5)
+        started = time.monotonic()
+        wait_until(lambda: abs(state_in(honest)["q"][1] - (-12.5 * DEG)) < 1e-12, 15, "own move")
+        print(f"own move shown after {time.monotonic() - started:.2f} s under attack")
+        assert all(math.isfinite(x) for x in state_in(honest)["q"])
+        honest.wait_html("lecture-status", lambda c: 'data-following="0"' in c, 15)
+        print(f"updates coalesced in the attackers' lanes: {app.lecture.guard.lanes.coalesced}")
         assert len(app.lecture.presenters) == 1
         assert app.server._share_tunnel is None  # type: ignore[attr-defined]
         assert app.lecture.guard.dropped  # the attack did reach the guard
     finally:
-        if attack is not None:
-            attack.kill()
-            attack.communicate(timeout=30)
+        for process in (attack, updates):
+            if process is not None:
+                process.kill()
+                process.communicate(timeout=30)
         presenter.close()
         honest.close()
         app.access.session_rate = rate
