@@ -287,15 +287,18 @@ class Access:
 
         reports: dict[str, tuple[float, int]] = {}  # kind -> (last logged, count since)
 
-        def refuse(kind: str, text: str, now: float) -> bool:
+        def refuse(kind: str, text: str, now: float, report: str | None = None) -> bool:
+            # ``report``: which line this drop counts towards (each reason its own;
+            # the reasons come from a fixed set of message classes and fields).
             with self._lock:
                 self.refused[kind] = self.refused.get(kind, 0) + 1
-            last, count = reports.get(kind, (-math.inf, 0))
+            key = report if report is not None else kind
+            last, count = reports.get(key, (-math.inf, 0))
             count += 1
             if now - last < 1.0:
-                reports[kind] = (last, count)
+                reports[key] = (last, count)
                 return False
-            reports[kind] = (now, 0)
+            reports[key] = (now, 0)
             if math.isinf(last):
                 log.warning("a connection from %s: %s", address, text)
             else:
@@ -342,7 +345,7 @@ class Access:
             check = self.frame_check
             reason = check(frame, admit_type) if check is not None else None
             if reason is not None:
-                return refuse("frames", f"dropped {reason}", now)
+                return refuse("frames", f"dropped {reason}", now, reason)
             return True
 
         return admit
