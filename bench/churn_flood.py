@@ -2,6 +2,7 @@
 
     python bench/churn_flood.py [--rounds 3] [--moves 40] [--churn 500]
                                 [--flood-rate 10000] [--flood-seconds 10]
+                                [--class-clients 60] [--class-seconds 25]
 
 A fresh plain-mode server (``python -m app --host 127.0.0.1 --port 0``, default
 limits). One honest raw websocket client moves its θ1 slider every 0.25 s and
@@ -13,6 +14,11 @@ times each move: from sending the value to receiving the redrawn state element
    send a camera message and close at once (the issue's loop);
 3. flood: one client sending strings where numbers belong at ``--flood-rate``
    messages a second for ``--flood-seconds``;
+4. class: ``--class-clients`` clients (hostile_clients.py --mode updates) each
+   sending well-formed slider moves at the allowed 25 a second for
+   ``--class-seconds``, every one of which runs the app's callbacks on viser's
+   shared pool (the per-client cap, app.viser_compat.lanes, is what keeps the
+   honest client's moves from queueing behind theirs);
 
 and the server's RSS after each round (after a few seconds' rest). It prints
 p50/p95 per phase and p95 as a multiple of the quiet p95. Target (issue 12):
@@ -202,6 +208,11 @@ async def main_async(ns: argparse.Namespace) -> int:
                 "--seconds", str(ns.flood_seconds),
             ])  # fmt: skip
             print(summary("flood", flood, q95), f"[{out}]")
+            crowd, out = await with_attack(honest, port, [
+                "--mode", "updates", "--clients", str(ns.class_clients), "--rate", "25",
+                "--seconds", str(ns.class_seconds),
+            ])  # fmt: skip
+            print(summary("class", crowd, q95), f"[{out}]")
             await asyncio.sleep(6.0)  # the server trims its heap 3 s after the last leave
             rss.append(rss_mib(server.pid))
             print(f"  RSS after the round: {rss[-1]:.1f} MiB")
@@ -211,6 +222,10 @@ async def main_async(ns: argparse.Namespace) -> int:
         size = sum(len(x) for x in log_lines)
         print(f"server log over the run: {len(log_lines)} lines, {size / 1024:.1f} KiB, "
               f"{sum('Traceback' in x for x in log_lines)} tracebacks")  # fmt: skip
+        for k, line in enumerate(log_lines):
+            if "Traceback" in line:  # show the first one, with the line before it
+                print("first traceback:", "".join(log_lines[max(0, k - 1) : k + 30]), sep="\n")
+                break
         return 0
     finally:
         server.terminate()
@@ -227,6 +242,8 @@ def main() -> int:
     parser.add_argument("--churn", type=int, default=500)
     parser.add_argument("--flood-rate", type=float, default=10_000.0)
     parser.add_argument("--flood-seconds", type=float, default=10.0)
+    parser.add_argument("--class-clients", type=int, default=60)
+    parser.add_argument("--class-seconds", type=float, default=25.0)
     return asyncio.run(main_async(parser.parse_args()))
 
 
