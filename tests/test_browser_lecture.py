@@ -288,16 +288,21 @@ def test_the_exercise_is_posed_on_the_arm_each_student_sees(
     if not following(student):
         student.get_by_role("button", name="Follow the presenter").click()
         wait_following(student, True)
-    while presenter.get_by_test_id("lesson-step").get_attribute("data-step") != "3":
+    from test_lecture_follow import H11_LESSON, H11_STEP
+
+    assert H11_LESSON == "08_meaning_of_terms"
+    shown_step = str(H11_STEP + 1)  # data-step counts from 1
+    while presenter.get_by_test_id("lesson-step").get_attribute("data-step") != shown_step:
         before = presenter.get_by_test_id("lesson-step").get_attribute("data-step")
-        delta = "Next ▶" if int(str(before)) < 3 else "◀ Previous"
+        delta = "Next ▶" if int(str(before)) < H11_STEP + 1 else "◀ Previous"
         presenter.get_by_role("button", name=delta).last.click()
         presenter.wait_for_function(
             "(s) => document.querySelector('[data-testid=lesson-step]')?.dataset.step !== s",
             arg=before,
         )
     student.wait_for_function(
-        "() => document.querySelector('[data-testid=lesson-step]')?.dataset.step === '3'"
+        "(s) => document.querySelector('[data-testid=lesson-step]')?.dataset.step === s",
+        arg=shown_step,
     )
     class_arm = wait_for_state(student, same_arm(read_state(presenter)), timeout=30)
     student.get_by_test_id("exercise-givens").wait_for()

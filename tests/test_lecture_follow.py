@@ -36,7 +36,19 @@ from app.server import LabApp
 from app.views.panels import VALUES_HIDDEN_OPTION
 
 H11_LESSON = "08_meaning_of_terms"
-H11_STEP = 2  # 0-based: "Check: H11 for your arm" (randomised m2, lc2, θ2)
+
+
+def _step_index(lesson_id: str, title_start: str) -> int:
+    """0-based index of a lesson step, found by its title (steps get inserted)."""
+    from app.lessons import load_all
+    from app.resources import data_dir
+
+    lessons, _errors = load_all(data_dir("lessons"))
+    lesson = next(x for x in lessons if x.lesson_id == lesson_id)
+    return next(i for i, s in enumerate(lesson.steps) if s.title.startswith(title_start))
+
+
+H11_STEP = _step_index(H11_LESSON, "Check: H11 for your arm")  # randomised m2, lc2, θ2
 
 
 @pytest.fixture(scope="module")
