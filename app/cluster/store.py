@@ -32,6 +32,7 @@ from app.lecture.store import (
     PollOption,
     PollStatus,
     PollStoreError,
+    options_json,
     write_answer_rows,
 )
 
@@ -228,11 +229,7 @@ class RedisPollStore:
         correct_index: int | None,
     ) -> Poll:
         """Open a new poll; any poll of the lecture still open or revealed is closed."""
-        if not 2 <= len(options) <= 8:
-            raise ValueError(f"a poll needs 2 to 8 options (got {len(options)})")
-        if correct_index is not None and not 0 <= correct_index < len(options):
-            raise ValueError(f"correct_index {correct_index} is not an option")
-        payload = json.dumps([{"text": o.text, "html": o.html} for o in options])
+        payload = options_json(options, correct_index)
         poll_id = int(
             self._create(
                 args=[
@@ -352,7 +349,7 @@ class RedisPollStore:
                 for k, v in self._r.hgetall(f"{K}lecture:{lecture_id}:signins").items()
             }
             for poll in self.polls(int(lecture_id or 0)):
-                options_json = json.dumps([{"text": o.text, "html": o.html} for o in poll.options])
+                stored_options = options_json(poll.options, poll.correct_index)
                 answers = self._r.hgetall(f"{K}poll:{poll.poll_id}:answers")
                 entries = []
                 for student_raw, value in answers.items():
@@ -365,7 +362,7 @@ class RedisPollStore:
                             poll.poll_id,
                             poll.source,
                             poll.question_text,
-                            options_json,
+                            stored_options,
                             poll.correct_index,
                             student,
                             int(record["option"]),

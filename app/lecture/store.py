@@ -358,11 +358,7 @@ class PollStore:
         correct_index: int | None,
     ) -> Poll:
         """Open a new poll; any poll of the lecture still open or revealed is closed."""
-        if not 2 <= len(options) <= 8:
-            raise ValueError(f"a poll needs 2 to 8 options (got {len(options)})")
-        if correct_index is not None and not 0 <= correct_index < len(options):
-            raise ValueError(f"correct_index {correct_index} is not an option")
-        payload = json.dumps([{"text": o.text, "html": o.html} for o in options])
+        payload = options_json(options, correct_index)
         now = _now()
         with self._lock, self._db:
             self._db.execute(
@@ -558,6 +554,16 @@ def write_answer_rows(
         )
         n += 1
     return n
+
+
+def options_json(options: Sequence[PollOption], correct_index: int | None) -> str:
+    """A poll's options as stored (JSON), after checking the poll's shape: 2 to 8
+    options, and the correct one among them. ValueError names what is wrong."""
+    if not 2 <= len(options) <= 8:
+        raise ValueError(f"a poll needs 2 to 8 options (got {len(options)})")
+    if correct_index is not None and not 0 <= correct_index < len(options):
+        raise ValueError(f"correct_index {correct_index} is not an option")
+    return json.dumps([{"text": o.text, "html": o.html} for o in options])
 
 
 def _letter(index: int) -> str:
