@@ -115,7 +115,9 @@ def _forwarded_for(header: str) -> Iterator[None]:
     original = ws_client.connect
 
     def connect(*args: Any, **kwargs: Any) -> Any:
-        return original(*args, additional_headers={"X-Forwarded-For": header}, **kwargs)
+        extra = dict(kwargs.pop("additional_headers", None) or {})
+        extra["X-Forwarded-For"] = header
+        return original(*args, additional_headers=extra, **kwargs)
 
     with pytest.MonkeyPatch.context() as patch:
         patch.setattr(ws_client, "connect", connect)

@@ -240,7 +240,7 @@ def test_choice_exercise_over_the_wire(lab: Any) -> None:
         lesson2 = next(x for x in lab.lessons.lessons if x.name == "newton_euler")
         tab.open_lesson(lesson2, 4)
         assert tab.lesson.steps[4].exercise.kind == "numeric"
-        client.set_value(client.uuid_for_label("Your answer"), "9" * 200_000)
+        client.set_value(client.uuid_for_label("Your answer"), "9" * 100_000)  # the longest
         client.set_value(client.uuid_for_label("Check"), True)
         _eventually(lambda: bool(client.html_containing('data-status="invalid"')))
         (shown,) = client.html_containing('data-status="invalid"')

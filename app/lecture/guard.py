@@ -62,8 +62,9 @@ __all__ = [
 
 log = logging.getLogger(__name__)
 
-MAX_TEXT_LENGTH = 10_000
-"""Longest string a GUI value may carry (a text box), in characters."""
+MAX_TEXT_LENGTH = 100_000
+"""Longest string a GUI value may carry (a text box), in characters: the longest
+answer the lessons' checker answers in words (app.lessons.check_answer)."""
 
 MAX_ITEMS = 64
 """Longest list a GUI value may carry (vector and colour inputs have 2-4)."""
