@@ -45,7 +45,22 @@ _SCRIPT = """
     for (var i = 0; i < labels.length; i++) {
       var label = labels[i];
       var target = document.getElementById(label.htmlFor);
-      if (!target || target.matches('input,select,textarea,button,meter,output,progress')) {
+      if (!target) {
+        /* A text input carries no id its label could name: label the input of its row. */
+        var holder = label.parentElement;
+        while (holder && !holder.querySelector('input:not([type=hidden]),textarea')) {
+          holder = holder.parentElement;
+        }
+        var field = holder && holder.querySelector('input:not([type=hidden]),textarea');
+        if (field && !named(field)) {
+          field.setAttribute('aria-label', label.textContent.trim());
+          if (!field.id) field.id = label.htmlFor + '-entry';
+          label.setAttribute('data-rdl-for', label.htmlFor);
+          label.htmlFor = field.id;
+        }
+        continue;
+      }
+      if (target.matches('input,select,textarea,button,meter,output,progress')) {
         continue;
       }
       var text = label.textContent.trim();
