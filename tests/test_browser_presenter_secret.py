@@ -71,7 +71,8 @@ def test_the_key_is_on_no_screen_the_presenter_page_shows(
         page.screenshot(path=str(_artifact("presenter-settings-panel.png")))
 
         shown = _everything_shown(page)
-        cookies = [c for c in browser_context.cookies() if c["name"].startswith("rdl_presenter")]
+        # This server's cookie (the shared browser may hold other test servers' ones).
+        cookies = [c for c in browser_context.cookies() if c["name"] == f"rdl_presenter_{port}"]
         assert len(cookies) == 1
         (cookie,) = cookies
         assert cookie["httpOnly"] is True and cookie["sameSite"] == "Strict"

@@ -222,7 +222,7 @@ _SNAPSHOT = """(ids) => {
         sliders: ids.map(thumb), entries: ids.map(entry), torques: torques,
         kinetic: value('sim-energy-kinetic'), potential: value('sim-energy-potential'),
         light: document.querySelectorAll('[data-playing]').length === 2,
-        mathml: document.querySelectorAll('.rdl-numeric math').length,
+        full: document.querySelectorAll('[data-testid^=sum-tau]').length,
     };
 }"""
 
@@ -285,10 +285,10 @@ def test_every_frame_of_playback_shows_one_instant(app_page: Any) -> None:
             )
         assert snap["kinetic"] == pytest.approx(sample.kinetic, rel=1e-12, abs=1e-12)
         assert snap["potential"] == pytest.approx(sample.potential, rel=1e-12, abs=1e-12)
-        assert snap["light"] and snap["mathml"] == 0  # no MathML laid out during play
+        assert snap["light"] and snap["full"] == 0  # no worked sum lines laid out during play
     page.wait_for_timeout(300)
     after = page.evaluate(_SNAPSHOT, ids)
-    assert after["t"] == paused["t"] and not after["light"] and after["mathml"] == 2
+    assert after["t"] == paused["t"] and not after["light"] and after["full"] == 2
 
 
 def test_download_csv_gives_the_run_up_to_now(app_page: Any, tmp_path: Path) -> None:
