@@ -46,18 +46,14 @@ _SCRIPT = """
       var label = labels[i];
       var target = document.getElementById(label.htmlFor);
       if (!target) {
-        /* A text input carries no id its label could name: label the input of its row. */
+        /* A text input carries no id: give the input of its row the id the label names. */
         var holder = label.parentElement;
         while (holder && !holder.querySelector('input:not([type=hidden]),textarea')) {
           holder = holder.parentElement;
         }
         var field = holder && holder.querySelector('input:not([type=hidden]),textarea');
-        if (field && !named(field)) {
-          field.setAttribute('aria-label', label.textContent.trim());
-          if (!field.id) field.id = label.htmlFor + '-entry';
-          label.setAttribute('data-rdl-for', label.htmlFor);
-          label.htmlFor = field.id;
-        }
+        if (field && !field.id && label.htmlFor) field.id = label.htmlFor;
+        if (field && !named(field)) field.setAttribute('aria-label', label.textContent.trim());
         continue;
       }
       if (target.matches('input,select,textarea,button,meter,output,progress')) {
