@@ -227,7 +227,7 @@ def number_input(page: Any, label_start: str) -> Any:
     target = label_target_id(page, label_start)
     by_id = page.locator(f'[id="{target}"]')
     row = (
-        page.locator(f'label[for="{target}"]')
+        page.locator(f'label[for="{target}"], label[data-rdl-for="{target}"]')
         .locator("xpath=ancestor::div[.//input][1]")
         .locator("input")
     )

@@ -47,13 +47,36 @@ _SCRIPT = """
       var target = document.getElementById(label.htmlFor);
       if (!target) {
         /* A text input carries no id: give the input of its row the id the label names. */
-        var holder = label.parentElement;
-        while (holder && !holder.querySelector('input:not([type=hidden]),textarea')) {
-          holder = holder.parentElement;
+        /* A button group's label names nothing that can be labelled: drop its "for"
+           (the buttons carry their own names); the id stays for lookups. */
+        var own = label.parentElement && label.parentElement.parentElement;
+        if (own && own.querySelector('button') && !own.querySelector('input,textarea')) {
+          label.setAttribute('data-rdl-for', label.htmlFor);
+          label.removeAttribute('for');
+          continue;
         }
-        var field = holder && holder.querySelector('input:not([type=hidden]),textarea');
-        if (field && !field.id && label.htmlFor) field.id = label.htmlFor;
-        if (field && !named(field)) field.setAttribute('aria-label', label.textContent.trim());
+        /* Only the label's own row (three levels up at most), and only a row with one field. */
+        var holder = label.parentElement, depth = 0, fields = [];
+        while (holder && depth < 3) {
+          fields = holder.querySelectorAll('input:not([type=hidden]),textarea');
+          if (fields.length) break;
+          holder = holder.parentElement;
+          depth++;
+        }
+        if (fields.length === 1) {
+          var field = fields[0];
+          if (!field.id) {
+            field.id = label.htmlFor;
+          } else {
+            label.setAttribute('data-rdl-for', label.htmlFor);
+            label.htmlFor = field.id;
+          }
+          if (!named(field)) field.setAttribute('aria-label', label.textContent.trim());
+        } else if (!fields.length) {
+          /* No field in its row (a button group): a "for" naming nothing helps nobody. */
+          label.setAttribute('data-rdl-for', label.htmlFor);
+          label.removeAttribute('for');
+        }
         continue;
       }
       if (target.matches('input,select,textarea,button,meter,output,progress')) {
@@ -69,6 +92,11 @@ _SCRIPT = """
         if (!named(box)) box.setAttribute('aria-label', text + ', typed value');
         label.setAttribute('data-rdl-for', label.htmlFor);
         label.htmlFor = box.id;
+      } else if (!thumb) {
+        /* Nothing here can be labelled (a button group): drop the "for"; the buttons
+           carry their own names and the id stays for lookups. */
+        label.setAttribute('data-rdl-for', label.htmlFor);
+        label.removeAttribute('for');
       }
     }
   }
@@ -86,6 +114,7 @@ _SCRIPT = """
         var m = /tabler-icon-([a-z0-9-]+)/.exec(icon.getAttribute('class'));
         if (m) name = m[1] === 'adjustments' ? 'viewer settings' : m[1].replace(/-/g, ' ');
       }
+      if (!name && /CloseButton/.test(String(b.className))) name = 'close';
       if (name) b.setAttribute('aria-label', name);
     }
     var icons = document.querySelectorAll(
