@@ -269,7 +269,7 @@ def wait_for_state(
     while not predicate(state):
         if time.monotonic() > deadline:
             raise TimeoutError(f"state never matched; last: {state}")
-        time.sleep(0.02)
+        page.wait_for_timeout(20)  # Playwright delivers page events only inside its calls
         state = read_state(page)
     return state
 
