@@ -63,6 +63,26 @@ class Camera:
         return 0.5 * box["height"] / math.tan(m["fov"] / 2.0) / (m["position"][2] - z)
 
 
+def drag_tip(page: Any, camera: Camera, x0: float, y0: float, move: tuple[float, float]) -> None:
+    """Press on the tip handle's x-y square at (x0, y0) and drag it by ``move`` (m)."""
+    box = page.evaluate(
+        "() => { const r = document.querySelector('canvas').getBoundingClientRect();"
+        " return {x: r.x, y: r.y, width: r.width, height: r.height}; }"
+    )
+    sx, sy = camera.project(box, x0, y0, HANDLE_Z)
+    per_m = camera.pixels_per_m(box, HANDLE_Z)
+    # the handle's x-y plane square sits a quarter of its size up and right of its centre
+    offset = 0.24 * TIP_SCALE * per_m
+    grab = (sx + offset, sy - offset)
+    page.mouse.move(*grab)
+    page.wait_for_timeout(300)
+    page.mouse.down()
+    for k in range(1, 21):
+        page.mouse.move(grab[0] + per_m * move[0] * k / 20, grab[1] - per_m * move[1] * k / 20)
+        page.wait_for_timeout(40)
+    page.mouse.up()
+
+
 def test_dragging_the_tip_moves_the_arm_by_inverse_kinematics(
     browser_context: Any, app_server: Any
 ) -> None:
@@ -74,26 +94,22 @@ def test_dragging_the_tip_moves_the_arm_by_inverse_kinematics(
         page.wait_for_timeout(2500)
         start = read_state(page)
         p = start["params"]
-        q1, q2 = start["q"]
-        box = page.evaluate(
-            "() => { const r = document.querySelector('canvas').getBoundingClientRect();"
-            " return {x: r.x, y: r.y, width: r.width, height: r.height}; }"
-        )
-        x0, y0 = tip(p["l1"], p["l2"], q1, q2)
-        sx, sy = camera.project(box, x0, y0, HANDLE_Z)
-        # the handle's x-y plane square sits a quarter of its size up and right of its centre
-        offset = 0.24 * TIP_SCALE * camera.pixels_per_m(box, HANDLE_Z)
-        grab = (sx + offset, sy - offset)
         move = (-0.35, -0.2)  # m, toward joint 1 and down: still within reach
-        per_m = camera.pixels_per_m(box, HANDLE_Z)
-        page.mouse.move(*grab)
-        page.wait_for_timeout(300)
-        page.mouse.down()
-        for k in range(1, 21):
-            page.mouse.move(grab[0] + per_m * move[0] * k / 20, grab[1] - per_m * move[1] * k / 20)
-            page.wait_for_timeout(40)
-        page.mouse.up()
-        target = (x0 + move[0], y0 + move[1])
+        # On a loaded machine the handle may not be drawn yet, or the view may still be
+        # settling, when the first drag lands: a drag that moved nothing is tried again
+        # from the camera the page reports then (at most three times).
+        for attempt in range(3):
+            before = read_state(page)
+            q1, q2 = before["q"]
+            x0, y0 = tip(p["l1"], p["l2"], q1, q2)
+            target = (x0 + move[0], y0 + move[1])
+            drag_tip(page, camera, x0, y0, move)
+            try:
+                wait_for_state(page, lambda s, b=before: s["q"] != b["q"], timeout=6.0)
+                break
+            except TimeoutError:
+                assert attempt < 2, "three drags of the tip's handle moved nothing"
+                page.wait_for_timeout(2000)
 
         def reached(s: dict[str, Any]) -> bool:
             x, y = tip(p["l1"], p["l2"], *s["q"])

@@ -15,7 +15,12 @@ from typing import Any
 
 import pytest
 
-from app.viser_compat.lanes import CallbackLanes, count_pool_work, run_counting
+from app.viser_compat.lanes import (
+    MAX_WAITING_PRESSES,
+    CallbackLanes,
+    count_pool_work,
+    run_counting,
+)
 
 
 class FakeGui:
@@ -57,6 +62,26 @@ async def settle(lanes: CallbackLanes, timeout: float = 10.0) -> None:
     assert not lanes.clients(), "the lanes did not drain"
 
 
+def run_off_main(coro: Any) -> None:
+    """Run ``coro`` on a fresh loop in its own thread: a browser test earlier in the
+    session leaves Playwright's loop running on the main thread, and asyncio.run()
+    refuses to nest."""
+    failure: list[BaseException] = []
+
+    def target() -> None:
+        try:
+            asyncio.run(coro)
+        except BaseException as exc:  # re-raised on the test's thread
+            failure.append(exc)
+
+    worker = threading.Thread(target=target)
+    worker.start()
+    worker.join(60)
+    assert not worker.is_alive(), "the scenario did not finish"
+    if failure:
+        raise failure[0]
+
+
 @pytest.fixture
 def pool() -> Any:
     with ThreadPoolExecutor(8) as executor:
@@ -79,7 +104,7 @@ def test_a_burst_runs_at_most_cap_callbacks_and_ends_at_the_last_value(
         gui.release.set()
         await settle(lanes)
 
-    asyncio.run(scenario())
+    run_off_main(scenario())
     values = [v for _, v in gui.applied]
     assert gui.most_running <= 2
     assert values[-1] == 19.0 and gui.values["x"] == 19.0
@@ -105,7 +130,7 @@ def test_each_control_keeps_its_order_and_its_last_value(pool: ThreadPoolExecuto
         gui.release.set()
         await settle(lanes)
 
-    asyncio.run(scenario())
+    run_off_main(scenario())
     assert gui.most_running == 1
     for uuid, values in sent.items():
         seen = [v for u, v in gui.applied if u == uuid]
@@ -134,7 +159,7 @@ def test_a_busy_client_does_not_delay_another_clients_update(pool: ThreadPoolExe
         hostile.release.set()
         await settle(lanes)
 
-    asyncio.run(scenario())
+    run_off_main(scenario())
     assert honest.applied == [("mine", 42.0)]
     assert lanes.clients() == frozenset()
 
@@ -161,7 +186,7 @@ def test_a_failing_update_frees_its_slot_and_forget_drops_what_waits(
         gui.release.set()
         await settle(lanes)
 
-    asyncio.run(scenario())
+    run_off_main(scenario())
     assert gui.applied == [("x", 1.0)]
 
 
@@ -178,7 +203,34 @@ def test_work_submitted_outside_a_lane_is_not_counted(pool: ThreadPoolExecutor) 
         outside.result(10)
         assert len(inside) == 1
 
-    asyncio.run(scenario())
+    run_off_main(scenario())
     assert not isinstance(gui._thread_executor._rdl_inner, type(gui._thread_executor))
     with pytest.raises(ValueError):
         CallbackLanes(cap=0)
+
+
+def test_each_press_of_a_button_runs_and_a_flood_of_presses_is_bounded(
+    pool: ThreadPoolExecutor,
+) -> None:
+    gui = FakeGui(pool)
+    count_pool_work(gui.handle)
+    lanes = CallbackLanes(cap=1)
+
+    async def scenario() -> None:
+        for k in range(3):  # three clicks on one button while the first still runs
+            await lanes.offer(
+                1, "step", lambda k=k: run_counting(gui.handle, 1, ("step", float(k))), press=True
+            )
+        assert lanes.waiting(1) == 2  # none replaced another
+        for k in range(3, 3 + MAX_WAITING_PRESSES + 5):
+            await lanes.offer(
+                1, "step", lambda k=k: run_counting(gui.handle, 1, ("step", float(k))), press=True
+            )
+        assert lanes.waiting(1) == MAX_WAITING_PRESSES
+        assert lanes.dropped_presses == 2 + (MAX_WAITING_PRESSES + 5) - MAX_WAITING_PRESSES
+        gui.release.set()
+        await settle(lanes)
+
+    run_off_main(scenario())
+    ran = [v for u, v in gui.applied if u == "step"]
+    assert ran == [float(k) for k in range(1 + MAX_WAITING_PRESSES)]  # in order, each once

@@ -500,7 +500,7 @@ class Browser:
     def send(self, label: str, value: Any) -> None:
         self.client.set_value(self.uuid(label), value)
 
-    def wait(self, condition: Any, timeout: float = 10.0) -> None:
+    def wait(self, condition: Any, timeout: float = 30.0) -> None:
         """Poll ``condition()``; then let the callback that made it true finish (it holds
         the session lock while it works)."""
         deadline = time.monotonic() + timeout

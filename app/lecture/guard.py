@@ -46,6 +46,7 @@ from collections.abc import Callable
 from typing import Any, Literal, Union, get_args, get_origin
 
 import msgspec
+import viser
 
 from app import viser_compat
 from app.viser_compat.lanes import CallbackLanes, count_pool_work, run_counting
@@ -242,6 +243,14 @@ def _owns(callback: Any, uuid: object) -> bool:
     return handles is not None and uuid in handles
 
 
+def _is_press(callback: Any, uuid: object) -> bool:
+    """True when the input ``uuid`` is a button or a button group (a click is an event:
+    none may replace another)."""
+    handles = viser_compat.input_handles(callback)
+    handle = handles.get(uuid) if handles is not None and isinstance(uuid, str) else None
+    return isinstance(handle, viser.GuiButtonHandle | viser.GuiButtonGroupHandle)
+
+
 Classify = Callable[[Any], "str | None"]
 """``classify(handshake_headers)``: the presenter credential the headers carry, or None."""
 
@@ -420,7 +429,8 @@ class MessageGuard:
                         self._notify(client_id, message.uuid)
                     return await run_counting(callback, client_id, message)
 
-                await self.lanes.offer(client_id, message.uuid, job)
+                press = _is_press(callback, message.uuid)
+                await self.lanes.offer(client_id, message.uuid, job, press=press)
                 return
             if notify and owned:
                 self._notify(client_id, message.uuid)

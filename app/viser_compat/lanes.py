@@ -22,6 +22,11 @@ waiting control is applied. So:
   (the pool serves its queue in order, which makes this round-robin);
 - a client with nothing in flight or waiting holds no state here.
 
+A button press is an event, not a value: three clicks on "Step" mean three steps.
+``offer(..., press=True)`` keeps each waiting press of a control (in send order),
+up to ``MAX_WAITING_PRESSES`` per client; a press beyond that is dropped and
+counted, so a client hammering a button still holds a bounded queue.
+
 Finding out when a handler's pool jobs finish needs one reach below viser's API:
 ``count_pool_work`` replaces the ``_thread_executor`` of the handler's ``GuiApi``
 with a proxy that hands every future submitted while a lane job runs (a context
@@ -46,7 +51,13 @@ from concurrent.futures import Future
 from dataclasses import dataclass, field
 from typing import Any
 
-__all__ = ["DEFAULT_CAP", "CallbackLanes", "count_pool_work", "run_counting"]
+__all__ = [
+    "DEFAULT_CAP",
+    "MAX_WAITING_PRESSES",
+    "CallbackLanes",
+    "count_pool_work",
+    "run_counting",
+]
 
 log = logging.getLogger(__name__)
 
@@ -57,8 +68,14 @@ clients sending flat out a new update waits behind at most N others. No callback
 of this app waits for slow work (a lesson's symbolic check runs on a worker of its
 own and reports back), so one control cannot hold up a student's others for long."""
 
+MAX_WAITING_PRESSES = 8
+"""Button presses of one client that may wait at once (a person clicks a few times
+ahead at most; a flood beyond this is dropped)."""
+
 Job = Callable[[], Awaitable[Sequence["Future[Any]"]]]
 """One update: runs viser's handler and returns the pool futures it submitted."""
+
+_PRESS = object()  # marks a waiting press's key
 
 _SINK: contextvars.ContextVar[list[Future[Any]] | None] = contextvars.ContextVar(
     "rdl_pool_sink", default=None
@@ -111,6 +128,8 @@ async def run_counting(callback: Callable[..., Any], *args: Any) -> list[Future[
 class _Lane:
     in_flight: int = 0
     waiting: dict[object, Job] = field(default_factory=dict)  # insertion order = send order
+    presses: int = 0  # waiting presses (their keys are unique)
+    serial: int = 0  # numbers each press, so none replaces another
     coalesced: int = 0  # since the last log line
     last_log: float = -math.inf
 
@@ -124,6 +143,8 @@ class CallbackLanes:
         self.cap = cap
         self.coalesced = 0
         """Updates replaced by a newer value of the same control before they ran."""
+        self.dropped_presses = 0
+        """Button presses dropped because MAX_WAITING_PRESSES already waited."""
         self._lanes: dict[int, _Lane] = {}
         self._tasks: set[asyncio.Task[None]] = set()
 
@@ -147,17 +168,27 @@ class CallbackLanes:
         if lane is None:
             return
         lane.waiting.clear()
+        lane.presses = 0
         if lane.in_flight == 0:
             del self._lanes[client_id]
 
-    async def offer(self, client_id: int, key: object, job: Job) -> None:
+    async def offer(self, client_id: int, key: object, job: Job, press: bool = False) -> None:
         """Run ``job`` now if ``client_id`` has a free slot; else keep it as the newest
-        waiting update of control ``key`` (replacing an older waiting one)."""
+        waiting update of control ``key`` (replacing an older waiting one), or, for a
+        ``press``, as one more waiting press of it (at most MAX_WAITING_PRESSES)."""
         lane = self._lanes.get(client_id)
         if lane is None:
             lane = self._lanes[client_id] = _Lane()
         if lane.in_flight < self.cap and not lane.waiting:
             await self._run(client_id, lane, job)
+            return
+        if press:
+            if lane.presses >= MAX_WAITING_PRESSES:
+                self.dropped_presses += 1
+                return
+            lane.presses += 1
+            lane.serial += 1
+            lane.waiting[(_PRESS, key, lane.serial)] = job
             return
         if lane.waiting.pop(key, None) is not None:
             self.coalesced += 1
@@ -198,6 +229,8 @@ class CallbackLanes:
         if lane.waiting:
             key = next(iter(lane.waiting))
             job = lane.waiting.pop(key)
+            if isinstance(key, tuple) and key and key[0] is _PRESS:
+                lane.presses -= 1
             task = asyncio.get_running_loop().create_task(self._run_logged(client_id, lane, job))
             self._tasks.add(task)
             task.add_done_callback(self._tasks.discard)
