@@ -116,6 +116,29 @@ def _lesson(text: str) -> str:
     return name
 
 
+def _arm(text: str) -> str:
+    from app.robots import ROBOTS
+
+    name = text.strip()
+    if name not in ROBOTS:
+        raise argparse.ArgumentTypeError(
+            f"--arm must be one of {', '.join(ROBOTS)} (got {text!r}); "
+            "use --robot PATH.urdf for a file of your own"
+        )
+    return name
+
+
+def _robot_file(text: str) -> str:
+    from pathlib import Path
+
+    path = Path(text)
+    if path.suffix.lower() != ".urdf":
+        raise argparse.ArgumentTypeError(f"--robot needs a .urdf file (got {text!r})")
+    if not path.is_file():
+        raise argparse.ArgumentTypeError(f"--robot: no such file: {text}")
+    return str(path)
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the server command."""
     parser = argparse.ArgumentParser(
@@ -151,6 +174,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--lesson", type=_lesson, default=None, metavar="NAME", help="open this lesson first"
+    )
+    arms = parser.add_mutually_exclusive_group()
+    arms.add_argument(
+        "--arm",
+        type=_arm,
+        default="lecture2",
+        metavar="NAME",
+        help="open this arm: lecture2 (the lecture's 2-link arm, the default), planar3, "
+        "elbow3, scara, arm6; ur5 and panda with the [robots] extra",
+    )
+    arms.add_argument(
+        "--robot",
+        type=_robot_file,
+        default=None,
+        metavar="PATH.urdf",
+        help="open the serial arm of this URDF file (checked first: "
+        "robot-dynamics-lab check-robot PATH explains any problem)",
     )
     lecture = parser.add_argument_group("lecture mode")
     lecture.add_argument(
@@ -257,6 +297,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--lecture-name needs a name")
     if args.workers > 1 and not args.redis:
         parser.error("--workers needs --redis (the workers share state through Redis)")
+    if args.lecture and (args.arm != "lecture2" or args.robot is not None):
+        parser.error(
+            "--arm and --robot cannot be used with --lecture: lecture mode mirrors the "
+            "lecture's 2-link arm"
+        )
+    arm = args.arm
+    if args.robot is not None or arm != "lecture2":
+        problem = _arm_problem(arm, args.robot)
+        if problem is not None:
+            print(f"error: {problem}", file=sys.stderr)
+            return 1
+        if args.robot is not None:
+            from pathlib import Path
+
+            arm = Path(args.robot).stem
     problem = host_problem(args.host)
     if problem is not None:
         print(f"error: {problem}", file=sys.stderr)
@@ -277,6 +332,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         verbose=args.worker_id is None,  # a worker's supervisor prints the addresses
         public_address=args.public_address,
         public_hosts=tuple(args.public_host),
+        arm=arm,
+        robot_path=args.robot,
     )
     if config.workers > 1:
         from app.cluster.supervisor import serve_cluster
@@ -295,6 +352,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     from app.server import serve
 
     return serve(config)
+
+
+def _arm_problem(name: str, path: str | None) -> str | None:
+    """Why the arm asked for cannot be opened (None when it loads)."""
+    from app.robots import MissingExtra, load_robot
+
+    try:
+        if path is not None:
+            from app.physics import SerialArm
+
+            SerialArm.from_urdf(path)
+        else:
+            load_robot(name)
+    except MissingExtra as exc:
+        return f"--arm {name}: {exc}"
+    except (ValueError, OSError) as exc:
+        what = f"--robot {path}" if path is not None else f"--arm {name}"
+        return f"{what}: {exc}"
+    return None
 
 
 def host_problem(host: str) -> str | None:

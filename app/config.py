@@ -55,6 +55,9 @@ class AppConfig:
       minute (0: no limit); see app.lecture.identity.
     - ``public_hosts``: host names the server also answers to besides the addresses it
       prints (``--public-host``, a reverse proxy's public name; app.access).
+    - ``arm``: the arm every browser opens on: "lecture2" (the lecture's 2-link arm,
+      the default), a shipped robot's name (``--arm``), or the name of ``robot_path``.
+    - ``robot_path``: a URDF file to open (``--robot``); ``arm`` is then its name.
     """
 
     host: str = DEFAULT_HOST
@@ -73,3 +76,5 @@ class AppConfig:
     lecture_sign_in: bool = False
     lecture_new_ids_per_minute: int = DEFAULT_NEW_IDS_PER_MINUTE
     public_hosts: tuple[str, ...] = ()
+    arm: str = "lecture2"
+    robot_path: str | None = None

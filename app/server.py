@@ -78,6 +78,10 @@ class LabApp:
         self._builder = ThreadPoolExecutor(MAX_BUILDS_IN_FLIGHT, thread_name_prefix="rdl-build")
         self._trim_timer: threading.Timer | None = None
         self.sessions: dict[int, Session] = {}
+        self.rooms: dict[int, Any] = {}
+        """Browsers that show a general arm (app.features.robot.RobotRoom), by client id."""
+        self.custom_robot: tuple[str, Any, Any] | None = None
+        """(name, SerialArm, path) of the ``--robot`` file, loaded and checked at start."""
         self.feature_errors: list[str] = []
         self._hooks: list[Callable[[Session], None]] = []
         self._gone: set[int] = set()  # left while their session was being built
@@ -200,6 +204,8 @@ class LabApp:
     def _build(self, client: viser.ClientHandle) -> None:
         try:
             self._build_session(client)
+        except Exception:  # the pool would keep it quiet
+            log.exception("building the page of client %s failed", client.client_id)
         finally:
             with self._lock:
                 self._building.discard(client.client_id)
@@ -210,7 +216,87 @@ class LabApp:
             self.builds_dropped += 1
         self._trim_later()
 
-    def _build_session(self, client: viser.ClientHandle) -> None:
+    def switch_arm(self, client: viser.ClientHandle, key: str) -> None:
+        """Show ``key`` (a robot name, or the lecture's "lecture2") in this browser: its
+        GUI and scene are dropped and the other house is built, off viser's threads."""
+        try:
+            self._builder.submit(self._switch, client, key)
+        except RuntimeError:  # stopping
+            pass
+
+    def _switch(self, client: viser.ClientHandle, key: str) -> None:
+        client_id = client.client_id
+        try:
+            self._load_arm(key)
+        except Exception as exc:  # unknown name, missing extra, bad file: say so, keep all
+            log.info("arm %r refused: %s", key, exc)
+            with self._lock:
+                current = self.sessions.get(client_id) or self.rooms.get(client_id)
+            chooser = getattr(current, "arm_chooser", None) or getattr(current, "chooser", None)
+            notify = getattr(client, "add_notification", None)
+            if callable(notify):
+                notify(title=f"Cannot open {key}", body=str(exc), with_close_button=True)
+            if chooser is not None:
+                chooser.value = getattr(current, "key", "lecture2")
+            return
+        with self._lock:
+            session = self.sessions.pop(client_id, None)
+            room = self.rooms.pop(client_id, None)
+            self._building.add(client_id)
+        try:
+            for old in (session, room):
+                if old is not None:
+                    old.close()
+            with client.atomic():
+                client.gui.reset()
+                client.scene.reset()
+                if key == "lecture2":  # the 2-link house's view: y up, in front of the arm
+                    client.scene.set_up_direction("+y")
+                    client.camera.up_direction = (0.0, 1.0, 0.0)
+                    client.camera.position = CAMERA_POSITION
+                    client.camera.look_at = CAMERA_LOOK_AT
+            self._build_session(client, arm=key)
+        finally:
+            with self._lock:
+                self._building.discard(client_id)
+                self._gone.discard(client_id)
+
+    def _load_arm(self, key: str) -> Any:
+        """The SerialArm called ``key`` (None for the lecture's own 2-link house)."""
+        if key == "lecture2":
+            return None
+        if self.custom_robot is not None and key == self.custom_robot[0]:
+            return self.custom_robot[1]
+        from app.robots import load_robot
+
+        return load_robot(key)
+
+    def _build_room(self, client: viser.ClientHandle, key: str) -> None:
+        from app.features.robot import RobotRoom, arm_choices
+
+        arm = self._load_arm(key)
+        if self.custom_robot is not None and key == self.custom_robot[0]:
+            path = self.custom_robot[2]
+        else:
+            from app.robots import robot_path
+
+            path = robot_path(key)
+        room = RobotRoom(
+            client,
+            arm,
+            key,
+            urdf_path=path,
+            choices=arm_choices(self),
+            on_choose=lambda choice: self.switch_arm(client, choice),
+        )
+        connected = self.connected(client.client_id)
+        with self._lock:
+            if connected and client.client_id not in self._gone:
+                self.rooms[client.client_id] = room
+                return
+        room.close()
+
+    def _build_session(self, client: viser.ClientHandle, arm: str | None = None) -> None:
         if not self._core_ready.wait(_WARM_UP_TIMEOUT_S) or self._warm_up_error is not None:
             client.gui.add_markdown(
                 "**Robot Dynamics Lab could not start.** See the terminal for the error."
@@ -219,6 +305,10 @@ class LabApp:
         client_id = client.client_id
         if not self.connected(client_id):
             self._drop_build()
+            return
+        arm = arm if arm is not None else self.config.arm
+        if arm != "lecture2":
+            self._build_room(client, arm)
             return
         from app.session import BuildCancelled, Session
 
@@ -256,10 +346,13 @@ class LabApp:
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
             session = self.sessions.pop(client.client_id, None)
-            if session is None and client.client_id in self._building:
+            room = self.rooms.pop(client.client_id, None)
+            if session is None and room is None and client.client_id in self._building:
                 self._gone.add(client.client_id)
         if session is not None:
             session.close()
+        if room is not None:
+            room.close()
         self._trim_later()
 
     def _trim_later(self) -> None:
@@ -326,6 +419,13 @@ def start(config: AppConfig) -> LabApp:
     server.initial_camera.up = (0.0, 1.0, 0.0)
     server.initial_camera.fov = CAMERA_FOV_RAD
     app = LabApp(config, server, access=access, guard=guard)
+    if config.robot_path is not None:
+        from pathlib import Path
+
+        from app.physics import SerialArm
+
+        path = Path(config.robot_path)
+        app.custom_robot = (config.arm, SerialArm.from_urdf(path), path)
     server.on_client_connect(app._connect)
     server.on_client_disconnect(app._disconnect)
     threading.Thread(target=app._warm_up, name="rdl-warm-up", daemon=True).start()

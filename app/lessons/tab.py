@@ -1,6 +1,6 @@
 """The lessons in the browser: a lesson panel beside the torques and a Lessons tab.
 
-Feature entry point ``app.lessons.tab:install`` (see app/features.py). It loads every
+Feature entry point ``app.lessons.tab:install`` (see app/features/__init__.py). It loads every
 lesson once when the server starts (broken files are reported and skipped), opens
 the progress store, and gives each browser:
 

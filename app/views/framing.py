@@ -200,6 +200,8 @@ class ViewFramer:
             return True
 
     def _on_camera(self, camera: Any) -> None:
+        if self._session.closed:  # the browser switched arm: this page is gone
+            return
         try:
             self._camera_changed(camera)
         except Exception:  # a callback's error would vanish in viser's thread pool

@@ -8,7 +8,8 @@ Test hooks (kept exactly):
 - ``data-testid="tau{i}-{term}"`` with ``data-value`` = repr of the SI value (N·m),
   one element per joint i in 1, 2 and term in TERMS + ("total",);
 - ``data-testid="state"`` with ``data-q``, ``data-qd``, ``data-qdd`` (JSON arrays,
-  SI, radians) and ``data-params`` (JSON object m1 ... g).
+  SI, radians), ``data-params`` (JSON object m1 ... g) and ``data-arm`` (JSON: the
+  arm's description, ``SerialArm.describe``, with ``key`` "lecture2").
 """
 
 from __future__ import annotations
@@ -625,8 +626,19 @@ def render_state(state: ArmState) -> str:
         f' data-q="{attr(list(state.q))}" data-qd="{attr(list(state.qd))}"'
         f' data-qdd="{attr(list(state.qdd))}" data-params="{attr(state.params.as_dict())}"'
         f' data-mode="{attr(state.view.mode)}"'
-        f' data-terms="{attr(sorted(state.view.visible_terms))}"></div>'
+        f' data-terms="{attr(sorted(state.view.visible_terms))}"'
+        f' data-arm="{attr(_arm_description(state.params))}"></div>'
     )
+
+
+@functools.lru_cache(maxsize=16)
+def _arm_description(params: Any) -> dict[str, Any]:
+    """The lecture arm as ``data-arm`` describes every arm (app.features.robot.panels)."""
+    from app.physics import SerialArm
+
+    out = SerialArm.from_arm_params(params).describe()
+    out["key"] = "lecture2"
+    return out
 
 
 # ------------------------------------------------------------------ the views

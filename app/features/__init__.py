@@ -27,6 +27,7 @@ DEFAULT_FEATURES: tuple[str, ...] = (
     "app.views.framing:install",  # the camera frames the arm; "Fit view"
     "app.lecture:install",  # does nothing unless --lecture
     "app.cluster.sync:install",  # does nothing unless --redis
+    "app.features.robot:install",  # the "Arm" chooser: any serial arm (not in lecture mode)
 )
 """Features every server installs unless AppConfig.features says otherwise."""
 

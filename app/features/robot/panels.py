@@ -1,0 +1,298 @@
+"""Read-only HTML of the robot room: the ledger of every joint, the matrices, the state element.
+
+Pure functions of (state, derived); nothing here imports viser. Test hooks (the same
+contract as the 2-link arm's panels, for i = 1 ... n):
+
+- ``data-testid="tau{i}-{term}"`` with ``data-value`` = repr of the SI value
+  (N·m for a revolute joint, N for a prismatic one), term in TERMS + ("total",);
+- ``data-testid="state"`` with ``data-q``, ``data-qd``, ``data-qdd`` (JSON arrays,
+  SI) and ``data-arm`` (JSON: the arm's description, ``SerialArm.describe``, plus
+  its registry ``key``).
+
+The formula of each joint is lecture eq. 13 split into its five groups, with the
+symmetric coefficients h_ijk (Christoffel symbols of the first kind), in MathML.
+"""
+
+from __future__ import annotations
+
+import html
+import json
+import math
+from functools import cache
+
+from app.features.robot.model import TERMS, RobotDerived, RobotState, describe_arm
+from app.views.mathml import (
+    MINUS,
+    fmt,
+    math_block,
+    math_inline,
+    mi,
+    mn,
+    mo,
+    msub,
+    msup,
+    row,
+    sym,
+)
+from app.views.palette import TERM_COLOURS
+
+__all__ = [
+    "render_ledger",
+    "render_matrices",
+    "render_state",
+    "torque_unit",
+]
+
+TITLES = {
+    "inertial": "inertial",
+    "coupling": "coupling",
+    "centripetal": "centripetal",
+    "coriolis": "Coriolis",
+    "gravity": "gravity",
+    "total": "total",
+}
+
+_STYLE = (
+    "<style>.rdl-sub.rdl-wrap{white-space:normal;height:auto;overflow-wrap:anywhere;"
+    "padding-bottom:4px}.rdl-formula.rdl-eq13{overflow-x:visible}"
+    ".rdl-formula.rdl-eq13 math{font-size:1.05em}.rdl-eq13 div{margin:2px 0}</style>"
+)
+
+EXPANDED_UP_TO = 3
+"""Joints up to which the numeric substitution lists every product (beyond: sums only)."""
+
+
+def torque_unit(joint_type: str) -> str:
+    """N for a prismatic joint (a force along b_i), N·m otherwise (eq. 6)."""
+    return "N" if joint_type == "prismatic" else "N·m"
+
+
+def _q(letter: str, dots: int, index: str, power: int = 1) -> str:
+    accent = {0: "", 1: "˙", 2: "¨"}[dots]
+    base = mi(letter) if not accent else f'<mover accent="true">{mi(letter)}{mo(accent)}</mover>'
+    out = msub(base, mn(index) if index.isdigit() else mi(index))
+    return msup(out, mn(str(power))) if power > 1 else out
+
+
+def _sum(under: str) -> str:
+    return f"<munder>{mo('∑')}<mrow>{under}</mrow></munder>"
+
+
+def _chip(term: str, content: str, hidden: bool) -> str:
+    cls = "rdl-t rdl-dim" if hidden else "rdl-t"
+    return f'<mrow class="{cls}" style="--c:{TERM_COLOURS[term]}">{content}</mrow>'
+
+
+@cache
+def _formula(i: int, letter: str, hidden: frozenset[str]) -> str:
+    """τ_i = H_ii q̈_i + Σ_{j≠i} H_ij q̈_j + Σ_j h_ijj q̇_j² + Σ_{j<k} 2 h_ijk q̇_j q̇_k + G_i."""
+    s = str(i)
+    parts = {
+        "inertial": row(sym("H", s + s), _q(letter, 2, s)),
+        "coupling": row(
+            _sum(row(mi("j"), mo("≠"), mn(s))),
+            msub(mi("H"), row(mn(s), mi("j"))),
+            _q(letter, 2, "j"),
+        ),
+        "centripetal": row(
+            _sum(mi("j")), msub(mi("h"), row(mn(s), mi("j"), mi("j"))), _q(letter, 1, "j", 2)
+        ),
+        "coriolis": row(
+            _sum(row(mi("j"), mo("<"), mi("k"))),
+            mn("2"),
+            msub(mi("h"), row(mn(s), mi("j"), mi("k"))),
+            _q(letter, 1, "j"),
+            _q(letter, 1, "k"),
+        ),
+        "gravity": sym("G", s),
+    }
+    chips = {term: _chip(term, parts[term], term in hidden) for term in TERMS}
+    # two lines, so that it fits the panel whatever the font: the accelerations, then
+    # the velocity products and gravity
+    first = math_inline(sym("τ", s), mo("="), chips["inertial"], mo("+"), chips["coupling"])
+    second = math_inline(
+        mo("+"), chips["centripetal"], mo("+"), chips["coriolis"], mo("+"), chips["gravity"]
+    )
+    return f"<div>{first}</div><div style='padding-left:1.2em'>{second}</div>"
+
+
+def _factor(value: float) -> str:
+    text = fmt(value, 3)
+    return f"({text})" if text.startswith(MINUS) else text
+
+
+def _rate(value: float, power: int = 1) -> str:
+    text = f"{value:.3f}".rstrip("0").rstrip(".")
+    if text in ("-0", ""):
+        text = "0"
+    text = text.replace("-", MINUS)
+    base = f"({text})" if text.startswith(MINUS) else text
+    return base + (f"<sup>{power}</sup>" if power > 1 else "")
+
+
+def _substitution(i: int, term: str, state: RobotState, derived: RobotDerived) -> str:
+    """The group with today's numbers (HTML), e.g. H12 q̈2 + H13 q̈3 = 0.41 × 1 + ..."""
+    n = state.arm.n
+    H = derived.split.H
+    h = derived.split.christoffel
+    a = i - 1
+    x = " × "
+    if term == "gravity":
+        return f"<i>G</i><sub>{i}</sub> = {fmt(float(derived.split.G[a]))}"
+    if term == "inertial":
+        return (
+            f"<i>H</i><sub>{i}{i}</sub> q̈<sub>{i}</sub> = "
+            f"{_factor(float(H[a, a]))}{x}{_rate(state.qdd[a])}"
+        )
+    if n > EXPANDED_UP_TO:
+        return ""
+    products: list[str] = []
+    if term == "coupling":
+        products = [
+            f"{_factor(float(H[a, j]))}{x}{_rate(state.qdd[j])}" for j in range(n) if j != a
+        ]
+    elif term == "centripetal":
+        products = [f"{_factor(float(h[a, j, j]))}{x}{_rate(state.qd[j], 2)}" for j in range(n)]
+    elif term == "coriolis":
+        products = [
+            f"2{x}{_factor(float(h[a, j, k]))}{x}{_rate(state.qd[j])}{x}{_rate(state.qd[k])}"
+            for j in range(n)
+            for k in range(j + 1, n)
+        ]
+    if not products:
+        return "0 (a one-joint arm has no other joint)"
+    return " + ".join(products)
+
+
+def _bar(value: float, scale: float) -> str:
+    width = min(50.0, 50.0 * abs(value) / scale) if scale > 0 else 0.0
+    left = 50.0 if value >= 0 else 50.0 - width
+    return (
+        '<div class="rdl-track"><div class="rdl-zero"></div>'
+        f'<div class="rdl-fill" style="left:{left:.2f}%;width:{width:.2f}%"></div></div>'
+    )
+
+
+def torque_scale(derived: RobotDerived) -> float:
+    """Half the bars' width, in N·m: a round number above the largest term shown."""
+    largest = max(
+        [abs(float(v)) for t in (*TERMS, "total") for v in getattr(derived.split, t)] + [1e-9]
+    )
+    for step in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0):
+        if largest <= step:
+            return step
+    return 10.0 ** math.ceil(math.log10(largest))
+
+
+def render_ledger(state: RobotState, derived: RobotDerived) -> str:
+    """One block per joint: eq. 13's formula, the five groups with bars, and the total."""
+    arm = state.arm
+    hidden = frozenset(t for t in TERMS if not state.shows(t))
+    scale = torque_scale(derived)
+    blocks: list[str] = []
+    for i in range(1, arm.n + 1):
+        kind = arm.joint_types[i - 1]
+        unit = torque_unit(kind)
+        letter = "d" if kind == "prismatic" else "θ"
+        rows: list[str] = []
+        for term in (*TERMS, "total"):
+            value = derived.term(i, term)
+            colour = TERM_COLOURS[term]
+            dim = " rdl-dim" if term in hidden else ""
+            total = " rdl-total" if term == "total" else ""
+            rows.append(
+                f'<div class="rdl-row{total}{dim}" style="--c:{colour}">'
+                f'<span class="rdl-name"><span class="rdl-sw"></span>{TITLES[term]}</span>'
+                f"{_bar(value, scale)}"
+                f'<span class="rdl-val" data-testid="tau{i}-{term}" data-value="{value!r}">'
+                f"{fmt(value, 3, sign=True)}</span></div>"
+            )
+            if term != "total":
+                sub = _substitution(i, term, state, derived)
+                if sub:
+                    rows.append(f'<div class="rdl-sub rdl-wrap{dim}">{sub}</div>')
+        name = html.escape(arm.joint_names[i - 1])
+        blocks.append(
+            f'<div class="rdl" data-testid="ledger-joint{i}">'
+            f'<div class="rdl-head"><b>τ<sub>{i}</sub> at joint {i}</b>'
+            f"<span>{name}, {html.escape(kind)}, {unit}</span></div>"
+            f'<div class="rdl-formula rdl-eq13">{_formula(i, letter, hidden)}</div>'
+            + "".join(rows)
+            + "</div>"
+        )
+    note = (
+        '<div class="rdl rdl-note">h<sub>ijk</sub> are the symmetric coefficients '
+        "½(∂H<sub>ij</sub>/∂q<sub>k</sub> + ∂H<sub>ik</sub>/∂q<sub>j</sub> − "
+        "∂H<sub>jk</sub>/∂q<sub>i</sub>) (Christoffel symbols of the first kind), so "
+        f"Coriolis sums j &lt; k with a factor 2. Bars: half width = {scale:g} N·m.</div>"
+    )
+    return _STYLE + "".join(blocks) + note
+
+
+def _matrix(rows: list[list[str]]) -> str:
+    body = "".join("<mtr>" + "".join(f"<mtd>{c}</mtd>" for c in r) + "</mtr>" for r in rows)
+    return f"<mrow>{mo('[')}<mtable>{body}</mtable>{mo(']')}</mrow>"
+
+
+def _num(value: float) -> str:
+    text = fmt(value, 3)
+    if text.startswith(MINUS):
+        return row(mo(MINUS), mn(text[1:]))
+    return mn(text)
+
+
+def render_matrices(state: RobotState, derived: RobotDerived) -> str:
+    """τ = H q̈ + C + G (eq. 13 in matrix form) with today's numbers, and the h_ijk."""
+    n = state.arm.n
+    split = derived.split
+    H = [[_num(float(split.H[r, c])) for c in range(n)] for r in range(n)]
+    col = [[_num(float(v))] for v in split.C]
+    grav = [[_num(float(v))] for v in split.G]
+    tau = [[_num(float(v))] for v in split.total]
+    qdd = [[_num(float(v))] for v in state.qdd]
+    eq = math_block(
+        _matrix(tau),
+        mo("="),
+        _matrix(H),
+        _matrix(qdd),
+        mo("+"),
+        _matrix(col),
+        mo("+"),
+        _matrix(grav),
+    )
+    table = ""
+    if n <= EXPANDED_UP_TO:
+        cells = []
+        for i in range(n):
+            for j in range(n):
+                for k in range(j, n):
+                    value = float(split.christoffel[i, j, k])
+                    name = f"h<sub>{i + 1}{j + 1}{k + 1}</sub>"
+                    cells.append(f"<tr><td>{name}</td><td>{fmt(value, 4)}</td></tr>")
+        table = (
+            '<div class="rdl-h3">The coefficients h<sub>ijk</sub> (kg·m², j ≤ k)</div>'
+            f'<table class="rdl-entries" data-testid="christoffel">{"".join(cells)}</table>'
+        )
+    return (
+        '<div class="rdl" data-testid="robot-matrices">'
+        '<div class="rdl-h3">τ = H q̈ + C(q, q̇) + G(q) (eq. 13), SI units</div>'
+        f'<div class="rdl-mat">{eq}</div>'
+        "<div class='rdl-note'>H: the inertia matrix (symmetric, positive definite); "
+        "C: every velocity product, centripetal plus Coriolis; G: gravity.</div>"
+        f"{table}</div>"
+    )
+
+
+def render_state(state: RobotState, key: str) -> str:
+    """The hidden test and automation element: the browser's state in SI and the arm."""
+
+    def attr(value: object) -> str:
+        return html.escape(json.dumps(value), quote=True)
+
+    return (
+        '<div data-testid="state" style="display:none"'
+        f' data-q="{attr(list(state.q))}" data-qd="{attr(list(state.qd))}"'
+        f' data-qdd="{attr(list(state.qdd))}"'
+        f' data-terms="{attr(sorted(state.visible_terms))}"'
+        f' data-arm="{attr(describe_arm(state.arm, key))}"></div>'
+    )

@@ -1,0 +1,334 @@
+"""The robot room: one browser's GUI and scene for a general serial arm (n joints).
+
+Built by the server instead of the 2-link ``Session`` when the browser shows another
+arm (``--arm``, ``--robot`` or the "Arm" chooser). The data flow is the lab's:
+
+    slider callback -> RobotRoom.set_state -> recompute_robot (once) -> every view,
+    inside one ``client.atomic()``, then one flush.
+
+What it shows: the joint sliders (θi or di, their rates and accelerations; a joint's
+URDF limits bound its slider), the ledger of each joint's five terms (eq. 13), the
+matrix form with the coefficients h_ijk, the free-body balance of every link
+(eqs. 1 and 3), and the 3D view (app.features.robot.scene).
+"""
+
+from __future__ import annotations
+
+import html
+import logging
+import threading
+from collections.abc import Callable
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from app.features.robot.model import (
+    TERMS,
+    JointSpec,
+    RobotDerived,
+    RobotState,
+    joint_specs,
+    recompute_robot,
+)
+from app.features.robot.panels import render_ledger, render_matrices, render_state, torque_unit
+from app.features.robot.scene import ARROW_KINDS, RobotScene
+from app.physics import SerialArm
+
+if TYPE_CHECKING:
+    import viser
+
+__all__ = ["ARM_LABEL", "RobotRoom", "render_balance"]
+
+log = logging.getLogger(__name__)
+
+ARM_LABEL = "Arm"
+"""The chooser's label, in the 2-link house and here."""
+READOUT_WIDTH = 460
+
+_TERM_TITLES = {
+    "inertial": "inertial",
+    "coupling": "coupling",
+    "centripetal": "centripetal",
+    "coriolis": "Coriolis",
+    "gravity": "gravity",
+}
+
+
+def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene | None) -> str:
+    """Each link's free-body diagram checked (eqs. 1 and 3) and τ_i read off it (eq. 6)."""
+    from app.views.mathml import fmt
+
+    rows = []
+    for w in derived.links:
+        i = w.index
+        kind = state.arm.joint_types[i - 1]
+        along = "f" if kind == "prismatic" else "N"
+        rows.append(
+            f'<tr data-testid="balance-link{i}"><td>link {i}</td>'
+            f"<td>{float(np.linalg.norm(w.force_residual())):.1e} N</td>"
+            f"<td>{float(np.linalg.norm(w.moment_residual())):.1e} N·m</td>"
+            f"<td>b<sub>{i}</sub>ᵀ{along}<sub>{i - 1},{i}</sub> = "
+            f'<span data-testid="fbd-tau{i}" data-value="{w.tau!r}">{fmt(w.tau, 3)}</span> '
+            f"{torque_unit(kind)}</td></tr>"
+        )
+    legend = "".join(
+        f'<div><span class="rdl-sw" style="--c:{colour}"></span>{html.escape(caption)}</div>'
+        for colour, caption in ARROW_KINDS.values()
+    )
+    scales = ""
+    if scene is not None and scene.force_scale > 0:
+        scales = (
+            f"<div class='rdl-note'>Scales: 1 m of arrow = {1.0 / scene.force_scale:.3g} N, "
+            f"and {1.0 / scene.moment_scale:.3g} N·m for moments.</div>"
+        )
+    return (
+        '<div class="rdl" data-testid="robot-balance">'
+        '<div class="rdl-h3">Every link balances (eqs. 1 and 3)</div>'
+        "<table class='rdl-entries'><tr><td></td><td>|Σ f|</td><td>|Σ M about C<sub>i</sub>|</td>"
+        "<td>joint torque (eq. 6)</td></tr>" + "".join(rows) + "</table>"
+        f'<div class="rdl-h3">The vectors drawn</div><div class="rdl-defs">{legend}</div>'
+        f"{scales}</div>"
+    )
+
+
+class RobotRoom:
+    """State, GUI and scene of one browser showing ``arm``. Thread-safe (``lock``)."""
+
+    def __init__(
+        self,
+        client: viser.ClientHandle,
+        arm: SerialArm,
+        key: str,
+        *,
+        urdf_path: Path | None = None,
+        choices: tuple[str, ...] = (),
+        on_choose: Callable[[str], None] | None = None,
+    ) -> None:
+        self.client = client
+        self.arm = arm
+        self.key = key
+        self.lock = threading.RLock()
+        self.closed = False
+        self._state = RobotState.default(arm)
+        self._derived = recompute_robot(self._state)
+        self.recomputes = 0
+        self._on_choose = on_choose
+        self.specs: tuple[JointSpec, ...] = joint_specs(arm)
+        self.sliders: dict[str, Any] = {}
+        self.toggles: dict[str, Any] = {}
+        self._syncing = False
+        self._build(choices, urdf_path)
+
+    # ------------------------------------------------------------------ reading
+
+    @property
+    def state(self) -> RobotState:
+        return self._state
+
+    @property
+    def derived(self) -> RobotDerived:
+        return self._derived
+
+    # ------------------------------------------------------------------ changing
+
+    def set_state(self, state: RobotState) -> bool:
+        """Make ``state`` current: one recompute, one atomic redraw. False if unchanged."""
+        with self.lock:
+            if self.closed or state == self._state:
+                return False
+            self._state = state
+            self._derived = recompute_robot(state)
+            self.recomputes += 1
+            self._draw()
+            return True
+
+    def reset(self) -> None:
+        """Every joint and option back to the default."""
+        self.set_state(RobotState.default(self.arm))
+
+    def close(self) -> None:
+        with self.lock:
+            self.closed = True
+
+    # ------------------------------------------------------------------ building
+
+    def _build(self, choices: tuple[str, ...], urdf_path: Path | None) -> None:
+        from app.views.panels import PANEL_CSS
+
+        client, gui, state = self.client, self.client.gui, self._state
+        gui.configure_theme(control_width="medium", show_share_button=False, show_logo=False)
+        gui.set_panel_label("Robot Dynamics Lab")
+        gui.main_panel.dock_right()
+        gui.add_html(PANEL_CSS)
+        options = choices if self.key in choices else (*choices, self.key)
+        self.chooser = gui.add_dropdown(
+            ARM_LABEL,
+            options,
+            initial_value=self.key,
+            hint="Switch to another arm (the lecture's 2-link arm is lecture2)",
+        )
+        self.chooser.on_update(self._chosen)
+        gui.add_html(
+            f'<div class="rdl rdl-note" data-testid="arm-title">{html.escape(self.arm.name)}: '
+            f"{self.arm.n} joints ({html.escape(', '.join(self.arm.joint_types))}). "
+            "The terms are lecture eq. 13 for n joints.</div>"
+        )
+        self.error = gui.add_html("", visible=False)
+        with gui.add_folder("Joint state  q, q̇, q̈"):
+            for spec in self.specs:
+                value = spec.display(getattr(state, spec.group)[spec.index])
+                handle = gui.add_slider(
+                    spec.label,
+                    min=spec.minimum,
+                    max=spec.maximum,
+                    step=spec.step,
+                    initial_value=min(max(value, spec.minimum), spec.maximum),
+                )
+                handle.on_update(self._slider_callback(spec))
+                self.sliders[spec.key] = handle
+        tabs = gui.add_tab_group()
+        with tabs.add_tab("Show"):
+            for term in TERMS:
+                box = gui.add_checkbox(_TERM_TITLES[term], state.shows(term))
+                box.on_update(self._term_callback(term))
+                self.toggles[term] = box
+            self.axes_box: Any = gui.add_checkbox(
+                "joint axes b_i", state.axes, hint="τ_i is the moment's component along b_i (eq. 6)"
+            )
+            self.axes_box.on_update(lambda _e: self._set_flag("axes", bool(self.axes_box.value)))
+            self.fbd_box: Any = gui.add_checkbox(
+                "free-body vectors", state.fbd, hint="forces and moments on every link"
+            )
+            self.fbd_box.on_update(lambda _e: self._set_flag("fbd", bool(self.fbd_box.value)))
+            reset = gui.add_button("Reset")
+            reset.on_click(lambda _e: self._reset_clicked())
+            fit = gui.add_button("Fit view", hint="Put the camera back in front of the arm")
+            fit.on_click(lambda _e: self.frame())
+        self.state_html = gui.add_html(render_state(state, self.key))
+
+        readouts = gui.add_panel()
+        self.readouts = readouts
+        with readouts.add_tab("Torques"):
+            self.ledger = gui.add_html(render_ledger(state, self._derived))
+        with readouts.add_tab("Matrices"):
+            self.matrices = gui.add_html(render_matrices(state, self._derived))
+        with readouts.add_tab("Free body"):
+            self.balance = gui.add_html("")
+        readouts.dock_left()
+        readouts.set_width(READOUT_WIDTH)
+
+        self.scene_view = RobotScene(client, state, urdf_path)
+        self._framed = False
+        client.scene.set_up_direction("+y" if self.scene_view.planar else "+z")
+        client.camera.on_update(self._first_camera)
+        with self.lock:
+            self._draw()
+
+    def _first_camera(self, _camera: Any) -> None:
+        # The browser reports its camera once it has a canvas: only then does
+        # setting it stick. Frame the arm the first time.
+        if not self._framed and not self.closed:
+            self._framed = True
+            self.frame()
+
+    def frame(self) -> None:
+        """Point the camera at the arm (planar: from the front; spatial: front-right, above)."""
+        position, look_at, up = self.scene_view.camera(self._derived)
+        camera = self.client.camera
+        with self.client.atomic():
+            camera.up_direction = up
+            camera.position = position
+            camera.look_at = look_at
+        self.client.flush()
+
+    def _draw(self) -> None:
+        state, derived = self._state, self._derived
+        client = self.client
+        with client.atomic():
+            self.scene_view.update(state, derived)
+            self.ledger.content = render_ledger(state, derived)
+            self.matrices.content = render_matrices(state, derived)
+            self.balance.content = render_balance(state, derived, self.scene_view)
+            self.state_html.content = render_state(state, self.key)
+            self._sync_controls(state)
+        client.flush()
+
+    def _sync_controls(self, state: RobotState) -> None:
+        """Controls show the state (after Reset, or a refused value)."""
+        self._syncing = True
+        try:
+            for spec in self.specs:
+                handle = self.sliders[spec.key]
+                shown = spec.display(getattr(state, spec.group)[spec.index])
+                shown = min(max(shown, spec.minimum), spec.maximum)
+                if abs(float(handle.value) - shown) > 1e-9 * (1.0 + abs(shown)):
+                    handle.value = shown
+            for term, box in self.toggles.items():
+                if bool(box.value) != state.shows(term):
+                    box.value = state.shows(term)
+            if bool(self.axes_box.value) != state.axes:
+                self.axes_box.value = state.axes
+            if bool(self.fbd_box.value) != state.fbd:
+                self.fbd_box.value = state.fbd
+        finally:
+            self._syncing = False
+
+    # ------------------------------------------------------------------ callbacks
+
+    def _show_error(self, message: str | None) -> None:
+        from app.views.controls import error_html
+
+        if message is None:
+            if self.error.visible:
+                self.error.visible = False
+            return
+        self.error.content = error_html(message)
+        self.error.visible = True
+
+    def _slider_callback(self, spec: JointSpec) -> Callable[[Any], None]:
+        def callback(_event: Any) -> None:
+            if self._syncing:
+                return
+            with self.lock:
+                value = self.sliders[spec.key].value
+                try:
+                    si = spec.check(value)
+                except ValueError as exc:
+                    with self.client.atomic():
+                        self._show_error(str(exc))
+                        self._sync_controls(self._state)
+                    self.client.flush()
+                    return
+                self._show_error(None)
+                self.set_state(self._state.with_joint(spec, si))
+
+        return callback
+
+    def _term_callback(self, term: str) -> Callable[[Any], None]:
+        def callback(_event: Any) -> None:
+            if self._syncing:
+                return
+            with self.lock:
+                terms = set(self._state.visible_terms)
+                (terms.add if bool(self.toggles[term].value) else terms.discard)(term)
+                self.set_state(self._state.replace(visible_terms=frozenset(terms)))
+
+        return callback
+
+    def _set_flag(self, name: str, value: bool) -> None:
+        if self._syncing:
+            return
+        with self.lock:
+            self.set_state(self._state.replace(**{name: value}))
+
+    def _reset_clicked(self) -> None:
+        with self.lock:
+            self._show_error(None)
+            self.reset()
+
+    def _chosen(self, _event: Any) -> None:
+        choice = str(self.chooser.value)
+        if choice == self.key or self._on_choose is None:
+            return
+        self._on_choose(choice)
