@@ -122,7 +122,7 @@ def _arm(text: str) -> str:
     name = text.strip()
     if name not in ROBOTS:
         raise argparse.ArgumentTypeError(
-            f"--arm must be one of {', '.join(ROBOTS)} (got {text!r}); "
+            f"must be one of {', '.join(ROBOTS)} (got {text!r}); "
             "use --robot PATH.urdf for a file of your own"
         )
     return name
@@ -133,9 +133,9 @@ def _robot_file(text: str) -> str:
 
     path = Path(text)
     if path.suffix.lower() != ".urdf":
-        raise argparse.ArgumentTypeError(f"--robot needs a .urdf file (got {text!r})")
+        raise argparse.ArgumentTypeError(f"needs a .urdf file (got {text!r})")
     if not path.is_file():
-        raise argparse.ArgumentTypeError(f"--robot: no such file: {text}")
+        raise argparse.ArgumentTypeError(f"no such file: {text}")
     return str(path)
 
 

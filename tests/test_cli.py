@@ -46,12 +46,34 @@ def test_defaults_are_local_and_port_8080() -> None:
         (["--port", "70000"], "--port must be between 0 and 65535"),
         (["--host", "my laptop"], "--host must be an IP address"),
         (["--lesson", "  "], "--lesson needs a lesson name"),
+        (["--arm", "planar9"], "argument --arm: must be one of lecture2, planar3"),
+        (["--robot", "arm.txt"], "argument --robot: needs a .urdf file"),
+        (["--robot", "no/such/arm.urdf"], "argument --robot: no such file"),
+        (
+            ["--arm", "planar3", "--robot", "assets/robots/scara/scara.urdf"],
+            "not allowed with argument",
+        ),
+        (["--arm", "elbow3", "--lecture"], "lecture mode mirrors the lecture's 2-link arm"),
     ],
 )
 def test_bad_flags_are_refused_with_a_message(args: list[str], fragment: str) -> None:
     done = _run(*args)
     assert done.returncode == 2
     assert fragment in done.stderr
+
+
+def test_a_robot_file_that_is_not_a_chain_is_refused_naming_the_problem(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.urdf"
+    bad.write_text(
+        '<robot name="bad"><link name="base"/><link name="a">'
+        '<inertial><mass value="-1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>'
+        '</inertial></link><joint name="j" type="revolute"><parent link="base"/>'
+        '<child link="a"/><axis xyz="0 0 1"/><limit lower="-1" upper="1" effort="1" '
+        'velocity="1"/></joint></robot>'
+    )
+    done = _run("--robot", str(bad), "--port", "0")
+    assert done.returncode == 1
+    assert f"--robot {bad}" in done.stderr and "mass" in done.stderr
 
 
 def test_start_up_path_does_not_import_trimesh_or_sympy() -> None:

@@ -1,0 +1,194 @@
+"""Any serial arm in the browser: the robot room, driven in headless Chromium.
+
+What a student sees is checked against Pinocchio, built here from the same URDF
+file (``buildModelFromUrdf``), not against the app's own physics:
+
+- the total τ_i is Pinocchio's rnea;
+- inertial = H_ii q̈_i and coupling = (H q̈)_i − H_ii q̈_i, with H from crba;
+- gravity = Pinocchio's generalized gravity;
+- centripetal = Σ_j c_i(e_j) q̇_j², where c(v) = rnea(q, v, 0) − g(q) is the velocity
+  product vector for the rate v (so c_i(e_j) = h_ijj); Coriolis = c_i(q̇) − centripetal.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from browser_support import open_app, slider_thumb, start_app
+
+from app.robots import ROBOTS, robot_path
+
+TERMS = ("inertial", "coupling", "centripetal", "coriolis", "gravity")
+
+
+def pinocchio_terms(name: str, q: Any, qd: Any, qdd: Any) -> dict[str, np.ndarray]:
+    model = pin.buildModelFromUrdf(str(robot_path(name)))
+    model.gravity.linear = np.array(ROBOTS[name].gravity)
+    data = model.createData()
+    angles, qd, qdd = (np.asarray(x, dtype=float) for x in (q, qd, qdd))
+    config: list[float] = []
+    for joint in list(model.joints)[1:]:
+        value = angles[joint.idx_v]
+        # a continuous joint is a unit complex number (cos, sin) in Pinocchio
+        config += [np.cos(value), np.sin(value)] if joint.nq == 2 else [value]
+    q = np.array(config)
+    n = model.nv
+    zero = np.zeros(n)
+    total = pin.rnea(model, data, q, qd, qdd).copy()
+    H = pin.crba(model, data, q).copy()
+    H = np.triu(H) + np.triu(H, 1).T
+    g = pin.computeGeneralizedGravity(model, data, q).copy()
+
+    def c(v: np.ndarray) -> np.ndarray:
+        return pin.rnea(model, data, q, v, zero).copy() - g
+
+    diag = np.diag(H) * qdd
+    centripetal = sum(c(np.eye(n)[j]) * qd[j] ** 2 for j in range(n))
+    return {
+        "inertial": diag,
+        "coupling": H @ qdd - diag,
+        "centripetal": np.asarray(centripetal),
+        "coriolis": c(qd) - centripetal,
+        "gravity": g,
+        "total": total,
+    }
+
+
+def read_room(page: Any) -> dict[str, Any]:
+    el = page.get_by_test_id("state")
+    return {k: json.loads(el.get_attribute(f"data-{k}")) for k in ("q", "qd", "qdd", "arm")}
+
+
+def shown_torques(page: Any) -> dict[str, float]:
+    raw = page.evaluate(
+        """() => Object.fromEntries(
+            [...document.querySelectorAll('[data-testid^="tau"]')]
+              .map(el => [el.dataset.testid, el.dataset.value]))"""
+    )
+    return {k: float(v) for k, v in raw.items()}
+
+
+def check_against_pinocchio(page: Any, name: str) -> dict[str, Any]:
+    state = read_room(page)
+    assert state["arm"]["key"] == name
+    n = state["arm"]["n"]
+    shown = shown_torques(page)
+    assert set(shown) == {f"tau{i}-{t}" for i in range(1, n + 1) for t in (*TERMS, "total")}
+    ref = pinocchio_terms(name, state["q"], state["qd"], state["qdd"])
+    for i in range(1, n + 1):
+        parts = [shown[f"tau{i}-{t}"] for t in TERMS]
+        assert sum(parts) == pytest.approx(shown[f"tau{i}-total"], abs=1e-9)
+        for term in (*TERMS, "total"):
+            assert shown[f"tau{i}-{term}"] == pytest.approx(ref[term][i - 1], abs=1e-9), (
+                name,
+                i,
+                term,
+            )
+    return state
+
+
+def wait_room(page: Any, n: int, timeout_ms: float = 90_000) -> None:
+    page.get_by_test_id(f"tau{n}-total").wait_for(state="attached", timeout=timeout_ms)
+    page.get_by_test_id("state").wait_for(state="attached", timeout=timeout_ms)
+
+
+def wait_changed(page: Any, before: dict[str, Any], timeout_ms: int = 10_000) -> dict[str, Any]:
+    for _ in range(timeout_ms // 20):
+        state = read_room(page)
+        if state["q"] != before["q"]:
+            return state
+        page.wait_for_timeout(20)
+    raise AssertionError(f"the state did not change from {before['q']}")
+
+
+def choose(page: Any, option: str) -> None:
+    """Open the "Arm" chooser and pick ``option`` as a student would."""
+    page.get_by_label("Arm", exact=True).first.click()
+    page.get_by_role("option", name=option, exact=True).click()
+
+
+def test_planar3_moving_theta3_updates_every_term_of_every_joint(browser_context: Any) -> None:
+    with start_app("--arm", "planar3") as app:
+        page = open_app(browser_context, app.url)
+        try:
+            wait_room(page, 3)
+            before = check_against_pinocchio(page, "planar3")
+            assert page.get_by_test_id("tau4-total").count() == 0
+            thumb = slider_thumb(page, "θ3 (")
+            thumb.focus()
+            for _ in range(5):
+                thumb.press("ArrowRight")
+                page.wait_for_timeout(30)
+            page.wait_for_timeout(300)
+            after = wait_changed(page, before)
+            # θ3 moved by whole slider steps of 1°; nothing else moved
+            assert after["q"][:2] == before["q"][:2]
+            assert after["q"][2] != before["q"][2]
+            step_deg = np.degrees(after["q"][2] - before["q"][2])
+            assert step_deg == pytest.approx(round(step_deg), abs=1e-9)
+            page.wait_for_timeout(500)
+            check_against_pinocchio(page, "planar3")
+            # the slider shows the angle in degrees
+            shown = float(thumb.get_attribute("aria-valuenow"))
+            assert shown == pytest.approx(np.degrees(read_room(page)["q"][2]), abs=1e-6)
+        finally:
+            page.close()
+
+
+def test_the_chooser_opens_the_elbow_arm_and_the_scara_and_returns(browser_context: Any) -> None:
+    with start_app() as app:
+        page = open_app(browser_context, app.url)
+        try:
+            page.get_by_test_id("tau2-total").wait_for(state="attached", timeout=90_000)
+            arm = json.loads(page.get_by_test_id("state").get_attribute("data-arm"))
+            assert arm["key"] == "lecture2" and arm["n"] == 2
+            choose(page, "elbow3")
+            wait_room(page, 3)
+            elbow = check_against_pinocchio(page, "elbow3")
+            assert [j["type"] for j in elbow["arm"]["joints"]] == ["revolute"] * 3
+            # the joint limits bound the sliders: the shoulder turns ±90°
+            root = slider_thumb(page, "θ2 (")
+            assert float(root.get_attribute("aria-valuemax")) == pytest.approx(90.0)
+            assert float(root.get_attribute("aria-valuemin")) == pytest.approx(-90.0)
+            # every link's diagram balances on screen, and τ_i read off it matches
+            page.get_by_role("tab", name="Free body").click()
+            balance = page.get_by_test_id("robot-balance")
+            balance.wait_for(state="attached", timeout=10_000)
+            assert "Every link balances" in balance.inner_text()
+            for i in range(1, 4):
+                fbd = float(page.get_by_test_id(f"fbd-tau{i}").get_attribute("data-value"))
+                total = float(page.get_by_test_id(f"tau{i}-total").get_attribute("data-value"))
+                assert fbd == pytest.approx(total, abs=1e-9)
+                residuals = page.get_by_test_id(f"balance-link{i}").inner_text()
+                force, moment = (float(x.split()[0]) for x in residuals.split("\t")[1:3])
+                assert force < 1e-9 and moment < 1e-9, residuals
+            page.get_by_role("tab", name="Torques").click()
+
+            choose(page, "scara")
+            wait_room(page, 4)
+            scara = check_against_pinocchio(page, "scara")
+            kinds = [j["type"] for j in scara["arm"]["joints"]]
+            assert kinds == ["revolute", "revolute", "prismatic", "revolute"]
+            assert page.get_by_test_id("state").count() == 1  # one page, not two
+            # the quill's slider is in metres and bounded by its travel
+            quill = slider_thumb(page, "d3 (m)")
+            assert float(quill.get_attribute("aria-valuemin")) == pytest.approx(0.0)
+            assert float(quill.get_attribute("aria-valuemax")) == pytest.approx(
+                ROBOT_QUILL_TRAVEL_M
+            )
+
+            choose(page, "lecture2")
+            page.get_by_test_id("tau2-total").wait_for(state="attached", timeout=90_000)
+            page.wait_for_timeout(500)
+            assert page.get_by_test_id("tau3-total").count() == 0
+            arm = json.loads(page.get_by_test_id("state").get_attribute("data-arm"))
+            assert arm["key"] == "lecture2"
+        finally:
+            page.close()
+
+
+ROBOT_QUILL_TRAVEL_M = 0.15  # the SCARA's quill in assets/robots/scara/scara.urdf

@@ -1,0 +1,231 @@
+"""The robot room (app.features.robot): its state, its panels, and a room on a live server.
+
+The numbers on the panels are compared with Pinocchio in tests/test_browser_robot.py;
+here: the sliders' ranges and units, validation of what a browser sends, escaping,
+one recompute per change, and switching arms over a raw websocket.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Iterator
+from typing import Any
+
+import numpy as np
+import pytest
+from browser_support import RawViserClient
+
+from app.config import AppConfig
+from app.features.robot.model import (
+    RobotState,
+    joint_specs,
+    recompute_robot,
+)
+from app.features.robot.panels import render_ledger, render_matrices, render_state
+from app.physics import SerialArm
+from app.robots import load_robot
+from app.server import LabApp, start
+
+# ------------------------------------------------------------------ state and specs
+
+
+def test_sliders_follow_the_joint_types_and_limits() -> None:
+    scara = load_robot("scara")
+    specs = {s.key: s for s in joint_specs(scara)}
+    assert [specs[f"q{i}"].label for i in range(1, 5)] == [
+        "θ1 (deg)",
+        "θ2 (deg)",
+        "d3 (m)",
+        "θ4 (deg)",
+    ]
+    assert (specs["q3"].minimum, specs["q3"].maximum) == (0.0, 0.15)  # the quill's travel
+    # a combining dot (U+0307) or two (U+0308) over the letter, as for θ̇ and θ̈
+    assert specs["qd3"].label == "d\u03073 (m/s)"
+    assert specs["qdd3"].label == "d\u03083 (m/s²)"
+    elbow = load_robot("elbow3")
+    q3 = {s.key: s for s in joint_specs(elbow)}["q3"]
+    # ±2.6 rad is ±148.969...°: the slider ends are rounded inward to 0.1°
+    assert (q3.minimum, q3.maximum) == (-148.9, 148.9)
+    assert math.radians(q3.maximum) <= 2.6
+
+
+def test_a_value_from_the_browser_is_checked_and_named() -> None:
+    spec = {s.key: s for s in joint_specs(load_robot("elbow3"))}["q2"]
+    assert spec.check(45) == pytest.approx(math.pi / 4)
+    for bad, words in (
+        (91.0, "θ2 must be between -90 and 90 deg"),
+        (float("nan"), "θ2 must be a finite number"),
+        ("1e9", "θ2 must be a number"),
+        (True, "θ2 must be a number"),
+    ):
+        with pytest.raises(ValueError, match=words):
+            spec.check(bad)
+
+
+def test_the_state_holds_one_entry_per_joint() -> None:
+    arm = load_robot("planar3")
+    state = RobotState.default(arm)
+    assert len(state.q) == len(state.qd) == len(state.qdd) == 3
+    with pytest.raises(ValueError, match="q must have 3 entries"):
+        state.replace(q=(0.1, 0.2))
+    with pytest.raises(ValueError, match=r"qd\[1\] must be a finite number"):
+        state.replace(qd=(0.1, float("inf"), 0.0))
+    with pytest.raises(ValueError, match="unknown term"):
+        state.replace(visible_terms=frozenset({"friction"}))
+    # the default pose lies inside every joint's limits
+    for spec in joint_specs(arm)[:3]:
+        assert spec.minimum <= spec.display(state.q[spec.index]) <= spec.maximum
+
+
+# ------------------------------------------------------------------ panels
+
+
+def _hand_arm() -> SerialArm:
+    """A 2-link planar arm built by hand, so its numbers can be written out here."""
+    return SerialArm.planar(m=(2.0, 1.5), l=(0.8, 0.6), lc=(0.4, 0.3), I=(0.107, 0.045))
+
+
+def test_the_ledger_shows_the_closed_form_of_the_lecture_for_two_links() -> None:
+    arm = _hand_arm()
+    q, qd, qdd = (math.radians(30), math.radians(45)), (1.0, 0.5), (0.5, 1.0)
+    state = RobotState(arm, q, qd, qdd)
+    html = render_ledger(state, recompute_robot(state))
+    # eqs. 11-12 written out (CONVENTIONS): the Coriolis term of joint 1 is -2h θ̇1θ̇2
+    m2, l1, lc2 = 1.5, 0.8, 0.3
+    h = m2 * l1 * lc2 * math.sin(q[1])
+    expected = -2.0 * h * qd[0] * qd[1]
+    assert _value(html, "tau1-coriolis") == pytest.approx(expected, rel=1e-12)
+    assert _value(html, "tau2-centripetal") == pytest.approx(h * qd[0] ** 2, rel=1e-12)
+    assert _value(html, "tau1-centripetal") == pytest.approx(-h * qd[1] ** 2, rel=1e-12)
+    assert _value(html, "tau2-coriolis") == pytest.approx(0.0, abs=1e-12)
+
+
+def _value(html: str, test_id: str) -> float:
+    start = html.index(f'data-testid="{test_id}" data-value="') + len(
+        f'data-testid="{test_id}" data-value="'
+    )
+    return float(html[start : html.index('"', start)])
+
+
+def test_joint_names_from_a_file_are_escaped() -> None:
+    arm = _hand_arm()
+    links = tuple(
+        type(link)(**{**link.__dict__, "joint": f"<img src=x onerror=alert({k})>"})
+        for k, link in enumerate(arm.links)
+    )
+    hostile = SerialArm(links, arm.gravity, arm.tip, name="<b>bold</b>")
+    state = RobotState.default(hostile)
+    derived = recompute_robot(state)
+    for html in (render_ledger(state, derived), render_state(state, "x")):
+        assert "<img" not in html and "<b>bold" not in html
+    assert "&lt;img" in render_ledger(state, derived)
+
+
+def test_the_matrices_show_h_and_the_coefficients() -> None:
+    arm = load_robot("elbow3")
+    state = RobotState.default(arm)
+    derived = recompute_robot(state)
+    html = render_matrices(state, derived)
+    assert 'data-testid="christoffel"' in html
+    assert html.count("<tr>") == 3 * 6  # h_ijk for j <= k: 6 per joint
+    H = derived.split.H
+    assert np.allclose(H, H.T) and np.all(np.linalg.eigvalsh(H) > 0)
+
+
+# ------------------------------------------------------------------ a room on a live server
+
+
+@pytest.fixture(scope="module")
+def lab() -> Iterator[LabApp]:
+    app = start(AppConfig(port=0, verbose=False, arm="elbow3", features=()))
+    assert app.wait_ready(120)
+    try:
+        yield app
+    finally:
+        app.stop()
+
+
+def _room(lab: LabApp, before: set[int]) -> Any:
+    deadline = time.monotonic() + 30.0
+    while True:
+        new = set(lab.rooms) - before
+        if new:
+            return lab.rooms[min(new)]
+        assert time.monotonic() < deadline, "no room was built"
+        time.sleep(0.02)
+
+
+def _uuid(client: RawViserClient, label: str) -> str:
+    client.uuid_for_label(label)
+    with client._lock:
+        found = [u for u, p in client.gui.items() if p.get("label") == label]
+    assert len(found) == 1, (label, found)
+    return found[0]
+
+
+def test_bad_values_get_a_message_and_change_nothing(lab: LabApp) -> None:
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        start_state, start_recomputes = room.state, room.recomputes
+        slider = _uuid(client, "θ2 (deg)")
+        client.set_value(slider, 500.0)
+        client.wait_for(lambda: any("θ2 must be between" in h for h in client.html_containing("⚠")))
+        assert room.state == start_state and room.recomputes == start_recomputes
+        client.set_value(slider, 10.0)
+        client.wait_for(lambda: room.state.q[1] == pytest.approx(math.radians(10.0)))
+        time.sleep(0.2)
+        with room.lock:
+            assert room.recomputes == start_recomputes + 1  # one recompute per change
+            assert room.state.q[0] == start_state.q[0] and room.state.q[2] == start_state.q[2]
+    finally:
+        client.close()
+
+
+def _notified(client: RawViserClient, text: str) -> bool:
+    with client._lock:
+        return any("Notification" in str(m.get("type")) and text in str(m) for m in client.messages)
+
+
+def test_switching_arms_builds_the_other_room_and_a_refused_arm_keeps_the_page(
+    lab: LabApp,
+) -> None:
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        lab.switch_arm(room.client, "no-such-arm")
+        client.wait_for(lambda: _notified(client, "Cannot open no-such-arm"))
+        assert lab.rooms.get(room.client.client_id) is room and not room.closed
+        lab.switch_arm(room.client, "scara")
+        client.wait_for(
+            lambda: (r := lab.rooms.get(room.client.client_id)) is not None and r.key == "scara"
+        )
+        assert room.closed
+        assert lab.rooms[room.client.client_id].arm.n == 4
+    finally:
+        client.close()
+
+
+def test_a_robot_file_of_ones_own_opens_even_without_its_meshes(tmp_path: Any) -> None:
+    from app.robots import robot_path
+
+    mine = tmp_path / "myarm.urdf"  # the meshes' relative paths do not resolve here
+    mine.write_text(robot_path("planar3").read_text())
+    app = start(AppConfig(port=0, verbose=False, arm="myarm", robot_path=str(mine), features=()))
+    try:
+        assert app.wait_ready(120)
+        client = RawViserClient(f"http://127.0.0.1:{app.port}")
+        try:
+            room = _room(app, set())
+            assert room.key == "myarm" and room.arm.n == 3
+            client.wait_for(
+                lambda: bool(client.html_containing("&quot;key&quot;: &quot;myarm&quot;"))
+            )
+            assert client.html_containing('data-testid="tau3-total"')
+        finally:
+            client.close()
+    finally:
+        app.stop()
