@@ -13,8 +13,13 @@ For each update it times:
 Baselines measured in the same run: a bare ``torque_terms`` call, and a minimal
 one-value update (one HTML element set to one number, atomic + flush + encode).
 
-Usage: python bench/app_update.py [--updates N] [--no-features]
-Target: the app's update + encode median under 2 ms.
+With ``--arms``, the same for the robot room (app.features.robot) of planar3 (n = 3)
+and arm6 (n = 6), next to the 2-link house (n = 2), in one run: each room's update
+is RobotRoom.set_state (term_split, forward kinematics, the free-body vectors,
+the meshes' poses, the ledger, matrices and balance panels) plus the encode.
+
+Usage: python bench/app_update.py [--updates N] [--no-features] [--arms]
+Target: the app's update + encode median under 2 ms (at n = 6 too).
 """
 
 from __future__ import annotations
@@ -38,7 +43,6 @@ from browser_support import RawViserClient  # noqa: E402
 from app.config import AppConfig  # noqa: E402
 from app.physics import torque_terms  # noqa: E402
 from app.server import start  # noqa: E402
-from app.session import Session  # noqa: E402
 from app.state import ArmState  # noqa: E402
 
 TARGET_MS = 2.0
@@ -47,7 +51,7 @@ TARGET_MS = 2.0
 class Capture:
     """Collect the messages queued for one client (bench instrumentation only)."""
 
-    def __init__(self, session: Session) -> None:
+    def __init__(self, session: Any) -> None:
         self.conn = session.client._websock_connection
         self.original = self.conn.queue_message
         self.messages: list[Any] = []
@@ -72,11 +76,86 @@ def median_ms(samples: list[float]) -> float:
     return 1e3 * statistics.median(samples)
 
 
+def room_updates(name: str, updates: int) -> tuple[float, float, float, int]:
+    """(update, encode, CPU) medians in ms and the median bytes, for robot ``name``."""
+    from app.features.robot.model import joint_specs
+
+    app = start(AppConfig(port=0, verbose=False, arm=name, features=()))
+    app.wait_ready()
+    client = RawViserClient(app.url)
+    try:
+        deadline = time.monotonic() + 60
+        while not app.rooms and time.monotonic() < deadline:
+            time.sleep(0.02)
+        room = next(iter(app.rooms.values()))
+        time.sleep(1.0)  # let the first camera report and framing pass
+        capture = Capture(room)
+        capture.messages.clear()
+        specs = {s.key: s for s in joint_specs(room.arm)}
+        last = specs[f"q{room.arm.n}"]
+        state = room.state
+        states = []
+        for k in range(updates):
+            value = last.minimum + (k % 90) / 90.0 * (last.maximum - last.minimum)
+            s = state.with_joint(last, value * last.to_si)
+            if k % 3 == 1:
+                s = s.with_joint(specs["qd1"], 0.1 * (k % 50))
+            states.append(s)
+        update_s, encode_s, cpu_s, sizes = [], [], [], []
+        for warm in (True, False):
+            for s in states[:20] if warm else states:
+                c0, t0 = time.thread_time(), time.perf_counter()
+                room.set_state(s)
+                t1 = time.perf_counter()
+                sizes.append(capture.encode())
+                t2, c2 = time.perf_counter(), time.thread_time()
+                if not warm:
+                    update_s.append(t1 - t0)
+                    encode_s.append(t2 - t1)
+                    cpu_s.append(c2 - c0)
+    finally:
+        client.close()
+        app.stop()
+    return (
+        median_ms(update_s),
+        median_ms(encode_s),
+        median_ms(cpu_s),
+        int(statistics.median(sizes)),
+    )
+
+
+def arms(updates: int) -> int:
+    """The 2-link house next to the rooms of planar3 and arm6, in one run."""
+    rows = []
+    for name in ("planar3", "arm6"):
+        rows.append((name, *room_updates(name, updates)))
+    print(f"app_update --arms: {updates} updates each (robot room, no features)")
+    print("  arm      n  update ms  encode ms  CPU ms  bytes/update")
+    for name, up, enc, cpu, size in rows:
+        from app.robots import load_robot
+
+        n = load_robot(name).n
+        print(f"  {name:<8} {n}  {up:9.3f}  {enc:9.3f}  {cpu:6.3f}  {size:12d}")
+        verdict = "PASS" if up + enc < TARGET_MS else "FAIL"
+        print(f"  target: {name} update + encode < {TARGET_MS} ms -> {up + enc:.3f} ms {verdict}")
+    return 0
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--updates", type=int, default=400)
     parser.add_argument("--no-features", action="store_true", help="the core views only")
+    parser.add_argument("--arms", action="store_true", help="also the rooms at n = 3 and 6")
     args = parser.parse_args()
+    if args.arms:
+        status = main_two_link(args)
+        arms(args.updates)
+        return status
+    return main_two_link(args)
+
+
+def main_two_link(args: argparse.Namespace) -> int:
+    """The 2-link house: update, encode and the two baselines."""
 
     config = AppConfig(port=0, verbose=False, features=() if args.no_features else None)
     app = start(config)

@@ -32,7 +32,7 @@ from app.features.robot.model import (
     recompute_robot,
 )
 from app.features.robot.panels import render_ledger, render_matrices, render_state, torque_unit
-from app.features.robot.scene import ARROW_KINDS, RobotScene
+from app.features.robot.scene import ARROW_KINDS, RobotScene, _cross
 from app.physics import SerialArm
 
 if TYPE_CHECKING:
@@ -59,15 +59,32 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
     """Each link's free-body diagram checked (eqs. 1 and 3) and τ_i read off it (eq. 6)."""
     from app.views.mathml import fmt
 
+    links = derived.links
+
+    def stack(name: str) -> np.ndarray:
+        return np.array([getattr(w, name) for w in links])
+
+    # eq. 1: f_in + f_out + m g − m v̇_c = 0; eq. 3: the moments about C_i add up to 0
+    f_in, f_out, c = stack("f_in"), stack("f_out"), stack("p_com")
+    forces = f_in + f_out + stack("weight") + stack("inertial_force")
+    moments = (
+        stack("n_in")
+        + stack("n_out")
+        + _cross(stack("p_joint") - c, f_in)
+        + _cross(stack("p_end") - c, f_out)
+        + stack("inertial_torque")
+    )
+    force_error = np.sqrt((forces**2).sum(axis=1))
+    moment_error = np.sqrt((moments**2).sum(axis=1))
     rows = []
-    for w in derived.links:
+    for k, w in enumerate(links):
         i = w.index
         kind = state.arm.joint_types[i - 1]
         along = "f" if kind == "prismatic" else "N"
         rows.append(
             f'<tr data-testid="balance-link{i}"><td>link {i}</td>'
-            f"<td>{float(np.linalg.norm(w.force_residual())):.1e} N</td>"
-            f"<td>{float(np.linalg.norm(w.moment_residual())):.1e} N·m</td>"
+            f"<td>{force_error[k]:.1e} N</td>"
+            f"<td>{moment_error[k]:.1e} N·m</td>"
             f"<td>b<sub>{i}</sub>ᵀ{along}<sub>{i - 1},{i}</sub> = "
             f'<span data-testid="fbd-tau{i}" data-value="{w.tau!r}">{fmt(w.tau, 3)}</span> '
             f"{torque_unit(kind)}</td></tr>"

@@ -1,8 +1,11 @@
 """The robot room's 3D view: the robot's meshes, a skeleton, joint axes and free-body vectors.
 
-- Meshes come from the URDF's visuals through viser's own URDF support
-  (``viser.extras.ViserUrdf``), one yourdfpy model per file shared by every browser
-  (its configuration is set under a lock, since ViserUrdf poses from it).
+- Meshes come from the URDF's visuals (parsed with yourdfpy, loaded with trimesh once
+  per file and shared by every browser). Each URDF link is a frame node nested in
+  its parent's, as the file's tree is, with its visuals under it; a change moves only
+  the frames of the joints whose q changed (two setters each). Visuals whose mesh
+  file cannot be found (a ``package://`` path, say) are skipped: the skeleton shows
+  the arm anyway.
 - The skeleton joins the joints' origins to the tip; the centroids are dots.
 - "joint axes" draws each joint's axis b_i through its origin (τ_i = b_iᵀN_{i−1,i},
   lecture eq. 6, is the moment's component along it).
@@ -18,7 +21,9 @@ so a redraw costs a few messages whatever n is.
 from __future__ import annotations
 
 import logging
-import threading
+import math
+import re
+from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -54,12 +59,101 @@ FORCE_KINDS = ("f_in", "weight", "inertial_force")
 MOMENT_KINDS = ("n_in", "gyroscopic_torque")
 
 
+@dataclass(frozen=True)
+class _Joint:
+    """One URDF joint as the scene poses it: T_parent_child = origin · motion(q)."""
+
+    name: str
+    parent: str
+    child: str
+    kind: str  # revolute, continuous, prismatic or fixed
+    origin: np.ndarray  # 4x4
+    axis: np.ndarray  # unit, in the joint frame
+
+
+@dataclass(frozen=True)
+class _Model:
+    """A URDF file's tree and meshes: (link -> (vertices, faces, rgba)) per visual."""
+
+    root: str
+    joints: tuple[_Joint, ...]
+    meshes: dict[str, list[tuple[np.ndarray, np.ndarray, tuple[float, float, float, float]]]]
+
+
 @cache
-def _urdf_model(path: str) -> tuple[Any, threading.Lock]:
+def _urdf_model(path: str) -> _Model:
+    import trimesh
     import yourdfpy
 
-    model = yourdfpy.URDF.load(path, load_meshes=True, build_scene_graph=True)
-    return model, threading.Lock()
+    urdf = yourdfpy.URDF.load(path, load_meshes=False, build_scene_graph=False)
+    robot = urdf.robot
+    children = {j.child for j in robot.joints}
+    root = next(link.name for link in robot.links if link.name not in children)
+    joints = tuple(
+        _Joint(
+            j.name,
+            j.parent,
+            j.child,
+            j.type,
+            np.eye(4) if j.origin is None else np.asarray(j.origin, dtype=float),
+            np.asarray(j.axis if j.axis is not None else (1.0, 0.0, 0.0), dtype=float)
+            / max(float(np.linalg.norm(j.axis if j.axis is not None else (1.0, 0, 0))), 1e-12),
+        )
+        for j in robot.joints
+    )
+    folder = Path(path).parent
+    meshes: dict[str, list[tuple[np.ndarray, np.ndarray, tuple[float, float, float, float]]]] = {}
+    for link in robot.links:
+        for visual in link.visuals:
+            geometry = visual.geometry
+            if geometry is None or geometry.mesh is None:
+                continue
+            file = folder / geometry.mesh.filename
+            if not file.is_file():
+                log.info("%s: visual mesh %s not found; skipped", path, geometry.mesh.filename)
+                continue
+            mesh: Any = trimesh.load(file, force="mesh")
+            if geometry.mesh.scale is not None:
+                mesh.apply_scale(geometry.mesh.scale)
+            if visual.origin is not None:
+                mesh.apply_transform(np.asarray(visual.origin, dtype=float))
+            meshes.setdefault(link.name, []).append(
+                (np.asarray(mesh.vertices, dtype=np.float32), np.asarray(mesh.faces), MESH_RGBA)
+            )
+    return _Model(root, joints, meshes)
+
+
+def _motion(joint: _Joint, q: float) -> np.ndarray:
+    """origin · (rotation about the axis by q, or translation along it by q)."""
+    T = np.eye(4)
+    if joint.kind in ("revolute", "continuous"):
+        x, y, z = joint.axis
+        c, s_, v = math.cos(q), math.sin(q), 1.0 - math.cos(q)
+        T[:3, :3] = (
+            (c + x * x * v, x * y * v - z * s_, x * z * v + y * s_),
+            (y * x * v + z * s_, c + y * y * v, y * z * v - x * s_),
+            (z * x * v - y * s_, z * y * v + x * s_, c + z * z * v),
+        )
+    elif joint.kind == "prismatic":
+        T[:3, 3] = q * joint.axis
+    return joint.origin @ T
+
+
+def _wxyz(R: np.ndarray) -> tuple[float, float, float, float]:
+    """A rotation matrix as a unit quaternion (w, x, y, z), by Shepperd's method."""
+    m = R.tolist()
+    trace = m[0][0] + m[1][1] + m[2][2]
+    if trace > 0.0:
+        k = 0.5 / math.sqrt(trace + 1.0)
+        return (0.25 / k, (m[2][1] - m[1][2]) * k, (m[0][2] - m[2][0]) * k, (m[1][0] - m[0][1]) * k)
+    if m[0][0] > m[1][1] and m[0][0] > m[2][2]:
+        k = 2.0 * math.sqrt(1.0 + m[0][0] - m[1][1] - m[2][2])
+        return ((m[2][1] - m[1][2]) / k, 0.25 * k, (m[0][1] + m[1][0]) / k, (m[0][2] + m[2][0]) / k)
+    if m[1][1] > m[2][2]:
+        k = 2.0 * math.sqrt(1.0 + m[1][1] - m[0][0] - m[2][2])
+        return ((m[0][2] - m[2][0]) / k, (m[0][1] + m[1][0]) / k, 0.25 * k, (m[1][2] + m[2][1]) / k)
+    k = 2.0 * math.sqrt(1.0 + m[2][2] - m[0][0] - m[1][1])
+    return ((m[1][0] - m[0][1]) / k, (m[0][2] + m[2][0]) / k, (m[1][2] + m[2][1]) / k, 0.25 * k)
 
 
 def reach(derived: RobotDerived) -> float:
@@ -68,33 +162,65 @@ def reach(derived: RobotDerived) -> float:
     return max(0.2, float(np.linalg.norm(points, axis=1).max()))
 
 
-def arrow_scales(derived: RobotDerived, length_m: float) -> tuple[float, float]:
+def vectors(derived: RobotDerived) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """(starts, vectors), each (n, 3), of every kind of free-body arrow."""
+    links = derived.links
+    joints = np.array([w.p_joint for w in links])
+    centroids = np.array([w.p_com for w in links])
+    return {
+        kind: (joints if kind in ("f_in", "n_in") else centroids,
+               np.array([getattr(w, kind) for w in links]))
+        for kind in ARROW_KINDS
+    }  # fmt: skip
+
+
+def arrow_scales(
+    drawn: dict[str, tuple[np.ndarray, np.ndarray]], length_m: float
+) -> tuple[float, float]:
     """Metres per newton and per newton-metre: the largest force (and moment) drawn is
     ``length_m`` long."""
-    links = derived.links
-    forces = [float(np.linalg.norm(getattr(w, k))) for w in links for k in FORCE_KINDS]
-    moments = [float(np.linalg.norm(getattr(w, k))) for w in links for k in MOMENT_KINDS]
-    return length_m / max(max(forces), 1e-9), length_m / max(max(moments), 1e-9)
+
+    def largest(kinds: tuple[str, ...]) -> float:
+        return max(float(np.sqrt((drawn[k][1] ** 2).sum(axis=1)).max()) for k in kinds)
+
+    return length_m / max(largest(FORCE_KINDS), 1e-9), length_m / max(largest(MOMENT_KINDS), 1e-9)
 
 
-def _arrow(start: np.ndarray, vector: np.ndarray, head: float) -> list[np.ndarray]:
-    """A shaft and two head strokes, as (3, 2, 3) segments (none for a zero vector)."""
-    end = start + vector
-    length = float(np.linalg.norm(vector))
-    if length < 1e-9:
-        return []
-    u = vector / length
-    side = np.cross(u, [0.0, 0.0, 1.0])
-    if np.linalg.norm(side) < 1e-6:
-        side = np.cross(u, [1.0, 0.0, 0.0])
-    side /= np.linalg.norm(side)
-    h = min(head, 0.35 * length)
-    back = end - h * u
-    return [
-        np.array([start, end]),
-        np.array([end, back + 0.5 * h * side]),
-        np.array([end, back - 0.5 * h * side]),
-    ]
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of (K, 3) arrays (numpy's cross is slow on small ones)."""
+    return np.stack(
+        (
+            a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1],
+            a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0],
+        ),
+        axis=1,
+    )
+
+
+def arrows(starts: np.ndarray, vectors: np.ndarray, head: float) -> np.ndarray:
+    """Shaft and two head strokes of every arrow, (3K, 2, 3): all shafts, then the
+    left strokes, then the right ones. A zero vector gives three zero-length segments
+    (so the count, and the colours, never change)."""
+    length = np.sqrt((vectors**2).sum(axis=1))
+    u = vectors / np.where(length > 1e-12, length, 1.0)[:, None]
+    side = _cross(u, np.tile((0.0, 0.0, 1.0), (len(u), 1)))
+    flat = np.sqrt((side**2).sum(axis=1)) < 1e-6  # along z (or zero): a side along y
+    side[flat] = _cross(u[flat], np.tile((1.0, 0.0, 0.0), (int(flat.sum()), 1)))
+    norm = np.sqrt((side**2).sum(axis=1))
+    side /= np.where(norm > 1e-12, norm, 1.0)[:, None]
+    h = np.minimum(head, 0.35 * length)[:, None]
+    ends = starts + vectors
+    back = ends - h * u
+    shaft = np.stack((starts, ends), axis=1)
+    left = np.stack((ends, back + 0.5 * h * side), axis=1)
+    right = np.stack((ends, back - 0.5 * h * side), axis=1)
+    return np.concatenate((shaft, left, right)).astype(np.float32)
+
+
+def _safe(name: str) -> str:
+    """A link name as a scene-node name (no slashes or spaces)."""
+    return re.sub(r"[^A-Za-z0-9_.-]", "_", name) or "link"
 
 
 def _rgb(colour: str) -> tuple[float, float, float]:
@@ -111,9 +237,8 @@ class RobotScene:
         self._client = client
         self._scene = client.scene
         self._arm = state.arm
-        self._urdf: Any = None
-        self._urdf_lock: threading.Lock | None = None
-        self._urdf_order: list[int] = []
+        self._frames: list[tuple[int, _Joint, Any]] = []  # (joint index, joint, frame)
+        self._posed: tuple[float, ...] | None = None
         derived0 = None
         if urdf_path is not None:
             self._add_meshes(urdf_path)
@@ -134,16 +259,18 @@ class RobotScene:
             thickness_units="screen",
         )
         self.axes = scene.add_line_segments("/robot_lines/axes", zero, _rgb(AXIS_COLOUR), **_THIN)
-        self.arrows = {
-            kind: scene.add_line_segments(
-                f"/robot_lines/fbd/{kind}",
-                zero,
-                _rgb(colour),
-                thickness=3.0,
-                thickness_units="screen",
-            )
-            for kind, (colour, _caption) in ARROW_KINDS.items()
-        }
+        # every free-body arrow in one node: n arrows of each kind, 3 segments each,
+        # kind after kind; the colours are set once
+        colours = np.concatenate(
+            [np.tile(hex_rgb(colour), (3 * n, 2, 1)) for colour, _ in ARROW_KINDS.values()]
+        ).astype(np.uint8)
+        self.arrows = scene.add_line_segments(
+            "/robot_lines/fbd",
+            np.zeros((len(colours), 2, 3), dtype=np.float32),
+            colours,
+            thickness=3.0,
+            thickness_units="screen",
+        )
         self.centroids = scene.add_point_cloud(
             "/robot_lines/centroids",
             np.zeros((n, 3)),
@@ -153,23 +280,50 @@ class RobotScene:
         )
         self.force_scale = 0.0
         self.moment_scale = 0.0
+        self._fbd_shown = True
+        self._axes_shown = True
 
     def _add_meshes(self, path: Path) -> None:
         try:
-            from viser.extras import ViserUrdf
-
-            model, lock = _urdf_model(str(path))
-            with lock:
-                # see-through, so that the free-body vectors inside the links show
-                self._urdf = ViserUrdf(
-                    self._client, model, root_node_name="/robot", mesh_color_override=MESH_RGBA
-                )
-            names = list(self._urdf.get_actuated_joint_names())
-            self._urdf_order = [self._arm.joint_names.index(name) for name in names]
-            self._urdf_lock = lock
+            model = _urdf_model(str(path))
         except Exception as exc:  # the skeleton is drawn anyway
             log.warning("the meshes of %s could not be shown: %s", path, exc)
-            self._urdf = None
+            return
+        scene = self._scene
+        node = {model.root: "/robot"}
+        scene.add_frame("/robot", show_axes=False)
+        for k, (vertices, faces, rgba) in enumerate(model.meshes.get(model.root, [])):
+            scene.add_mesh_simple(
+                f"/robot/mesh{k}",
+                vertices,
+                faces,
+                color=(rgba[0], rgba[1], rgba[2]),
+                opacity=rgba[3],
+            )
+        index = {name: i for i, name in enumerate(self._arm.joint_names)}
+        pending = list(model.joints)
+        while pending:  # parents before children, whatever the file's order
+            ready = [j for j in pending if j.parent in node]
+            if not ready:
+                break
+            for joint in ready:
+                pending.remove(joint)
+                path_name = f"{node[joint.parent]}/{_safe(joint.child)}"
+                node[joint.child] = path_name
+                T = _motion(joint, 0.0)
+                frame = scene.add_frame(
+                    path_name, show_axes=False, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3]
+                )
+                for k, (vertices, faces, rgba) in enumerate(model.meshes.get(joint.child, [])):
+                    scene.add_mesh_simple(
+                        f"{path_name}/mesh{k}",
+                        vertices,
+                        faces,
+                        color=(rgba[0], rgba[1], rgba[2]),
+                        opacity=rgba[3],
+                    )
+                if joint.kind != "fixed" and joint.name in index:
+                    self._frames.append((index[joint.name], joint, frame))
 
     def camera(
         self, derived: RobotDerived
@@ -189,10 +343,12 @@ class RobotScene:
 
     def update(self, state: RobotState, derived: RobotDerived) -> None:
         """Pose the meshes and redraw the lines for ``state``."""
-        if self._urdf is not None and self._urdf_lock is not None:
-            q = np.array([state.q[i] for i in self._urdf_order])
-            with self._urdf_lock:
-                self._urdf.update_cfg(q)
+        for i, joint, frame in self._frames:
+            if self._posed is None or self._posed[i] != state.q[i]:
+                T = _motion(joint, state.q[i])
+                frame.wxyz = _wxyz(T[:3, :3])
+                frame.position = T[:3, 3]
+        self._posed = state.q
         points = derived.joint_points()
         self.skeleton.points = np.stack([points[:-1], points[1:]], axis=1).astype(np.float32)
         self.centroids.points = np.asarray(derived.kin.c[:, :, 0].T, dtype=np.float32)
@@ -201,22 +357,24 @@ class RobotScene:
             p = points[:-1]
             half = 0.18 * self.reach_m
             self.axes.points = np.stack([p - half * b, p + half * b], axis=1).astype(np.float32)
-        self.axes.visible = state.axes
+        if self._axes_shown != state.axes:
+            self.axes.visible = state.axes
+            self._axes_shown = state.axes
         self._draw_arrows(state, derived)
 
     def _draw_arrows(self, state: RobotState, derived: RobotDerived) -> None:
-        for handle in self.arrows.values():
-            handle.visible = state.fbd
+        if self._fbd_shown != state.fbd:
+            self.arrows.visible = state.fbd
+            self._fbd_shown = state.fbd
         if not state.fbd:
             return
-        per_n, per_nm = arrow_scales(derived, 0.3 * self.reach_m)
+        drawn = vectors(derived)
+        per_n, per_nm = arrow_scales(drawn, 0.3 * self.reach_m)
         self.force_scale, self.moment_scale = per_n, per_nm
         head = 0.04 * self.reach_m
-        for kind, handle in self.arrows.items():
-            scale = per_n if kind in FORCE_KINDS else per_nm
-            segments: list[np.ndarray] = []
-            for w in derived.links:
-                at = w.p_joint if kind in ("f_in", "n_in") else w.p_com
-                segments += _arrow(np.asarray(at), scale * np.asarray(getattr(w, kind)), head)
-            drawn = np.array(segments) if segments else np.zeros((1, 2, 3))
-            handle.points = drawn.astype(np.float32)
+        self.arrows.points = np.concatenate(
+            [
+                arrows(starts, (per_n if kind in FORCE_KINDS else per_nm) * values, head)
+                for kind, (starts, values) in drawn.items()
+            ]
+        )
