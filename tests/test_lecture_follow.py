@@ -219,7 +219,10 @@ def test_an_explorer_sees_their_own_randomised_arm_on_card_and_screen(
     tab = _tab(session)
 
     def on_own_arm() -> bool:
-        shown, preset = state_in(student), tab.instance.preset
+        instance = tab.instance  # None while the tab sets up the explorer's own exercise
+        if instance is None:
+            return False
+        shown, preset = state_in(student), instance.preset
         return (
             shown != class_arm
             and shown["q"] == list(preset.q)

@@ -72,9 +72,11 @@ def raw_ws(port: int, **headers: str) -> Any:
     )
 
 
-def session_of(lab: LabApp, count_before: int) -> Any:
-    wait_until(lambda: len(lab.sessions) > count_before, 60, "a session")
-    return lab.sessions[max(lab.sessions)]
+def session_of(lab: LabApp, before: set[int]) -> Any:
+    """The session of a client that was not in ``before`` (ids, so that sessions of
+    clients closed just before, still being taken down, do not count)."""
+    wait_until(lambda: bool(set(lab.sessions) - before), 60, "a session")
+    return lab.sessions[max(set(lab.sessions) - before)]
 
 
 # ----------------------------------------------------------------------------- pure parts
@@ -174,11 +176,12 @@ def test_a_message_flood_is_cut_and_another_client_keeps_working(
     lab: LabApp, caplog: pytest.LogCaptureFixture
 ) -> None:
     assert lab.access is not None
+    before = set(lab.sessions)
     honest = RawViserClient(f"http://127.0.0.1:{lab.port}")
-    honest_session = session_of(lab, 0)
-    n = len(lab.sessions)
+    honest_session = session_of(lab, before)
+    before = set(lab.sessions)
     flooder = RawViserClient(f"http://127.0.0.1:{lab.port}")
-    session_of(lab, n)
+    session_of(lab, before)
     try:
         slider = flooder.uuid_for_label("θ1")
         flood = msgspec.msgpack.encode(
@@ -213,9 +216,9 @@ def test_a_message_flood_is_cut_and_another_client_keeps_working(
 def test_strings_and_garbage_never_reach_viser_and_are_logged_with_a_count(
     lab: LabApp, caplog: pytest.LogCaptureFixture
 ) -> None:
-    n = len(lab.sessions)
+    before = set(lab.sessions)
     client = RawViserClient(f"http://127.0.0.1:{lab.port}")
-    session = session_of(lab, n)
+    session = session_of(lab, before)
     try:
         before = session.state
         slider = client.uuid_for_label("θ1")

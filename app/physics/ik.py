@@ -31,7 +31,10 @@ SINGULAR_SIN = 1e-9
 
 
 def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    """``angle`` in [-π, π). Python's % can round up to the modulus itself (a tiny
+    negative remainder becomes 2π), which would give π: that case wraps round."""
+    out = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return out - 2.0 * math.pi if out >= math.pi else out
 
 
 def forward_tip(l1: float, l2: float, q1: float, q2: float) -> tuple[float, float]:
