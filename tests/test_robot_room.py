@@ -229,3 +229,39 @@ def test_a_robot_file_of_ones_own_opens_even_without_its_meshes(tmp_path: Any) -
             client.close()
     finally:
         app.stop()
+
+
+def test_the_free_swing_plays_keeps_its_energy_and_pauses_for_a_slider(lab: LabApp) -> None:
+    from app.physics.free_motion import free_acceleration
+
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        start = room.state
+        client.set_value(_uuid(client, "θ2 (deg)"), 20.0)  # off the stops: ±90° shoulder
+        client.wait_for(lambda: room.state.q[1] == pytest.approx(math.radians(20.0)))
+        start = room.state
+        room.play()
+        client.wait_for(lambda: room.state.q != start.q, timeout=20)
+        client.wait_for(lambda: bool(client.html_containing("E = T + V")), timeout=20)
+        time.sleep(0.5)
+        with room.lock:
+            state = room.state
+            # what is shown is the free motion: q̈ = −H⁻¹(C + G), so every τ_i is 0
+            qdd = free_acceleration(room.arm, np.array(state.q), np.array(state.qd))
+            np.testing.assert_allclose(state.qdd, qdd, atol=1e-9)
+            for i in range(1, room.arm.n + 1):
+                assert abs(room.derived.term(i, "total")) < 1e-9
+        html = client.html_containing('data-testid="robot-motion"')[0]
+        energy = float(html.split('data-energy="')[1].split('"')[0])
+        first = float(html.split('data-start-energy="')[1].split('"')[0])
+        if "reached its limit" not in html:
+            assert energy == pytest.approx(first, abs=1e-4)
+        client.set_value(_uuid(client, "θ1 (deg)"), 5.0)  # the student takes the arm
+        client.wait_for(lambda: not room.playing)
+        client.wait_for(lambda: room.state.q[0] == pytest.approx(math.radians(5.0)))
+        room.back_to_start()
+        assert room.state == start
+    finally:
+        client.close()

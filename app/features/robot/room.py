@@ -34,6 +34,7 @@ from app.features.robot.model import (
 from app.features.robot.panels import render_ledger, render_matrices, render_state, torque_unit
 from app.features.robot.scene import ARROW_KINDS, RobotScene, _cross
 from app.physics import SerialArm
+from app.physics.free_motion import FreeState, free_acceleration, free_step, serial_energy
 
 if TYPE_CHECKING:
     import viser
@@ -45,6 +46,36 @@ log = logging.getLogger(__name__)
 ARM_LABEL = "Arm"
 """The chooser's label, in the 2-link house and here."""
 READOUT_WIDTH = 460
+PLAY_LABEL = "Let it swing (τ = 0)"
+PAUSE_LABEL = "Pause"
+FRAME_S = 1.0 / 30.0
+"""Time between frames of the swing (30 a second)."""
+SWING_DT_S = 1.0 / 120.0
+"""The integrator's step (classical Runge–Kutta)."""
+MAX_STEPS_PER_FRAME = 4
+"""Steps per frame at most: a busy server plays the swing slower, not choppier."""
+
+
+def render_motion(swing: tuple[float, float, float, bool] | None) -> str:
+    """Time and energy of the swing: (t s, E J, E at the start J, a stop was hit)."""
+    if swing is None:
+        return (
+            '<div class="rdl" data-testid="robot-motion" data-t="0">'
+            "<div class='rdl-note'>Press the button to let the arm go.</div></div>"
+        )
+    t, energy, start, stopped = swing
+    note = (
+        "A joint reached its limit and stopped: the stop took energy out."
+        if stopped
+        else "E = T + V stays the same while no joint is at a stop (energy balance)."
+    )
+    return (
+        f'<div class="rdl" data-testid="robot-motion" data-t="{t!r}" '
+        f'data-energy="{energy!r}" data-start-energy="{start!r}">'
+        f"<div>t = {t:.2f} s</div><div>E = T + V = {energy:.4f} J "
+        f"(at the start {start:.4f} J)</div><div class='rdl-note'>{note}</div></div>"
+    )
+
 
 _TERM_TITLES = {
     "inertial": "inertial",
@@ -135,6 +166,11 @@ class RobotRoom:
         self.sliders: dict[str, Any] = {}
         self.toggles: dict[str, Any] = {}
         self._syncing = False
+        self._player: threading.Thread | None = None
+        self._playing = threading.Event()
+        self._swing: FreeState | None = None
+        self._swing_start: tuple[RobotState, float] | None = None  # (state, energy J)
+        self._swing_stopped = False
         self._build(choices, urdf_path)
 
     # ------------------------------------------------------------------ reading
@@ -165,8 +201,93 @@ class RobotRoom:
         self.set_state(RobotState.default(self.arm))
 
     def close(self) -> None:
+        self._playing.clear()
         with self.lock:
             self.closed = True
+
+    # ------------------------------------------------------------------ free motion
+
+    @property
+    def playing(self) -> bool:
+        return self._playing.is_set()
+
+    def toggle_play(self) -> None:
+        """Start the free swing from the current pose, or pause it."""
+        if self.playing:
+            self.pause()
+        else:
+            self.play()
+
+    def play(self) -> None:
+        with self.lock:
+            if self.closed or self.playing:
+                return
+            state = self._state
+            q, qd = np.array(state.q), np.array(state.qd)
+            if self._swing is None or self._swing.q != state.q or self._swing.qd != state.qd:
+                # a new swing from what the sliders show
+                self._swing = FreeState(0.0, state.q, state.qd)
+                self._swing_start = (state, sum(serial_energy(self.arm, q, qd)))
+                self._swing_stopped = False
+            self._playing.set()
+            self.play_button.label = PAUSE_LABEL
+            self._player = threading.Thread(target=self._run, name="rdl-swing", daemon=True)
+            self._player.start()
+
+    def pause(self) -> None:
+        self._playing.clear()
+        with self.lock:
+            if not self.closed:
+                self.play_button.label = PLAY_LABEL
+
+    def back_to_start(self) -> None:
+        """Pause and put the arm back where the swing started."""
+        self.pause()
+        with self.lock:
+            if self._swing_start is not None:
+                self.set_state(self._swing_start[0])
+                self._swing = None
+                self.motion_html.content = render_motion(None)
+
+    def _run(self) -> None:
+        import time
+
+        last = time.perf_counter()
+        while self._playing.is_set() and not self.closed:
+            time.sleep(FRAME_S)
+            now = time.perf_counter()
+            budget = min(now - last, MAX_STEPS_PER_FRAME * SWING_DT_S)  # slow down if behind
+            last = now
+            try:
+                self._advance(budget)
+            except Exception:
+                log.exception("the free swing stopped")
+                self._playing.clear()
+
+    def _advance(self, seconds: float) -> None:
+        with self.lock:
+            swing = self._swing
+            if swing is None or not self._playing.is_set():
+                return
+            steps = max(1, round(seconds / SWING_DT_S))
+            stopped = False
+            for _ in range(steps):
+                swing = free_step(self.arm, swing, SWING_DT_S)
+                stopped = stopped or swing.stopped
+            self._swing = swing
+            self._swing_stopped = self._swing_stopped or stopped
+            q, qd = np.array(swing.q), np.array(swing.qd)
+            qdd = free_acceleration(self.arm, q, qd)
+            # the true rates and accelerations (a slider shows them clipped to its
+            # range), so that each joint's five terms add up to τ = 0 on screen
+            with self.client.atomic():
+                self.set_state(self._state.replace(q=swing.q, qd=swing.qd, qdd=tuple(qdd.tolist())))
+                energy = sum(serial_energy(self.arm, q, qd))
+                start = self._swing_start[1] if self._swing_start else energy
+                self.motion_html.content = render_motion(
+                    (swing.t, energy, start, self._swing_stopped)
+                )
+            self.client.flush()
 
     # ------------------------------------------------------------------ building
 
@@ -222,6 +343,17 @@ class RobotRoom:
             reset.on_click(lambda _e: self._reset_clicked())
             fit = gui.add_button("Fit view", hint="Put the camera back in front of the arm")
             fit.on_click(lambda _e: self.frame())
+        with tabs.add_tab("Motion"):
+            gui.add_html(
+                '<div class="rdl rdl-note">With no motor torque (τ = 0), eq. 13 gives '
+                "q̈ = −H⁻¹(C + G): the arm swings under its own weight, and each joint's "
+                "five terms add up to zero. A joint that reaches its limit stops there.</div>"
+            )
+            self.play_button = gui.add_button(PLAY_LABEL, hint="free motion from this pose")
+            self.play_button.on_click(lambda _e: self.toggle_play())
+            back = gui.add_button("Back to the start", hint="the pose the swing started from")
+            back.on_click(lambda _e: self.back_to_start())
+            self.motion_html = gui.add_html(render_motion(None))
         self.state_html = gui.add_html(render_state(state, self.key))
 
         readouts = gui.add_panel()
@@ -307,6 +439,8 @@ class RobotRoom:
         def callback(_event: Any) -> None:
             if self._syncing:
                 return
+            if self.playing:  # the student takes the arm: the swing pauses
+                self.pause()
             with self.lock:
                 value = self.sliders[spec.key].value
                 try:
@@ -340,7 +474,10 @@ class RobotRoom:
             self.set_state(self._state.replace(**{name: value}))
 
     def _reset_clicked(self) -> None:
+        self.pause()
         with self.lock:
+            self._swing = None
+            self.motion_html.content = render_motion(None)
             self._show_error(None)
             self.reset()
 
