@@ -24,6 +24,7 @@ import numpy as np
 
 from app.physics import LinkWrench, SerialArm, SplitTerms, link_wrenches, term_split
 from app.physics.rnea import Kinematics, forward_kinematics
+from app.state import JointInput
 
 __all__ = [
     "RATE_LIMIT",
@@ -48,32 +49,10 @@ _DEFAULT_QDD = (0.5, 1.0, -0.5, 0.3, -0.4, 0.6, 0.2)
 
 
 @dataclass(frozen=True)
-class JointSpec:
-    """One slider of a joint: which entry of q, q̇ or q̈ it sets, its label and range.
-
-    ``minimum``/``maximum``/``step`` are in display units (degrees for a revolute
-    joint's angle, metres for a prismatic joint's travel); ``to_si`` turns a display
-    value into SI.
-    """
-
-    key: str  # "q3", "qd1", "qdd2"
-    group: str  # "q", "qd" or "qdd"
-    index: int  # 0-based joint index
-    symbol: str  # θ3, θ̇1, d̈2 ...
-    unit: str
-    minimum: float
-    maximum: float
-    step: float
-    to_si: float
-
-    @property
-    def label(self) -> str:
-        """Symbol first, then the unit, e.g. ``θ3 (deg)``."""
-        return f"{self.symbol} ({self.unit})"
-
-    def display(self, value_si: float) -> float:
-        """An SI value in display units."""
-        return value_si / self.to_si
+class JointSpec(JointInput):
+    """One slider of a joint (the 2-link arm's ``JointInput``, for any joint), plus the
+    check of what a browser sends. ``index`` is the 0-based joint; degrees for a
+    revolute joint's angle, metres for a prismatic joint's travel."""
 
     def check(self, value: Any) -> float:
         """A display value from the browser, checked; returned in SI.

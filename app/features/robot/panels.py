@@ -21,6 +21,7 @@ import math
 from functools import cache
 
 from app.features.robot.model import TERMS, RobotDerived, RobotState, describe_arm
+from app.state import TERM_TITLES
 from app.views.mathml import (
     MINUS,
     fmt,
@@ -43,14 +44,7 @@ __all__ = [
     "torque_unit",
 ]
 
-TITLES = {
-    "inertial": "inertial",
-    "coupling": "coupling",
-    "centripetal": "centripetal",
-    "coriolis": "Coriolis",
-    "gravity": "gravity",
-    "total": "total",
-}
+TITLES = TERM_TITLES
 
 _STYLE = (
     "<style>.rdl-sub.rdl-wrap{white-space:normal;height:auto;overflow-wrap:anywhere;"

@@ -35,6 +35,7 @@ from app.features.robot.panels import render_ledger, render_matrices, render_sta
 from app.features.robot.scene import ARROW_KINDS, RobotScene, _cross
 from app.physics import SerialArm
 from app.physics.free_motion import FreeState, free_acceleration, free_step, serial_energy
+from app.state import TERM_TITLES
 
 if TYPE_CHECKING:
     import viser
@@ -75,15 +76,6 @@ def render_motion(swing: tuple[float, float, float, bool] | None) -> str:
         f"<div>t = {t:.2f} s</div><div>E = T + V = {energy:.4f} J "
         f"(at the start {start:.4f} J)</div><div class='rdl-note'>{note}</div></div>"
     )
-
-
-_TERM_TITLES = {
-    "inertial": "inertial",
-    "coupling": "coupling",
-    "centripetal": "centripetal",
-    "coriolis": "Coriolis",
-    "gravity": "gravity",
-}
 
 
 def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene | None) -> str:
@@ -328,7 +320,7 @@ class RobotRoom:
         tabs = gui.add_tab_group()
         with tabs.add_tab("Show"):
             for term in TERMS:
-                box = gui.add_checkbox(_TERM_TITLES[term], state.shows(term))
+                box = gui.add_checkbox(TERM_TITLES[term], state.shows(term))
                 box.on_update(self._term_callback(term))
                 self.toggles[term] = box
             self.axes_box: Any = gui.add_checkbox(

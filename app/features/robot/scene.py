@@ -218,6 +218,14 @@ def arrows(starts: np.ndarray, vectors: np.ndarray, head: float) -> np.ndarray:
     return np.concatenate((shaft, left, right)).astype(np.float32)
 
 
+def _add_visuals(scene: Any, node: str, meshes: list[Any]) -> None:
+    """The visual meshes of one URDF link, under its frame node."""
+    for k, (vertices, faces, rgba) in enumerate(meshes):
+        scene.add_mesh_simple(
+            f"{node}/mesh{k}", vertices, faces, color=(rgba[0], rgba[1], rgba[2]), opacity=rgba[3]
+        )
+
+
 def _safe(name: str) -> str:
     """A link name as a scene-node name (no slashes or spaces)."""
     return re.sub(r"[^A-Za-z0-9_.-]", "_", name) or "link"
@@ -292,14 +300,7 @@ class RobotScene:
         scene = self._scene
         node = {model.root: "/robot"}
         scene.add_frame("/robot", show_axes=False)
-        for k, (vertices, faces, rgba) in enumerate(model.meshes.get(model.root, [])):
-            scene.add_mesh_simple(
-                f"/robot/mesh{k}",
-                vertices,
-                faces,
-                color=(rgba[0], rgba[1], rgba[2]),
-                opacity=rgba[3],
-            )
+        _add_visuals(scene, "/robot", model.meshes.get(model.root, []))
         index = {name: i for i, name in enumerate(self._arm.joint_names)}
         pending = list(model.joints)
         while pending:  # parents before children, whatever the file's order
@@ -314,14 +315,7 @@ class RobotScene:
                 frame = scene.add_frame(
                     path_name, show_axes=False, wxyz=_wxyz(T[:3, :3]), position=T[:3, 3]
                 )
-                for k, (vertices, faces, rgba) in enumerate(model.meshes.get(joint.child, [])):
-                    scene.add_mesh_simple(
-                        f"{path_name}/mesh{k}",
-                        vertices,
-                        faces,
-                        color=(rgba[0], rgba[1], rgba[2]),
-                        opacity=rgba[3],
-                    )
+                _add_visuals(scene, path_name, model.meshes.get(joint.child, []))
                 if joint.kind != "fixed" and joint.name in index:
                     self._frames.append((index[joint.name], joint, frame))
 
