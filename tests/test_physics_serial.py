@@ -32,7 +32,7 @@ TOL = 1e-9
 
 
 def _general(arm: SerialArm) -> SerialArm:
-    """The same arm without the 2-link fast path (forces the Newton-Euler passes)."""
+    """The same arm without ``planar``'s parameters, so without the 2-link closed form."""
     return SerialArm(links=arm.links, gravity=arm.gravity, tip=arm.tip)
 
 
@@ -174,16 +174,17 @@ def test_the_jacobian_form_equals_the_newton_euler_passes(n: int) -> None:
                 _close(got, want, scale)
 
 
-@pytest.mark.parametrize("n", [1, 3, 4])
-def test_planar_arms_take_the_generated_kernels_equal_to_the_passes(n: int) -> None:
-    """Planar n = 1, 3, 4 go to the generated closed form; it equals the passes."""
-    from app.physics.split import _split_by_passes
+@pytest.mark.parametrize("n", [1, 3, 4, 6])
+def test_planar_arms_take_the_plane_route_equal_to_the_passes(n: int) -> None:
+    """Planar arms (n != 2) take the 2-D form; it equals the passes, one state and batches."""
+    from app.physics.split import PLANE_CHUNK, _plane_constants, _split_by_passes
 
     rng = np.random.default_rng(400 + n)
     for _ in range(4):
         m, l, I = rng.uniform(0.2, 1.5, (3, n))  # noqa: E741
         arm = SerialArm.planar(m, l, l * rng.uniform(0, 1, n), I, float(rng.choice([0, 9.81])))
-        for N in (1, 9):
+        assert _plane_constants(arm) is not None
+        for N in (1, 9, PLANE_CHUNK + 5):  # one state, a block, more than one block
             Q, QD, QDD = rng.normal(size=(3, N, n)) * np.array([[[1.5]], [[2.0]], [[4.0]]])
             args = (Q[0], QD[0], QDD[0]) if N == 1 else (Q, QD, QDD)
             fast = term_split(arm, *args)
@@ -199,6 +200,48 @@ def test_planar_arms_take_the_generated_kernels_equal_to_the_passes(n: int) -> N
         ref = _split_by_passes(_general(arm), Q, np.broadcast_to(QD[0], Q.shape),
                                np.broadcast_to(QDD[0], Q.shape), False)  # fmt: skip
         _close(mixed.total, ref.total, 1.0 + np.abs(ref.total).max())
+        _close(mixed.christoffel, ref.christoffel, 1.0 + np.abs(ref.H).max())
+
+
+def _turning_about_z(rng: np.random.Generator, n: int) -> list[dict]:
+    """Links whose joints all turn about world z, not built by SerialArm.planar: origins
+    turned about z and lifted in z, axes +z or -z (any length), centroids off the link
+    line and out of the plane, full inertia tensors."""
+    spec = random_link_specs(rng, n, prismatic=False)
+    for s in spec:
+        yaw = rng.uniform(-math.pi, math.pi)
+        c, s_ = math.cos(yaw), math.sin(yaw)
+        s["origin"][:3, :3] = [[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]
+        s["axis"] = np.array([0.0, 0.0, rng.choice([-1.0, 1.0]) * rng.uniform(0.5, 2.0)])
+    return spec
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 5, 6])
+def test_arms_turning_about_z_take_the_plane_route_and_match_pinocchio(n: int) -> None:
+    from app.physics.split import _plane_constants, _split_by_passes
+
+    rng = np.random.default_rng(500 + n)
+    for _ in range(5):
+        spec = _turning_about_z(rng, n)
+        gravity = rng.normal(size=3) * 5.0  # its z part turns no joint
+        arm = _arm_from_spec(spec, gravity)
+        assert _plane_constants(arm) is not None
+        model, data = pinocchio_from_links(spec, gravity)
+        q, qd, qdd = rng.normal(size=(3, n)) * np.array([[2.0], [3.0], [5.0]])
+        _check_against_pinocchio(arm, model, data, q, qd, qdd)
+        Q, QD, QDD = rng.normal(size=(3, 6, n)) * 2.0
+        batch = term_split(arm, Q, QD, QDD)
+        ref = _split_by_passes(arm, Q, QD, QDD, False)
+        scale = 1.0 + np.abs(ref.total).max() + np.abs(ref.H).max()
+        for name in batch._fields:
+            _close(getattr(batch, name), getattr(ref, name), scale)
+    # a tilted axis or a prismatic joint leaves the plane: the general route
+    spec = _turning_about_z(rng, 3)
+    spec[1]["axis"] = np.array([0.0, 0.01, 1.0])
+    assert _plane_constants(_arm_from_spec(spec, [0, 0, -9.81])) is None
+    spec = _turning_about_z(rng, 3)
+    spec[2]["type"] = "prismatic"
+    assert _plane_constants(_arm_from_spec(spec, [0, 0, -9.81])) is None
 
 
 @settings(max_examples=60, deadline=None)

@@ -11,17 +11,19 @@ with unit accelerations and rates (see ``app.physics.rnea``; ``_split_by_passes`
 them literally). ``term_split`` evaluates those passes for every unit vector at once in
 their Jacobian form (``_coefficients``), which the tests hold equal to the passes. The
 lecture's 2-link arm (``SerialArm.planar`` with n = 2) takes the generated closed form,
-``torque_terms``; planar arms of 1, 3 or 4 links take the generated kernels of
-``app.physics.chain``.
+``torque_terms``. Arms whose joints all turn about world z (every ``SerialArm.planar``,
+and planar URDFs) take the same Jacobian form written out in two dimensions
+(``_plane_one``, ``_plane_batch``): O(n^2) operations per state instead of O(n^3).
 """
 
 from __future__ import annotations
 
+import itertools
+import math
 from typing import Any, NamedTuple
 
 import numpy as np
 
-from app.physics import _generated_chain as _gen
 from app.physics.rnea import _cross, forward_kinematics, newton_euler, newton_euler_recursion
 from app.physics.serial import SerialArm
 from app.physics.states import parse_state, parse_states
@@ -39,8 +41,9 @@ class SplitTerms(NamedTuple):
 
     - ``inertial``: H_ii qdd_i; ``coupling``: sum_{j!=i} H_ij qdd_j;
     - ``centripetal``: sum_j h_ijj qd_j^2; ``coriolis``: sum_{j<k} 2 h_ijk qd_j qd_k;
-    - ``gravity``: G_i; ``total``: tau_i from a Newton-Euler pass at the state (it equals
-      the sum of the five groups to round-off);
+    - ``gravity``: G_i; ``total``: tau_i, from a Newton-Euler pass at the state for
+      spatial arms and as the sum of the five groups for the 2-link and planar routes
+      (the two agree to round-off; the tests hold both against Pinocchio's rnea);
     - ``H``, ``C`` (the velocity-product vector, centripetal + Coriolis), ``G``;
     - ``christoffel[..., i, j, k]`` = h_ijk (0-based), symmetric in j and k. The
       Coriolis matrix of the skew-symmetry property is C_ij = sum_k h_ijk qd_k.
@@ -139,17 +142,34 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
     if not isinstance(arm, SerialArm):
         raise TypeError(f"arm must be a SerialArm (got {type(arm).__name__})")
     n = arm.n
-    single, values, _lead = parse_states(n, q=q, qd=qd, qdd=qdd)
-    planar = arm.planar_params is not None and n in _gen.TERMS and n != 2
-    if planar and single:
-        return _split_planar_one(arm, *values)
+    route = arm._cache.get("route") or _route(arm)  # type: ignore[attr-defined]
+    kind, k = route
+    f64 = _F64
+    if (
+        type(q) is np.ndarray
+        and type(qd) is np.ndarray
+        and type(qdd) is np.ndarray
+        and q.shape == qd.shape == qdd.shape == (n,)
+        and q.dtype == f64
+        and qd.dtype == f64
+        and qdd.dtype == f64
+    ):
+        # one state as float64 vectors, the common case: checked here (parse_states
+        # names the culprit when a value is not finite)
+        values = [q.tolist(), qd.tolist(), qdd.tolist()]
+        single = math.isfinite(sum(values[0]) + sum(values[1]) + sum(values[2]))
+        if not single:
+            single, values, _lead = parse_states(n, q=q, qd=qd, qdd=qdd)
+    else:
+        single, values, _lead = parse_states(n, q=q, qd=qd, qdd=qdd)
+    if kind == "plane":
+        if single:
+            return _plane_one(k, *values)
+        return _plane_batch(k, *values)
     Q, QD, QDD = (np.atleast_2d(np.asarray(v, dtype=np.float64)) for v in values)
-    if planar:
-        return _split_planar(arm, Q, QD, QDD, single)
-    params = arm.arm_params()
-    if params is not None:
+    if kind == "two":
         t = torque_terms(
-            params, Q[0] if single else Q, QD[0] if single else QD, QDD[0] if single else QDD
+            k, Q[0] if single else Q, QD[0] if single else QD, QDD[0] if single else QDD
         )
         h = _christoffel_2link(arm, Q[0] if single else Q)
         _readonly(h)
@@ -157,76 +177,26 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
     return _split(arm, Q, QD, QDD, single)
 
 
-def _planar_constants(arm: SerialArm) -> tuple[Any, Any]:
-    """The generated kernels' constants for a planar arm, computed once per arm."""
-    cache: dict[str, Any] = arm._cache  # type: ignore[attr-defined]
-    k = cache.get("planar")
-    if k is None:
-        n = arm.n
-        m, lengths, lc, inertia, g = arm.planar_params  # type: ignore[misc]
-        prepared = _gen.PREPARE[n](*m, *lengths, *lc, *inertia, *g)
-        k = cache["planar"] = (prepared[f"terms_{n}"], prepared[f"coefficients_{n}"])
-    return k
+_F64 = np.dtype(np.float64)
 
 
-def _split_planar_one(
-    arm: SerialArm, q: list[float], qd: list[float], qdd: list[float]
-) -> SplitTerms:
-    """``_split_planar`` for one state given as lists of floats (few numpy calls)."""
-    n = arm.n
-    terms_k, coef_k = _planar_constants(arm)
-    terms = np.array(_gen.TERMS[n](terms_k, *q, *qd, *qdd)[: 5 * n], dtype=np.float64)
-    coef = np.array(_gen.COEFFICIENTS[n](coef_k, *q), dtype=np.float64)
-    terms.flags.writeable = False
-    coef.flags.writeable = False  # the views below are read-only too
-    groups = terms.reshape(5, n)
-    nn = n * n
-    H, h, G = coef[:nn].reshape(n, n), coef[nn : nn + n**3].reshape(n, n, n), coef[nn + n**3 :]
-    total = groups.sum(axis=0)
-    C = groups[2] + groups[3]
-    _readonly(total, C)
-    inertial, coupling, centripetal, coriolis, gravity = groups
-    return SplitTerms(inertial, coupling, centripetal, coriolis, gravity, total, H, C, G, h)
+def _route(arm: SerialArm) -> tuple[str, Any]:
+    """How ``term_split`` evaluates ``arm``, decided once per arm.
 
-
-def _split_planar(
-    arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
-) -> SplitTerms:
-    """A planar arm of 1, 3 or 4 links: the generated closed form (app.physics.chain).
-
-    The kernels come from the Lagrangian of the chain (app/physics/lagrange.py, checked
-    by ``python -m app.physics.codegen --check``); the tests hold them against the
-    Newton-Euler passes and Pinocchio at 1e-9. tau is the sum of the five groups.
+    - "two": the lecture's 2-link arm (``SerialArm.planar`` with n = 2) takes the
+      generated closed form ``torque_terms`` with its ``ArmParams``;
+    - "plane": every joint turns about world z (``_plane_constants``);
+    - "general": the Jacobian form of the passes (``_split``).
     """
-    n = arm.n
-    terms_k, coef_k = _planar_constants(arm)
-    N = Q.shape[0]
-    if single:
-        q = Q[0].tolist()
-        raw = _gen.TERMS[n](terms_k, *q, *QD[0].tolist(), *QDD[0].tolist())
-        terms = np.array(raw[: 5 * n], dtype=np.float64).reshape(5, 1, n)
-        coef = np.array(_gen.COEFFICIENTS[n](coef_k, *q), dtype=np.float64)[:, None]
+    params = arm.arm_params()
+    route: tuple[str, Any]
+    if params is not None:
+        route = ("two", params)
     else:
-        cols = [*Q.T, *QD.T, *QDD.T]
-        raw = _gen.TERMS[n](terms_k, *cols)
-        terms = np.empty((5 * n, N))
-        for i in range(5 * n):
-            terms[i] = raw[i]  # a constant term broadcasts
-        terms = terms.reshape(5, n, N).transpose(0, 2, 1)
-        raw_c = _gen.COEFFICIENTS[n](coef_k, *cols[:n])
-        coef = np.empty((len(raw_c), N))
-        for i, v in enumerate(raw_c):
-            coef[i] = v
-    coef = coef.T  # (N, n*n + n**3 + n): H, h_ijk, G, row by row
-    H = coef[:, : n * n].reshape(N, n, n)
-    h = coef[:, n * n : n * n + n**3].reshape(N, n, n, n)
-    G = coef[:, n * n + n**3 :]
-    inertial, coupling, centripetal, coriolis, gravity = terms
-    total = terms.sum(axis=0)
-    out = [inertial, coupling, centripetal, coriolis, gravity, total, H, centripetal + coriolis]
-    out = [np.ascontiguousarray(a[0] if single else a) for a in (*out, G, h)]
-    _readonly(*out)
-    return SplitTerms(*out)
+        plane = _plane_constants(arm)
+        route = ("general", None) if plane is None else ("plane", plane)
+    arm._cache["route"] = route  # type: ignore[attr-defined]
+    return route
 
 
 CHUNK = 512
@@ -428,6 +398,371 @@ def _split(
     out[8] = out[4]
     _readonly(*out)
     return SplitTerms(*out)
+
+
+# --- arms that move in a plane --------------------------------------------------------
+_PLANE_TOL = 1e-12
+
+
+def _plane_constants(arm: SerialArm) -> dict[str, Any] | None:
+    """The 2-D description of an arm whose joints all turn about world z; else None.
+
+    Every joint revolute about +z or -z of its frame, every joint origin rotated about
+    z only: the links then move in planes z = const, and each torque about z depends
+    on the xy-parts of the points, the links' I_zz and the xy-part of gravity. Link i's
+    angle is theta_i = theta_{i-1} + phi_i + s_i q_i (phi_i the origin's angle about z,
+    s_i = +-1 the axis's direction). Computed once per arm.
+    """
+    cache: dict[str, Any] = arm._cache  # type: ignore[attr-defined]
+    if "plane" in cache:
+        k: dict[str, Any] | None = cache["plane"]
+        return k
+    k = None
+    links = arm.links
+    flat = all(
+        link.revolute
+        and abs(abs(float(link.axis[2])) - 1.0) <= _PLANE_TOL
+        and abs(float(link.origin[2, 2]) - 1.0) <= _PLANE_TOL
+        for link in links
+    )
+    if flat:
+        n = arm.n
+        sign = [1.0 if link.axis[2] > 0 else -1.0 for link in links]
+        phi = [math.atan2(float(link.origin[1, 0]), float(link.origin[0, 0])) for link in links]
+        tx = [float(link.origin[0, 3]) for link in links]
+        ty = [float(link.origin[1, 3]) for link in links]
+        cx = [float(link.com[0]) for link in links]
+        cy = [float(link.com[1]) for link in links]
+        mass = [float(link.mass) for link in links]
+        izz = [float(link.inertia[2, 2]) for link in links]
+        # the distal links' mass M_j = m_j + ... + m_n
+        M = list(itertools.accumulate(mass[::-1]))[::-1]
+        idx = np.arange(n)
+        # christoffel[i, j, k] = s_i s_j s_k Y(max(j, k), i) = s_i s_j s_k Yt[i n + max(j, k)]
+        ii, jj, kk = np.meshgrid(idx, idx, idx, indexing="ij")
+        gather = (ii * n + np.maximum(jj, kk)).ravel()
+        s = np.array(sign, dtype=float)
+        col = (slice(None), None)
+        above = (idx[None, :] > idx[:, None]).astype(float)  # [a, b] = 1 where b > a
+        batch = {
+            "sign": s[col],
+            "phi": np.array(phi)[col],
+            "cx": np.array(cx)[col],
+            "cy": np.array(cy)[col],
+            "mass": np.array(mass)[col],
+            "tx": np.array(tx[1:])[col],
+            "ty": np.array(ty[1:])[col],
+            "M_out": np.array(M[1:])[col],
+            # K_j + Izz_j's own terms: m_j |com_j|^2 + izz_j + M_{j+1} |t_{j+1}|^2
+            "kz0": np.array(
+                [
+                    mass[j] * (cx[j] ** 2 + cy[j] ** 2)
+                    + izz[j]
+                    + (M[j + 1] * (tx[j + 1] ** 2 + ty[j + 1] ** 2) if j + 1 < n else 0.0)
+                    for j in range(n)
+                ]
+            )[col],
+            "above": above[:, :, None],
+            "above_eq": (above + np.eye(n))[:, :, None],
+            "ss": (s[:, None] * s[None, :])[:, :, None],
+            "sjk": np.broadcast_to(s[None, :, None] * s[None, None, :], (n, n, n)).ravel(),
+            "gx": float(arm.gravity[0]),
+            "gy": float(arm.gravity[1]),
+            "flat_gather": (np.arange(PLANE_CHUNK)[:, None] * (n * n) + gather[None, :]).ravel(),
+        }
+        args = (
+            *phi,
+            *sign,
+            *tx[1:],
+            *ty[1:],
+            *cx,
+            *cy,
+            *mass,
+            *M[1:],
+            *batch["kz0"][:, 0].tolist(),
+            batch["gx"],
+            batch["gy"],
+        )
+        k = {
+            "n": n,
+            "kernel": _plane_kernel(n, all(v > 0 for v in sign)),
+            "args": args,
+            "batch": batch,
+            "all_plus": all(v > 0 for v in sign),
+            "gather": gather,
+        }
+    cache["plane"] = k
+    return k
+
+
+def _plane_one(k: dict[str, Any], q: list[float], qd: list[float], qdd: list[float]) -> SplitTerms:
+    """One state of a planar arm in plain floats (numpy only holds the results).
+
+    With p_j the joint points, e_j = c_j - p_j, and for the links j..n the first moment
+    D_j = sum_{l>=j} m_l (c_l - p_j) and K_j = sum_{l>=j} m_l |c_l - p_j|^2 (both by one
+    inward sweep), the Jacobian form of the passes (``_coefficients``) becomes
+
+        H_ab  = s_a s_b (K_L + Izz_L + (p_L - p_a') . D_L),   L = max(a, b), a' = min(a, b)
+        h_ijk = s_i s_j s_k Y(max(j, k), i),   Y(m, i) = D_L x (p_m - p_i),  L = max(m, i)
+        G_j   = -s_j g . (z x D_j)
+
+    (Izz_L summed over the links L..n; x the 2-D cross product). So the n^3 Christoffel
+    symbols take n^2 numbers, and the whole split O(n^2) operations, written out
+    as straight-line code per n (``_plane_source``).
+    """
+    n = k["n"]
+    nn = n * n
+    flat = np.array(k["kernel"](k["args"], q, qd, qdd), dtype=np.float64)
+    flat.flags.writeable = False  # and so every view of it
+    h = flat[7 * n + nn :].take(k["gather"])
+    if not k["all_plus"]:
+        h *= k["batch"]["sjk"]  # the kernel's Yt holds s_i already
+    h.flags.writeable = False
+    inertial, coupling, cent, cor, G, total, C = flat[: 7 * n].reshape(7, n)
+    H = flat[7 * n : 7 * n + nn].reshape(n, n)
+    return SplitTerms(inertial, coupling, cent, cor, G, total, H, C, G, h.reshape(n, n, n))
+
+
+def _plane_source(n: int, plus: bool) -> str:
+    """Straight-line Python for one state of an n-link planar arm (see ``_plane_one``).
+
+    The code depends only on n and on whether every joint turns about +z; the arm's
+    numbers come in as the tuple ``k`` (``_plane_constants``). Unrolled, the sums cost
+    no loop or list overhead: one state then takes a few hundred float operations.
+    """
+    r = range(n)
+    names = [f"phi{i}" for i in r] + [f"sg{i}" for i in r]
+    names += [f"tx{i}" for i in r[1:]] + [f"ty{i}" for i in r[1:]]
+    names += [f"cx{i}" for i in r] + [f"cy{i}" for i in r] + [f"m{i}" for i in r]
+    names += [f"Mo{i}" for i in r[1:]] + [f"k0_{i}" for i in r] + ["gx", "gy"]
+    qs = ", ".join(f"q{i}" for i in r)
+    L = [f"def plane_{n}(k, q, qd, qdd):", f"    {', '.join(names)}, = k"]
+    L += [
+        f"    {qs}, = q",
+        f"    {qs.replace('q', 'qd')}, = qd",
+        f"    {qs.replace('q', 'qdd')}, = qdd",
+    ]
+    L += ["    px0 = py0 = 0.0"]
+    for i in r:
+        turn = f"q{i}" if plus else f"sg{i} * q{i}"
+        if i:
+            L += [
+                f"    rx{i} = c{i - 1} * tx{i} - s{i - 1} * ty{i}",
+                f"    ry{i} = s{i - 1} * tx{i} + c{i - 1} * ty{i}",
+                f"    px{i} = px{i - 1} + rx{i}",
+                f"    py{i} = py{i - 1} + ry{i}",
+                f"    th += phi{i} + {turn}",
+            ]
+        else:
+            L += [f"    th = phi0 + {turn}"]
+        L += [
+            f"    c{i} = cos(th)",
+            f"    s{i} = sin(th)",
+            f"    ex{i} = c{i} * cx{i} - s{i} * cy{i}",
+            f"    ey{i} = s{i} * cx{i} + c{i} * cy{i}",
+        ]
+    last = n - 1
+    L += [
+        f"    Dx{last} = m{last} * ex{last}",
+        f"    Dy{last} = m{last} * ey{last}",
+        f"    K{last} = k0_{last}",
+    ]
+    for j in range(last - 1, -1, -1):
+        o = j + 1
+        L += [
+            f"    K{j} = K{o} + k0_{j} + 2.0 * (rx{o} * Dx{o} + ry{o} * Dy{o})",
+            f"    Dx{j} = Dx{o} + m{j} * ex{j} + Mo{o} * rx{o}",
+            f"    Dy{j} = Dy{o} + m{j} * ey{j} + Mo{o} * ry{o}",
+        ]
+    H: dict[tuple[int, int], str] = {}
+    Y: dict[tuple[int, int], str] = {}  # Y[(i, m)] = Yt[i, m] = Y(m, i)
+    for a in r:
+        H[a, a] = f"K{a}"
+        Y[a, a] = "0.0"
+        for b in range(a + 1, n):
+            L += [
+                f"    ux = px{b} - px{a}",
+                f"    uy = py{b} - py{a}",
+                f"    H{a}_{b} = K{b} + ux * Dx{b} + uy * Dy{b}",
+                f"    Y{a}_{b} = Dx{b} * uy - Dy{b} * ux",
+            ]
+            if not plus:
+                L += [
+                    f"    H{a}_{b} *= sg{a} * sg{b}",
+                    f"    Y{a}_{b} *= sg{a}",
+                    f"    Y{b}_{a} = -Y{a}_{b} * sg{a} * sg{b}",
+                ]
+                Y[b, a] = f"Y{b}_{a}"
+            else:
+                Y[b, a] = f"-Y{a}_{b}"
+            H[a, b] = H[b, a] = f"H{a}_{b}"
+            Y[a, b] = f"Y{a}_{b}"
+    for j in r:
+        if plus:
+            L += [f"    G{j} = gx * Dy{j} - gy * Dx{j}", f"    v{j} = qd{j}"]
+        else:
+            L += [f"    G{j} = sg{j} * (gx * Dy{j} - gy * Dx{j})", f"    v{j} = sg{j} * qd{j}"]
+        L += [f"    w{j} = v{j} * v{j}"]
+        if j == 0:
+            L += ["    u0 = 0.0", "    acc = v0"]
+        else:
+            L += [f"    u{j} = 2.0 * v{j} * acc"] + ([f"    acc += v{j}"] if j < last else [])
+    out: dict[str, list[str]] = {name: [] for name in ("I", "P", "E", "O", "G", "T", "C")}
+    for i in r:
+        cent = " + ".join(f"{Y[i, m]} * w{m}" for m in r if m != i) or "0.0"
+        cor = " + ".join(f"{Y[i, m]} * u{m}" for m in r if m != i and m > 0) or "0.0"
+        coupling = " + ".join(f"{H[i, j]} * qdd{j}" for j in r if j != i) or "0.0"
+        L += [
+            f"    I{i} = {H[i, i]} * qdd{i}",
+            f"    P{i} = {coupling}",
+            f"    E{i} = {cent}",
+            f"    O{i} = {cor}",
+            f"    C{i} = E{i} + O{i}",
+            f"    T{i} = I{i} + P{i} + C{i} + G{i}",
+        ]
+        for key in out:
+            out[key].append(f"{key}{i}")
+    flat = [v for key in ("I", "P", "E", "O", "G", "T", "C") for v in out[key]]
+    flat += [H[a, b] for a in r for b in r]
+    flat += [Y[a, b] for a in r for b in r]
+    L += [f"    return [{', '.join(flat)}]"]
+    return "\n".join(L) + "\n"
+
+
+_PLANE_KERNELS: dict[tuple[int, bool], Any] = {}
+
+
+def _plane_kernel(n: int, plus: bool) -> Any:
+    """The compiled ``_plane_source`` for (n, plus), built once per process."""
+    fn = _PLANE_KERNELS.get((n, plus))
+    if fn is None:
+        namespace: dict[str, Any] = {"cos": math.cos, "sin": math.sin}
+        exec(compile(_plane_source(n, plus), f"<planar kernel n={n}>", "exec"), namespace)
+        fn = _PLANE_KERNELS[n, plus] = namespace[f"plane_{n}"]
+    return fn
+
+
+PLANE_CHUNK = 512
+"""States per block in ``_plane_batch`` (a block's arrays stay in the processor's cache)."""
+
+
+def _plane_batch(k: dict[str, Any], Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> SplitTerms:
+    """``_plane_one`` for N states, in blocks; inside a block arrays are (n, B), states last."""
+    n = k["n"]
+    N = Q.shape[0]
+    vectors = np.empty((7, N, n))
+    H = np.empty((N, n * n))
+    h = np.empty((N, n**3))
+    q, qd, qdd = (np.ascontiguousarray(x.T) for x in (Q, QD, QDD))  # (n, N), rows contiguous
+    for s in range(0, N, PLANE_CHUNK):
+        e = min(N, s + PLANE_CHUNK)
+        _plane_block(k, q[:, s:e], qd[:, s:e], qdd[:, s:e], vectors[:, s:e], H[s:e], h[s:e])
+    vectors.flags.writeable = False
+    H = H.reshape(N, n, n)
+    h = h.reshape(N, n, n, n)
+    _readonly(H, h)
+    inertial, coupling, cent, cor, G, total, C = vectors
+    return SplitTerms(inertial, coupling, cent, cor, G, total, H, C, G, h)
+
+
+def _suffix_rows(x: np.ndarray) -> np.ndarray:
+    """x_j + x_{j+1} + ... + x_{n-1} along axis 0, in place (row by row: numpy's cumsum
+    along the first axis is several times slower for short columns)."""
+    for j in range(x.shape[0] - 2, -1, -1):
+        x[j] += x[j + 1]
+    return x
+
+
+def _prefix_rows(x: np.ndarray) -> np.ndarray:
+    """x_0 + ... + x_j along axis 0, in place."""
+    for j in range(1, x.shape[0]):
+        x[j] += x[j - 1]
+    return x
+
+
+def _plane_block(
+    k: dict[str, Any],
+    q: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    vectors: np.ndarray,
+    H_out: np.ndarray,
+    h_out: np.ndarray,
+) -> None:
+    """One block of ``_plane_batch``: q, qd, qdd (n, B); fills the (B, ...) outputs.
+
+    The pair values are outer sums over the links, (n, n, B) with the states last:
+    U_ab = (K_b + Izz_b + p_b . D_b) - x_a Dx_b - y_a Dy_b, which is H_ab for a <= b,
+    and V_ab = D_b x p_b - y_a Dx_b + x_a Dy_b, which is Y(b, a) for a < b.
+    """
+    n = k["n"]
+    B = q.shape[1]
+    b = k["batch"]
+    sign = b["sign"]
+    th = _prefix_rows(b["phi"] + sign * q)
+    c, s = np.cos(th), np.sin(th)
+    ex = c * b["cx"] - s * b["cy"]
+    ey = s * b["cx"] + c * b["cy"]
+    px = np.zeros((n, B))
+    py = np.zeros((n, B))
+    # inward sums: D_j = sum_{l>=j} m_l e_l + sum_{l>j} M_l r_l, r_l = p_l - p_{l-1}
+    Dx = b["mass"] * ex
+    Dy = b["mass"] * ey
+    kz = np.empty((n, B))
+    kz[:] = b["kz0"]
+    if n > 1:
+        tx, ty, M_out = b["tx"], b["ty"], b["M_out"]
+        rx = c[:-1] * tx - s[:-1] * ty
+        ry = s[:-1] * tx + c[:-1] * ty
+        px[1:] = rx
+        py[1:] = ry
+        _prefix_rows(px)
+        _prefix_rows(py)
+        Dx[:-1] += M_out * rx
+        Dy[:-1] += M_out * ry
+    _suffix_rows(Dx)
+    _suffix_rows(Dy)
+    if n > 1:
+        kz[:-1] += 2.0 * (rx * Dx[1:] + ry * Dy[1:])
+    Kz = _suffix_rows(kz)  # K_j + Izz summed over links j..n
+    U = px[:, None] * Dx
+    U += py[:, None] * Dy
+    np.subtract(Kz + px * Dx + py * Dy, U, out=U)  # [a, b]
+    H = U * b["above_eq"]  # (n, n, 1): 1 where a <= b
+    H += (U * b["above"]).transpose(1, 0, 2)  # below the diagonal: the mirror image
+    V = px[:, None] * Dy
+    V -= py[:, None] * Dx
+    V += Dx * py - Dy * px  # [a, b], valid for b > a
+    V *= b["above"]
+    Yt = V - V.transpose(1, 0, 2)  # Yt[i, m] = Y(m, i), antisymmetric
+    G = b["gx"] * Dy - b["gy"] * Dx
+    if k["all_plus"]:
+        v = qd
+    else:
+        v = sign * qd
+        G *= sign
+        H *= b["ss"]
+        Yt *= sign[:, None]  # the factor s_i of h_ijk; s_j s_k below
+    acc = np.zeros((n, B))
+    acc[1:] = v[:-1]
+    _prefix_rows(acc)
+    acc *= v
+    acc *= 2.0
+    cent = np.einsum("imn,mn->in", Yt, v * v)
+    cor = np.einsum("imn,mn->in", Yt, acc)
+    inertial = np.einsum("iin->in", H) * qdd
+    coupling = np.einsum("ijn,jn->in", H, qdd) - inertial
+    Cv = cent + cor
+    total = inertial + coupling + Cv + G
+    for row, x in enumerate((inertial, coupling, cent, cor, G, total, Cv)):
+        vectors[row] = x.T
+    H_out[:] = H.reshape(n * n, B).T
+    Y2 = np.ascontiguousarray(Yt.reshape(n * n, B).T)  # (B, n*n): Y2[:, i n + m]
+    # one flat gather (a gather along axis 1 pays per short row): state b's block of
+    # h is Y2[b, gather], at offset b n^2 in the flat Y2
+    np.take(Y2.reshape(-1), b["flat_gather"][: B * n**3], out=h_out.reshape(-1), mode="clip")
+    if not k["all_plus"]:
+        h_out *= b["sjk"]  # Y2 holds s_i already
 
 
 def _ro(x: np.ndarray) -> np.ndarray:
