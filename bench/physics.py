@@ -13,7 +13,9 @@ H, G and every Christoffel coefficient h_ijk) against Pinocchio's rnea + crba +
 computeGeneralizedGravity + computeCoriolisMatrix on the same arm: the planar 3- and
 6-link arms and the shipped spatial elbow3 and arm6. Targets: one state at most 4x
 Pinocchio; 10,000 states at least 5x faster per state than a Python loop of Pinocchio.
-The figures are ratios measured in this run, so a busy machine slows both sides.
+Both sides are timed in alternating order over several repeats; the figures are medians
+and each ratio is the median of the ratios within one repeat, so a busy machine slows
+both sides alike. ``--serial`` runs only this part.
 
 Times are the processor time of this process (time.process_time), for our code and
 Pinocchio alike: on a machine shared with other work, wall-clock time mostly measures
@@ -22,6 +24,7 @@ the waits for a core. ``--wall`` measures wall-clock time instead.
 
 from __future__ import annotations
 
+import statistics
 import subprocess
 import sys
 import time
@@ -164,7 +167,25 @@ def _serial_cases():  # type: ignore[no-untyped-def]
     return pin, cases
 
 
-def _bench_case(pin, label: str, arm, model) -> None:  # type: ignore[no-untyped-def]
+def paired(first, second, number: int, repeats: int = 7):  # type: ignore[no-untyped-def]
+    """Median time per call of two functions measured in alternating order.
+
+    Repeat r times ``first`` then ``second`` (r even) or ``second`` then ``first`` (r
+    odd), ``number`` calls each. Returns (median of first, median of second, median of
+    the per-repeat ratios second / first): pairing each ratio within one repeat cancels
+    most of the drift of a shared machine's load.
+    """
+    a: list[float] = []
+    b: list[float] = []
+    for r in range(repeats):
+        order = ((first, a), (second, b)) if r % 2 == 0 else ((second, b), (first, a))
+        for fn, out in order:
+            out.append(timeit.timeit(fn, number=number, timer=TIMER) / number)
+    ratios = [y / x for x, y in zip(a, b, strict=True)]
+    return statistics.median(a), statistics.median(b), statistics.median(ratios)
+
+
+def _bench_case(pin, label: str, arm, model, repeats: int) -> dict:  # type: ignore[no-untyped-def]
     from app.physics import term_split
 
     data = model.createData()
@@ -190,8 +211,7 @@ def _bench_case(pin, label: str, arm, model) -> None:  # type: ignore[no-untyped
         pin.computeGeneralizedGravity(model, data, q)
         pin.computeCoriolisMatrix(model, data, q, qd)
 
-    t_pin = best(pin_once, 2000, repeat=5)
-    t_ours = best(lambda: term_split(arm, q, qd, qdd), 200, repeat=5)
+    t_pin, t_ours, one = paired(pin_once, lambda: term_split(arm, q, qd, qdd), 1000, repeats)
     N = 10_000
     Q, QD, QDD = (rng.normal(size=(N, n)) for _ in range(3))
 
@@ -203,23 +223,27 @@ def _bench_case(pin, label: str, arm, model) -> None:  # type: ignore[no-untyped
             pin.computeGeneralizedGravity(model, data, a)
             pin.computeCoriolisMatrix(model, data, a, b)
 
-    t_loop = best(pin_loop, 1, repeat=3) / N
-    t_batch = best(lambda: term_split(arm, Q, QD, QDD), 1, repeat=3) / N
-    one, many = t_ours / t_pin, t_loop / t_batch
+    t_loop, t_batch, inverse = paired(pin_loop, lambda: term_split(arm, Q, QD, QDD), 1, repeats)
+    t_loop, t_batch, many = t_loop / N, t_batch / N, 1.0 / inverse
     print(f"  {label}  (max |difference| {worst:.1e})")
     print(f"    one state : Pinocchio {t_pin * 1e6:8.1f} us, term_split {t_ours * 1e6:8.1f} us"
           f" -> {one:6.1f}x  (target <= 4x: {'met' if one <= 4 else 'NOT met'})")  # fmt: skip
     print(f"    {N} states: Pinocchio loop {t_loop * 1e6:7.2f} us/state, term_split "
           f"{t_batch * 1e6:7.2f} us/state -> {many:5.2f}x faster  (target >= 5x: "
           f"{'met' if many >= 5 else 'NOT met'})")  # fmt: skip
+    return {"label": label, "one": one, "many": many}
 
 
-def serial_arms() -> None:
+def serial_arms(repeats: int = 7) -> None:
     pin, cases = _serial_cases()
     print("\nn-joint arms: term_split vs Pinocchio rnea + crba + gravity + computeCoriolisMatrix")
+    print(f"  (medians of {repeats} repeats in alternating order; ratios paired per repeat)")
     for label, arm, model in cases:
-        _bench_case(pin, label, arm, model)
+        _bench_case(pin, label, arm, model, repeats)
 
 
 if __name__ == "__main__":
-    main()
+    if "--serial" in sys.argv:
+        serial_arms()
+    else:
+        main()
