@@ -177,14 +177,14 @@ def test_the_jacobian_form_equals_the_newton_euler_passes(n: int) -> None:
 @pytest.mark.parametrize("n", [1, 3, 4, 6])
 def test_planar_arms_take_the_plane_route_equal_to_the_passes(n: int) -> None:
     """Planar arms (n != 2) take the 2-D form; it equals the passes, one state and batches."""
-    from app.physics.split import PLANE_CHUNK, _plane_constants, _split_by_passes
+    from app.physics.split import _plane_constants, _split_by_passes, plane_chunk
 
     rng = np.random.default_rng(400 + n)
     for _ in range(4):
         m, l, I = rng.uniform(0.2, 1.5, (3, n))  # noqa: E741
         arm = SerialArm.planar(m, l, l * rng.uniform(0, 1, n), I, float(rng.choice([0, 9.81])))
         assert _plane_constants(arm) is not None
-        for N in (1, 9, PLANE_CHUNK + 5):  # one state, a block, more than one block
+        for N in (1, 9, plane_chunk(n) + 5):  # one state, a block, more than one block
             Q, QD, QDD = rng.normal(size=(3, N, n)) * np.array([[[1.5]], [[2.0]], [[4.0]]])
             args = (Q[0], QD[0], QDD[0]) if N == 1 else (Q, QD, QDD)
             fast = term_split(arm, *args)

@@ -468,7 +468,6 @@ def _plane_constants(arm: SerialArm) -> dict[str, Any] | None:
             "sjk": np.broadcast_to(s[None, :, None] * s[None, None, :], (n, n, n)).ravel(),
             "gx": float(arm.gravity[0]),
             "gy": float(arm.gravity[1]),
-            "flat_gather": (np.arange(PLANE_CHUNK)[:, None] * (n * n) + gather[None, :]).ravel(),
         }
         args = (
             *phi,
@@ -642,20 +641,38 @@ def _plane_kernel(n: int, plus: bool) -> Any:
     return fn
 
 
-PLANE_CHUNK = 512
-"""States per block in ``_plane_batch`` (a block's arrays stay in the processor's cache)."""
+def plane_chunk(n: int) -> int:
+    """States per block of ``_plane_batch`` for n links: a power of two up to 4096, with
+    the block's (n, n, B) arrays near 1 MiB and its gather index (B n^3) at most 8 MiB.
+    Long blocks pay numpy's per-call cost once for many states."""
+    limit = min(147_456 // (n * n), 1_048_576 // n**3)
+    return int(min(4096, 2 ** int(math.log2(limit))))
+
+
+_FLAT_GATHERS: dict[int, np.ndarray] = {}
+
+
+def _flat_gather(n: int, gather: np.ndarray) -> np.ndarray:
+    """For a block of ``plane_chunk(n)`` states: state b's Christoffel block is the flat
+    Y2[b n^2 + gather] (Y2 of shape (B, n^2)). Depends on n only; kept per process."""
+    index = _FLAT_GATHERS.get(n)
+    if index is None:
+        B = plane_chunk(n)
+        index = _FLAT_GATHERS[n] = (np.arange(B)[:, None] * (n * n) + gather[None, :]).ravel()
+    return index
 
 
 def _plane_batch(k: dict[str, Any], Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> SplitTerms:
-    """``_plane_one`` for N states, in blocks; inside a block arrays are (n, B), states last."""
+    """``_plane_one`` for N states, in blocks (``plane_chunk``); in a block the states are last."""
     n = k["n"]
     N = Q.shape[0]
     vectors = np.empty((7, N, n))
     H = np.empty((N, n * n))
     h = np.empty((N, n**3))
     q, qd, qdd = (np.ascontiguousarray(x.T) for x in (Q, QD, QDD))  # (n, N), rows contiguous
-    for s in range(0, N, PLANE_CHUNK):
-        e = min(N, s + PLANE_CHUNK)
+    chunk = plane_chunk(n)
+    for s in range(0, N, chunk):
+        e = min(N, s + chunk)
         _plane_block(k, q[:, s:e], qd[:, s:e], qdd[:, s:e], vectors[:, s:e], H[s:e], h[s:e])
     vectors.flags.writeable = False
     H = H.reshape(N, n, n)
@@ -760,7 +777,8 @@ def _plane_block(
     Y2 = np.ascontiguousarray(Yt.reshape(n * n, B).T)  # (B, n*n): Y2[:, i n + m]
     # one flat gather (a gather along axis 1 pays per short row): state b's block of
     # h is Y2[b, gather], at offset b n^2 in the flat Y2
-    np.take(Y2.reshape(-1), b["flat_gather"][: B * n**3], out=h_out.reshape(-1), mode="clip")
+    index = _flat_gather(n, k["gather"])[: B * n**3]
+    np.take(Y2.reshape(-1), index, out=h_out.reshape(-1), mode="clip")
     if not k["all_plus"]:
         h_out *= b["sjk"]  # Y2 holds s_i already
 
