@@ -412,6 +412,15 @@ def test_links_and_states_are_validated() -> None:
         term_split(arm, [0.0] * 3, [0.0] * 2, [0.0] * 3)
     with pytest.raises(ValueError, match="q contains a non-finite"):
         term_split(arm, [0.0, np.inf, 0.0], [0.0] * 3, [0.0] * 3)
+    # float64 vectors take a shorter check; it still names the argument
+    for bad in ("q", "qd", "qdd"):
+        values = {"q": np.zeros(3), "qd": np.zeros(3), "qdd": np.zeros(3)}
+        values[bad] = np.array([0.0, np.nan, 1.0])
+        with pytest.raises(ValueError, match=f"^{bad} contains a non-finite"):
+            term_split(arm, **values)
+    # finite values whose sum overflows are accepted (the short check only defers)
+    huge = np.array([1e308, 1e308, 0.0])
+    assert term_split(arm, np.zeros(3), huge * 0.0, huge).total.shape == (3,)
     with pytest.raises(ValueError, match="link_wrenches takes one state"):
         link_wrenches(arm, np.zeros((2, 3)), np.zeros(3), np.zeros(3))
     with pytest.raises(TypeError):

@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
@@ -121,7 +122,7 @@ def _patterns(arm: SerialArm) -> dict[str, Any]:
 
 def _readonly(*arrays: np.ndarray) -> None:
     for a in arrays:
-        a.flags.writeable = False
+        a.setflags(write=False)
 
 
 def _christoffel_2link(arm: SerialArm, q: np.ndarray) -> np.ndarray:
@@ -150,9 +151,9 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
         and type(qd) is np.ndarray
         and type(qdd) is np.ndarray
         and q.shape == qd.shape == qdd.shape == (n,)
-        and q.dtype == f64
-        and qd.dtype == f64
-        and qdd.dtype == f64
+        and q.dtype is f64
+        and qd.dtype is f64
+        and qdd.dtype is f64
     ):
         # one state as float64 vectors, the common case: checked here (parse_states
         # names the culprit when a value is not finite)
@@ -484,11 +485,30 @@ def _plane_constants(arm: SerialArm) -> dict[str, Any] | None:
         )
         k = {
             "n": n,
-            "kernel": _plane_kernel(n, all(v > 0 for v in sign)),
+            "kernel": _plane_kernel(
+                n,
+                all(v > 0 for v in sign),
+                frozenset(
+                    name
+                    for name, value in (
+                        *((f"phi{i}", phi[i]) for i in range(n)),
+                        *((f"tx{i}", tx[i]) for i in range(1, n)),
+                        *((f"ty{i}", ty[i]) for i in range(1, n)),
+                        *((f"cx{i}", cx[i]) for i in range(n)),
+                        *((f"cy{i}", cy[i]) for i in range(n)),
+                        ("gx", batch["gx"]),
+                        ("gy", batch["gy"]),
+                    )
+                    if value == 0.0
+                ),
+            ),
             "args": args,
             "batch": batch,
             "all_plus": all(v > 0 for v in sign),
             "gather": gather,
+            # the kernel returns 7 vectors, H and then Yt
+            "gather_one": (gather + 7 * n + n * n).reshape(n, n, n),
+            "sjk_one": batch["sjk"].reshape(n, n, n),
         }
     cache["plane"] = k
     return k
@@ -512,23 +532,41 @@ def _plane_one(k: dict[str, Any], q: list[float], qd: list[float], qdd: list[flo
     n = k["n"]
     nn = n * n
     flat = np.array(k["kernel"](k["args"], q, qd, qdd), dtype=np.float64)
-    flat.flags.writeable = False  # and so every view of it
-    h = flat[7 * n + nn :].take(k["gather"])
+    flat.setflags(write=False)  # and so every view of it
+    h = flat.take(k["gather_one"])  # (n, n, n)
     if not k["all_plus"]:
-        h *= k["batch"]["sjk"]  # the kernel's Yt holds s_i already
-    h.flags.writeable = False
+        h *= k["sjk_one"]  # the kernel's Yt holds s_i already
+    h.setflags(write=False)
     inertial, coupling, cent, cor, G, total, C = flat[: 7 * n].reshape(7, n)
     H = flat[7 * n : 7 * n + nn].reshape(n, n)
-    return SplitTerms(inertial, coupling, cent, cor, G, total, H, C, G, h.reshape(n, n, n))
+    return SplitTerms(inertial, coupling, cent, cor, G, total, H, C, G, h)
 
 
-def _plane_source(n: int, plus: bool) -> str:
+def _products(terms: Sequence[tuple[str, str, str]], zero: frozenset[str]) -> str:
+    """The sum of signed products ("+" or "-", a, b) as code, leaving out the products
+    with a factor known to be zero ("0.0" when none is left)."""
+    out = ""
+    for sign, a, b in terms:
+        if a in zero or b in zero:
+            continue
+        if out:
+            out += f" {sign} {a} * {b}"
+        else:
+            out = f"{a} * {b}" if sign == "+" else f"-{a} * {b}"
+    return out or "0.0"
+
+
+def _plane_source(n: int, plus: bool, zero: frozenset[str] = frozenset()) -> str:
     """Straight-line Python for one state of an n-link planar arm (see ``_plane_one``).
 
-    The code depends only on n and on whether every joint turns about +z; the arm's
-    numbers come in as the tuple ``k`` (``_plane_constants``). Unrolled, the sums cost
-    no loop or list overhead: one state then takes a few hundred float operations.
+    The code depends only on n, on whether every joint turns about +z and on which of
+    the arm's geometric constants are zero (``zero``: names such as "ty1", "cy0",
+    "phi2", "gx"; SerialArm.planar's arms have no origin angles, offsets across the
+    link or centroids off it); the numbers come in as the tuple ``k``
+    (``_plane_constants``). Unrolled, the sums cost no loop or list overhead: one state
+    takes a few hundred float operations.
     """
+    zero = zero | {"px0", "py0"}
     r = range(n)
     names = [f"phi{i}" for i in r] + [f"sg{i}" for i in r]
     names += [f"tx{i}" for i in r[1:]] + [f"ty{i}" for i in r[1:]]
@@ -544,21 +582,27 @@ def _plane_source(n: int, plus: bool) -> str:
     L += ["    px0 = py0 = 0.0"]
     for i in r:
         turn = f"q{i}" if plus else f"sg{i} * q{i}"
+        if f"phi{i}" not in zero:
+            turn = f"phi{i} + {turn}"
         if i:
-            L += [
-                f"    rx{i} = c{i - 1} * tx{i} - s{i - 1} * ty{i}",
-                f"    ry{i} = s{i - 1} * tx{i} + c{i - 1} * ty{i}",
+            c_, s_ = f"c{i - 1}", f"s{i - 1}"
+            rx = _products([("+", c_, f"tx{i}"), ("-", s_, f"ty{i}")], zero)
+            ry = _products([("+", s_, f"tx{i}"), ("+", c_, f"ty{i}")], zero)
+            L += [f"    rx{i} = {rx}", f"    ry{i} = {ry}"]
+            L += [f"    px{i} = rx{i}", f"    py{i} = ry{i}"] if i == 1 else [
                 f"    px{i} = px{i - 1} + rx{i}",
                 f"    py{i} = py{i - 1} + ry{i}",
-                f"    th += phi{i} + {turn}",
-            ]
+            ]  # fmt: skip
+            L += [f"    th += {turn}"]
         else:
-            L += [f"    th = phi0 + {turn}"]
+            L += [f"    th = {turn}"]
+        ex = _products([("+", f"c{i}", f"cx{i}"), ("-", f"s{i}", f"cy{i}")], zero)
+        ey = _products([("+", f"s{i}", f"cx{i}"), ("+", f"c{i}", f"cy{i}")], zero)
         L += [
             f"    c{i} = cos(th)",
             f"    s{i} = sin(th)",
-            f"    ex{i} = c{i} * cx{i} - s{i} * cy{i}",
-            f"    ey{i} = s{i} * cx{i} + c{i} * cy{i}",
+            f"    ex{i} = {ex}",
+            f"    ey{i} = {ey}",
         ]
     last = n - 1
     L += [
@@ -580,8 +624,8 @@ def _plane_source(n: int, plus: bool) -> str:
         Y[a, a] = "0.0"
         for b in range(a + 1, n):
             L += [
-                f"    ux = px{b} - px{a}",
-                f"    uy = py{b} - py{a}",
+                f"    ux = px{b}" + ("" if a == 0 else f" - px{a}"),
+                f"    uy = py{b}" + ("" if a == 0 else f" - py{a}"),
                 f"    H{a}_{b} = K{b} + ux * Dx{b} + uy * Dy{b}",
                 f"    Y{a}_{b} = Dx{b} * uy - Dy{b} * ux",
             ]
@@ -597,10 +641,11 @@ def _plane_source(n: int, plus: bool) -> str:
             H[a, b] = H[b, a] = f"H{a}_{b}"
             Y[a, b] = f"Y{a}_{b}"
     for j in r:
+        gravity = _products([("+", "gx", f"Dy{j}"), ("-", "gy", f"Dx{j}")], zero)
         if plus:
-            L += [f"    G{j} = gx * Dy{j} - gy * Dx{j}", f"    v{j} = qd{j}"]
+            L += [f"    G{j} = {gravity}", f"    v{j} = qd{j}"]
         else:
-            L += [f"    G{j} = sg{j} * (gx * Dy{j} - gy * Dx{j})", f"    v{j} = sg{j} * qd{j}"]
+            L += [f"    G{j} = sg{j} * ({gravity})", f"    v{j} = sg{j} * qd{j}"]
         L += [f"    w{j} = v{j} * v{j}"]
         if j == 0:
             L += ["    u0 = 0.0", "    acc = v0"]
@@ -628,16 +673,20 @@ def _plane_source(n: int, plus: bool) -> str:
     return "\n".join(L) + "\n"
 
 
-_PLANE_KERNELS: dict[tuple[int, bool], Any] = {}
+_PLANE_KERNELS: dict[tuple[int, bool, frozenset[str]], Any] = {}
+_MAX_PLANE_KERNELS = 256
 
 
-def _plane_kernel(n: int, plus: bool) -> Any:
-    """The compiled ``_plane_source`` for (n, plus), built once per process."""
-    fn = _PLANE_KERNELS.get((n, plus))
+def _plane_kernel(n: int, plus: bool, zero: frozenset[str]) -> Any:
+    """The compiled ``_plane_source``, kept per process (at most 256 of them)."""
+    key = (n, plus, zero)
+    fn = _PLANE_KERNELS.get(key)
     if fn is None:
         namespace: dict[str, Any] = {"cos": math.cos, "sin": math.sin}
-        exec(compile(_plane_source(n, plus), f"<planar kernel n={n}>", "exec"), namespace)
-        fn = _PLANE_KERNELS[n, plus] = namespace[f"plane_{n}"]
+        exec(compile(_plane_source(n, plus, zero), f"<planar kernel n={n}>", "exec"), namespace)
+        fn = namespace[f"plane_{n}"]
+        if len(_PLANE_KERNELS) < _MAX_PLANE_KERNELS:
+            _PLANE_KERNELS[key] = fn
     return fn
 
 
@@ -674,7 +723,7 @@ def _plane_batch(k: dict[str, Any], Q: np.ndarray, QD: np.ndarray, QDD: np.ndarr
     for s in range(0, N, chunk):
         e = min(N, s + chunk)
         _plane_block(k, q[:, s:e], qd[:, s:e], qdd[:, s:e], vectors[:, s:e], H[s:e], h[s:e])
-    vectors.flags.writeable = False
+    vectors.setflags(write=False)
     H = H.reshape(N, n, n)
     h = h.reshape(N, n, n, n)
     _readonly(H, h)
