@@ -180,9 +180,12 @@ def test_planar_arms_take_the_plane_route_equal_to_the_passes(n: int) -> None:
     from app.physics.split import _plane_constants, _split_by_passes, plane_chunk
 
     rng = np.random.default_rng(400 + n)
-    for _ in range(4):
+    for trial in range(4):
         m, l, I = rng.uniform(0.2, 1.5, (3, n))  # noqa: E741
-        arm = SerialArm.planar(m, l, l * rng.uniform(0, 1, n), I, float(rng.choice([0, 9.81])))
+        lc = l * rng.uniform(0, 1, n)
+        if trial == 1:
+            lc[0] = 0.0  # a centroid on the joint: the kernel leaves its zero terms out
+        arm = SerialArm.planar(m, l, lc, I, 0.0 if trial == 2 else 9.81)
         assert _plane_constants(arm) is not None
         for N in (1, 9, plane_chunk(n) + 5):  # one state, a block, more than one block
             Q, QD, QDD = rng.normal(size=(3, N, n)) * np.array([[[1.5]], [[2.0]], [[4.0]]])
