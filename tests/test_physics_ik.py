@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 import pytest
-from hypothesis import assume, given, settings
+from hypothesis import assume, example, given, settings
 from hypothesis import strategies as st
 
 from app.physics.ik import solve_tip
@@ -32,6 +32,7 @@ def _same_angle(a: float, b: float, tol: float = 1e-7) -> bool:
 
 @settings(max_examples=300, deadline=None)
 @given(lengths, lengths, angles, angles)
+@example(2.0, 1.0, 3.1415926535897927, 2.0)  # q1 then wrapped from just under -pi
 def test_the_tip_of_a_pose_gives_that_pose_back(l1: float, l2: float, q1: float, q2: float) -> None:
     assume(abs(math.sin(q2)) > 1e-3)
     result = solve_tip(l1, l2, tip(l1, l2, q1, q2), (q1, q2))

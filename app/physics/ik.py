@@ -31,7 +31,10 @@ SINGULAR_SIN = 1e-9
 
 
 def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2.0 * math.pi) - math.pi
+    # float % can round a tiny negative remainder up to the modulus itself, which
+    # would give +pi: fold that one case back to -pi
+    wrapped = (angle + math.pi) % (2.0 * math.pi) - math.pi
+    return wrapped if wrapped < math.pi else -math.pi
 
 
 def forward_tip(l1: float, l2: float, q1: float, q2: float) -> tuple[float, float]:
