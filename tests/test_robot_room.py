@@ -265,3 +265,23 @@ def test_the_free_swing_plays_keeps_its_energy_and_pauses_for_a_slider(lab: LabA
         assert room.state == start
     finally:
         client.close()
+
+
+def test_projector_mode_works_in_the_room(lab: LabApp) -> None:
+    from app.lecture.projector import LARGE_TEXT_LABEL, projector_of
+
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        box = _uuid(client, LARGE_TEXT_LABEL)
+        client.set_value(box, True)
+        client.wait_for(lambda: bool(client.html_containing('data-rdl="projector"')))
+        assert projector_of(room).on
+        # the scene's lines are drawn thicker (the free-body arrows' node among them)
+        assert room.scene_view.arrows.thickness > 3.0
+        client.set_value(box, False)
+        client.wait_for(lambda: not projector_of(room).on)
+        assert room.scene_view.arrows.thickness == 3.0
+    finally:
+        client.close()

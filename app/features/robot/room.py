@@ -14,10 +14,11 @@ matrix form with the coefficients h_ijk, the free-body balance of every link
 
 from __future__ import annotations
 
+import contextlib
 import html
 import logging
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -46,7 +47,7 @@ log = logging.getLogger(__name__)
 
 ARM_LABEL = "Arm"
 """The chooser's label, in the 2-link house and here."""
-READOUT_WIDTH = 460
+READOUT_WIDTH = 440  # px, as the 2-link house's readouts (projector mode widens both)
 PLAY_LABEL = "Let it swing (τ = 0)"
 PAUSE_LABEL = "Pause"
 FRAME_S = 1.0 / 30.0
@@ -158,6 +159,7 @@ class RobotRoom:
         self.sliders: dict[str, Any] = {}
         self.toggles: dict[str, Any] = {}
         self._syncing = False
+        self._close_callbacks: list[Callable[[], None]] = []
         self._player: threading.Thread | None = None
         self._playing = threading.Event()
         self._swing: FreeState | None = None
@@ -193,9 +195,43 @@ class RobotRoom:
         self.set_state(RobotState.default(self.arm))
 
     def close(self) -> None:
+        """The browser left or switched arm: stop the swing, run the close hooks."""
         self._playing.clear()
         with self.lock:
+            if self.closed:
+                return
             self.closed = True
+        for callback in self._close_callbacks:
+            try:
+                callback()
+            except Exception:
+                log.exception("a close hook of the robot room failed")
+
+    # What projector mode (app.lecture.projector) needs of a page, as a Session has it.
+
+    @property
+    def gui(self) -> Any:
+        return self.client.gui
+
+    @property
+    def scene(self) -> Any:
+        return self.client.scene
+
+    @contextlib.contextmanager
+    def batch(self) -> Iterator[None]:
+        """Group GUI and scene updates into one message."""
+        with self.lock:
+            with self.client.atomic():
+                yield
+            self.client.flush()
+
+    def redraw(self) -> None:
+        with self.lock:
+            if not self.closed:
+                self._draw()
+
+    def on_close(self, callback: Callable[[], None]) -> None:
+        self._close_callbacks.append(callback)
 
     # ------------------------------------------------------------------ free motion
 
@@ -358,6 +394,9 @@ class RobotRoom:
             self.balance = gui.add_html("")
         readouts.dock_left()
         readouts.set_width(READOUT_WIDTH)
+        from app.lecture.projector import attach
+
+        attach(self)  # "Large text (projector mode)", as in the 2-link house
 
         self.scene_view = RobotScene(client, state, urdf_path)
         self._framed = False
