@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import io
 import logging
+import math
 import signal
 import socket
 import sys
@@ -49,6 +50,8 @@ _WARM_UP_TIMEOUT_S = 120.0
 MAX_BUILDS_IN_FLIGHT = 2
 """Sessions built at once (the machine has few cores; a build is CPU work)."""
 TRIM_DELAY_S = 3.0
+SWITCH_INTERVAL_S = 1.0
+"""Least time between two arm switches of one browser (the "Arm" chooser)."""
 
 # Initial camera, world frame (x right, y up, z out of the screen): in front of the arm.
 CAMERA_POSITION = (0.25, 0.3, 5.2)
@@ -80,6 +83,10 @@ class LabApp:
         self.sessions: dict[int, Session] = {}
         self.rooms: dict[int, Any] = {}
         """Browsers that show a general arm (app.features.robot.RobotRoom), by client id."""
+        self._switching: set[int] = set()
+        self._last_switch: dict[int, float] = {}
+        self.switches_refused = 0
+        """Arm switches dropped because the browser asked again too soon (for tests)."""
         self.custom_robot: tuple[str, Any, Any] | None = None
         """(name, SerialArm, path) of the ``--robot`` file, loaded and checked at start."""
         self.feature_errors: list[str] = []
@@ -219,10 +226,37 @@ class LabApp:
     def switch_arm(self, client: viser.ClientHandle, key: str) -> None:
         """Show ``key`` (a robot name, or the lecture's "lecture2") in this browser: its
         GUI and scene are dropped and the other house is built, off viser's threads."""
+        now = time.monotonic()
+        with self._lock:
+            # One switch at a time per browser, and a pause between them: a page
+            # rebuild is real work on a shared pool, and a hostile client could ask
+            # for hundreds a second.
+            last = self._last_switch.get(client.client_id, -math.inf)
+            refused = client.client_id in self._switching or now - last < SWITCH_INTERVAL_S
+            if refused:
+                self.switches_refused += 1
+                current = self.sessions.get(client.client_id) or self.rooms.get(client.client_id)
+            else:
+                self._switching.add(client.client_id)
+                self._last_switch[client.client_id] = now
+        if refused:
+            if current is not None:  # the chooser goes back to the arm that is shown
+                self._show_current_arm(current)
+            return
         try:
-            self._builder.submit(self._switch, client, key)
+            self._builder.submit(self._switch_once, client, key)
         except RuntimeError:  # stopping
-            pass
+            with self._lock:
+                self._switching.discard(client.client_id)
+
+    def _switch_once(self, client: viser.ClientHandle, key: str) -> None:
+        try:
+            self._switch(client, key)
+        except Exception:
+            log.exception("switching client %s to %r failed", client.client_id, key)
+        finally:
+            with self._lock:
+                self._switching.discard(client.client_id)
 
     def _switch(self, client: viser.ClientHandle, key: str) -> None:
         client_id = client.client_id
@@ -232,12 +266,11 @@ class LabApp:
             log.info("arm %r refused: %s", key, exc)
             with self._lock:
                 current = self.sessions.get(client_id) or self.rooms.get(client_id)
-            chooser = getattr(current, "arm_chooser", None) or getattr(current, "chooser", None)
             notify = getattr(client, "add_notification", None)
             if callable(notify):
                 notify(title=f"Cannot open {key}", body=str(exc), with_close_button=True)
-            if chooser is not None:
-                chooser.value = getattr(current, "key", "lecture2")
+            if current is not None:
+                self._show_current_arm(current)
             return
         with self._lock:
             session = self.sessions.pop(client_id, None)
@@ -260,6 +293,13 @@ class LabApp:
             with self._lock:
                 self._building.discard(client_id)
                 self._gone.discard(client_id)
+
+    @staticmethod
+    def _show_current_arm(page: Any) -> None:
+        """Put a page's "Arm" chooser back on the arm it shows."""
+        chooser = getattr(page, "arm_chooser", None) or getattr(page, "chooser", None)
+        if chooser is not None:
+            chooser.value = getattr(page, "key", "lecture2")
 
     def _load_arm(self, key: str) -> Any:
         """The SerialArm called ``key`` (None for the lecture's own 2-link house)."""
@@ -347,6 +387,7 @@ class LabApp:
         with self._lock:
             session = self.sessions.pop(client.client_id, None)
             room = self.rooms.pop(client.client_id, None)
+            self._last_switch.pop(client.client_id, None)
             if session is None and room is None and client.client_id in self._building:
                 self._gone.add(client.client_id)
         if session is not None:

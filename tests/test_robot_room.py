@@ -25,7 +25,7 @@ from app.features.robot.model import (
 from app.features.robot.panels import render_ledger, render_matrices, render_state
 from app.physics import SerialArm
 from app.robots import load_robot
-from app.server import LabApp, start
+from app.server import SWITCH_INTERVAL_S, LabApp, start
 
 # ------------------------------------------------------------------ state and specs
 
@@ -199,6 +199,16 @@ def test_switching_arms_builds_the_other_room_and_a_refused_arm_keeps_the_page(
         lab.switch_arm(room.client, "no-such-arm")
         client.wait_for(lambda: _notified(client, "Cannot open no-such-arm"))
         assert lab.rooms.get(room.client.client_id) is room and not room.closed
+        time.sleep(SWITCH_INTERVAL_S + 0.1)
+        # a flood of switches: the first runs, the rest come too soon and are refused
+        refused = lab.switches_refused
+        for _ in range(50):
+            lab.switch_arm(room.client, "planar3")
+        assert lab.switches_refused - refused == 49
+        client.wait_for(
+            lambda: (r := lab.rooms.get(room.client.client_id)) is not None and r.key == "planar3"
+        )
+        time.sleep(SWITCH_INTERVAL_S + 0.1)
         lab.switch_arm(room.client, "scara")
         client.wait_for(
             lambda: (r := lab.rooms.get(room.client.client_id)) is not None and r.key == "scara"
