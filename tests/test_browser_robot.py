@@ -135,6 +135,29 @@ def test_planar3_moving_theta3_updates_every_term_of_every_joint(browser_context
             # the slider shows the angle in degrees
             shown = float(thumb.get_attribute("aria-valuenow"))
             assert shown == pytest.approx(np.degrees(read_room(page)["q"][2]), abs=1e-6)
+
+            # let it swing: no motor torque, so every joint's five terms add up to zero
+            page.get_by_role("tab", name="Motion").click()
+            page.get_by_role("button", name="Let it swing (τ = 0)").click()
+            motion = page.get_by_test_id("robot-motion")
+            for _ in range(600):
+                if float(motion.get_attribute("data-t") or 0.0) > 0.2:
+                    break
+                page.wait_for_timeout(50)
+            page.get_by_role("button", name="Pause").click()
+            page.wait_for_timeout(500)
+            t_paused = float(motion.get_attribute("data-t"))
+            assert t_paused > 0.2
+            shown = shown_torques(page)
+            for i in (1, 2, 3):
+                assert abs(shown[f"tau{i}-total"]) < 1e-9
+            energy = float(motion.get_attribute("data-energy"))
+            start = float(motion.get_attribute("data-start-energy"))
+            # planar3's joints have no stops: only the integrator's error changes E
+            assert energy == pytest.approx(start, rel=1e-3)
+            check_against_pinocchio(page, "planar3")  # q̈ shown is the free motion's
+            page.wait_for_timeout(500)
+            assert float(motion.get_attribute("data-t")) == t_paused  # paused stays paused
         finally:
             page.close()
 

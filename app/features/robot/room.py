@@ -66,16 +66,20 @@ def render_motion(swing: tuple[float, float, float, bool] | None) -> str:
             "<div class='rdl-note'>Press the button to let the arm go.</div></div>"
         )
     t, energy, start, stopped = swing
+    drift = energy - start
     note = (
         "A joint reached its limit and stopped: the stop took energy out."
         if stopped
-        else "E = T + V stays the same while no joint is at a stop (energy balance)."
+        else "For the real arm E = T + V stays the same (energy balance): the change "
+        "shown is the integrator's error (Runge–Kutta, 1/120 s steps), largest when a "
+        "light link whips round fast."
     )
     return (
         f'<div class="rdl" data-testid="robot-motion" data-t="{t!r}" '
         f'data-energy="{energy!r}" data-start-energy="{start!r}">'
         f"<div>t = {t:.2f} s</div><div>E = T + V = {energy:.4f} J "
-        f"(at the start {start:.4f} J)</div><div class='rdl-note'>{note}</div></div>"
+        f"(at the start {start:.4f} J, change {drift:+.1e} J)</div>"
+        f"<div class='rdl-note'>{note}</div></div>"
     )
 
 
