@@ -295,3 +295,15 @@ def test_projector_mode_works_in_the_room(lab: LabApp) -> None:
         assert room.scene_view.arrows.thickness == 3.0
     finally:
         client.close()
+
+
+def test_lecture_mode_gets_no_arm_chooser() -> None:
+    import types
+
+    from app.features.robot import install
+
+    hooks: list[Any] = []
+    for lecture in (True, False):
+        fake = types.SimpleNamespace(config=AppConfig(lecture=lecture), on_session=hooks.append)
+        install(fake)
+        assert len(hooks) == (0 if lecture else 1)
