@@ -307,3 +307,47 @@ def test_lecture_mode_gets_no_arm_chooser() -> None:
         fake = types.SimpleNamespace(config=AppConfig(lecture=lecture), on_session=hooks.append)
         install(fake)
         assert len(hooks) == (0 if lecture else 1)
+
+
+def test_arrows_have_their_shaft_and_head_and_a_zero_vector_draws_nothing() -> None:
+    from app.features.robot.scene import arrows
+
+    starts = np.array([[1.0, 2.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    vectors = np.array([[0.0, 2.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.5]])
+    out = arrows(starts, vectors, head=0.1)
+    assert out.shape == (9, 2, 3)
+    shafts, lefts, rights = out[:3], out[3:6], out[6:]
+    np.testing.assert_allclose(shafts[:, 0], starts)
+    np.testing.assert_allclose(shafts[:, 1], starts + vectors)
+    for k in (0, 2):  # both strokes start at the tip and point back along the shaft
+        for stroke in (lefts[k], rights[k]):
+            np.testing.assert_allclose(stroke[0], starts[k] + vectors[k])
+            back = stroke[0] - stroke[1]
+            # h back along the shaft and h/2 to the side: sqrt(1.25) h long at most
+            assert float(back @ vectors[k]) > 0.0 and np.linalg.norm(back) <= 1.1181 * 0.1
+    # the zero vector: all three segments have no length
+    for segment in (shafts[1], lefts[1], rights[1]):
+        np.testing.assert_allclose(segment[0], segment[1])
+
+
+def test_each_kind_of_free_body_arrow_has_its_colour(lab: LabApp) -> None:
+    from app.features.robot.scene import ARROW_KINDS
+    from app.views.palette import hex_rgb
+
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        n = room.arm.n
+        colours = np.asarray(room.scene_view.arrows.colors)
+        points = np.asarray(room.scene_view.arrows.points)
+        assert colours.shape[:2] == points.shape[:2] == (5 * 3 * n, 2)
+        links = room.derived.links
+        for j, (kind, (colour, _)) in enumerate(ARROW_KINDS.items()):
+            block = slice(3 * n * j, 3 * n * (j + 1))
+            assert (colours[block] == np.array(hex_rgb(colour))).all()
+            # the shafts of this kind start where its vectors act
+            at = [w.p_joint if kind in ("f_in", "n_in") else w.p_com for w in links]
+            np.testing.assert_allclose(points[block][:n, 0], np.array(at), atol=1e-6)
+    finally:
+        client.close()

@@ -366,9 +366,19 @@ class RobotScene:
         per_n, per_nm = arrow_scales(drawn, 0.3 * self.reach_m)
         self.force_scale, self.moment_scale = per_n, per_nm
         head = 0.04 * self.reach_m
+        starts = np.concatenate([start for start, _ in drawn.values()])
+        values = np.concatenate(
+            [
+                (per_n if kind in FORCE_KINDS else per_nm) * value
+                for kind, (_, value) in drawn.items()
+            ]
+        )
+        # one call for every arrow; the rows come back kind after kind as the colours
+        shafts, lefts, rights = np.split(arrows(starts, values, head), 3)
+        k = len(self._arm.links)
         self.arrows.points = np.concatenate(
             [
-                arrows(starts, (per_n if kind in FORCE_KINDS else per_nm) * values, head)
-                for kind, (starts, values) in drawn.items()
+                np.concatenate((shafts[i : i + k], lefts[i : i + k], rights[i : i + k]))
+                for i in range(0, len(starts), k)
             ]
         )
