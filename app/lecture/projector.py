@@ -9,6 +9,12 @@ panels; in the 3D scene every label is drawn at least 16 px high (viser draws a
 label 12 px × font_screen_scale) and every line and arrow thicker. The originals are
 remembered and put back when the mode is switched off. Nodes that views create
 later are styled on the next ``refresh``.
+
+The side panels' widths follow the window too (``panel_widths``): on a small screen
+(1024 px wide) both panels are narrower, so the 3D view between them keeps room
+for the arm. viser reports only the canvas, so the window's width is taken as the
+canvas plus the panels as last set (``Projector.fit_window``, called by the view
+framer whenever the canvas changes size).
 """
 
 from __future__ import annotations
@@ -18,18 +24,43 @@ from collections.abc import Callable
 from typing import Any
 
 __all__ = [
+    "COMPACT_CSS",
     "LARGE_TEXT_LABEL",
     "MIN_LABEL_PX",
     "MIN_PANEL_TEXT_PX",
+    "PANEL_WIDTHS",
     "PROJECTOR_CSS",
     "Projector",
     "install",
+    "panel_widths",
     "projector_of",
 ]
 
 CONTROL_WIDTH_PX = 440  # the control panel (viser's "medium" preset is 320 px)
 ORDINARY_CONTROL_WIDTH_PX = 320
-READOUT_ZOOM = 1.25  # the readout panel is this much wider
+
+PANEL_WIDTHS: dict[bool, tuple[tuple[float, int, int], tuple[float, int, int]]] = {
+    # projector mode -> ((share of the window, least, most) of the readouts, ... of the controls)
+    False: ((0.32, 320, 440), (0.25, 270, ORDINARY_CONTROL_WIDTH_PX)),
+    True: ((0.29, 340, 550), (0.23, 300, CONTROL_WIDTH_PX)),
+}
+"""How wide the readouts (left) and the control panel (right) are: a share of the
+window's width, kept within bounds. At 1920 px that is 440 and 320 px (550 and 440
+in projector mode), at 1024 px 328 and 270 px: the 3D view keeps about 420 px there
+(it had 256). ``COMPACT_CSS`` makes the panels' contents fit those widths."""
+
+COMPACT_CSS = """<style data-rdl="compact">
+@media (max-width: 1180px) {
+ .rdl{padding-left:8px !important;padding-right:8px !important}
+ .rdl-formula math{font-size:1.0em}
+ .mantine-Tabs-tab{padding-left:0.55em !important;padding-right:0.55em !important}
+}
+</style>"""
+"""Style for a small window (a 13-inch laptop at 1024 px): a little less padding, the
+formulas one size smaller and the tabs closer, so the narrower panels keep them
+on their lines."""
+PANEL_GAP_PX = 8  # what viser adds around the two docked panels, together
+_REFIT_PX = 8  # window estimates closer than this to the last one change nothing
 LABEL_SCALE = 1.7
 LINE_SCALE = 2.4
 ARROW_SHAFT_SCALE = 2.2
@@ -61,6 +92,16 @@ table td,table th{{color:#000 !important}}
 </style>"""
 
 
+def panel_widths(window_width: float | None, on: bool) -> tuple[int, int]:
+    """(readouts, control panel) widths in px for a window ``window_width`` px wide
+    (None: not known yet, the widths for a 1920 px window)."""
+    width = 1920.0 if window_width is None else float(window_width)
+    out = []
+    for share, least, most in PANEL_WIDTHS[on]:
+        out.append(round(min(most, max(least, share * width))))
+    return out[0], out[1]
+
+
 class Projector:
     """Switches one client's GUI and scene between the ordinary and the projector look.
 
@@ -74,6 +115,34 @@ class Projector:
         self._saved: dict[int, tuple[Any, dict[str, Any]]] = {}
         self.boxes: list[Any] = []
         self.after: list[Callable[[bool], None]] = []
+        self.window_width: float | None = None
+        # What the session built the panels with (app/session.py, viser's "medium").
+        self.widths: tuple[int, int] = (_readout_width(), ORDINARY_CONTROL_WIDTH_PX)
+
+    def fit_window(self, canvas_width: int) -> bool:
+        """The browser's canvas is ``canvas_width`` px wide: size the panels for the
+        window that makes (the canvas plus the panels as set); True if they changed."""
+        with self._session.lock:
+            window = float(canvas_width) + sum(self.widths) + PANEL_GAP_PX
+            last = self.window_width
+            if last is not None and abs(window - last) < _REFIT_PX:
+                return False
+            self.window_width = window
+            return self._apply_widths()
+
+    def _apply_widths(self) -> bool:
+        """Set both panels' widths for the window and the mode; True if they changed."""
+        widths = panel_widths(self.window_width, self.on)
+        if widths == self.widths:
+            return False
+        session = self._session
+        with session.batch():
+            readouts = getattr(session, "readouts", None)
+            if readouts is not None:
+                readouts.set_width(widths[0])
+            session.gui.main_panel.set_width(widths[1])
+        self.widths = widths
+        return True
 
     def set(self, on: bool) -> None:
         """Switch projector mode on or off."""
@@ -83,21 +152,15 @@ class Projector:
                 return
             self.on = on
             gui = session.gui
-            readouts = getattr(session, "readouts", None)
             if on:
                 self._css = gui.add_html(PROJECTOR_CSS, order=-2000.0)
-                gui.main_panel.set_width(CONTROL_WIDTH_PX)
-                if readouts is not None:
-                    readouts.set_width(round(_readout_width() * READOUT_ZOOM))
                 self.refresh()
             else:
                 if self._css is not None:
                     self._css.remove()
                     self._css = None
-                gui.main_panel.set_width(ORDINARY_CONTROL_WIDTH_PX)
-                if readouts is not None:
-                    readouts.set_width(_readout_width())
                 self._restore()
+            self._apply_widths()
             for box in self.boxes:
                 if bool(box.value) != on:
                     box.value = on
@@ -172,6 +235,7 @@ def attach(session: Any) -> Any:
     control panel; returns the checkbox."""
     projector = projector_of(session)
     with session.lock, session.batch():
+        session.gui.add_html(COMPACT_CSS, order=-2001.0)
         box = session.gui.add_checkbox(
             LARGE_TEXT_LABEL,
             projector.on,

@@ -16,7 +16,8 @@ the distance and offset that fit all of it, labels with their pixel size, inside
 canvas with a margin. It frames again when the canvas changes size (a window resize,
 projector mode, a panel docked or resized), when the scene mode or the arm's size
 changes, and when the student presses "Fit view". Moving a joint does not move the
-camera.
+camera. On a new canvas size it first sizes the side panels for the window
+(``app.lecture.projector.Projector.fit_window``: narrower on a small screen).
 
 Test hook: ``data-testid="view-frame"`` (hidden) with ``data-camera`` (JSON:
 position, look_at, fov, width, height, as the browser reported them after the last
@@ -42,12 +43,15 @@ from app.viser_compat import node_props
 __all__ = [
     "FIT_VIEW_LABEL",
     "MARGIN_PX",
+    "VIEW_SIZE_HTML",
+    "VIEW_SIZE_LABEL",
     "Item",
     "ViewFramer",
     "attach",
     "fit_camera",
     "install",
     "label_item",
+    "parse_view_size",
 ]
 
 log = logging.getLogger(__name__)
@@ -114,11 +118,20 @@ class ViewFramer:
         self._camera = session.client.camera
         self._lock = threading.RLock()
         self._size: tuple[int, int] | None = None
-        self._key: tuple[Any, ...] | None = None
+        # The state framed first (the framer is added without a redraw, so its
+        # first update may already be a change of mode).
+        self._key: tuple[Any, ...] | None = self._key_of(session.state)
         self._sent: tuple[float, float, float] | None = None
         self._items: list[Item] = []
         self.count = 0
+        self.css: tuple[int, int] | None = None  # the canvas in CSS px, as the page reports it
         self.element = session.gui.add_html(self._element_html(None))
+        # The page's canvas size in CSS px (the camera reports device pixels at the
+        # renderer's current resolution): written by VIEW_SIZE_SCRIPT into this
+        # hidden text field.
+        self.size_box = session.gui.add_text(VIEW_SIZE_LABEL, initial_value="")
+        self.size_box.on_update(self._on_size)
+        session.gui.add_html(VIEW_SIZE_HTML)
         self._camera.on_update(self._on_camera)
 
     # ------------------------------------------------------------------ what is drawn
@@ -168,6 +181,18 @@ class ViewFramer:
 
     # ------------------------------------------------------------------ framing
 
+    def px_scale(self, width: int, height: int) -> float:
+        """Device pixels the camera reports per CSS pixel of the canvas (2 on a
+        high-density screen, below 1 while viser renders at a lower resolution);
+        1 until the page has said how big the canvas is."""
+        css = self.css
+        if css is None:
+            return 1.0
+        kx, ky = width / css[0], height / css[1]
+        if abs(kx - ky) > 0.03 * max(kx, ky):  # reports of two different sizes
+            return 1.0
+        return max(0.25, min(4.0, 0.5 * (kx + ky)))
+
     def frame(self) -> bool:
         """Frame the camera now; False while the browser has not reported its view."""
         with self._lock:
@@ -181,9 +206,17 @@ class ViewFramer:
                 return False
             if width < 8 or height < 8:
                 return False
+            k = self.px_scale(width, height)
             with self._session.lock:
                 items = self.items()
-            position, look_at = fit_camera(items, width, height, fov)
+                from app.views import fbd
+
+                feature = fbd.feature_of(self._session)
+                if feature is not None:
+                    feature.drawing.px_scale = k  # its labels' layout works in CSS px
+            # Labels have a size in CSS px; the camera's image is in device pixels.
+            scaled = [(x, y, z, k * a, k * b, k * c, k * d) for x, y, z, a, b, c, d in items]
+            position, look_at = fit_camera(scaled, width, height, fov, MARGIN_PX * k)
             self._items = items
             self._size = (width, height)
             self._sent = position
@@ -199,6 +232,25 @@ class ViewFramer:
             client.flush()
             return True
 
+    def fit(self) -> None:
+        """Size the side panels for the window (narrower on a small screen; the
+        browser answers with the canvas's new size, framed then), and frame now."""
+        from app.lecture.projector import projector_of
+
+        css = self.css
+        if css is not None:
+            projector_of(self._session).fit_window(css[0])
+        self.frame()
+
+    def _on_size(self, _event: Any) -> None:
+        try:
+            size = parse_view_size(str(self.size_box.value))
+            if size is not None and size != self.css:
+                self.css = size
+                self.fit()
+        except Exception:  # a callback's error would vanish in viser's thread pool
+            log.exception("reading the view's size failed")
+
     def _on_camera(self, camera: Any) -> None:
         try:
             self._camera_changed(camera)
@@ -209,7 +261,7 @@ class ViewFramer:
         with self._lock:
             size = (int(camera.image_width), int(camera.image_height))
             if size != self._size:
-                self.frame()
+                self.fit()
                 return
             sent = self._sent
             if sent is not None:
@@ -246,15 +298,92 @@ class ViewFramer:
 
     # ------------------------------------------------------------------ view protocol
 
+    @staticmethod
+    def _key_of(state: ArmState) -> tuple[Any, ...]:
+        return (state.view.mode, state.view.option("fbd.exploded"), state.params)
+
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
         """Frame again when the scene mode, the exploded view or the arm's size changed."""
-        key = (state.view.mode, state.view.option("fbd.exploded"), state.params)
+        key = self._key_of(state)
         if key != self._key:
-            first, self._key = self._key is None, key
-            if not first:
-                # On a thread of its own: it waits for the session's lock, so the
-                # drawing views have placed this state's arrows and labels by then.
-                threading.Thread(target=self.frame, daemon=True).start()
+            self._key = key
+            # On a thread of its own: it waits for the session's lock, so the
+            # drawing views have placed this state's arrows and labels by then.
+            threading.Thread(target=self.frame, daemon=True).start()
+
+
+VIEW_SIZE_LABEL = "rdl-view-size"
+"""The hidden text field the page writes its canvas size into ("W H", CSS px)."""
+_MAX_VIEW_PX = 20000
+
+
+def parse_view_size(text: str) -> tuple[int, int] | None:
+    """(width, height) from the page's "W H" report; None for anything else (the
+    field is a client's to write, so only two small whole numbers are taken)."""
+    if len(text) > 16:
+        return None
+    parts = text.split()
+    if len(parts) != 2 or not all(p.isdigit() and len(p) <= 5 for p in parts):
+        return None
+    w, h = int(parts[0]), int(parts[1])
+    if not (8 <= w <= _MAX_VIEW_PX and 8 <= h <= _MAX_VIEW_PX):
+        return None
+    return w, h
+
+
+_VIEW_SIZE_SCRIPT = """
+(function () {
+  if (window.__rdlViewSize) return;
+  window.__rdlViewSize = true;
+  var LABEL = '@LABEL@';
+  var box = null, sent = '';
+  function find() {
+    if (box && document.body.contains(box)) return box;
+    box = null;
+    var labels = document.querySelectorAll('label');
+    for (var i = 0; i < labels.length; i++) {
+      if (labels[i].textContent.trim() !== LABEL) continue;
+      var row = labels[i].parentElement;
+      while (row && !row.querySelector('input')) row = row.parentElement;
+      if (!row) return null;
+      row.style.display = 'none';
+      box = row.querySelector('input');
+      sent = '';
+      return box;
+    }
+    return null;
+  }
+  var watched = null;
+  var sizes = new ResizeObserver(function () { soon(); });
+  function report() {
+    var canvas = document.querySelector('canvas');
+    if (canvas && canvas !== watched) { watched = canvas; sizes.observe(canvas); }
+    var input = find();
+    if (!canvas || !input) return;
+    var r = canvas.getBoundingClientRect();
+    var text = Math.round(r.width) + ' ' + Math.round(r.height);
+    if (text === sent || r.width < 8 || r.height < 8) return;
+    sent = text;
+    var setter = Object.getOwnPropertyDescriptor(HTMLInputElement.prototype, 'value').set;
+    setter.call(input, text);
+    input.dispatchEvent(new Event('input', {bubbles: true}));
+  }
+  var queued = false;
+  function run() { queued = false; report(); }
+  function soon() {
+    if (!queued) { queued = true; requestAnimationFrame(run); }
+  }
+  new MutationObserver(soon).observe(document.body, {childList: true, subtree: true});
+  window.addEventListener('resize', soon);
+  soon();
+})();
+""".replace("@LABEL@", VIEW_SIZE_LABEL)
+
+VIEW_SIZE_HTML = (
+    '<img alt="" aria-hidden="true" src="data:," style="display:none"'
+    f' onerror="{html.escape(" ".join(_VIEW_SIZE_SCRIPT.split()), quote=True)}">'
+)
+"""The script that reports the canvas's size in CSS px (a constant; no user text)."""
 
 
 def _handle(scene: Any, path: str) -> Any:
@@ -277,7 +406,7 @@ def attach(session: Any) -> ViewFramer:
     button.on_click(lambda _event: framer.frame())
     framer.button = button  # type: ignore[attr-defined]
     session.add_view(framer, draw=False)
-    framer.frame()  # the browser's first camera report came before the hook existed
+    framer.fit()  # the browser's first camera report came before the hook existed
     from app.lecture.projector import projector_of
 
     # Labels grow in projector mode: frame again once they have.
