@@ -63,7 +63,7 @@ from app.views.palette import (
     VELOCITY_COLOUR,
     hex_rgb,
 )
-from app.views.scene import arm_label_places
+from app.views.scene import C_LABEL_SIDE_M, LINK1, LINK2, arm_label_places
 from app.viser_compat import handle_uuid
 
 __all__ = [
@@ -460,6 +460,8 @@ class _Arrow(_Labelled):
             visible=False,
         )
         self.label = scene.add_label(path + "/label", "", font_screen_scale=_LABEL_FONT_SCALE)
+        self.head_radius = (0.01 if thin else 0.02) * size
+        self.head_length = (0.028 if thin else 0.05) * size
         self.pad = 0.02 * size
         self.label_at = label_at
         self.points = np.zeros((1, 2, 3), dtype=np.float32)
@@ -549,6 +551,35 @@ _UNIT_BAR_FACES = np.array(
 )  # fmt: skip
 
 
+class _Tag(_Labelled):
+    """The name of a link's centroid (C1, C2) in the free-body view.
+
+    The arm view puts its own C_i labels beside the links without knowing the
+    arrows (C2 sat on the head of f₁,₂); while the free-body view is shown they are
+    hidden and these take their place, laid out with the arrows' labels so that no
+    arrow head is covered.
+    """
+
+    def __init__(self, scene: viser.SceneApi, path: str, text: str) -> None:
+        self.label = scene.add_label(
+            path, text, font_screen_scale=_LABEL_FONT_SCALE, anchor="center-center", visible=False
+        )
+        self.node = self.label
+        self.want: Point = (0.0, 0.0, 0.0)
+        self.anchor = "center-center"
+        self.text = text
+        self._init_cache()
+        self._sent_text = text
+        self._sent_anchor = self.anchor
+
+    def place(self, lc: float, q: float) -> None:
+        """Beside the link at its centroid, on the side the arm view uses (away from
+        the angle's arc: app.views.scene)."""
+        side = C_LABEL_SIDE_M if q >= 0.0 else -C_LABEL_SIDE_M
+        self.want = (lc, side, _Z_LIFT)
+        self.show()
+
+
 class _LinkGhost:
     """A translucent bar for one link of the exploded view, with its joints and C_i marked.
 
@@ -577,13 +608,7 @@ class _LinkGhost:
         self.com = scene.add_icosphere(
             path + "/com", radius=dot * 1.3, color=(20, 20, 20), cast_shadow=False
         )
-        self.com_label = scene.add_label(
-            path + "/com/label",
-            f"C{_sub(i)}",
-            font_screen_scale=0.8,
-            anchor="top-right",
-            position=(0.0, -0.02 * size, 0.0),
-        )
+        # C2's name is the link's tag (``_Tag``), laid out with the arrows' labels.
 
     def fit(self, length: float, lc: float) -> None:
         self.bar.scale = (length, self.width, 0.5 * self.width)
@@ -602,10 +627,19 @@ def _head_boxes(
     out = []
     r = _HEAD_PX * m
     for node, origin, phi in arrows:
-        tip = node.points[0, 1]
+        tail, tip = node.points[0, 0], node.points[0, 1]
         x, y, _z = rotate_z(phi, (float(tip[0]), float(tip[1]), 0.0))
         x, y = origin[0] + x, origin[1] + y
-        out.append((x - r, y - r, x + r, y + r))
+        # The cone reaches head_length back from the tip, head_radius to each side.
+        dx, dy, _ = rotate_z(phi, (float(tip[0] - tail[0]), float(tip[1] - tail[1]), 0.0))
+        n = math.hypot(dx, dy) or 1.0
+        props = getattr(getattr(node.node, "_impl", None), "props", None)
+        length = float(getattr(props, "head_length", node.head_length))  # projector mode
+        radius = float(getattr(props, "head_radius", node.head_radius))  # makes them bigger
+        back = min(length, n)
+        bx, by = x - back * dx / n, y - back * dy / n
+        w = radius + r
+        out.append((min(x, bx) - w, min(y, by) - w, max(x, bx) + w, max(y, by) + w))
     return out
 
 
@@ -652,6 +686,7 @@ class FbdView:
     def __init__(self, scene: viser.SceneApi, reach: float = 1.4, camera: Any = None) -> None:
         self.scene = scene
         self.camera = camera
+        self.px_scale = 1.0  # the camera's pixels per CSS pixel (app.views.framing sets it)
         self.size = reach
         self.root = scene.add_frame("/fbd", show_axes=False, visible=False)
         self.interp_root = scene.add_frame("/interp", show_axes=False, visible=False)
@@ -662,11 +697,14 @@ class FbdView:
         ]
         self.arrows: dict[str, _Arrow] = {}
         self.arcs: dict[str, _Arc] = {}
+        self.tags: list[_Tag] = []
+        self._arm_tags_hidden = False
         for i in (1, 2):
             base = f"/fbd/link{i}"
             self.link_frames.append(scene.add_frame(base, show_axes=False))
             if i == 2:  # only link 2 moves when exploded; link 1 stays on the arm's link 1
                 self.ghost = _LinkGhost(scene, f"{base}/ghost", i, reach)
+            self.tags.append(_Tag(scene, f"{base}/c_tag", f"C{i}"))
             for name in FORCE_NAMES:
                 path = f"{base}/{name}"
                 self.arrows[path] = _Arrow(scene, path, FBD_COLOURS[name], reach)
@@ -675,6 +713,7 @@ class FbdView:
                 self.arcs[path] = _Arc(
                     scene, path, FBD_COLOURS[name], reach, _ARC_RADIUS[name] * reach
                 )
+        self.interp_tags = [_Tag(scene, f"/interp/c{i}_tag", f"C{i}") for i in (1, 2)]
         self.legend = _Arrow(scene, "/fbd/legend", "#000000", reach)
         self.interp_legend = _Arrow(scene, "/interp/legend", "#000000", reach)
         self._interp_nodes: dict[str, dict[str, _Arrow | _Arc]] = {}
@@ -731,10 +770,20 @@ class FbdView:
                 nodes += [(path, arc) for path, arc in self.arcs.items() if path.startswith(base)]
                 for path, node in nodes:
                     out += _node_items(path, node, origin, angle)
+                tag = self.tags[k]
+                if tag._visible is True and tag._sent_pos is not None:
+                    c, s = math.cos(angle), math.sin(angle)
+                    x, y, z = tag._sent_pos
+                    at = (origin[0] + c * x - s * y, origin[1] + s * x + c * y, origin[2] + z)
+                    out.append((base + "c_tag", [], (at, tag.anchor, tag.text, self._tag_font())))
             out += _node_items("/fbd/legend", self.legend, (0.0, 0.0, 0.0), 0.0)
         elif preset is not None:
             for key, node in self._interp_nodes.get(preset, {}).items():
                 out += _node_items(f"/interp/{preset}/{key}", node, (0.0, 0.0, 0.0), 0.0)
+            for i, tag in enumerate(self.interp_tags, start=1):
+                if tag._visible is True and tag._sent_pos is not None:
+                    label = (tag._sent_pos, tag.anchor, tag.text, self._tag_font())
+                    out.append((f"/interp/c{i}_tag", [], label))
             out += _node_items("/interp/legend", self.interp_legend, (0.0, 0.0, 0.0), 0.0)
         return out
 
@@ -766,6 +815,7 @@ class FbdView:
         self._drawn_key = key
         if mode != self._mode:
             self.root.visible = show_fbd
+            self._hide_arm_tags(show_fbd or preset is not None)
             self.interp_root.visible = preset is not None
             for name, nodes in self._interp_nodes.items():
                 if name != preset:
@@ -776,6 +826,17 @@ class FbdView:
             self._update_fbd(state, derived)
         elif preset is not None:
             self._update_interp(preset, state, derived)
+
+    def _hide_arm_tags(self, hide: bool) -> None:
+        """Hide (or show again) the arm view's C1 and C2 labels: the tags replace them."""
+        if hide == self._arm_tags_hidden:
+            return
+        handles = getattr(self.scene, "_handle_from_node_name", {})
+        for path in (f"{LINK1}/c1_label", f"{LINK2}/c2_label"):
+            handle = handles.get(path)
+            if handle is not None:
+                handle.visible = not hide
+        self._arm_tags_hidden = hide
 
     def _update_fbd(self, state: ArmState, derived: Derived) -> None:
         p = state.params
@@ -828,6 +889,7 @@ class FbdView:
                     arc.hide()
                     continue
                 arc.draw(scales.drawn_sweep(mz), f"{fbd_label(i, name)} {_fmt(mz)} N·m", phi)
+            self.tags[k].place(lc, state.q[k])
             frames.append((origin, phi))
         self._layout_fbd(links, frames, max_f, max_m, (state.q[0], state.q[1]))
         self._draw_legend(self.legend, scales, p)
@@ -841,9 +903,15 @@ class FbdView:
         max_m: float,
         q: tuple[float, float] | None = None,
     ) -> None:
-        """Move the labels of visible arrows clear of each other, forces first."""
-        items: list[tuple[_Arrow | _Arc, Point, float]] = []
+        """Move the labels of visible arrows clear of each other and of the arrow heads:
+        the centroids' tags first, then forces, then moments."""
+        items: list[tuple[_Labelled, Point, float]] = []
         boxes: list[tuple[float, float, str, int]] = []
+        for k, tag in enumerate(self.tags):
+            origin, phi = frames[k]
+            wx, wy, _ = rotate_z(phi, tag.want)
+            boxes.append((origin[0] + wx, origin[1] + wy, tag.anchor, len(tag.text)))
+            items.append((tag, origin, phi))
         for names in (FORCE_NAMES, MOMENT_NAMES):
             for k, w in enumerate(links):
                 origin, phi = frames[k]
@@ -860,14 +928,14 @@ class FbdView:
                     boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
                     items.append((node, origin, phi))
         m = self._m_per_px() * self._label_scale()
-        obstacles = self._obstacles(links, m, self._params, q)
+        obstacles = self._obstacles(links, m, self._params, q, skip=("C1", "C2"))
         obstacles += _head_boxes(
             [(node, origin, phi) for node, origin, phi in items if isinstance(node, _Arrow)], m
         )
         shifts = layout_labels(boxes, m, obstacles)
-        for (node, _origin, phi), (dx, dy) in zip(items, shifts, strict=True):
+        for (placed, _origin, phi), (dx, dy) in zip(items, shifts, strict=True):
             shift = rotate_z(-phi, (dx, dy, 0.0)) if dx or dy else (0.0, 0.0, 0.0)
-            node.commit(shift, 0.3 * m)
+            placed.commit(shift, 0.3 * m)
 
     @staticmethod
     def _obstacles(
@@ -875,9 +943,11 @@ class FbdView:
         m: float,
         p: ArmParams | None = None,
         q: tuple[float, float] | None = None,
+        skip: tuple[str, ...] = (),
     ) -> list[tuple[float, float, float, float]]:
         """Boxes to keep labels off: joints and centroids, and the arm view's own labels
-        (axes, g, C_i, the angles; app.views.scene.arm_label_places says where).
+        (axes, g, C_i, the angles; app.views.scene.arm_label_places says where) but
+        those named in ``skip`` (hidden meanwhile).
 
         ``m`` is metres per pixel for this view's labels; the arm view's are drawn
         at font scale 1.0 against these 0.8, so their boxes are a quarter bigger.
@@ -890,8 +960,14 @@ class FbdView:
         if p is not None and q is not None:
             big = m / _LABEL_FONT_SCALE
             for x, y, anchor, text in arm_label_places(p, q):
-                out.append(label_box(x, y, anchor, len(text), big))
+                if text not in skip:
+                    out.append(label_box(x, y, anchor, len(text), big))
         return out
+
+    def _tag_font(self) -> float:
+        props = getattr(getattr(self.tags[0].label, "_impl", None), "props", None)
+        value = getattr(props, "font_screen_scale", _LABEL_FONT_SCALE)
+        return float(value) if isinstance(value, (int, float)) else _LABEL_FONT_SCALE
 
     def _label_scale(self) -> float:
         """How much bigger than created this view's labels are drawn now (projector mode)."""
@@ -909,7 +985,8 @@ class FbdView:
         try:
             if cam is not None and cam.update_timestamp != 0.0:
                 d = float(np.linalg.norm(np.asarray(cam.position) - np.asarray(cam.look_at)))
-                h = max(1, int(cam.image_height))
+                # The camera reports device pixels; labels are sized in CSS pixels.
+                h = max(1.0, int(cam.image_height) / (self.px_scale or 1.0))
                 return 2.0 * d * math.tan(0.5 * float(cam.fov)) / h
         except (AttributeError, AssertionError, TypeError, ValueError):
             pass
@@ -971,7 +1048,19 @@ class FbdView:
         # at joint 2 away from both links.
         start_j1 = _free_angle(-0.5 * math.pi, phi1)
         start_j2 = _free_angle(phi1 + math.pi, phi2)
-        drawn: list[_Arrow | _Arc] = []
+        drawn: list[_Labelled] = []
+        for k, tag in enumerate(self.interp_tags):
+            # In the world frame: beside link k+1 at C_k+1, as in the free-body view.
+            phi = derived.phi[k]
+            side = C_LABEL_SIDE_M if state.q[k] >= 0.0 else -C_LABEL_SIDE_M
+            c = derived.links[k].p_com
+            tag.want = (
+                float(c[0]) - side * math.sin(phi),
+                float(c[1]) + side * math.cos(phi),
+                _Z_LIFT,
+            )
+            tag.show()
+            drawn.append(tag)
         arcs_at: dict[Point, int] = {}
         for v in it.vectors:
             node = nodes[v.key]
@@ -988,13 +1077,15 @@ class FbdView:
                 drawn.append(node)
         boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
         m = self._m_per_px() * self._label_scale()
-        obstacles = self._obstacles(derived.links, m, state.params, (state.q[0], state.q[1]))
+        obstacles = self._obstacles(
+            derived.links, m, state.params, (state.q[0], state.q[1]), skip=("C1", "C2")
+        )
         obstacles += _head_boxes(
             [(n, (0.0, 0.0, 0.0), 0.0) for n in drawn if isinstance(n, _Arrow)], m
         )
         shifts = layout_labels(boxes, m, obstacles)
-        for node, (dx, dy) in zip(drawn, shifts, strict=True):
-            node.commit((dx, dy, 0.0), 0.3 * m)
+        for placed, (dx, dy) in zip(drawn, shifts, strict=True):
+            placed.commit((dx, dy, 0.0), 0.3 * m)
         self._draw_legend(self.interp_legend, scales, state.params)
         self.interp_html = interp_panel_html(it, scales)
 
