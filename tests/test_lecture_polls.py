@@ -62,10 +62,10 @@ def test_histogram_counts_and_the_correct_bar() -> None:
     counts = dict(re.findall(r'data-testid="poll-count-(\d)" data-count="(\d+)"', shown))
     assert counts == {"0": "3", "1": "5"}
     assert 'data-total="8"' in shown
-    rows = re.findall(r'<tr data-correct="(\d)">', shown)
+    rows = re.findall(r'data-testid="poll-row-\d" data-correct="(\d)"', shown)
     assert rows == ["0", "1"]
     hidden = histogram_html(poll, [3, 5], show_correct=False)
-    assert re.findall(r'<tr data-correct="(\d)">', hidden) == ["0", "0"]
+    assert re.findall(r'data-testid="poll-row-\d" data-correct="(\d)"', hidden) == ["0", "0"]
 
 
 def test_the_card_says_what_the_student_picked_and_the_result() -> None:

@@ -66,11 +66,16 @@ POLL_CSS = """<style>
 .rdl-poll .rdl-l{display:inline-block;min-width:1.4em;font-weight:700}
 .rdl-poll li[data-correct="1"]{color:#0b5d3f;font-weight:700}
 .rdl-poll .rdl-mine{color:#0a2f4f;margin-top:4px}
-.rdl-hist{width:100%;border-collapse:collapse;margin-top:4px}
-.rdl-hist td{padding:1px 3px;vertical-align:middle;font-size:0.85rem}
+.rdl-hist{width:100%;margin-top:4px}
+.rdl-hrow{margin:0 0 6px 0}
+.rdl-htext{font-size:0.85rem;line-height:1.3;overflow-wrap:anywhere}
+.rdl-hline{display:flex;align-items:center;gap:6px;margin-top:1px}
+.rdl-htrack{flex:1 1 auto;min-width:40px;background:#eeeef2;border-radius:2px}
 .rdl-hist .rdl-bar{height:12px;background:#0072B2;border-radius:2px;min-width:1px}
-.rdl-hist tr[data-correct="1"] .rdl-bar{background:#009E73}
-.rdl-hist tr[data-correct="1"] td{font-weight:700}
+.rdl-hist .rdl-n{flex:none;min-width:2.2em;text-align:right;font-variant-numeric:tabular-nums;
+ font-size:0.85rem}
+.rdl-hrow[data-correct="1"] .rdl-bar{background:#009E73}
+.rdl-hrow[data-correct="1"] .rdl-htext,.rdl-hrow[data-correct="1"] .rdl-n{font-weight:700}
 .rdl-muted{color:#555}
 </style>"""
 
@@ -88,7 +93,8 @@ def _option_list(poll: Poll, correct: int | None) -> str:
 
 
 def histogram_html(poll: Poll, counts: Sequence[int], *, show_correct: bool) -> str:
-    """A bar per option with its count; the correct bar is green once ``show_correct``."""
+    """A row per option: its letter and text across the whole width, and under it a
+    bar with the count; the correct row is green once ``show_correct``."""
     total = sum(counts)
     peak = max([*counts, 1])
     rows = []
@@ -96,17 +102,19 @@ def histogram_html(poll: Poll, counts: Sequence[int], *, show_correct: bool) -> 
         n = counts[i] if i < len(counts) else 0
         correct = show_correct and poll.correct_index == i
         width = 100.0 * n / peak
+        mark = " ✓" if correct else ""
         rows.append(
-            f'<tr data-correct="{1 if correct else 0}">'
-            f'<td class="rdl-l" style="width:1.6em">{LETTERS[i]}</td>'
-            f'<td style="width:55%"><div class="rdl-bar" style="width:{width:.1f}%"></div></td>'
-            f'<td data-testid="poll-count-{i}" data-count="{n}" style="width:2.5em;'
-            f'text-align:right">{n}</td>'
-            f'<td class="rdl-muted">{option.html}</td></tr>'
+            f'<div class="rdl-hrow" data-testid="poll-row-{i}" data-correct="{int(correct)}">'
+            f'<div class="rdl-htext"><span class="rdl-l">{LETTERS[i]}</span> {option.html}{mark}'
+            "</div>"
+            f'<div class="rdl-hline"><div class="rdl-htrack">'
+            f'<div class="rdl-bar" style="width:{width:.1f}%"></div></div>'
+            f'<span class="rdl-n" data-testid="poll-count-{i}" data-count="{n}">{n}</span>'
+            "</div></div>"
         )
     return (
-        f'<table class="rdl-hist" data-testid="poll-histogram" data-total="{total}">'
-        f"{''.join(rows)}</table>"
+        f'<div class="rdl-hist" data-testid="poll-histogram" data-total="{total}">'
+        f"{''.join(rows)}</div>"
         f'<div class="rdl-muted">{total} answer{"" if total == 1 else "s"}</div>'
     )
 
