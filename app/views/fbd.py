@@ -115,6 +115,10 @@ _ARC_RADIUS = {"n_in": 0.085, "n_out": 0.125, "inertial_torque": 0.06}
 _ARC_START = {"n_in": -0.5 * math.pi, "n_out": 0.5 * math.pi, "inertial_torque": 0.5 * math.pi}
 """Where each arc (and its label) starts, in the link's frame: below or above the link."""
 _LABEL_FONT_SCALE = 0.8  # viser font_screen_scale of this view's labels
+_LAYOUT_MARGIN = 1.15
+"""Labels are laid out as if this much bigger than app.views.arrows estimates them:
+viser's label box is 1.34 line heights of the font tall (the estimate takes 1.25),
+and a browser's fonts differ in width by a few per cent."""
 _DEFAULT_M_PER_PX = 2 * 5.2 * math.tan(0.35) / 800  # the app's opening camera, 800 px high
 _Z_LIFT = 0.1  # arrows lie just in front of the arm (the camera looks from +z)
 
@@ -394,6 +398,8 @@ class _Labelled:
     text: str
 
     def _init_cache(self) -> None:
+        self.shift: Point = (0.0, 0.0, 0.0)  # the layout's move, parent frame (m)
+        self.m_per_px = 0.0  # metres per CSS pixel of the camera the layout was made for
         self._visible: bool | None = None
         self._sent_pos: Point | None = None
         self._sent_anchor = ""
@@ -414,6 +420,7 @@ class _Labelled:
 
         A move smaller than ``tolerance`` (m, a fraction of a pixel) is not sent.
         """
+        self.shift = shift
         w = self.want
         pos = (w[0] + shift[0], w[1] + shift[1], w[2] + shift[2])
         last = self._sent_pos
@@ -717,6 +724,7 @@ class FbdView:
         self.legend = _Arrow(scene, "/fbd/legend", "#000000", reach)
         self.interp_legend = _Arrow(scene, "/interp/legend", "#000000", reach)
         self._interp_nodes: dict[str, dict[str, _Arrow | _Arc]] = {}
+        self._last: tuple[ArmState, Derived] | None = None
         self._params: ArmParams | None = None
         self._mode: str | None = None
         self._drawn_key: tuple[Any, ...] | None = None
@@ -787,6 +795,53 @@ class FbdView:
             out += _node_items("/interp/legend", self.interp_legend, (0.0, 0.0, 0.0), 0.0)
         return out
 
+    def frame_items(self) -> list[tuple[Point, str, str, float, tuple[float, float]]]:
+        """Every label shown, for framing the camera: (the place it was proposed, before
+        the layout moved it, in the world; anchor; text; font scale; the layout's move
+        in CSS pixels, x right and y up).
+
+        The move is what the layout found at the camera it was made for; as pixels it
+        does not grow when the camera zooms out (in metres it would, and framing for
+        it would zoom out further: the labels crowd more the smaller the arm).
+        """
+        out = []
+        for path, _points, label in self.drawn_items():
+            if label is None:
+                continue
+            node = self._labelled(path)
+            if node is None or node.m_per_px <= 0.0:
+                out.append((label[0], label[1], label[2], label[3], (0.0, 0.0)))
+                continue
+            (x, y, z), anchor, text, font = label
+            angle = self._frame_angle(path)
+            sx, sy, _ = rotate_z(angle, node.shift)
+            px = (sx / node.m_per_px, sy / node.m_per_px)
+            out.append(((x - sx, y - sy, z), anchor, text, font, px))
+        return out
+
+    def _labelled(self, path: str) -> _Labelled | None:
+        if path in self.arrows:
+            return self.arrows[path]
+        if path in self.arcs:
+            return self.arcs[path]
+        if path.endswith("c_tag") and path.startswith("/fbd/link"):
+            return self.tags[int(path[len("/fbd/link")]) - 1]
+        if path.startswith("/interp/c") and path.endswith("_tag"):
+            return self.interp_tags[int(path[len("/interp/c")]) - 1]
+        parts = path.split("/")
+        if len(parts) == 4 and parts[1] == "interp":
+            return self._interp_nodes.get(parts[2], {}).get(parts[3])
+        return None
+
+    def _frame_angle(self, path: str) -> float:
+        """The turn of the frame a node at ``path`` is drawn in (its parent link's)."""
+        for k in (0, 1):
+            if path.startswith(f"/fbd/link{k + 1}/"):
+                pose = self._frame_poses[k]
+                if pose is not None:
+                    return 2.0 * math.atan2(pose[1][3], pose[1][0])
+        return 0.0
+
     # -------------------------------------------------------------- geometry
 
     def _fit(self, p: ArmParams) -> None:
@@ -806,6 +861,7 @@ class FbdView:
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None = None) -> None:
         """Redraw for this state; a no-op while the mode shows neither drawing."""
+        self._last = (state, derived)
         mode = state.view.mode
         preset = preset_of_mode(mode)
         show_fbd = mode == FBD_MODE
@@ -826,6 +882,16 @@ class FbdView:
             self._update_fbd(state, derived)
         elif preset is not None:
             self._update_interp(preset, state, derived)
+
+    def relayout(self) -> bool:
+        """Lay the labels out again for the camera as it is now (the view framer moved
+        it); False while neither drawing is shown."""
+        last = self._last
+        if last is None or not self.drawn_items():
+            return False
+        self._drawn_key = None
+        self.update(last[0], last[1], None)
+        return True
 
     def _hide_arm_tags(self, hide: bool) -> None:
         """Hide (or show again) the arm view's C1 and C2 labels: the tags replace them."""
@@ -927,7 +993,8 @@ class FbdView:
                     wx, wy, _ = rotate_z(phi, node.want)
                     boxes.append((origin[0] + wx, origin[1] + wy, node.anchor, len(node.text)))
                     items.append((node, origin, phi))
-        m = self._m_per_px() * self._label_scale()
+        m_css = self._m_per_px()
+        m = m_css * self._label_scale() * _LAYOUT_MARGIN
         obstacles = self._obstacles(links, m, self._params, q, skip=("C1", "C2"))
         obstacles += _head_boxes(
             [(node, origin, phi) for node, origin, phi in items if isinstance(node, _Arrow)], m
@@ -936,6 +1003,7 @@ class FbdView:
         for (placed, _origin, phi), (dx, dy) in zip(items, shifts, strict=True):
             shift = rotate_z(-phi, (dx, dy, 0.0)) if dx or dy else (0.0, 0.0, 0.0)
             placed.commit(shift, 0.3 * m)
+            placed.m_per_px = m_css
 
     @staticmethod
     def _obstacles(
@@ -1076,7 +1144,8 @@ class FbdView:
             if ok:
                 drawn.append(node)
         boxes = [(n.want[0], n.want[1], n.anchor, len(n.text)) for n in drawn]
-        m = self._m_per_px() * self._label_scale()
+        m_css = self._m_per_px()
+        m = m_css * self._label_scale() * _LAYOUT_MARGIN
         obstacles = self._obstacles(
             derived.links, m, state.params, (state.q[0], state.q[1]), skip=("C1", "C2")
         )
@@ -1086,6 +1155,7 @@ class FbdView:
         shifts = layout_labels(boxes, m, obstacles)
         for placed, (dx, dy) in zip(drawn, shifts, strict=True):
             placed.commit((dx, dy, 0.0), 0.3 * m)
+            placed.m_per_px = m_css
         self._draw_legend(self.interp_legend, scales, state.params)
         self.interp_html = interp_panel_html(it, scales)
 

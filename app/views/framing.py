@@ -105,6 +105,13 @@ def fit_camera(
             hi = mid
     s = lo
     x0, x1, y0, y1 = extent(s)
+    labelled = any(it[3] or it[4] or it[5] or it[6] for it in items)
+    if labelled and (x1 - x0 > room_x or y1 - y0 > room_y):
+        # The labels alone are wider than the view (huge text on a tiny canvas): fit
+        # the drawing's points, and let labels reach over the edges, rather than
+        # shrink the arm to nothing.
+        points = [(it[0], it[1], it[2], 0.0, 0.0, 0.0, 0.0) for it in items]
+        return fit_camera(points, width, height, fov, margin)
     cx, cy = 0.5 * (x0 + x1) / s, 0.5 * (y0 + y1) / s
     distance = min(60.0, max(0.5, f / s))
     return (cx, cy, distance), (cx, cy, 0.0)
@@ -158,11 +165,16 @@ class ViewFramer:
 
         feature = fbd.feature_of(session)
         if feature is not None:
-            for _path, points, label in feature.drawing.drawn_items():
+            drawing = feature.drawing
+            for _path, points, _label in drawing.drawn_items():
                 out += [_point(*pt) for pt in points]
-                if label is not None:
-                    (x, y, z), anchor, text, font = label
-                    out.append(label_item(x, y, z, anchor, text, font))
+            # Labels where they were proposed, widened by the layout's move in pixels
+            # (so that crowding at one zoom does not make the next framing zoom out).
+            for (x, y, z), anchor, text, font, (dx, dy) in drawing.frame_items():
+                _x, _y, _z, left, right, down, up = label_item(x, y, z, anchor, text, font)
+                left, right = left + max(0.0, -dx), right + max(0.0, dx)
+                down, up = down + max(0.0, -dy), up + max(0.0, dy)
+                out.append((x, y, z, left, right, down, up))
         ghost = _handle(session.scene, "/sim/ghost/label")
         if ghost is not None and bool(getattr(ghost, "visible", False)):
             props = node_props(ghost)
@@ -207,29 +219,32 @@ class ViewFramer:
             if width < 8 or height < 8:
                 return False
             k = self.px_scale(width, height)
-            with self._session.lock:
-                items = self.items()
-                from app.views import fbd
+            from app.views import fbd
 
-                feature = fbd.feature_of(self._session)
+            session = self._session
+            feature = fbd.feature_of(session)
+            with session.batch():  # the session's lock, then one atomic message
                 if feature is not None:
-                    feature.drawing.px_scale = k  # its labels' layout works in CSS px
-            # Labels have a size in CSS px; the camera's image is in device pixels.
-            scaled = [(x, y, z, k * a, k * b, k * c, k * d) for x, y, z, a, b, c, d in items]
-            position, look_at = fit_camera(scaled, width, height, fov, MARGIN_PX * k)
-            self._items = items
-            self._size = (width, height)
-            self._sent = position
-            self.count += 1
-            client = self._session.client
-            with client.atomic():
-                camera.up_direction = (0.0, 1.0, 0.0)
-                camera.position = position
-                camera.look_at = look_at
+                    feature.drawing.px_scale = k  # its labels' layout is in CSS px
+                for again in (False, True):
+                    items = self.items()
+                    # Labels have a size in CSS px; the camera's image is in device pixels.
+                    scaled = [(*it[:3], k * it[3], k * it[4], k * it[5], k * it[6]) for it in items]
+                    position, look_at = fit_camera(scaled, width, height, fov, MARGIN_PX * k)
+                    camera.up_direction = (0.0, 1.0, 0.0)
+                    camera.position = position
+                    camera.look_at = look_at
+                    # The free-body labels were laid out for the camera as it was: lay
+                    # them out again for this one, then frame what that gives.
+                    if again or feature is None or not feature.drawing.relayout():
+                        break
+                self._items = items
+                self._size = (width, height)
+                self._sent = position
+                self.count += 1
                 # The camera as set (with the canvas size and fov the browser
                 # reported); the browser's own report replaces it when it comes.
                 self.element.content = self._element_html(camera)
-            client.flush()
             return True
 
     def fit(self) -> None:
@@ -323,7 +338,7 @@ def parse_view_size(text: str) -> tuple[int, int] | None:
     if len(text) > 16:
         return None
     parts = text.split()
-    if len(parts) != 2 or not all(p.isdigit() and len(p) <= 5 for p in parts):
+    if len(parts) != 2 or not all(p.isascii() and p.isdigit() and len(p) <= 5 for p in parts):
         return None
     w, h = int(parts[0]), int(parts[1])
     if not (8 <= w <= _MAX_VIEW_PX and 8 <= h <= _MAX_VIEW_PX):
