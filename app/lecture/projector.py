@@ -42,11 +42,12 @@ ORDINARY_CONTROL_WIDTH_PX = 320
 PANEL_WIDTHS: dict[bool, tuple[tuple[float, int, int], tuple[float, int, int]]] = {
     # projector mode -> ((share of the window, least, most) of the readouts, ... of the controls)
     False: ((0.32, 320, 440), (0.25, 270, ORDINARY_CONTROL_WIDTH_PX)),
-    True: ((0.29, 340, 550), (0.23, 300, CONTROL_WIDTH_PX)),
+    True: ((0.29, 320, 550), (0.23, 340, CONTROL_WIDTH_PX)),
 }
 """How wide the readouts (left) and the control panel (right) are: a share of the
 window's width, kept within bounds. At 1920 px that is 440 and 320 px (550 and 440
-in projector mode), at 1024 px 328 and 270 px: the 3D view keeps about 420 px there
+in projector mode, 320 and 340 at 1024 px, where the text is 18 px and not 21), at
+1024 px 328 and 270 px: the 3D view keeps about 420 px there
 (it had 256). ``COMPACT_CSS`` makes the panels' contents fit those widths."""
 
 COMPACT_CSS = """<style data-rdl="compact">
@@ -73,6 +74,7 @@ MIN_PANEL_TEXT_PX = 18
 _TEXT = ":not(sub,sup,math,math *,svg,svg *)"
 PROJECTOR_CSS = f"""<style data-rdl="projector">
 html{{font-size:21px !important}}
+@media (max-width:1180px){{html{{font-size:{MIN_PANEL_TEXT_PX}px !important}}}}
 body,.mantine-Text-root,.mantine-InputWrapper-label,label{{color:#000 !important}}
 .mantine-Paper-root{{background:#fff !important}}
 .rdl,.rdl-sim,.rdl-lec,.rdl-poll,.rdl-lesson,.rdl-ex{{font-size:20px !important;
