@@ -90,6 +90,7 @@ body,.mantine-Text-root,.mantine-InputWrapper-label,label{{color:#000 !important
 table td,table th{{color:#000 !important}}
 .rdl-hist .rdl-bar{{height:20px !important}}
 .rdl-sub,.rdl-head span{{color:#000 !important}}
+.rdl-formula math{{font-size:1.0em !important}}
 .rdl-track{{background:#d0d0d8 !important}}
 </style>"""
 
