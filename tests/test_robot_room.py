@@ -351,3 +351,21 @@ def test_each_kind_of_free_body_arrow_has_its_colour(lab: LabApp) -> None:
             np.testing.assert_allclose(points[block][:n, 0], np.array(at), atol=1e-6)
     finally:
         client.close()
+
+
+def test_the_view_moves_back_and_aside_for_the_panels() -> None:
+    from app.features.robot.room import FREE_SHARE_1920, uncovered_view
+
+    position, look_at, up = np.array([0.0, 0.0, 4.0]), np.zeros(3), np.array([0.0, 1.0, 0.0])
+    # a 1920 px window with the ordinary panels: the framing as made
+    same = uncovered_view(position, look_at, up, 1920.0, 440.0, 320.0, 0.7, 1000.0)
+    assert np.linalg.norm(np.array(same[0]) - position) < 0.2  # only the small shift aside
+    # a 1024 px window leaving 426 px: back by the ratio of the free shares
+    p, a = uncovered_view(position, look_at, up, 1024.0, 328.0, 270.0, 0.7, 700.0)
+    distance = np.linalg.norm(np.array(p) - np.array(a))
+    assert distance == pytest.approx(4.0 * FREE_SHARE_1920 / (426.0 / 1024.0))
+    # the wider left panel: the camera moves left (−x), so the arm shows right of centre
+    assert a[0] < 0.0 and p[0] == pytest.approx(a[0]) and a[1] == 0.0
+    # and by half the panels' difference, in pixels at the arm's distance
+    metres_per_px = 2.0 * distance * math.tan(0.35) / 700.0
+    assert -a[0] == pytest.approx(0.5 * (328.0 - 270.0) * metres_per_px)

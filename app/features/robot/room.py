@@ -17,6 +17,7 @@ from __future__ import annotations
 import contextlib
 import html
 import logging
+import math
 import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -56,6 +57,40 @@ SWING_DT_S = 1.0 / 120.0
 """The integrator's step (classical Runge–Kutta)."""
 MAX_STEPS_PER_FRAME = 4
 """Steps per frame at most: a busy server plays the swing slower, not choppier."""
+
+
+FREE_SHARE_1920 = (1920.0 - 440.0 - 320.0) / 1920.0
+"""The share of a 1920 px window the panels leave free: the camera's own framing is
+made for it."""
+
+
+def uncovered_view(
+    position: np.ndarray,
+    look_at: np.ndarray,
+    up: np.ndarray,
+    window_px: float,
+    left_px: float,
+    right_px: float,
+    fov_rad: float,
+    height_px: float,
+) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+    """A camera (position, look_at) that shows what (position, look_at) frames for a
+    1920 px window in the strip between a ``left_px`` and a ``right_px`` panel."""
+    free = max(0.05, (window_px - left_px - right_px) / window_px)
+    back = look_at + (position - look_at) * max(1.0, FREE_SHARE_1920 / free)
+    distance = float(np.linalg.norm(back - look_at))
+    forward = (look_at - back) / max(distance, 1e-9)
+    right = np.cross(forward, up)
+    right /= max(float(np.linalg.norm(right)), 1e-9)
+    # the strip's centre is (left - right) / 2 px right of the canvas's centre: the
+    # camera moves the other way, so that the arm lands in the strip's middle
+    metres_per_px = 2.0 * distance * math.tan(fov_rad / 2.0) / max(height_px, 1.0)
+    shift = -0.5 * (left_px - right_px) * metres_per_px * right
+    moved_position, moved_look = back + shift, look_at + shift
+    return (
+        (float(moved_position[0]), float(moved_position[1]), float(moved_position[2])),
+        (float(moved_look[0]), float(moved_look[1]), float(moved_look[2])),
+    )
 
 
 def render_motion(swing: tuple[float, float, float, bool] | None) -> str:
@@ -399,8 +434,14 @@ class RobotRoom:
         readouts.dock_left()
         readouts.set_width(READOUT_WIDTH)
         from app.lecture.projector import attach
+        from app.views.framing import VIEW_SIZE_HTML, VIEW_SIZE_LABEL
 
         attach(self)  # "Large text (projector mode)", as in the 2-link house
+        # The page reports its canvas size (CSS px) into a hidden field, so that the
+        # side panels can take a share of a small window, as in the 2-link house.
+        self.size_box = gui.add_text(VIEW_SIZE_LABEL, initial_value="")
+        self.size_box.on_update(self._on_size)
+        gui.add_html(VIEW_SIZE_HTML)
 
         self.scene_view = RobotScene(client, state, urdf_path)
         self._framed = False
@@ -408,6 +449,16 @@ class RobotRoom:
         client.camera.on_update(self._first_camera)
         with self.lock:
             self._draw()
+
+    def _on_size(self, _event: Any) -> None:
+        from app.lecture.projector import projector_of
+        from app.views.framing import parse_view_size
+
+        size = parse_view_size(str(self.size_box.value))  # None for anything odd
+        if size is None or self.closed:
+            return
+        if projector_of(self).fit_window(size[0]) and self._framed:
+            self.frame()  # before the first camera report, that report frames
 
     def _first_camera(self, _camera: Any) -> None:
         # The browser reports its camera once it has a canvas: only then does
@@ -417,9 +468,32 @@ class RobotRoom:
             self.frame()
 
     def frame(self) -> None:
-        """Point the camera at the arm (planar: from the front; spatial: front-right, above)."""
+        """Point the camera at the arm (planar: from the front; spatial: front-right,
+        above), in the part of the canvas that no panel covers: further back when the
+        panels leave less of the window, and moved toward the wider gap."""
+        from app.lecture.projector import projector_of
+
         position, look_at, up = self.scene_view.camera(self._derived)
         camera = self.client.camera
+        projector = projector_of(self)
+        readouts, controls = projector.widths
+        window = projector.window_width
+        if window is None:
+            try:
+                window = float(camera.image_width) + readouts + controls
+            except Exception:  # the browser has not reported its canvas yet
+                window = None
+        if window is not None and window > readouts + controls + 50:
+            position, look_at = uncovered_view(
+                np.array(position),
+                np.array(look_at),
+                np.array(up),
+                window,
+                float(readouts),
+                float(controls),
+                float(getattr(camera, "fov", 0.7) or 0.7),
+                float(getattr(camera, "image_height", 0) or 0) or 0.6 * window,
+            )
         with self.client.atomic():
             camera.up_direction = up
             camera.position = position

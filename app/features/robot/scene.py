@@ -324,10 +324,20 @@ class RobotScene:
     ) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
         """(position, look_at, up) that frames the arm: in front of the plane for a
         planar arm (gravity along −y), from the front-right and above for a spatial one."""
-        r = self.reach_m
+        points = np.vstack([np.zeros((1, 3)), derived.joint_points()])
+        centre = 0.5 * (points.min(axis=0) + points.max(axis=0))
+        radius = max(0.15, float(np.linalg.norm(points - centre, axis=1).max()))
+        # far enough that a sphere round the arm fits the height at a 0.7 rad field of
+        # view, with room for the arrows and the meshes
+        distance = 1.6 * radius / math.tan(0.35)
         if self.planar:
-            return ((0.2 * r, 0.1 * r, 3.4 * r), (0.2 * r, 0.1 * r, 0.0), (0.0, 1.0, 0.0))
-        return ((2.0 * r, -2.4 * r, 1.6 * r), (0.1 * r, 0.0, 0.3 * r), (0.0, 0.0, 1.0))
+            view, up = np.array([0.0, 0.0, 1.0]), (0.0, 1.0, 0.0)
+        else:
+            view, up = np.array([0.55, -0.68, 0.48]), (0.0, 0.0, 1.0)
+        view = view / np.linalg.norm(view)
+        position = centre + distance * view
+        c = (float(centre[0]), float(centre[1]), float(centre[2]))
+        return ((float(position[0]), float(position[1]), float(position[2])), c, up)
 
     @property
     def planar(self) -> bool:
