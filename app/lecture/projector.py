@@ -54,7 +54,8 @@ COMPACT_CSS = """<style data-rdl="compact">
 @media (max-width: 1180px) {
  .rdl{padding-left:8px !important;padding-right:8px !important}
  .rdl-formula math{font-size:1.0em}
- .mantine-Tabs-tab{padding-left:0.55em !important;padding-right:0.55em !important}
+ .mantine-Tabs-tab,[role=tablist] [role=tab]{padding-left:0.55em !important;
+  padding-right:0.55em !important}
 }
 </style>"""
 """Style for a small window (a 13-inch laptop at 1024 px): a little less padding, the
@@ -80,8 +81,10 @@ body,.mantine-Text-root,.mantine-InputWrapper-label,label{{color:#000 !important
 .rdl,.rdl-sim,.rdl-lec,.rdl-poll,.rdl-lesson,.rdl-ex{{font-size:20px !important;
  color:#000 !important}}
 .mantine-Paper-root *{_TEXT}{{font-size:max({MIN_PANEL_TEXT_PX}px,1em) !important}}
-.mantine-Tabs-list{{flex-wrap:nowrap !important;overflow-x:auto;overflow-y:hidden}}
-.mantine-Tabs-tab{{flex:none;padding-left:0.5em !important;padding-right:0.5em !important}}
+.mantine-Tabs-list,[role=tablist]{{flex-wrap:nowrap !important;overflow-x:auto;
+ overflow-y:hidden}}
+.mantine-Tabs-tab,[role=tablist] [role=tab]{{flex:none;padding-left:0.5em !important;
+ padding-right:0.5em !important}}
 .mantine-Slider-track::before{{background:#555 !important}}
 .mantine-Slider-bar{{background:#000 !important}}
 .mantine-Slider-thumb{{border-width:3px !important;border-color:#000 !important}}
@@ -92,6 +95,9 @@ table td,table th{{color:#000 !important}}
 .rdl-sub,.rdl-head span{{color:#000 !important}}
 .rdl-formula math{{font-size:1.0em !important}}
 .rdl-track{{background:#d0d0d8 !important}}
+@media (max-width: 1180px) {{
+ .rdl-formula math{{font-size:0.74em !important}}
+}}
 </style>"""
 
 
