@@ -278,6 +278,28 @@ def test_projector_mode_for_a_student_makes_text_large(new_app_page: Any) -> Non
     assert tops and all(len(set(row)) == 1 for row in tops), tops
 
 
+def test_projector_mode_on_a_small_screen_keeps_tabs_on_one_line_and_formulas_whole(
+    new_app_page: Any,
+) -> None:
+    page = new_app_page()
+    page.set_viewport_size({"width": 1024, "height": 768})
+    page.get_by_label("Large text (projector mode)").check()
+    page.wait_for_function("() => !!document.querySelector('style[data-rdl=projector]')")
+    page.wait_for_timeout(1500)  # the panels take their widths for the window
+    tops = page.evaluate(
+        """() => [...document.querySelectorAll('[role=tablist]')].map(list =>
+            [...list.querySelectorAll('[role=tab]')]
+              .map(t => Math.round(t.getBoundingClientRect().top)))"""
+    )
+    assert tops and all(len(set(row)) == 1 for row in tops), tops
+    widths = page.evaluate(
+        """() => [...document.querySelectorAll('.rdl-formula')]
+            .filter(el => el.clientWidth > 0)
+            .map(el => [el.scrollWidth, el.clientWidth])"""
+    )
+    assert widths and all(scroll <= client for scroll, client in widths), widths
+
+
 def test_projector_mode_draws_scene_labels_at_least_16_px(app_server: Any) -> None:
     client = RawViserClient(app_server.url)
     try:
