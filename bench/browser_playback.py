@@ -108,20 +108,24 @@ def minimal_server() -> Iterator[str]:
 
 
 class FrameLog:
-    """Bytes and pose windows the page receives while ``on`` is set."""
+    """Bytes and pose windows the page receives while ``on`` is set.
+
+    Every window received while ``on`` is kept (decoded) for ``breakdown``; GUI
+    elements are named by the label or first words of content they were created with.
+    """
 
     def __init__(self) -> None:
         self.on = False
         self.bytes = 0
         self.windows = 0
         self.poses = 0
+        self.kept: list[tuple[int, list[dict[str, Any]], list[int]]] = []
+        self.gui_names: dict[str, str] = {}
         self._zstd = zstandard.ZstdDecompressor()
 
     def frame(self, payload: Any) -> None:
-        if not self.on or not isinstance(payload, bytes | bytearray):
+        if not isinstance(payload, bytes | bytearray):
             return
-        self.bytes += len(payload)
-        self.windows += 1
         size = int.from_bytes(payload[0:8], "little")
         compressed = int.from_bytes(payload[8:16], "little")
         try:
@@ -129,8 +133,76 @@ class FrameLog:
             window = msgspec.msgpack.decode(inner)
         except (zstandard.ZstdError, msgspec.DecodeError):
             return
-        if any(m.get("type") == "SetOrientationMessage" for m in window.get("messages", ())):
+        messages = list(window.get("messages", ()))
+        for m in messages:
+            if m.get("type", "").startswith("Gui") and "uuid" in m and "props" in m:
+                props = m["props"]
+                text = props.get("label") or props.get("content") or props.get("title") or ""
+                kind = m["type"].removeprefix("Gui").removesuffix("Message")
+                if text:
+                    self.gui_names[m["uuid"]] = f"{kind} {str(text)[:40]!r}"
+            elif m.get("type") == "GuiUpdateMessage" and m.get("uuid") not in self.gui_names:
+                content = m.get("updates", {}).get("content")
+                if content:  # an element created empty: named by what it first shows
+                    self.gui_names[m["uuid"]] = f"Html {str(content)[:40]!r}"
+        if not self.on:
+            return
+        self.bytes += len(payload)
+        self.windows += 1
+        self.kept.append((len(payload), messages, list(window.get("binaryBufferLengths", ()))))
+        if any(m.get("type") == "SetOrientationMessage" for m in messages):
             self.poses += 1
+
+    def _key(self, message: dict[str, Any]) -> str:
+        kind = str(message.get("type", "?")).removesuffix("Message")
+        if "name" in message:
+            return f"{kind} {message['name']}"
+        if "uuid" in message:
+            who = self.gui_names.get(message["uuid"], message["uuid"][:8])
+            fields = ",".join(sorted(message.get("updates", {})))
+            return f"{kind} {who} [{fields}]"
+        return kind
+
+    def breakdown(self) -> list[tuple[str, float, float, float]]:
+        """Per message type and node, heaviest first: (key, uncompressed msgpack
+        bytes per window, its share of the compressed window -- what the window
+        shrinks by without it --, raw buffer bytes per window). The msgpack part is
+        compressed on the wire (zstd level 1); the raw buffers (numpy arrays) are not."""
+        zstd = zstandard.ZstdCompressor(level=1)
+        packed: dict[str, int] = {}
+        shrink: dict[str, int] = {}
+        raw: dict[str, int] = {}
+        for _size, messages, lengths in self.kept:
+            keys = [self._key(m) for m in messages]
+            whole = len(zstd.compress(msgspec.msgpack.encode(messages)))
+            for key in set(keys):
+                rest = [m for m, k in zip(messages, keys, strict=True) if k != key]
+                without = len(zstd.compress(msgspec.msgpack.encode(rest)))
+                shrink[key] = shrink.get(key, 0) + whole - without
+            for m, key in zip(messages, keys, strict=True):
+                packed[key] = packed.get(key, 0) + len(msgspec.msgpack.encode(m))
+                raw[key] = raw.get(key, 0) + sum(
+                    lengths[i] for i in _binary_indices(m) if i < len(lengths)
+                )
+        n = max(1, len(self.kept))
+        rows = [(k, packed[k] / n, shrink[k] / n, raw.get(k, 0) / n) for k in packed]
+        return sorted(rows, key=lambda r: -(r[2] + r[3]))
+
+
+def _binary_indices(value: Any) -> Iterator[int]:
+    """The ``__binary_index`` placeholders (viser's raw buffers) inside ``value``."""
+    if isinstance(value, dict):
+        if "__binary_index" in value:
+            yield int(value["__binary_index"])
+            return
+        for v in value.values():
+            yield from _binary_indices(v)
+    elif isinstance(value, list | tuple):
+        for v in value:
+            yield from _binary_indices(v)
+
+
+BREAKDOWNS: dict[str, list[tuple[str, float, float, float]]] = {}
 
 
 def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> dict[str, float]:
@@ -159,6 +231,7 @@ def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> di
         drawn = float(page.evaluate("window.__frames")) - start_frames
         if mode == "app":
             page.get_by_role("button", name="Pause").click(timeout=120_000)
+        BREAKDOWNS[f"{mode} {query or 'full'}"] = log.breakdown()
         return {
             "kB/s": log.bytes / 1000.0 / seconds,
             "windows/s": log.windows / seconds,
@@ -174,6 +247,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=6.0)
     parser.add_argument("--rounds", type=int, default=4)
+    parser.add_argument("--top", type=int, default=14, help="rows of the per-node breakdown")
     args = parser.parse_args()
 
     from playwright.sync_api import sync_playwright
@@ -220,6 +294,13 @@ def main() -> int:
             f"           drawn frames/s: app {med('app', size, 'drawn/s'):4.1f}, "
             f"minimal {med('minimal', size, 'drawn/s'):4.1f}"
         )
+    for name, rows in BREAKDOWNS.items():
+        if not name.startswith("app"):
+            continue
+        print(f"  what one window carries ({name}, last round), bytes per window:")
+        print("      msgpack  zstd share   raw  message / node")
+        for key, packed, share, raw in rows[: args.top]:
+            print(f"    {packed:8.0f} {share:8.0f} {raw:7.0f}  {key}")
     print("overall:", "PASS" if ok else "FAIL")
     return 0
 

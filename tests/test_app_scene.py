@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import io
+import itertools
 import json
 import math
 import time
@@ -21,14 +22,16 @@ from app.session import Session
 from app.state import ArmState
 from app.views import meshes
 from app.views.scene import (
-    ARC_STEP,
+    ARC_LEVELS,
     LINK1,
     LINK2,
-    arc_segments,
+    THETA1_ARC,
+    THETA2_ARC,
+    angle_radii,
+    arc_pieces,
     arm_label_places,
-    link1_lines,
-    scene_lines,
     world_lines,
+    wxyz_about_z,
 )
 
 
@@ -196,66 +199,167 @@ def test_angle_labels_show_the_angles_in_degrees(session: Session) -> None:
     assert handles[f"{LINK1}/theta2_label"].text == "θ2 = 125°"
 
 
+def _shown(session: Session, path: str) -> bool:
+    handles = session.scene_view.handles
+    parts = path.strip("/").split("/")
+    chain = ["/" + "/".join(parts[: k + 1]) for k in range(len(parts))]
+    return all(bool(handles[n].visible) for n in chain if n in handles)
+
+
+def _world_lines(session: Session, under: str) -> np.ndarray:
+    """Every shown line segment of the nodes under ``under``, in world coordinates:
+    each node's points scaled by its scale, then every pose up the tree applied."""
+    handles = session.scene_view.handles
+    out = []
+    for path, handle in handles.items():
+        if not path.startswith(under + "/") or not hasattr(handle, "points"):
+            continue
+        if not _shown(session, path):
+            continue
+        points = np.asarray(handle.points, dtype=float).reshape(-1, 3)
+        points = points * np.broadcast_to(np.asarray(handle.scale, dtype=float), (3,))
+        parts = path.strip("/").split("/")
+        chain = ["/" + "/".join(parts[: k + 1]) for k in range(len(parts))]
+        for name in reversed(chain):
+            node = handles.get(name)
+            if node is None:
+                continue
+            points = points @ _rotation(node.wxyz).T + np.asarray(node.position, dtype=float)
+        out.append(points.reshape(-1, 2, 3))
+    return np.concatenate(out) if out else np.empty((0, 2, 3))
+
+
 def _arc_strokes(points: np.ndarray, centre: np.ndarray, radius: float) -> np.ndarray:
     """The segments of ``points`` whose both ends lie on the circle (the arc, not its head)."""
     r = np.hypot(points[:, :, 0] - centre[0], points[:, :, 1] - centre[1])
-    return points[np.all(np.abs(r - radius) < 2e-7, axis=1)]
+    return points[np.all(np.abs(r - radius) < 1e-6, axis=1)]
 
 
-@pytest.mark.parametrize("q", [(0.0, 0.0), (0.7, -1.9), (-2.8, 3.0), (math.pi, 2 * math.pi)])
-def test_theta2_arc_sits_at_joint2_from_link1_to_link2(q: tuple[float, float]) -> None:
-    """θ2's arc, sent in world coordinates, is centred on joint 2 (from the physics) and
+def _check_arc(
+    strokes: np.ndarray, centre: np.ndarray, radius: float, start: float, sweep: float
+) -> None:
+    """The strokes lie on the circle, each within 1.2 mm of it, and together cover the
+    angles from ``start`` over ``sweep`` (a full turn at most) and nothing else."""
+    assert len(strokes) > 0
+    rel = strokes[:, :, :2] - centre[:2]
+    mid = rel.mean(axis=1)
+    assert float(np.max(radius - np.hypot(mid[:, 0], mid[:, 1]))) < 1.2e-3
+    # Angles measured from the start, the way the angle grows (wrapped into one turn).
+    sign = 1.0 if sweep >= 0 else -1.0
+    ang = np.mod(sign * (np.arctan2(rel[..., 1], rel[..., 0]) - start) + 1e-7, 2 * math.pi) - 1e-7
+    span = min(abs(sweep), 2 * math.pi)
+    lo, hi = ang.min(axis=1), ang.max(axis=1)
+    wraps = hi - lo > math.pi  # a full turn: the stroke that ends back at the start
+    lo, hi = np.where(wraps, hi, lo), np.where(wraps, 2 * math.pi, hi)
+    if span < 2 * math.pi - 1e-6:
+        assert float(ang.max()) <= span + 1e-6
+        assert math.isclose(float(lo.min()), 0.0, abs_tol=1e-6)
+        assert math.isclose(float(hi.max()), span, abs_tol=1e-6)
+    for a in np.linspace(0.0, span, 181)[1:-1]:  # no gap anywhere along the sweep
+        assert bool(np.any((lo <= a + 1e-9) & (a - 1e-9 <= hi))), a
+
+
+def _check_head(points: np.ndarray, centre: np.ndarray, radius: float, end: float) -> None:
+    """Two strokes leave the arc's end and go off the circle (the arrowhead)."""
+    tip = centre[:2] + radius * np.array([math.cos(end), math.sin(end)])
+    at_tip = np.linalg.norm(points[:, 0, :2] - tip, axis=1) < 1e-6
+    off = np.abs(np.hypot(*(points[:, 1, :2] - centre[:2]).T) - radius) > 1e-4
+    assert int(np.sum(at_tip & off)) == 2
+
+
+@pytest.mark.parametrize(
+    "q",
+    [(0.0, 0.0), (0.7, -1.9), (-2.8, 3.0), (math.pi, 2 * math.pi), (0.2, 0.1), (1.0, -0.5)],
+)
+def test_theta2_arc_sits_at_joint2_from_link1_to_link2(
+    session: Session, q: tuple[float, float]
+) -> None:
+    """θ2's arc, as the browser composes it, is centred on joint 2 (from the physics) and
     sweeps from link 1's direction θ1 to link 2's direction θ1 + θ2 (eqs. 9a-9d)."""
     params = ArmParams.default()
+    session.set_state(ArmState.default().replace(q=q))
     _link1, link2 = link_wrenches(params, q, (0.0, 0.0), (0.0, 0.0))
-    r1, r2 = 0.28, 0.18
-    points, colours = scene_lines(q[0], r1, params.g, (params.l1, q[1], r2))
-    assert points.shape[1:] == (2, 3) and colours.shape == (*points.shape[:2], 3)
-    arc = _arc_strokes(points, link2.p_joint, r2)
-    assert len(arc) == arc_segments(q[1])
-    start = arc[0, 0, :2] - link2.p_joint[:2]
-    end = arc[-1, 1, :2] - link2.p_joint[:2]
-    np.testing.assert_allclose(start, r2 * np.array([math.cos(q[0]), math.sin(q[0])]), atol=1e-6)
-    q12 = q[0] + q[1]
-    np.testing.assert_allclose(end, r2 * np.array([math.cos(q12), math.sin(q12)]), atol=1e-6)
-    # The world part is unchanged: the same axes, arrow and θ1 arc come first.
-    world, _ = world_lines(q[0], r1, params.g)
-    np.testing.assert_array_equal(points[: len(world)], world)
-    assert len(points) == len(world) + len(link1_lines(params.l1, q[1], r2)[0])
-    # Without link 1's part (the exploded free-body view) only the world lines remain.
-    alone, _ = scene_lines(q[0], r1, params.g, None)
-    np.testing.assert_array_equal(alone, world)
+    _r1, r2 = angle_radii(params)
+    points = _world_lines(session, THETA2_ARC)
+    if q[1] != 0.0:
+        _check_arc(_arc_strokes(points, link2.p_joint, r2), link2.p_joint, r2, q[0], q[1])
+        _check_head(points, link2.p_joint, r2, q[0] + q[1])
+    # Nothing of θ2's arc is elsewhere: every point is on its circle or the head.
+    reach = np.hypot(*(points[:, :, :2] - link2.p_joint[:2]).reshape(-1, 2).T)
+    assert float(reach.max()) < r2 + 0.05
 
 
-@pytest.mark.parametrize("sweep", [0.0, 1e-4, 0.3, -1.0, math.pi / 2, -math.pi, 2 * math.pi])
-def test_angle_arcs_stay_on_their_circle_with_few_segments(sweep: float) -> None:
-    """Each straight segment is within 1.2 mm of the true circle (r = 0.3 m, the largest
-    radius) and the arc covers exactly the sweep; one segment per 10 degrees at most."""
-    radius = 0.3
-    points, _ = world_lines(sweep, radius, 0.0)
-    arc = _arc_strokes(points, np.zeros(3), radius)
-    n = len(arc)
-    assert n == max(1, math.ceil(abs(sweep) / ARC_STEP - 1e-9))
-    assert n <= 36 or abs(sweep) > 2 * math.pi
-    np.testing.assert_allclose(arc[1:, 0], arc[:-1, 1])  # one connected polyline
-    mid = (arc[:, 0, :2] + arc[:, 1, :2]) / 2.0
-    assert float(np.max(radius - np.hypot(mid[:, 0], mid[:, 1]))) < 1.2e-3
-    angles = np.unwrap(np.arctan2(arc[:, 1, 1], arc[:, 1, 0]))
-    assert float(angles[-1]) == pytest.approx(sweep, abs=1e-6)
+@pytest.mark.parametrize(
+    "sweep", [0.0, 1e-4, 0.2, 0.3, -1.0, math.pi / 4, math.pi / 2, -math.pi, 2 * math.pi, 7.0]
+)
+def test_angle_arcs_stay_on_their_circle_with_few_segments(session: Session, sweep: float) -> None:
+    """θ1's arc: each straight segment is within 1.2 mm of the true circle, each spans
+    10 degrees at most, and the arc covers exactly the sweep (a full turn at most)."""
+    params = ArmParams.default()
+    session.set_state(ArmState.default().replace(q=(sweep, 0.5)))
+    r1, _r2 = angle_radii(params)
+    points = _world_lines(session, THETA1_ARC)
+    arc = _arc_strokes(points, np.zeros(3), r1)
+    a, b = arc[:, 0, :2], arc[:, 1, :2]
+    cross = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    steps = np.abs(np.arctan2(cross, np.sum(a * b, axis=1)))
+    assert float(steps.max()) <= math.radians(10.0) + 1e-6
+    assert len(arc) <= 40
+    if abs(sweep) > 1e-3:
+        _check_arc(arc, np.zeros(3), r1, 0.0, sweep)
+        _check_head(points, np.zeros(3), r1, sweep)
 
 
-def test_exploded_view_drops_link1_lines_and_keeps_them_otherwise(session: Session) -> None:
+@pytest.mark.parametrize(
+    "sweep", [1e-6, 0.25, 0.2618, 0.27, 0.9, -0.9, 0.7854, 3.3, -6.0, 6.283, 20.0]
+)
+def test_arc_pieces_cover_the_sweep_exactly(sweep: float) -> None:
+    level, starts = arc_pieces(sweep)
+    a = min(abs(sweep), 2 * math.pi)
+    if level is None:
+        assert a < ARC_LEVELS[-1][0] and starts == []
+        return
+    piece, count, _segments = ARC_LEVELS[level]
+    assert a >= piece - 1e-12 and 1 <= len(starts) <= count
+    lo, hi = (0.0, a) if sweep >= 0 else (-a, 0.0)
+    assert min(starts) == pytest.approx(lo, abs=1e-12)
+    assert max(starts) + piece == pytest.approx(hi, abs=1e-12)
+    ends = sorted((s0, s0 + piece) for s0 in starts)
+    for (_a0, a1), (b0, _b1) in itertools.pairwise(ends):
+        assert b0 <= a1 + 1e-12  # no gap between neighbours
+    # Only the last piece depends on the sweep: the others sit at whole pieces.
+    for s0 in starts[:-1]:
+        assert (s0 / piece) == pytest.approx(round(s0 / piece), abs=1e-12)
+
+
+def test_a_frame_of_a_motion_sends_poses_not_points(session: Session) -> None:
+    """Moving both joints by a few degrees (as a frame of a motion does) changes no line
+    node's points: the arcs' pieces and heads only turn."""
+    session.set_state(ArmState.default().replace(q=(1.0, -1.4)))
+    handles = session.scene_view.handles
+    lines = {n: h.points for n, h in handles.items() if hasattr(h, "points")}
+    session.update(q=(1.05, -1.35))
+    for name, points in lines.items():
+        assert handles[name].points is points, name
+    np.testing.assert_allclose(handles[f"{THETA2_ARC}/head"].wxyz, wxyz_about_z(-1.35), atol=1e-7)
+    np.testing.assert_allclose(handles[f"{THETA1_ARC}/head"].wxyz, wxyz_about_z(1.05), atol=1e-7)
+
+
+def test_exploded_view_hides_link1_lines_and_keeps_them_otherwise(session: Session) -> None:
     state = ArmState.default()
     session.set_state(state)
-    lines = session.scene_view.handles["/world/lines"]
-    assembled = len(lines.points)
+    handles = session.scene_view.handles
+    world, _ = world_lines(state.params.g)
+    assert len(handles["/world/lines"].points) == len(world)
+    assert _shown(session, f"{THETA2_ARC}/head") and _shown(session, f"{LINK1}/dashes")
     view = dataclasses.replace(state.view, mode="fbd").with_option("fbd.exploded", True)
     session.set_state(state.replace(view=view))
-    r1 = min(0.3, max(0.1, 0.35 * state.params.l1))
-    world, _ = world_lines(state.q[0], r1, state.params.g)
-    assert len(lines.points) == len(world) < assembled
+    assert not _shown(session, f"{THETA2_ARC}/head")
+    assert not _shown(session, f"{LINK1}/dashes")
+    assert len(handles["/world/lines"].points) == len(world)
+    assert _shown(session, f"{THETA1_ARC}/head")
     session.set_state(state)
-    assert len(lines.points) == assembled
+    assert _shown(session, f"{THETA2_ARC}/head") and _shown(session, f"{LINK1}/dashes")
 
 
 def test_grid_is_one_unlit_mesh_of_strips_on_the_cells() -> None:

@@ -5,14 +5,15 @@ are created once under stable paths and then only moved. The tree follows the
 arm's kinematic chain, so a joint angle is one orientation update of one frame:
 
     /world/grid                      grid, 0.2 m cells, 1 m sections (one unlit mesh)
-    /world/lines                     x and y axes, the gravity arrow, θ1's arc, and (in
-                                     world coordinates) θ2's arc at joint 2 with link 1's
-                                     dashed continuation
+    /world/lines                     x and y axes and the gravity arrow (fixed)
+    /world/theta1_arc                θ1's arc at joint 1 (see "Angle arcs" below)
     /world/base                      pedestal and joint 1's pin (one mesh)
     /world/x_label  /world/y_label  /world/gravity_label  /world/theta1_label
     /arm/link1                       frame of link 1: rotated by θ1 about z
       /arm/link1/body                link 1, C1 at (lc1, 0), joint 2's pin at (l1, 0)
       /arm/link1/c1_label  /arm/link1/theta2_label
+      /arm/link1/dashes              link 1's dashed continuation beyond joint 2
+      /arm/link1/theta2_arc          θ2's arc, a frame at joint 2 (l1, 0)
       /arm/link1/link2               frame of link 2: at (l1, 0), rotated by θ2
         /arm/link1/link2/body        link 2 and C2 at (lc2, 0)
         /arm/link1/link2/c2_label
@@ -22,20 +23,30 @@ frames for a quarter of a second after every scene update, so this is paid sever
 times per slider move: a plain draw call is cheap (tens of microseconds), but every
 *instance* of an instanced draw costs about as much as a draw call of its own, and
 viser draws each line segment and each label as one instance. So parts that move
-together are one mesh (coloured per vertex); every line is in one node, with the
-angle arcs and link 1's dashes sent in world coordinates (they change with θ1 or θ2
-anyway); arcs get one segment per 10 degrees of sweep; and the grid is one unlit
-mesh of thin strips rather than 42 line segments.
+together are one mesh (coloured per vertex); arcs get one segment per 9 to 10 degrees
+of sweep; and the grid is one unlit mesh of thin strips rather than 42 line segments.
+
+Angle arcs are moved, not redrawn: what a playing motion costs the network is what
+each frame sends, and new points for an arc are a raw float array of up to a kilobyte
+(viser does not compress its arrays). An arc is drawn from fixed pieces, each an arc
+of unit radius turned by its start angle and scaled to the arc's radius
+(``ARC_LEVELS``, ``arc_pieces``): 45-degree pieces laid from the zero side, the last
+one placed to end at the angle (it overlaps the one before), 15-degree pieces the same
+way for sweeps under 45 degrees, and below 15 degrees a short line node with points
+(a few segments). The arrowhead is one node turned to the angle and scaled (smaller
+for short arcs, mirrored for negative ones). So a frame of a motion sends, per arc,
+the pose of the last piece and the arrowhead, and a visibility change every 45
+degrees.
 
 A link's mesh is re-created only when its length or centroid changes ("changing
 l1 redraws link 1"); everything else is a pose, points, text or visibility update,
 and only values that changed are sent. tests/test_app_scene.py checks that the
-composed frames put joint 2 and C1, C2 where ``app.physics.link_wrenches`` does.
+composed frames put joint 2 and C1, C2 and the arcs where ``app.physics.link_wrenches``
+does.
 """
 
 from __future__ import annotations
 
-import functools
 import math
 from functools import cache
 from typing import TYPE_CHECKING, Any
@@ -53,29 +64,41 @@ if TYPE_CHECKING:
 
 __all__ = [
     "ANGLE_LABEL_GAP_M",
+    "ARC_LEVELS",
     "ARC_SEGMENTS",
     "ARC_STEP",
     "C_LABEL_SIDE_M",
     "LINK1",
     "LINK2",
+    "THETA1_ARC",
+    "THETA2_ARC",
     "ArmSceneView",
     "angle_radii",
+    "arc_pieces",
     "arc_segments",
     "arm_label_places",
     "link1_lines",
-    "scene_lines",
     "world_lines",
     "wxyz_about_z",
 ]
 
 LINK1 = "/arm/link1"
 LINK2 = "/arm/link1/link2"
+THETA1_ARC = "/world/theta1_arc"
+THETA2_ARC = f"{LINK1}/theta2_arc"
+_DASHES = f"{LINK1}/dashes"
 
 ARC_SEGMENTS = 40  # at most this many segments per angle arc
 ARC_STEP = math.pi / 18.0  # one segment per 10 degrees of sweep: off a true circle by
 # under 1.2 mm at the largest radius (0.3 m), a quarter of a pixel at the initial zoom.
 # Under software WebGL each segment is an instance that costs frame time.
 ARC_Z = 0.075  # arcs and their labels are drawn in front of both links
+ARC_LEVELS: tuple[tuple[float, int, int], ...] = ((math.pi / 4, 8, 5), (math.pi / 12, 3, 2))
+"""The fixed pieces an angle arc is drawn from: (sweep of one piece in rad, how many
+pieces, segments per piece). 8 x 45 degrees cover a full turn, 3 x 15 degrees any sweep
+under 45 degrees; sweeps under 15 degrees are a short line node with points."""
+_HEAD_M = 0.045  # the arrowhead's stroke length on a long arc
+_SHORT_SEGMENTS = 2  # a sweep under 15 degrees: two segments, 7.5 degrees at most each
 
 _ARC_COLOUR = (60, 60, 68)
 _DASH_COLOUR = (140, 140, 150)
@@ -98,13 +121,14 @@ def arc_segments(sweep: float) -> int:
     return max(1, min(ARC_SEGMENTS, math.ceil(abs(sweep) / ARC_STEP - 1e-9)))
 
 
-def _arc(cx: float, cy: float, radius: float, sweep: float) -> np.ndarray:
+def _arc(cx: float, cy: float, radius: float, sweep: float, n: int | None = None) -> np.ndarray:
     """An arc from angle 0 over ``sweep`` (rad, about +z) around (cx, cy), at z = ARC_Z,
     ending in a two-stroke arrowhead that points the way the angle grows.
 
-    Segments (arc_segments(sweep) + 2, 2, 3), float32: the arc, then the two strokes.
+    Segments (n + 2, 2, 3), float32: the arc in ``n`` segments (default
+    ``arc_segments(sweep)``), then the two strokes.
     """
-    n = arc_segments(sweep)
+    n = arc_segments(sweep) if n is None else n
     t = np.linspace(0.0, sweep, n + 1)
     xs = cx + radius * np.cos(t)
     ys = cy + radius * np.sin(t)
@@ -172,42 +196,70 @@ def _dashes(l1: float, radius: float) -> np.ndarray:
     return _frozen(np.asarray(dashes, dtype=np.float32).reshape(-1, 2, 3))
 
 
-def world_lines(q1: float, radius: float, g: float) -> tuple[np.ndarray, np.ndarray]:
-    """The world frame's lines: x and y axes, gravity's arrow (if g > 0), θ1's arc."""
-    arc = _arc(0.0, 0.0, radius, q1)
-    parts = [_AXES, _GRAVITY_ARROW, arc] if g > 0.0 else [_AXES, arc]
+def world_lines(g: float) -> tuple[np.ndarray, np.ndarray]:
+    """The world frame's fixed lines: x and y axes and gravity's arrow (if g > 0)."""
+    parts = [_AXES, _GRAVITY_ARROW] if g > 0.0 else [_AXES]
     runs = ((_X_COLOUR, 1), (_Y_COLOUR, 1), (_GRAVITY_COLOUR, 3 if g > 0.0 else 0))
-    return np.concatenate(parts), _colours((*runs, (_ARC_COLOUR, len(arc))))
+    return _frozen(np.concatenate(parts)), _colours(runs)
 
 
-def link1_lines(l1: float, q2: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
-    """In link 1's frame: θ2's arc at joint 2 and the dashed continuation of link 1."""
+def link1_lines(l1: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """In link 1's frame: the dashed continuation of link 1 beyond joint 2, as far as
+    θ2's arc of ``radius`` and a little more."""
     dashes = _dashes(l1, radius)
-    arc = _arc(l1, 0.0, radius, q2)
-    colours = _colours(((_DASH_COLOUR, len(dashes)), (_ARC_COLOUR, len(arc))))
-    return np.concatenate([dashes, arc]), colours
+    return dashes, _colours(((_DASH_COLOUR, len(dashes)),))
 
 
-@functools.lru_cache(maxsize=16)
-def scene_lines(
-    q1: float, r1: float, g: float, link1: tuple[float, float, float] | None
-) -> tuple[np.ndarray, np.ndarray]:
-    """Every 2.5 px line in the world frame: ``world_lines`` and, unless ``link1`` is
-    None, ``link1_lines(*link1)`` turned by θ1 about z (link 1's frame, eq. 9a).
+def arc_pieces(sweep: float) -> tuple[int | None, list[float]]:
+    """How an arc from angle 0 over ``sweep`` (rad) is drawn from ``ARC_LEVELS``:
+    (level, start angle of each piece), or (None, []) for a sweep under the smallest
+    piece (drawn with points).
 
-    Remembered for the last few arguments (sessions showing the same state, such as
-    a lecture's followers, share the arrays), so the results are read-only.
+    Pieces lie side by side from the zero side, all but the last at whole multiples of
+    the piece; the last ends at the sweep (it may overlap the one before). Together they
+    cover exactly [min(0, sweep), max(0, sweep)], a full turn at most.
     """
-    points, colours = world_lines(q1, r1, g)
-    if link1 is not None:
-        local, local_colours = link1_lines(*link1)
-        c, s = math.cos(q1), math.sin(q1)
-        turned = local.copy()
-        turned[..., 0] = c * local[..., 0] - s * local[..., 1]
-        turned[..., 1] = s * local[..., 0] + c * local[..., 1]
-        points = np.concatenate([points, turned])
-        colours = _frozen(np.concatenate([colours, local_colours]))
-    return _frozen(points), colours
+    a = min(abs(sweep), 2.0 * math.pi)
+    positive = sweep >= 0.0
+    for level, (piece, count, _segments) in enumerate(ARC_LEVELS):
+        if a < piece - 1e-12:
+            continue
+        n = max(1, min(count, math.ceil(a / piece - 1e-9)))
+        starts = [k * piece if positive else -(k + 1) * piece for k in range(n - 1)]
+        starts.append(a - piece if positive else -a)
+        return level, starts
+    return None, []
+
+
+@cache
+def _piece_lines(level: int) -> tuple[np.ndarray, np.ndarray]:
+    """One piece of ``ARC_LEVELS[level]``: an arc of unit radius from angle 0, at ARC_Z."""
+    piece, _count, segments = ARC_LEVELS[level]
+    t = np.linspace(0.0, piece, segments + 1)
+    out = np.empty((segments, 2, 3), dtype=np.float32)
+    out[:, :, 2] = ARC_Z
+    out[:, 0, 0], out[:, 0, 1] = np.cos(t[:-1]), np.sin(t[:-1])
+    out[:, 1, 0], out[:, 1, 1] = np.cos(t[1:]), np.sin(t[1:])
+    return _frozen(out), _colours(((_ARC_COLOUR, segments),))
+
+
+_HEAD = _frozen(
+    np.array(
+        [((0.0, 0.0, 0.0), (0.5, -1.0, 0.0)), ((0.0, 0.0, 0.0), (-0.5, -1.0, 0.0))], np.float32
+    )
+)
+"""The arrowhead of unit size at the origin for an angle growing towards +y; turned to
+the arc's end, scaled by the head's size (and by -1 along y for a negative sweep)."""
+
+
+def _short_arc(sweep: float, radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """An arc under the smallest piece, with its head, around its frame's origin."""
+    points = _frozen(_arc(0.0, 0.0, radius, sweep, _SHORT_SEGMENTS))
+    return points, _colours(((_ARC_COLOUR, _SHORT_SEGMENTS + 2),))
+
+
+def _head_size(sweep: float, radius: float) -> float:
+    return min(_HEAD_M, 0.5 * abs(sweep) * radius + 1e-6)
 
 
 C_LABEL_SIDE_M = 0.075
@@ -333,7 +385,7 @@ class ArmSceneView:
             unlit=True,
             position=(0.0, 0.0, -0.12),
         )
-        points, colours = world_lines(0.0, 0.1, 9.81)
+        points, colours = world_lines(9.81)
         self._lines("/world/lines", points, colours, thickness=2.5)
         self._glb("/world/base", meshes.base_assembly())
         for name, (x, y, anchor, text) in zip(
@@ -343,11 +395,31 @@ class ArmSceneView:
         ):
             self._label(name, text, position=(x, y, 0.0), anchor=anchor)
         self._label("/world/theta1_label", "θ1", anchor="center-center")
+        self._build_arc(THETA1_ARC)
         h[LINK1] = scene.add_frame(LINK1, show_axes=False)
+        points, colours = link1_lines(0.8, 0.18)
+        self._lines(_DASHES, points, colours, thickness=2.5)
+        self._build_arc(THETA2_ARC)
         self._label(f"{LINK1}/theta2_label", "θ2", anchor="center-center")
         self._label(f"{LINK1}/c1_label", "C1", anchor="center-center")
         h[LINK2] = scene.add_frame(LINK2, show_axes=False)
         self._label(f"{LINK2}/c2_label", "C2", anchor="center-center")
+
+    def _build_arc(self, name: str) -> None:
+        """An angle arc's frame (at the arc's centre) and its pieces, head and short node,
+        all hidden until ``_draw_arc`` shows them."""
+        self._handles[name] = self._scene.add_frame(name, show_axes=False)
+        for level, (_piece, count, _segments) in enumerate(ARC_LEVELS):
+            points, colours = _piece_lines(level)
+            for k in range(count):
+                self._lines(f"{name}/p{level}_{k}", points, colours, thickness=2.5, visible=False)
+        head_colours = _colours(((_ARC_COLOUR, 2),))
+        self._lines(f"{name}/head", _HEAD, head_colours, thickness=2.5, visible=False)
+        self._lines(f"{name}/short", *_short_arc(0.0, 0.1), thickness=2.5, visible=False)
+        for key in [k for k in self._last if k[0].startswith(name + "/")]:
+            del self._last[key]
+        for child in [n for n in self._handles if n.startswith(name + "/")]:
+            self._last[(child, "visible")] = False
 
     def _build_bodies(self, state: ArmState) -> None:
         p = state.params
@@ -375,6 +447,8 @@ class ArmSceneView:
             wire.set_pose(handle, attr, value)
         elif attr == "visible":
             wire.set_visible(handle, bool(value))
+        elif attr == "scale":  # rare: a new radius, a short arc's head
+            handle.scale = value
         else:
             wire.set_prop(handle, attr, value)
         self._last[slot] = marker
@@ -420,12 +494,11 @@ class ArmSceneView:
         # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
         # the assembled link 2 and its angle would sit on top of it, so hide them.
         exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
-        link1 = None if exploded else (p.l1, q2, r2)
-        self._set_lines(
-            "/world/lines",
-            (q1, r1, p.g > 0.0, link1),
-            lambda: scene_lines(q1, r1, p.g, link1),
-        )
+        self._set_lines("/world/lines", p.g > 0.0, lambda: world_lines(p.g))
+        self._set_lines(_DASHES, (p.l1, r2), lambda: link1_lines(p.l1, r2))
+        self._draw_arc(THETA1_ARC, q1, r1)
+        put(THETA2_ARC, "position", (p.l1, 0.0, 0.0))
+        self._draw_arc(THETA2_ARC, q2, r2)
         for name, symbol, cx, radius, q in (
             ("/world/theta1_label", "θ1", 0.0, r1, q1),
             (f"{LINK1}/theta2_label", "θ2", p.l1, r2, q2),
@@ -435,5 +508,30 @@ class ArmSceneView:
             put(name, "text", _angle_text(symbol, q))
         put("/world/gravity_label", "text", _gravity_text(p.g))
 
-        for name in (LINK2, f"{LINK1}/theta2_label"):
+        for name in (LINK2, f"{LINK1}/theta2_label", THETA2_ARC, _DASHES):
             put(name, "visible", not exploded)
+
+    def _draw_arc(self, name: str, sweep: float, radius: float) -> None:
+        """Show the arc ``name`` from angle 0 over ``sweep`` at ``radius``: only the pieces
+        that moved or appeared and the head are sent (see ``arc_pieces``)."""
+        put = self._set
+        level, starts = arc_pieces(sweep)
+        for lv, (_piece, count, _segments) in enumerate(ARC_LEVELS):
+            for k in range(count):
+                piece = f"{name}/p{lv}_{k}"
+                shown = lv == level and k < len(starts)
+                if shown:
+                    put(piece, "scale", (radius, radius, 1.0))
+                    put(piece, "wxyz", wxyz_about_z(starts[k]))
+                put(piece, "visible", shown)
+        head = f"{name}/head"
+        if level is not None:
+            size = _head_size(sweep, radius)
+            put(head, "position", (radius * math.cos(sweep), radius * math.sin(sweep), ARC_Z))
+            put(head, "wxyz", wxyz_about_z(sweep))
+            put(head, "scale", (size, size if sweep >= 0.0 else -size, 1.0))
+        put(head, "visible", level is not None)
+        short = f"{name}/short"
+        if level is None:
+            self._set_lines(short, (sweep, radius), lambda: _short_arc(sweep, radius))
+        put(short, "visible", level is None)
