@@ -76,6 +76,7 @@ __all__ = [
     "SimPlayer",
     "SimSettings",
     "cumulative_work",
+    "phase_series",
     "reference_of",
     "sim_input",
     "torque_law",
@@ -485,6 +486,44 @@ def cumulative_work(power: np.ndarray, dt: float, start: float = 0.0) -> np.ndar
 
 
 # --------------------------------------------------------------------------- chunks
+
+
+def phase_series(rows: np.ndarray, now: np.ndarray | None) -> tuple[np.ndarray, ...]:
+    """Phase-plane data of sample ``rows`` (columns ``COLUMNS``) for one uPlot chart:
+    (x, y1, y2, y_now), where x is a joint angle in degrees wrapped into [-180, 180)
+    (as the sliders show it) and y1, y2, y_now the joint rates in rad/s.
+
+    uPlot shares one x array between its series and wants it ascending, so every state
+    is one point: joint 1's (θ1, θ̇1) in y1, joint 2's (θ2, θ̇2) in y2, the two states of
+    ``now`` in y_now, NaN in the other series; then all points are sorted by x. The
+    chart draws them as dots, which trace the motion's path in the plane.
+    """
+    q1 = _wrapped_degrees(rows[:, _C["q1"]])
+    q2 = _wrapped_degrees(rows[:, _C["q2"]])
+    n = len(rows)
+    blank = np.full(n, np.nan)
+    xs = [q1, q2]
+    y1 = [rows[:, _C["qd1"]], blank]
+    y2 = [blank, rows[:, _C["qd2"]]]
+    y_now = [blank, blank]
+    if now is not None:
+        xs.append(_wrapped_degrees(np.array([now[_C["q1"]], now[_C["q2"]]])))
+        y1.append(np.full(2, np.nan))
+        y2.append(np.full(2, np.nan))
+        y_now.append(np.array([now[_C["qd1"]], now[_C["qd2"]]]))
+    x = np.concatenate(xs)
+    order = np.argsort(x, kind="stable")
+    return (
+        x[order],
+        np.concatenate(y1)[order],
+        np.concatenate(y2)[order],
+        np.concatenate(y_now)[order],
+    )
+
+
+def _wrapped_degrees(angles: np.ndarray) -> np.ndarray:
+    """``wrap_angle`` of each angle (rad), in degrees."""
+    return np.degrees((angles + math.pi) % (2.0 * math.pi) - math.pi)
 
 
 def _shifted(law: TorqueFunction, t0: float) -> TorqueFunction:
@@ -989,6 +1028,26 @@ class SimPlayer:
         if self.plan.reference is None:
             raise ValueError("there is no reference in this mode")
         return self._with_marker(["e1", "e2"], scale=180.0 / math.pi, marker=marker)
+
+    def plot_phase(self, *, marker: bool = True) -> tuple[np.ndarray, ...]:
+        """The phase plane of this page up to the playhead: (θ in degrees, θ̇1, θ̇2, now)
+        for a uPlot chart of dots (see ``phase_series``), the playhead's two states as
+        the "now" dots (``marker=False``, while playing: no "now" dots).
+        """
+        rows = self._page_rows()
+        current = self._rows[self._index - self._base]
+        rows = np.concatenate([rows[rows[:, _C["t"]] < self.time - 1e-12], current[None, :]])
+        return phase_series(rows, current if marker else None)
+
+    def plot_recorded_phase(self, sample: Sample) -> tuple[np.ndarray, ...]:
+        """Like ``plot_phase`` for the page holding a recorded ``sample`` (the scrub
+        slider): the record of that page, the "now" dots at the sample."""
+        k = math.floor(sample.t / PAGE_S + 1e-9)
+        rows = self.history()
+        times = rows[:, _C["t"]]
+        page = rows[(times >= k * PAGE_S - 1e-12) & (times <= (k + 1) * PAGE_S + 1e-12)]
+        stride = max(1, math.ceil(len(page) / PLOT_POINTS))
+        return phase_series(page[::stride], rows[np.argmin(np.abs(times - sample.t))])
 
     def plot_recorded(self, joint: int, sample: Sample) -> tuple[np.ndarray, ...]:
         """Like ``plot_torques`` for the page holding a recorded ``sample`` (the scrub

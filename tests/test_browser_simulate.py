@@ -22,10 +22,10 @@ from browser_support import (
 )
 from test_physics_reference import energy_reference
 
-from app.physics import TERM_NAMES, ArmParams
+from app.physics import TERM_NAMES, ArmParams, simulate
 from app.sim_player import MODE_TITLES, SimPlayer, SimSettings
 from app.state import JOINT_INPUTS
-from app.views.simulate import SCRUB_LABEL
+from app.views.simulate import PHASE_TITLE, SCRUB_LABEL
 
 _READ_PANEL = """() => {
     const v = (id, a = 'value') => {
@@ -411,3 +411,83 @@ def test_the_tip_trail_checkbox_shows_and_hides_the_trail(
             page.wait_for_timeout(50)
     finally:
         page.close()
+
+
+def _phase_dots(chart: dict[str, Any], series: int) -> list[tuple[float, float]]:
+    x = chart["data"][0]
+    return [(a, b) for a, b in zip(x, chart["data"][series], strict=True) if b is not None]
+
+
+def _now_states(panel: dict[str, Any]) -> list[tuple[float, float]]:
+    """(θ in degrees wrapped into [-180, 180), θ̇) of both joints, from the state element."""
+    return sorted(
+        (math.degrees((q + math.pi) % (2 * math.pi) - math.pi), qd)
+        for q, qd in zip(panel["q"], panel["qd"], strict=True)
+    )
+
+
+def _wait_phase_now(page: Any, panel: dict[str, Any], timeout: float = 20.0) -> dict[str, Any]:
+    """The phase chart once its "now" dots are the page's state (the chart's data comes
+    in its own message); fails with the last chart seen otherwise."""
+    want = _now_states(panel)
+    deadline = time.monotonic() + timeout
+    while True:
+        chart = page.evaluate(_READ_CHART, PHASE_TITLE)
+        if chart is not None:
+            got = sorted(_phase_dots(chart, 3))
+            if len(got) == 2 and all(
+                math.isclose(a[0], b[0], abs_tol=1e-9) and math.isclose(a[1], b[1], abs_tol=1e-9)
+                for a, b in zip(got, want, strict=True)
+            ):
+                return dict(chart)
+        assert time.monotonic() < deadline, f"phase chart never showed {want}: {chart}"
+        page.wait_for_timeout(50)
+
+
+def test_the_phase_plane_traces_each_joint_and_follows_play_pause_and_look_back(
+    app_page: Any,
+) -> None:
+    """The Simulate tab's phase plane: one series of dots per joint, each dot a state
+    (θ, θ̇) of the run recomputed here (app.physics.simulate), and the two "now" dots
+    at the state the page shows, after Step, after Play and Pause, and on look-back."""
+    page = app_page
+    _open_simulate(page)
+    _wait(page, lambda p: p["status"] == "ready")
+    start = read_state(page)
+    step = page.get_by_role("button", name="Step +10 ms")
+    for _ in range(30):
+        step.click()
+    panel = _wait(page, lambda p: abs(p["t"] - 0.3) < 1e-9 and p["status"] == "paused")
+    chart = _wait_phase_now(page, panel)
+    assert chart["labels"] == ["θ (deg)", "joint 1", "joint 2", "now"]
+    x = chart["data"][0]
+    assert x == sorted(x) and all(-180.0 <= v < 180.0 for v in x)
+    run = simulate(ArmParams(**start["params"]), start["q"], start["qd"], 0.3, 1e-3)
+    for joint in (1, 2):
+        dots = _phase_dots(chart, joint)
+        assert len(dots) >= 10
+        states = [
+            (math.degrees((q[joint - 1] + math.pi) % (2 * math.pi) - math.pi), qd[joint - 1])
+            for q, qd in zip(run.q, run.qd, strict=True)
+        ]
+        for dot in dots:  # every dot is a state of the run
+            assert min(max(abs(dot[0] - a), abs(dot[1] - b)) for a, b in states) < 1e-7, dot
+        first = states[0]  # the run starts where the page's state was
+        assert min(max(abs(d[0] - first[0]), abs(d[1] - first[1])) for d in dots) < 1e-7
+    # Play, then Pause: the dots are at the new instant.
+    page.get_by_role("button", name="Play").click()
+    _wait(page, lambda p: p["status"] == "playing" and p["t"] > 0.6)
+    page.get_by_role("button", name="Pause").click()
+    paused = _wait(page, lambda p: p["status"] == "paused")
+    _wait_phase_now(page, paused)
+    # Look back 0.12 s: the dots go with the arm.
+    thumb = slider_thumb(page, SCRUB_LABEL)
+    thumb.wait_for(timeout=20_000)
+    thumb.focus()
+    for _ in range(12):
+        thumb.press("ArrowLeft")  # 10 ms each
+    _wait(page, lambda p: p["t"] < paused["t"] - 0.1)
+    page.wait_for_timeout(1000)  # the last key presses (the page sends one update per 50 ms)
+    back = _panel(page)
+    assert back["status"] == "paused" and back["t"] < paused["t"] - 0.1
+    _wait_phase_now(page, back)

@@ -768,7 +768,7 @@ def test_the_scrub_slider_shows_a_recorded_instant_and_the_run_stays(browser: Br
         np.testing.assert_allclose(session.state.qd, r.qd[-1], atol=1e-10)
         assert f.player.time == end  # the run itself did not move
         sample = f.scrubbed
-    assert 'data-value="0.37' in _html(browser, "sim-time")
+    browser.wait(lambda: 'data-value="0.37' in _html(browser, "sim-time"))  # in flight
     ledger = values_from_html([session.torque_panel._last[1] or ""])
     assert ledger["tau1-total"] == pytest.approx(sample.tau[0], rel=1e-9, abs=1e-9)
     t, *_terms, marker = f.player.plot_recorded(1, sample)
@@ -833,3 +833,43 @@ def test_the_tip_trail_follows_the_run_and_can_be_switched_off(browser: Browser)
     browser.wait(lambda: f.trail.visible)
     session.update(q=(0.1, 0.2))  # the arm moved elsewhere: the run, and its trail, go
     assert not f.trail.visible
+
+
+def _phase_points(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    keep = np.isfinite(y)
+    return np.stack([x[keep], y[keep]], axis=1)
+
+
+def test_the_phase_plane_is_each_joints_angle_and_rate_with_dots_at_now() -> None:
+    """Every dot of joint i is (θi wrapped, in degrees; θ̇i) of one state of an
+    independent run, the page's states are all there, x ascends (uPlot's rule), and
+    the two "now" dots are the playhead's states; look-back puts them at the sample."""
+    player = SimPlayer(P, SimSettings(), Q0, QD0)
+    player.advance(1.2)
+    x, y1, y2, now = player.plot_phase()
+    assert np.all(np.diff(x) >= 0.0) and np.all((-180.0 <= x) & (x < 180.0))
+    r = simulate(P, Q0, QD0, player.time, 1e-3)  # the free swing, one long run
+    wrapped = (r.q + math.pi) % (2 * math.pi) - math.pi
+    for joint, y in ((0, y1), (1, y2)):
+        dots = _phase_points(x, y)
+        assert 40 <= len(dots) <= PLOT_POINTS + 3
+        run = np.stack([np.degrees(wrapped[:, joint]), r.qd[:, joint]], axis=1)
+        for dot in dots:  # each dot is one state of the run (to 1e-9)
+            assert float(np.min(np.max(np.abs(run - dot), axis=1))) < 1e-9
+        # the page's first state and the playhead's are there, nothing after it
+        for i in (0, len(run) - 1):
+            assert float(np.min(np.max(np.abs(dots - run[i]), axis=1))) < 1e-9
+    here = _phase_points(x, now)
+    assert len(here) == 2
+    sample = player.sample()
+    expected = {(math.degrees(sample.q_shown[j]), sample.qd[j]) for j in (0, 1)}
+    for got in here:
+        assert min(abs(got[0] - a) + abs(got[1] - b) for a, b in expected) < 1e-9
+    # while playing: no "now" dots
+    assert not np.any(np.isfinite(player.plot_phase(marker=False)[3]))
+    recorded = player.recorded(0.5)
+    x, _y1, _y2, now = player.plot_recorded_phase(recorded)
+    i = round(0.5 / 1e-3)
+    dots = sorted(_phase_points(x, now).tolist())
+    want = sorted([[math.degrees(wrapped[i, j]), r.qd[i, j]] for j in (0, 1)])
+    np.testing.assert_allclose(dots, want, atol=1e-9)

@@ -6,6 +6,9 @@ One ``SimulateFeature`` per browser (``attach``) adds
   compensation, PD to a target, computed-torque tracking, trajectory by inverse
   dynamics), its settings, playback (play/pause, step, back to t = 0, speed, dt),
   the time, the energy panel and the tracking error;
+- in the Simulate tab under the energy plot, the phase plane (θ̇ versus θ of both
+  joints, as dots; the black dots are now), which follows play, pause and look-back
+  as the other plots do;
 - a "τ(t) plots" tab in the readouts: uPlot charts of τ1(t) and τ2(t) split into the
   five terms in the term colours, a dashed line at the current time, and the
   tracking error in computed-torque mode;
@@ -25,7 +28,7 @@ and the panels are light: the state carries the view option
 ``app.views.panels.PLAYING_OPTION``, under which the ledger shows each term's value
 and bar without the substituted MathML lines and the matrix panel a note, and the
 energy table leaves out its explanation. Sliders, arm, labels, ledger, energy and time
-all come from the frame's one sample. The plots (τ(t), energy over time) are sent at
+all come from the frame's one sample. The plots (τ(t), energy, phase plane) are sent at
 most once a second while playing, as the page computed so far, without the "now"
 line (a moving line would need the whole data again every frame); pausing brings back
 the full panels and the line. A lecture's followers get the same option with the
@@ -105,6 +108,7 @@ __all__ = [
     "CSV_NAME",
     "FRAME_HZ",
     "GHOST_PATHS",
+    "PHASE_TITLE",
     "SCRUB_LABEL",
     "STEP_S",
     "TRAIL_PATH",
@@ -378,6 +382,42 @@ _ERROR_SERIES: tuple[dict[str, Any], ...] = (
 )
 
 
+PHASE_TITLE = "phase plane: θ̇ (rad/s) versus θ (deg)"
+"""The phase-plane chart's title (shown above it)."""
+
+
+def _dots(colour: str, size: float) -> dict[str, Any]:
+    """A series drawn as dots only (no line): see ``app.sim_player.phase_series``."""
+    return {
+        "stroke": colour,
+        "width": 0,
+        "points": {"show": True, "size": size, "width": 1, "stroke": colour, "fill": colour},
+    }
+
+
+_PHASE_SERIES: tuple[dict[str, Any], ...] = (
+    {"label": "θ (deg)"},
+    {"label": "joint 1", **_dots(TRACKING_COLOURS[0], 3.0)},
+    {"label": "joint 2", **_dots("#D55E00", 3.0)},
+    {"label": "now", **_dots("#000000", 9.0)},
+)
+_PHASE_SCALES: dict[str, Any] = {"x": {"time": False, "range": (-180.0, 180.0)}}
+
+
+def _phase_scales(data: tuple[np.ndarray, ...]) -> dict[str, Any]:
+    """The phase chart's scales: θ over a whole turn, θ̇ from -R to R with R the first of
+    1, 2, 5, 10, 20, 50, ... rad/s above the fastest rate shown (so the range changes
+    seldom and θ̇ = 0 stays in the middle). Given, not found by uPlot: every series has
+    NaN where the others have a dot, and uPlot's own range of such a series is NaN."""
+    rates = np.concatenate([np.asarray(a, dtype=float) for a in data[1:]])
+    rates = rates[np.isfinite(rates)]
+    fastest = 1.1 * float(np.max(np.abs(rates))) if len(rates) else 0.0
+    reach = 1.0
+    while reach < fastest and reach < 1e6:
+        reach *= 2.5 if str(int(reach))[0] == "2" else 2.0
+    return {**_PHASE_SCALES, "y": {"auto": False, "range": (-reach, reach)}}
+
+
 _ENERGY_PLOT_SERIES: tuple[dict[str, Any], ...] = (
     {"label": "t (s)"},
     {"label": "kinetic T", "stroke": "#0072B2", "width": 1.6},
@@ -528,6 +568,16 @@ class SimulateFeature:
             legend={"live": False},
             padding=(10, 16, 0, 0),
             aspect=1.9,
+        )
+        self.phase = gui.add_uplot(
+            _blank(4),
+            _PHASE_SERIES,
+            title=PHASE_TITLE,
+            scales=_PHASE_SCALES,
+            axes=({"label": "θ (deg)"}, {"size": 52}),
+            legend={"live": False},
+            padding=(10, 16, 0, 0),
+            aspect=1.6,
         )
 
         with gui.add_folder("Constant torque") as folder:
@@ -778,6 +828,7 @@ class SimulateFeature:
             for joint in (1, 2):
                 self.plots[f"tau{joint}"].data = player.plot_recorded(joint, sample)
             self.plots["energy"].data = player.plot_recorded_energy(sample)
+            self._draw_phase(player.plot_recorded_phase(sample))
 
     def _sync_scrub(self) -> None:
         """The scrub slider: hidden while playing or without a run, else over 0..now."""
@@ -1189,6 +1240,7 @@ class SimulateFeature:
                 self.plots[f"tau{joint}"].data = _blank(8)
             self.plots["error"].data = _blank(4)
             self.plots["energy"].data = _blank(6)
+            self._draw_phase(_blank(4))
             return
         page = player.page()
         playing = self.playing
@@ -1210,8 +1262,16 @@ class SimulateFeature:
         for joint in (1, 2):
             self.plots[f"tau{joint}"].data = shape(player.plot_torques(joint, marker=not playing))
         self.plots["energy"].data = shape(player.plot_energy(marker=not playing))
+        self._draw_phase(shape(player.plot_phase(marker=not playing)))
         if reference_mode and player.plan.reference is not None:
             self.plots["error"].data = shape(player.plot_error(marker=not playing))
+
+    def _draw_phase(self, data: tuple[np.ndarray, ...]) -> None:
+        """The phase chart's data, and its θ̇ range when that changed (same window)."""
+        scales = _phase_scales(data)
+        if self.phase.scales != scales:
+            self.phase.scales = scales
+        self.phase.data = data
 
     def _sync_visibility(self) -> None:
         mode = self.settings.mode
