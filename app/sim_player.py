@@ -1030,14 +1030,13 @@ class SimPlayer:
         return self._with_marker(["e1", "e2"], scale=180.0 / math.pi, marker=marker)
 
     def plot_phase(self, *, marker: bool = True) -> tuple[np.ndarray, ...]:
-        """The phase plane of this page up to the playhead: (θ in degrees, θ̇1, θ̇2, now)
-        for a uPlot chart of dots (see ``phase_series``), the playhead's two states as
-        the "now" dots (``marker=False``, while playing: no "now" dots).
+        """The phase plane of this page as computed (like ``plot_torques``): (θ in
+        degrees, θ̇1, θ̇2, now) for a uPlot chart of dots (see ``phase_series``), with the
+        playhead's two states as the "now" dots (``marker=False``, while playing: none).
         """
         rows = self._page_rows()
-        current = self._rows[self._index - self._base]
-        rows = np.concatenate([rows[rows[:, _C["t"]] < self.time - 1e-12], current[None, :]])
-        return phase_series(rows, current if marker else None)
+        now = self._rows[self._index - self._base] if marker else None
+        return phase_series(rows, now)
 
     def plot_recorded_phase(self, sample: Sample) -> tuple[np.ndarray, ...]:
         """Like ``plot_phase`` for the page holding a recorded ``sample`` (the scrub

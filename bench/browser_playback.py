@@ -19,6 +19,11 @@ rate is min(pose windows, drawn frames) per second.
 
 Targets (issue 13): at most 60 kB/s per playing browser; delivered rate at least
 0.8x the minimal app's at 5% pixels and 0.7x at full pixels.
+
+``--followers`` also runs the app in lecture mode: the presenter's page plays and one
+following student's page is measured the same way (bytes per second, pose windows
+per second), with the presenter's own delivered rate in the same round; target at
+most 60 kB/s per follower and a delivered rate within 0.8x of the presenter's.
 """
 
 from __future__ import annotations
@@ -243,11 +248,62 @@ def measure(context: Any, url: str, mode: str, query: str, seconds: float) -> di
         page.close()
 
 
+def measure_followers(context: Any, seconds: float, rounds: int) -> list[dict[str, float]]:
+    """Lecture mode: the presenter plays, one follower is measured (see the module doc)."""
+    import tempfile
+
+    from test_lecture_support import lecture_process
+
+    out = []
+    db = Path(tempfile.mkdtemp()) / "polls.sqlite3"
+    with lecture_process("--lecture-db", str(db), "--lecture-name", "bench") as (server, url):
+        for _ in range(rounds):
+            logs = {"presenter": FrameLog(), "follower": FrameLog()}
+            pages = {}
+            for who, address in (("presenter", url), ("follower", server.url)):
+                page = context.new_page()
+                page.on("websocket", lambda ws, log=logs[who]: ws.on("framereceived", log.frame))
+                page.goto(address)
+                page.get_by_test_id("state").wait_for(state="attached", timeout=180_000)
+                pages[who] = page
+            try:
+                presenter = pages["presenter"]
+                tab = presenter.get_by_role("tab", name="Simulate")
+                tab.wait_for(timeout=180_000)
+                tab.click(timeout=120_000)
+                presenter.wait_for_timeout(2000)
+                for page in pages.values():
+                    dismiss_notifications(page)
+                presenter.get_by_role("button", name="Play").click(timeout=120_000)
+                presenter.wait_for_timeout(1500)
+                for page in pages.values():
+                    page.evaluate(RAF_JS)
+                for log in logs.values():
+                    log.on = True
+                presenter.wait_for_timeout(seconds * 1000)
+                for log in logs.values():
+                    log.on = False
+                drawn = {w: float(p.evaluate("window.__frames")) for w, p in pages.items()}
+                presenter.get_by_role("button", name="Pause").click(timeout=120_000)
+                BREAKDOWNS["follower"] = logs["follower"].breakdown()
+                row = {}
+                for who, log in logs.items():
+                    row[f"{who} kB/s"] = log.bytes / 1000.0 / seconds
+                    row[f"{who} delivered/s"] = min(log.poses, drawn[who]) / seconds
+                    row[f"{who} poses/s"] = log.poses / seconds
+                out.append(row)
+            finally:
+                for page in pages.values():
+                    page.close()
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seconds", type=float, default=6.0)
     parser.add_argument("--rounds", type=int, default=4)
     parser.add_argument("--top", type=int, default=14, help="rows of the per-node breakdown")
+    parser.add_argument("--followers", action="store_true", help="also measure a lecture follower")
     args = parser.parse_args()
 
     from playwright.sync_api import sync_playwright
@@ -264,6 +320,9 @@ def main() -> int:
                     for mode, url in order:
                         got = measure(context, url, mode, query, args.seconds)
                         results.setdefault((mode, size), []).append(got)
+            followers = (
+                measure_followers(context, args.seconds, args.rounds) if args.followers else []
+            )
         finally:
             context.close()
 
@@ -294,8 +353,24 @@ def main() -> int:
             f"           drawn frames/s: app {med('app', size, 'drawn/s'):4.1f}, "
             f"minimal {med('minimal', size, 'drawn/s'):4.1f}"
         )
+    if followers:
+
+        def fmed(key: str) -> float:
+            return statistics.median(x[key] for x in followers)
+
+        kb = fmed("follower kB/s")
+        ratio = fmed("follower delivered/s") / max(1e-9, fmed("presenter delivered/s"))
+        good = kb <= KB_TARGET and ratio >= 0.8
+        ok = ok and good
+        print(
+            f"  follower {kb:6.1f} kB/s (presenter {fmed('presenter kB/s'):5.1f}), pose windows "
+            f"{fmed('follower poses/s'):4.1f}/s | delivered: follower "
+            f"{fmed('follower delivered/s'):4.1f}/s, presenter "
+            f"{fmed('presenter delivered/s'):4.1f}/s, ratio {ratio:.2f} (target >= 0.8; "
+            f"kB/s target <= {KB_TARGET:g}) {'PASS' if good else 'FAIL'}"
+        )
     for name, rows in BREAKDOWNS.items():
-        if not name.startswith("app"):
+        if not (name.startswith("app") or name == "follower"):
             continue
         print(f"  what one window carries ({name}, last round), bytes per window:")
         print("      msgpack  zstd share   raw  message / node")

@@ -341,8 +341,8 @@ def test_a_frame_of_a_motion_sends_poses_not_points(session: Session) -> None:
     session.update(q=(1.05, -1.35))
     for name, points in lines.items():
         assert handles[name].points is points, name
-    np.testing.assert_allclose(handles[f"{THETA2_ARC}/head"].wxyz, wxyz_about_z(-1.35), atol=1e-7)
-    np.testing.assert_allclose(handles[f"{THETA1_ARC}/head"].wxyz, wxyz_about_z(1.05), atol=1e-7)
+    np.testing.assert_allclose(handles[f"{THETA2_ARC}/end"].wxyz, wxyz_about_z(-1.35), atol=1e-7)
+    np.testing.assert_allclose(handles[f"{THETA1_ARC}/end"].wxyz, wxyz_about_z(1.05), atol=1e-7)
 
 
 def test_exploded_view_hides_link1_lines_and_keeps_them_otherwise(session: Session) -> None:
@@ -351,15 +351,15 @@ def test_exploded_view_hides_link1_lines_and_keeps_them_otherwise(session: Sessi
     handles = session.scene_view.handles
     world, _ = world_lines(state.params.g)
     assert len(handles["/world/lines"].points) == len(world)
-    assert _shown(session, f"{THETA2_ARC}/head") and _shown(session, f"{LINK1}/dashes")
+    assert _shown(session, f"{THETA2_ARC}/end/head") and _shown(session, f"{LINK1}/dashes")
     view = dataclasses.replace(state.view, mode="fbd").with_option("fbd.exploded", True)
     session.set_state(state.replace(view=view))
-    assert not _shown(session, f"{THETA2_ARC}/head")
+    assert not _shown(session, f"{THETA2_ARC}/end/head")
     assert not _shown(session, f"{LINK1}/dashes")
     assert len(handles["/world/lines"].points) == len(world)
-    assert _shown(session, f"{THETA1_ARC}/head")
+    assert _shown(session, f"{THETA1_ARC}/end/head")
     session.set_state(state)
-    assert _shown(session, f"{THETA2_ARC}/head") and _shown(session, f"{LINK1}/dashes")
+    assert _shown(session, f"{THETA2_ARC}/end/head") and _shown(session, f"{LINK1}/dashes")
 
 
 def test_grid_is_one_unlit_mesh_of_strips_on_the_cells() -> None:

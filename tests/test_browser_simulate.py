@@ -448,7 +448,8 @@ def test_the_phase_plane_traces_each_joint_and_follows_play_pause_and_look_back(
     app_page: Any,
 ) -> None:
     """The Simulate tab's phase plane: one series of dots per joint, each dot a state
-    (θ, θ̇) of the run recomputed here (app.physics.simulate), and the two "now" dots
+    (θ, θ̇) of the run recomputed here (app.physics.simulate) over the plots' page, and
+    the two "now" dots
     at the state the page shows, after Step, after Play and Pause, and on look-back."""
     page = app_page
     _open_simulate(page)
@@ -462,7 +463,8 @@ def test_the_phase_plane_traces_each_joint_and_follows_play_pause_and_look_back(
     assert chart["labels"] == ["θ (deg)", "joint 1", "joint 2", "now"]
     x = chart["data"][0]
     assert x == sorted(x) and all(-180.0 <= v < 180.0 for v in x)
-    run = simulate(ArmParams(**start["params"]), start["q"], start["qd"], 0.3, 1e-3)
+    # paused, the page is computed on ahead (to t = 5 s), as the τ(t) plots show it
+    run = simulate(ArmParams(**start["params"]), start["q"], start["qd"], 5.0, 1e-3)
     for joint in (1, 2):
         dots = _phase_dots(chart, joint)
         assert len(dots) >= 10

@@ -842,13 +842,14 @@ def _phase_points(x: np.ndarray, y: np.ndarray) -> np.ndarray:
 
 def test_the_phase_plane_is_each_joints_angle_and_rate_with_dots_at_now() -> None:
     """Every dot of joint i is (θi wrapped, in degrees; θ̇i) of one state of an
-    independent run, the page's states are all there, x ascends (uPlot's rule), and
-    the two "now" dots are the playhead's states; look-back puts them at the sample."""
+    independent run over the page as computed, x ascends (uPlot's rule), and the two
+    "now" dots are the playhead's states; look-back puts them at the sample."""
     player = SimPlayer(P, SimSettings(), Q0, QD0)
     player.advance(1.2)
     x, y1, y2, now = player.plot_phase()
     assert np.all(np.diff(x) >= 0.0) and np.all((-180.0 <= x) & (x < 180.0))
-    r = simulate(P, Q0, QD0, player.time, 1e-3)  # the free swing, one long run
+    computed = player.end_index * player.dt  # the page as computed (ahead of the playhead)
+    r = simulate(P, Q0, QD0, computed, 1e-3)  # the free swing, one long run
     wrapped = (r.q + math.pi) % (2 * math.pi) - math.pi
     for joint, y in ((0, y1), (1, y2)):
         dots = _phase_points(x, y)
@@ -856,9 +857,8 @@ def test_the_phase_plane_is_each_joints_angle_and_rate_with_dots_at_now() -> Non
         run = np.stack([np.degrees(wrapped[:, joint]), r.qd[:, joint]], axis=1)
         for dot in dots:  # each dot is one state of the run (to 1e-9)
             assert float(np.min(np.max(np.abs(run - dot), axis=1))) < 1e-9
-        # the page's first state and the playhead's are there, nothing after it
-        for i in (0, len(run) - 1):
-            assert float(np.min(np.max(np.abs(dots - run[i]), axis=1))) < 1e-9
+        # the page's first state is there
+        assert float(np.min(np.max(np.abs(dots - run[0]), axis=1))) < 1e-9
     here = _phase_points(x, now)
     assert len(here) == 2
     sample = player.sample()

@@ -33,10 +33,10 @@ of unit radius turned by its start angle and scaled to the arc's radius
 (``ARC_LEVELS``, ``arc_pieces``): 45-degree pieces laid from the zero side, the last
 one placed to end at the angle (it overlaps the one before), 15-degree pieces the same
 way for sweeps under 45 degrees, and below 15 degrees a short line node with points
-(a few segments). The arrowhead is one node turned to the angle and scaled (smaller
-for short arcs, mirrored for negative ones). So a frame of a motion sends, per arc,
-the pose of the last piece and the arrowhead, and a visibility change every 45
-degrees.
+(a few segments). The arrowhead is one node at the radius in a frame turned to the
+angle, and scaled (smaller for short arcs, mirrored for negative ones). So a frame of
+a motion sends, per arc, two orientations (the last piece and the head's frame), and
+a visibility change every 45 degrees.
 
 A link's mesh is re-created only when its length or centroid changes ("changing
 l1 redraws link 1"); everything else is a pose, points, text or visibility update,
@@ -414,12 +414,14 @@ class ArmSceneView:
             for k in range(count):
                 self._lines(f"{name}/p{level}_{k}", points, colours, thickness=2.5, visible=False)
         head_colours = _colours(((_ARC_COLOUR, 2),))
-        self._lines(f"{name}/head", _HEAD, head_colours, thickness=2.5, visible=False)
+        self._handles[f"{name}/end"] = self._scene.add_frame(f"{name}/end", show_axes=False)
+        self._lines(f"{name}/end/head", _HEAD, head_colours, thickness=2.5, visible=False)
         self._lines(f"{name}/short", *_short_arc(0.0, 0.1), thickness=2.5, visible=False)
         for key in [k for k in self._last if k[0].startswith(name + "/")]:
             del self._last[key]
-        for child in [n for n in self._handles if n.startswith(name + "/")]:
-            self._last[(child, "visible")] = False
+        for child, handle in self._handles.items():
+            if child.startswith(name + "/") and hasattr(handle, "points"):
+                self._last[(child, "visible")] = False  # created hidden
 
     def _build_bodies(self, state: ArmState) -> None:
         p = state.params
@@ -524,11 +526,11 @@ class ArmSceneView:
                     put(piece, "scale", (radius, radius, 1.0))
                     put(piece, "wxyz", wxyz_about_z(starts[k]))
                 put(piece, "visible", shown)
-        head = f"{name}/head"
+        head = f"{name}/end/head"  # at (r, 0) in a frame turned to the angle
         if level is not None:
             size = _head_size(sweep, radius)
-            put(head, "position", (radius * math.cos(sweep), radius * math.sin(sweep), ARC_Z))
-            put(head, "wxyz", wxyz_about_z(sweep))
+            put(f"{name}/end", "wxyz", wxyz_about_z(sweep))
+            put(head, "position", (radius, 0.0, ARC_Z))
             put(head, "scale", (size, size if sweep >= 0.0 else -size, 1.0))
         put(head, "visible", level is not None)
         short = f"{name}/short"

@@ -143,8 +143,9 @@ TRAIL_S = 2.0
 """The tip trail shows the tip's path over this much of the run (s) ..."""
 TRAIL_SEGMENTS = 40
 """... as this many segments (one line node; its points are all that change) ..."""
-TRAIL_EVERY = 6
-"""... sent on every TRAIL_EVERY-th frame while playing (5 Hz), and at every pause."""
+TRAIL_EVERY = 10
+"""... sent on every TRAIL_EVERY-th frame while playing (3 Hz: its 40 segments are a
+kilobyte of raw floats each time), and at every pause."""
 _TRAIL_COLOUR = (120, 120, 135)
 
 SCRUB_LABEL = "look back, t (s)"
