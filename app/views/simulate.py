@@ -123,10 +123,11 @@ log = logging.getLogger(__name__)
 
 FRAME_HZ = 30.0
 """Frames per second while playing."""
-CHART_EVERY = 30
-"""While playing, the plots are sent again at most every CHART_EVERY-th frame (1 s), and
-only when their page changed or grew: they show the page as computed, without the
-"now" line, which would cost a full copy of the data per frame. Pause draws it."""
+CHART_EVERY = 60
+"""While playing, the plots are sent again at most every CHART_EVERY-th frame (2 s), and
+only when their page changed or grew, with every other point (see ``_light``): they show
+the page as computed, without the "now" line, which would cost a full copy of the data
+per frame. Pause draws them whole, with the line."""
 _STALE_PLAYING_S = 1.0  # a "playing" view option nobody refreshes is cleared after this
 STEP_S = 0.01
 """The Step button moves the playhead by this much simulated time (s), a whole number of dt."""
@@ -434,8 +435,11 @@ def _scales(page: tuple[float, float]) -> dict[str, Any]:
 
 
 def _light(data: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
-    """Plot data as float32: half the bytes, and far finer than a plot's pixels."""
-    return tuple(np.asarray(a, dtype=np.float32) for a in data)
+    """Plot data while playing: every other point (the last one kept) as float32, a
+    quarter of the bytes (a page of 240 points is still 24 points a second of it)."""
+    n = len(data[0])
+    keep = np.unique(np.append(np.arange(0, n, 2), n - 1)) if n > 2 else np.arange(n)
+    return tuple(np.asarray(np.asarray(a)[keep], dtype=np.float32) for a in data)
 
 
 def _blank(series_count: int) -> tuple[np.ndarray, ...]:
