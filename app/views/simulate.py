@@ -6,6 +6,9 @@ One ``SimulateFeature`` per browser (``attach``) adds
   compensation, PD to a target, computed-torque tracking, trajectory by inverse
   dynamics), its settings, playback (play/pause, step, back to t = 0, speed, dt),
   the time, the energy panel and the tracking error;
+- in the Simulate tab under the energy plot, the phase plane (θ̇ versus θ of both
+  joints, as dots; the black dots are now), which follows play, pause and look-back
+  as the other plots do;
 - a "τ(t) plots" tab in the readouts: uPlot charts of τ1(t) and τ2(t) split into the
   five terms in the term colours, a dashed line at the current time, and the
   tracking error in computed-torque mode;
@@ -25,7 +28,7 @@ and the panels are light: the state carries the view option
 ``app.views.panels.PLAYING_OPTION``, under which the ledger shows each term's value
 and bar without the substituted MathML lines and the matrix panel a note, and the
 energy table leaves out its explanation. Sliders, arm, labels, ledger, energy and time
-all come from the frame's one sample. The plots (τ(t), energy over time) are sent at
+all come from the frame's one sample. The plots (τ(t), energy, phase plane) are sent at
 most once a second while playing, as the page computed so far, without the "now"
 line (a moving line would need the whole data again every frame); pausing brings back
 the full panels and the line. A lecture's followers get the same option with the
@@ -105,6 +108,7 @@ __all__ = [
     "CSV_NAME",
     "FRAME_HZ",
     "GHOST_PATHS",
+    "PHASE_TITLE",
     "SCRUB_LABEL",
     "STEP_S",
     "TRAIL_PATH",
@@ -119,10 +123,11 @@ log = logging.getLogger(__name__)
 
 FRAME_HZ = 30.0
 """Frames per second while playing."""
-CHART_EVERY = 30
-"""While playing, the plots are sent again at most every CHART_EVERY-th frame (1 s), and
-only when their page changed or grew: they show the page as computed, without the
-"now" line, which would cost a full copy of the data per frame. Pause draws it."""
+CHART_EVERY = 60
+"""While playing, the plots are sent again at most every CHART_EVERY-th frame (2 s), and
+only when their page changed or grew, with every other point (see ``_light``): they show
+the page as computed, without the "now" line, which would cost a full copy of the data
+per frame. Pause draws them whole, with the line."""
 _STALE_PLAYING_S = 1.0  # a "playing" view option nobody refreshes is cleared after this
 STEP_S = 0.01
 """The Step button moves the playhead by this much simulated time (s), a whole number of dt."""
@@ -139,8 +144,9 @@ TRAIL_S = 2.0
 """The tip trail shows the tip's path over this much of the run (s) ..."""
 TRAIL_SEGMENTS = 40
 """... as this many segments (one line node; its points are all that change) ..."""
-TRAIL_EVERY = 6
-"""... sent on every TRAIL_EVERY-th frame while playing (5 Hz), and at every pause."""
+TRAIL_EVERY = 10
+"""... sent on every TRAIL_EVERY-th frame while playing (3 Hz: its 40 segments are a
+kilobyte of raw floats each time), and at every pause."""
 _TRAIL_COLOUR = (120, 120, 135)
 
 SCRUB_LABEL = "look back, t (s)"
@@ -378,6 +384,42 @@ _ERROR_SERIES: tuple[dict[str, Any], ...] = (
 )
 
 
+PHASE_TITLE = "phase plane: θ̇ (rad/s) versus θ (deg)"
+"""The phase-plane chart's title (shown above it)."""
+
+
+def _dots(colour: str, size: float) -> dict[str, Any]:
+    """A series drawn as dots only (no line): see ``app.sim_player.phase_series``."""
+    return {
+        "stroke": colour,
+        "width": 0,
+        "points": {"show": True, "size": size, "width": 1, "stroke": colour, "fill": colour},
+    }
+
+
+_PHASE_SERIES: tuple[dict[str, Any], ...] = (
+    {"label": "θ (deg)"},
+    {"label": "joint 1", **_dots(TRACKING_COLOURS[0], 3.0)},
+    {"label": "joint 2", **_dots("#D55E00", 3.0)},
+    {"label": "now", **_dots("#000000", 9.0)},
+)
+_PHASE_SCALES: dict[str, Any] = {"x": {"time": False, "range": (-180.0, 180.0)}}
+
+
+def _phase_scales(data: tuple[np.ndarray, ...]) -> dict[str, Any]:
+    """The phase chart's scales: θ over a whole turn, θ̇ from -R to R with R the first of
+    1, 2, 5, 10, 20, 50, ... rad/s above the fastest rate shown (so the range changes
+    seldom and θ̇ = 0 stays in the middle). Given, not found by uPlot: every series has
+    NaN where the others have a dot, and uPlot's own range of such a series is NaN."""
+    rates = np.concatenate([np.asarray(a, dtype=float) for a in data[1:]])
+    rates = rates[np.isfinite(rates)]
+    fastest = 1.1 * float(np.max(np.abs(rates))) if len(rates) else 0.0
+    reach = 1.0
+    while reach < fastest and reach < 1e6:
+        reach *= 2.5 if str(int(reach))[0] == "2" else 2.0
+    return {**_PHASE_SCALES, "y": {"auto": False, "range": (-reach, reach)}}
+
+
 _ENERGY_PLOT_SERIES: tuple[dict[str, Any], ...] = (
     {"label": "t (s)"},
     {"label": "kinetic T", "stroke": "#0072B2", "width": 1.6},
@@ -393,8 +435,11 @@ def _scales(page: tuple[float, float]) -> dict[str, Any]:
 
 
 def _light(data: tuple[np.ndarray, ...]) -> tuple[np.ndarray, ...]:
-    """Plot data as float32: half the bytes, and far finer than a plot's pixels."""
-    return tuple(np.asarray(a, dtype=np.float32) for a in data)
+    """Plot data while playing: every other point (the last one kept) as float32, a
+    quarter of the bytes (a page of 240 points is still 24 points a second of it)."""
+    n = len(data[0])
+    keep = np.unique(np.append(np.arange(0, n, 2), n - 1)) if n > 2 else np.arange(n)
+    return tuple(np.asarray(np.asarray(a)[keep], dtype=np.float32) for a in data)
 
 
 def _blank(series_count: int) -> tuple[np.ndarray, ...]:
@@ -528,6 +573,16 @@ class SimulateFeature:
             legend={"live": False},
             padding=(10, 16, 0, 0),
             aspect=1.9,
+        )
+        self.phase = gui.add_uplot(
+            _blank(4),
+            _PHASE_SERIES,
+            title=PHASE_TITLE,
+            scales=_PHASE_SCALES,
+            axes=({"label": "θ (deg)"}, {"size": 52}),
+            legend={"live": False},
+            padding=(10, 16, 0, 0),
+            aspect=1.6,
         )
 
         with gui.add_folder("Constant torque") as folder:
@@ -778,6 +833,7 @@ class SimulateFeature:
             for joint in (1, 2):
                 self.plots[f"tau{joint}"].data = player.plot_recorded(joint, sample)
             self.plots["energy"].data = player.plot_recorded_energy(sample)
+            self._draw_phase(player.plot_recorded_phase(sample))
 
     def _sync_scrub(self) -> None:
         """The scrub slider: hidden while playing or without a run, else over 0..now."""
@@ -1189,6 +1245,7 @@ class SimulateFeature:
                 self.plots[f"tau{joint}"].data = _blank(8)
             self.plots["error"].data = _blank(4)
             self.plots["energy"].data = _blank(6)
+            self._draw_phase(_blank(4))
             return
         page = player.page()
         playing = self.playing
@@ -1210,8 +1267,16 @@ class SimulateFeature:
         for joint in (1, 2):
             self.plots[f"tau{joint}"].data = shape(player.plot_torques(joint, marker=not playing))
         self.plots["energy"].data = shape(player.plot_energy(marker=not playing))
+        self._draw_phase(shape(player.plot_phase(marker=not playing)))
         if reference_mode and player.plan.reference is not None:
             self.plots["error"].data = shape(player.plot_error(marker=not playing))
+
+    def _draw_phase(self, data: tuple[np.ndarray, ...]) -> None:
+        """The phase chart's data, and its θ̇ range when that changed (same window)."""
+        scales = _phase_scales(data)
+        if self.phase.scales != scales:
+            self.phase.scales = scales
+        self.phase.data = data
 
     def _sync_visibility(self) -> None:
         mode = self.settings.mode
