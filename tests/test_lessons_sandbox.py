@@ -25,8 +25,12 @@ from app.lessons.sandbox import TOO_COMPLEX, CheckerPool, Verdict
 from app.resources import data_dir
 
 H12 = "m2*(lc2^2 + l1*lc2*cos(θ2)) + I2"
-SLOW_H12 = f"({H12})*(sin(θ1)^2+cos(θ1)^2)^12*(sin(θ2)^2+cos(θ2)^2)^12"
-"""Equal to H12 and within the reader's bounds, but seconds of work for sympy."""
+SLOW_H12 = (
+    f"({H12})*(sin(θ1)^2+cos(θ1)^2)^12*(sin(θ2)^2+cos(θ2)^2)^12*(sin(θ1)^2+cos(θ1)^2)^2"
+)
+"""Equal to H12 and just within the reader's bounds (1521 terms multiplied out), but
+about 1.8 s of processor time for sympy on this project's 2-core machines (the form
+without the last factor took 1.0 s: a faster machine checked it under the limit)."""
 LIVENESS_SECONDS = 5.0
 
 HOSTILE = [
@@ -166,8 +170,10 @@ def test_parallel_checks_do_not_wait_behind_a_slow_one(h12) -> None:
 
 
 def test_a_child_over_its_cpu_limit_is_ended_by_the_kernel(h12) -> None:
-    # A wall limit far away: the RLIMIT_CPU of 1 s of CPU (plus rounding) ends the child.
-    cpu_pool = CheckerPool(size=2, wall_seconds=60.0, cpu_seconds=1)
+    # A wall limit far away: the RLIMIT_CPU ends the child. RLIMIT_CPU counts whole
+    # seconds, so a check gets cpu_seconds plus what is left of the child's current
+    # second: 0 leaves it under 1 s, well short of SLOW_H12's work.
+    cpu_pool = CheckerPool(size=2, wall_seconds=60.0, cpu_seconds=0)
     try:
         assert cpu_pool.wait_ready()
         first = cpu_pool.pids()

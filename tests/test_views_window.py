@@ -108,7 +108,8 @@ def test_a_window_is_the_bytes_viser_would_send(connected: tuple[RawViserClient,
     state = session.state
     with window.captured(session.client) as messages:
         assert messages is not None
-        # A redraw: poses, line points (a numpy buffer), label text, slider values, HTML.
+        # A redraw: poses, label text, slider values, HTML (the angle arcs turn as fixed
+        # pieces now, so a redraw carries no line points of its own).
         session.set_state(state.replace(q=(0.4, -1.1), qd=(0.7, 0.2)))
         # Values the quick serializer hands to viser's: numpy scalars, a dataclass (a
         # new element's props), a strided numpy array, nested tuples.
@@ -116,6 +117,8 @@ def test_a_window_is_the_bytes_viser_would_send(connected: tuple[RawViserClient,
         messages.append(_messages.GuiUpdateMessage("some-uuid", {"value": np.float64(0.5)}))
         strided = np.arange(36, dtype=np.float32).reshape(6, 2, 3)[::2]
         messages.append(_messages.SceneNodeUpdateMessage("/x", {"points": strided}))
+        points = np.linspace(0.0, 1.0, 12, dtype=np.float32).reshape(2, 2, 3)
+        messages.append(_messages.SceneNodeUpdateMessage("/w", {"points": points}))
         messages.append(_messages.SetPositionMessage("/y", (1, 2.5, np.float32(3.0))))
     kinds = {type(m).__name__ for m in messages}
     assert {"SetOrientationMessage", "SceneNodeUpdateMessage", "GuiUpdateMessage"} <= kinds
@@ -124,8 +127,8 @@ def test_a_window_is_the_bytes_viser_would_send(connected: tuple[RawViserClient,
     theirs, their_buffers = decode(viser_window(messages))
     assert ours == theirs
     assert our_buffers == their_buffers
-    assert len(our_buffers) >= 2  # the arm's lines and the strided array
-    window.send_window(session.client, messages[:-3]).wait(5)  # keep the browser in step
+    assert len(our_buffers) >= 2  # the line points and the strided array
+    window.send_window(session.client, messages[:-4]).wait(5)  # keep the browser in step
 
 
 def _counter(session: Session) -> int:
