@@ -41,6 +41,7 @@ from app.lecture.presenter import PresenterPanel
 from app.lecture.store import PollStore
 from app.lecture.student import StudentPanel
 from app.state import ArmState
+from app.views.framing import is_page_report
 
 __all__ = ["IDENTITY_TIMEOUT_S", "Lecture", "Mode"]
 
@@ -466,6 +467,8 @@ class Lecture:
     # ------------------------------------------------------------------ input
 
     def _on_input(self, client_id: int, widget_uuid: str) -> None:
+        if is_page_report(widget_uuid):
+            return  # the page writing its own window size is not a student's touch
         student = self.students.get(client_id)
         if student is None:
             # The page is up but the browser has not joined the lecture yet: its first

@@ -33,12 +33,13 @@ import json
 import logging
 import math
 import threading
+from collections.abc import Callable
 from typing import Any
 
 from app.state import ArmState, Derived
 from app.views.arrows import CHAR_PX, LINE_PX, PAD_PX
 from app.views.scene import arm_label_places
-from app.viser_compat import node_props
+from app.viser_compat import handle_uuid, node_props
 
 __all__ = [
     "FIT_VIEW_LABEL",
@@ -136,9 +137,8 @@ class ViewFramer:
         # The page's canvas size in CSS px (the camera reports device pixels at the
         # renderer's current resolution): written by VIEW_SIZE_SCRIPT into this
         # hidden text field.
-        self.size_box = session.gui.add_text(VIEW_SIZE_LABEL, initial_value="")
+        self.size_box = add_view_size_box(session.gui, session.on_close)
         self.size_box.on_update(self._on_size)
-        session.gui.add_html(VIEW_SIZE_HTML)
         self._camera.on_update(self._on_camera)
 
     # ------------------------------------------------------------------ what is drawn
@@ -331,6 +331,35 @@ class ViewFramer:
 
 VIEW_SIZE_LABEL = "rdl-view-size"
 """The hidden text field the page writes its canvas size into ("W H", CSS px)."""
+
+_REPORT_UUIDS: set[str] = set()
+_REPORT_LOCK = threading.Lock()
+
+
+def add_view_size_box(gui: Any, on_close: Callable[[Callable[[], None]], None]) -> Any:
+    """The hidden "W H" field and the script that writes it, registered as a page
+    report: the page writes it by itself, so it is no student's touch (a lecture's
+    follower is not detached by its own window's size)."""
+    box = gui.add_text(VIEW_SIZE_LABEL, initial_value="")
+    gui.add_html(VIEW_SIZE_HTML)
+    uuid = handle_uuid(box)
+    with _REPORT_LOCK:
+        _REPORT_UUIDS.add(uuid)
+
+    def forget() -> None:
+        with _REPORT_LOCK:
+            _REPORT_UUIDS.discard(uuid)
+
+    on_close(forget)
+    return box
+
+
+def is_page_report(widget_uuid: str) -> bool:
+    """True for a field the page writes by itself (see ``add_view_size_box``)."""
+    with _REPORT_LOCK:
+        return widget_uuid in _REPORT_UUIDS
+
+
 _MAX_VIEW_PX = 20000
 
 

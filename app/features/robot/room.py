@@ -434,14 +434,13 @@ class RobotRoom:
         readouts.dock_left()
         readouts.set_width(READOUT_WIDTH)
         from app.lecture.projector import attach
-        from app.views.framing import VIEW_SIZE_HTML, VIEW_SIZE_LABEL
+        from app.views.framing import add_view_size_box
 
         attach(self)  # "Large text (projector mode)", as in the 2-link house
         # The page reports its canvas size (CSS px) into a hidden field, so that the
         # side panels can take a share of a small window, as in the 2-link house.
-        self.size_box = gui.add_text(VIEW_SIZE_LABEL, initial_value="")
+        self.size_box = add_view_size_box(gui, self.on_close)
         self.size_box.on_update(self._on_size)
-        gui.add_html(VIEW_SIZE_HTML)
 
         self.scene_view = RobotScene(client, state, urdf_path)
         self._framed = False
