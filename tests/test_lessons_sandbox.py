@@ -25,9 +25,8 @@ from app.lessons.sandbox import TOO_COMPLEX, CheckerPool, Verdict
 from app.resources import data_dir
 
 H12 = "m2*(lc2^2 + l1*lc2*cos(θ2)) + I2"
-SLOW_H12 = (
-    f"({H12})*(sin(θ1)^2+cos(θ1)^2)^12*(sin(θ2)^2+cos(θ2)^2)^12*(sin(θ1)^2+cos(θ1)^2)^2"
-)
+_UNIT_POWERS = "(sin(θ1)^2+cos(θ1)^2)^12*(sin(θ2)^2+cos(θ2)^2)^12*(sin(θ1)^2+cos(θ1)^2)^2"
+SLOW_H12 = f"({H12})*{_UNIT_POWERS}"
 """Equal to H12 and just within the reader's bounds (1521 terms multiplied out), but
 about 1.8 s of processor time for sympy on this project's 2-core machines (the form
 without the last factor took 1.0 s: a faster machine checked it under the limit)."""
