@@ -368,7 +368,7 @@ class MessageGuard:
             known = client.client_id in self._paths
         if not known:
             self._classify(client.client_id)
-        self._wrap_handlers(client._websock_connection, shared=False)
+        self._wrap_handlers(viser_compat.client_connection(client), shared=False)
 
     async def _on_connect(self, connection: Any) -> None:
         # Runs on the event loop before the connection's first message is read,

@@ -29,6 +29,7 @@ from collections.abc import Callable
 from typing import Any
 
 from app.config import DEFAULT_NEW_IDS_PER_MINUTE
+from app.viser_compat import live_connection
 
 __all__ = [
     "DEFAULT_NEW_IDS_PER_MINUTE",
@@ -67,7 +68,7 @@ def _address_key(address: str) -> str:
 
 def client_address(server: Any, client_id: int) -> str:
     """The network address a client counts as (see the module docstring); "" if unknown."""
-    connection = server._websock_server._live_connections.get(client_id)
+    connection = live_connection(server, client_id)
     peer = getattr(connection, "remote_address", None)
     address = str(peer[0]) if isinstance(peer, tuple) and peer else ""
     if not address:

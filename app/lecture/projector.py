@@ -23,6 +23,8 @@ import weakref
 from collections.abc import Callable
 from typing import Any
 
+from app.viser_compat import node_props, node_removed, scene_handles
+
 __all__ = [
     "COMPACT_CSS",
     "LARGE_TEXT_LABEL",
@@ -182,7 +184,7 @@ class Projector:
         """Style scene nodes created since the mode was switched on (cheap when none)."""
         if not self.on:
             return
-        handles = getattr(self._session.scene, "_handle_from_node_name", {})
+        handles = scene_handles(self._session.scene)
         for handle in list(handles.values()):
             if id(handle) in self._saved:
                 continue
@@ -204,7 +206,7 @@ class Projector:
 
     def _restore(self) -> None:
         for handle, saved in self._saved.values():
-            if getattr(getattr(handle, "_impl", None), "removed", False):
+            if node_removed(handle):
                 continue
             for prop, value in saved.items():
                 setattr(handle, prop, value)
@@ -212,7 +214,7 @@ class Projector:
 
 
 def _prop(handle: Any, name: str) -> Any:
-    props = getattr(getattr(handle, "_impl", None), "props", None)
+    props = node_props(handle)
     if props is None or not hasattr(props, name):
         return None
     return getattr(props, name)

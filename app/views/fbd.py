@@ -64,7 +64,7 @@ from app.views.palette import (
     hex_rgb,
 )
 from app.views.scene import C_LABEL_SIDE_M, LINK1, LINK2, arm_label_places
-from app.viser_compat import handle_uuid
+from app.viser_compat import handle_uuid, node_props, scene_handles
 
 __all__ = [
     "EXPLODED_OPTION",
@@ -640,7 +640,7 @@ def _head_boxes(
         # The cone reaches head_length back from the tip, head_radius to each side.
         dx, dy, _ = rotate_z(phi, (float(tip[0] - tail[0]), float(tip[1] - tail[1]), 0.0))
         n = math.hypot(dx, dy) or 1.0
-        props = getattr(getattr(node.node, "_impl", None), "props", None)
+        props = node_props(node.node)
         length = float(getattr(props, "head_length", node.head_length))  # projector mode
         radius = float(getattr(props, "head_radius", node.head_radius))  # makes them bigger
         back = min(length, n)
@@ -666,7 +666,7 @@ def _node_items(
     points = [world(p) for p in raw]
     label = None
     if node._sent_pos is not None and node.text:
-        props = getattr(getattr(node.label, "_impl", None), "props", None)
+        props = node_props(node.label)
         scale = float(getattr(props, "font_screen_scale", _LABEL_FONT_SCALE))
         label = (world(node._sent_pos), node.anchor, node.text, scale)
     return [(path, points, label)]
@@ -897,7 +897,7 @@ class FbdView:
         """Hide (or show again) the arm view's C1 and C2 labels: the tags replace them."""
         if hide == self._arm_tags_hidden:
             return
-        handles = getattr(self.scene, "_handle_from_node_name", {})
+        handles = scene_handles(self.scene)
         for path in (f"{LINK1}/c1_label", f"{LINK2}/c2_label"):
             handle = handles.get(path)
             if handle is not None:
@@ -1033,14 +1033,14 @@ class FbdView:
         return out
 
     def _tag_font(self) -> float:
-        props = getattr(getattr(self.tags[0].label, "_impl", None), "props", None)
+        props = node_props(self.tags[0].label)
         value = getattr(props, "font_screen_scale", _LABEL_FONT_SCALE)
         return float(value) if isinstance(value, (int, float)) else _LABEL_FONT_SCALE
 
     def _label_scale(self) -> float:
         """How much bigger than created this view's labels are drawn now (projector mode)."""
         for arrow in self.arrows.values():
-            scale = getattr(getattr(arrow.label, "_impl", None), "props", None)
+            scale = node_props(arrow.label)
             value = getattr(scale, "font_screen_scale", None)
             if isinstance(value, (int, float)) and value > 0:
                 return float(value) / _LABEL_FONT_SCALE

@@ -39,7 +39,7 @@ from typing import Any
 from app.state import ArmState, Derived
 from app.views.arrows import CHAR_PX, LINE_PX, PAD_PX
 from app.views.scene import arm_label_places
-from app.viser_compat import handle_uuid, node_props
+from app.viser_compat import handle_uuid, node_props, scene_handles, tab_group_order
 
 __all__ = [
     "FIT_VIEW_LABEL",
@@ -433,8 +433,7 @@ VIEW_SIZE_HTML = (
 
 
 def _handle(scene: Any, path: str) -> Any:
-    handles = getattr(scene, "_handle_from_node_name", {})
-    return handles.get(path)
+    return scene_handles(scene).get(path)
 
 
 def attach(session: Any) -> ViewFramer:
@@ -442,11 +441,11 @@ def attach(session: Any) -> ViewFramer:
     gui = session.gui
     with session.lock, session.batch():
         tabs = getattr(session, "_tab_groups", {}).get("controls")
-        order = getattr(getattr(tabs, "_impl", None), "order", None)
+        order = None if tabs is None else tab_group_order(tabs)
         button = gui.add_button(
             FIT_VIEW_LABEL,
             hint="Frame the arm, its labels and arrows in the free part of the 3D view",
-            order=None if order is None else float(order) - 0.5,
+            order=None if order is None else order - 0.5,
         )
         framer = ViewFramer(session)
     button.on_click(lambda _event: framer.frame())

@@ -6,10 +6,14 @@ exchange, a per-connection message rate limit), the handler lists of incoming
 messages (the message guard), the handshake request of a live client (its cookie),
 closing one client's connection, and knowing when a GUI update's callbacks on
 viser's shared thread pool have finished (app.viser_compat.lanes, the per-client
-cap on them). This package reaches those internals, and nothing else in the app
-does: ``wire`` (quick writes) and ``window`` (pre-encoded windows) hold the
-outgoing-message internals, and ``keys`` keeps the camera's arrow keys away from
-focused controls in the page.
+cap on them). Views read a few things viser keeps but does not show: a scene
+node's current props (``node_props``, ``node_removed``), a scene's node handles by
+name (``scene_handles``) and a tab group's panel order (``tab_group_order``); each
+of those falls back to "unknown" rather than fail. This package reaches those
+internals, and nothing else in the app does (tests/test_viser_compat_boundary.py
+reads every other module): ``wire`` (quick writes) and ``window`` (pre-encoded
+windows) hold the outgoing-message internals, and ``keys`` keeps the camera's
+arrow keys away from focused controls in the page.
 
 Version policy: the code was written and tested against viser ``VISER_VERSION``
 (pyproject.toml pins it). With another version, ``missing()`` lists the internals
@@ -38,6 +42,7 @@ __all__ = [
     "VISER_VERSION",
     "Gate",
     "ViserCompatError",
+    "client_connection",
     "close_client",
     "current_value",
     "handle_uuid",
@@ -46,15 +51,19 @@ __all__ = [
     "handshake_path",
     "input_handles",
     "limit_recv",
+    "live_connection",
     "message_class",
     "message_fields",
     "message_type",
     "missing",
     "node_props",
+    "node_removed",
     "on_websocket_close",
     "on_websocket_open",
     "refuse_share_url",
+    "scene_handles",
     "start_viser",
+    "tab_group_order",
     "websock_server",
 ]
 
@@ -204,6 +213,37 @@ def handle_uuid(handle: Any) -> str:
 def node_props(handle: Any) -> Any:
     """A scene node handle's props as viser keeps them (None when not laid out so)."""
     return getattr(getattr(handle, "_impl", None), "props", None)
+
+
+def node_removed(handle: Any) -> bool:
+    """True once a scene node handle's node has been removed."""
+    return bool(getattr(getattr(handle, "_impl", None), "removed", False))
+
+
+def scene_handles(scene: Any) -> dict[str, Any]:
+    """A scene's live node handles by node name ({} when viser keeps none so)."""
+    table = getattr(scene, "_handle_from_node_name", None)
+    return table if isinstance(table, dict) else {}
+
+
+def tab_group_order(group: Any) -> float | None:
+    """The panel order viser gave a tab group (None when it keeps none)."""
+    order = getattr(getattr(group, "_impl", None), "order", None)
+    return float(order) if isinstance(order, (int, float)) else None
+
+
+def client_connection(client: Any) -> Any:
+    """The websocket connection object behind a client handle."""
+    connection = getattr(client, "_websock_connection", None)
+    _require(connection is not None, "ClientHandle._websock_connection")
+    return connection
+
+
+def live_connection(server: viser.ViserServer, client_id: int) -> Any:
+    """A live client's websocket connection, or None if it left."""
+    live = getattr(websock_server(server), "_live_connections", None)
+    _require(isinstance(live, dict), "WebsockServer._live_connections")
+    return live.get(client_id)  # type: ignore[union-attr]
 
 
 def message_class(name: str) -> type:
