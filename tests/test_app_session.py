@@ -284,3 +284,30 @@ def test_has_unsent_tells_when_a_redraw_has_left_the_server(lab: LabApp) -> None
         client.wait_for(lambda: bool(client.html_containing(f'data-q="{expected}"')))
     finally:
         client.close()
+
+
+def test_a_full_redraw_does_not_undo_a_move_whose_callback_has_not_run(lab: LabApp) -> None:
+    """viser stores a student's move in the slider and then queues its callback; a full
+    redraw in between (the end of the page's build, projector mode) used to write the
+    old value back, and the callback then read that: the move was lost."""
+    client, session = _connect(lab)
+    try:
+        slider = session.controls.sliders["q1"]
+        with session.lock:  # as a redraw running on another thread would
+            client.set_value(client.uuid_for_label("θ1"), -33.0)
+            deadline = time.monotonic() + 30
+            while float(slider.value) != -33.0:  # viser's handler needs no session lock
+                assert time.monotonic() < deadline, "the move never reached the slider"
+                time.sleep(0.01)
+            session.redraw()
+            assert float(slider.value) == -33.0
+        client.wait_for(lambda: session.state.q[0] == pytest.approx(math.radians(-33.0)))
+        uuid_q1 = client.uuid_for_label("θ1")
+        # A value the server refused is written over by the next redraw.
+        client.set_value(uuid_q1, 1e6)
+        client.wait_for(lambda: bool(client.html_containing('role="alert"')))
+        session.reset()
+        client.wait_for(lambda: client.gui[uuid_q1].get("value") == pytest.approx(30.0))
+        assert float(slider.value) == pytest.approx(30.0)
+    finally:
+        client.close()

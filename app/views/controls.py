@@ -96,6 +96,12 @@ class ControlsView:
         self.toggles: dict[str, Any] = {}
         self.errors: dict[str, Any] = {}
         self._pending: set[str] = set()
+        # The joint value (SI) each slider was last given by ``update`` or accepted
+        # from the student. A redraw writes a slider only when the state holds another
+        # value: viser stores a student's move in the slider before its callback
+        # runs, and a full redraw in that gap (the end of the page's build, projector
+        # mode) must not put the old value back over it.
+        self._given: dict[str, float] = {}
         self.reset_button: Any = None
 
     # ------------------------------------------------------------------ building
@@ -116,6 +122,7 @@ class ControlsView:
             )
             handle.on_update(self._slider_callback(spec.key))
             self.sliders[spec.key] = handle
+            self._given[spec.key] = state.joint(spec.key)
             self._error_slot(spec.key)
         self.reset_button = gui.add_button("Reset everything", hint="All inputs back to defaults")
         self.reset_button.on_click(lambda _event: self._session.reset())
@@ -180,12 +187,14 @@ class ControlsView:
                 try:
                     value_si = validate_joint(key, raw)
                 except ValueError as exc:
+                    self._given.pop(key, None)  # it holds a refused value: redraw it
                     with session.batch():
                         self._show_error(key, str(exc))
                     return
                 with session.batch():
                     self._clear_error(key)
                     session.apply(lambda s: s.with_joint(key, value_si))
+                self._given[key] = session.state.joint(key)
 
         return callback
 
@@ -240,6 +249,7 @@ class ControlsView:
     def reset(self) -> None:
         """Forget invalid entries; the following full redraw rewrites every widget."""
         self._pending.clear()
+        self._given.clear()
         for key in list(self.errors):
             self._clear_error(key)
 
@@ -251,6 +261,11 @@ class ControlsView:
                 value = state.joint(key)
                 if previous is not None and previous.joint(key) == value:
                     continue
+                if self._given.get(key) == value:
+                    if previous is None:
+                        self._clear_error(key)
+                    continue  # given already: the slider holds it or a newer move
+                self._given[key] = value
                 shown = joint_input(key).display(value)
                 if not _close(float(handle.value), shown):
                     handle.value = round(shown, 9)
