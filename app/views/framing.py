@@ -377,6 +377,12 @@ def parse_view_size(text: str) -> tuple[int, int] | None:
     return w, h
 
 
+# viser's page sends the GUI updates of a panel through one sender that keeps only
+# the newest message of each 50 ms, whatever its control: a size report sent between
+# two of the student's changes swallowed the first (a checkbox click or a slider
+# value was lost while the panels settled). So the script reports at most every
+# 250 ms, and never within 250 ms of the student's own input. (The script is joined
+# onto one line: no // comments inside it.)
 _VIEW_SIZE_SCRIPT = """
 (function () {
   if (window.__rdlViewSize) return;
@@ -414,10 +420,20 @@ _VIEW_SIZE_SCRIPT = """
     setter.call(input, text);
     input.dispatchEvent(new Event('input', {bubbles: true}));
   }
-  var queued = false;
-  function run() { queued = false; report(); }
+  var QUIET = 250, timer = null, lastInput = 0;
+  ['input', 'change', 'pointerdown', 'keydown', 'wheel'].forEach(function (kind) {
+    document.addEventListener(kind, function (event) {
+      if (event.isTrusted) lastInput = Date.now();
+    }, true);
+  });
+  function run() {
+    var idle = Date.now() - lastInput;
+    if (idle < QUIET) { timer = setTimeout(run, QUIET - idle); return; }
+    timer = null;
+    report();
+  }
   function soon() {
-    if (!queued) { queued = true; requestAnimationFrame(run); }
+    if (timer === null) timer = setTimeout(run, QUIET);
   }
   new MutationObserver(soon).observe(document.body, {childList: true, subtree: true});
   window.addEventListener('resize', soon);
