@@ -115,9 +115,14 @@ def test_sum_line_wraps_instead_of_overflowing_at_extreme_states(app_page: Any) 
     for name, value in (("m1", 50), ("m2", 50), ("l1", 2), ("l2", 2), ("lc2", 2), ("I1", 10)):
         number_input(page, name).fill(str(value))
         wait_for_state(page, lambda s, n=name, v=value: s["params"][n] == float(v))
-    for label, value in (("θ̇1", -10), ("θ̇2", 10), ("θ̈1", -20), ("θ̈2", 20)):
+    for label, value, field, index in (
+        ("θ̇1", -10, "qd", 0),
+        ("θ̇2", 10, "qd", 1),
+        ("θ̈1", -20, "qdd", 0),
+        ("θ̈2", 20, "qdd", 1),
+    ):  # one at a time: viser's page sends only the newest GUI update of each 50 ms
         _set_slider(page, label, value)
-    wait_for_state(page, lambda s: s["qdd"] == [-20.0, 20.0] and s["qd"] == [-10.0, 10.0])
+        wait_for_state(page, lambda s, f=field, i=index, v=value: s[f][i] == float(v))
     page.wait_for_timeout(300)
     torques = read_torques(page)
     assert abs(torques["tau1-total"]) > 5e3  # really extreme: four- and five-digit terms

@@ -55,10 +55,14 @@ def _check(text: str, where: str) -> None:
 
 def test_every_panel_uses_one_minus_one_unit_style_and_no_negative_zero(app_page: Any) -> None:
     page = app_page
-    for label in ("θ̇1", "θ̇2", "θ̈1", "θ̈2"):
+    # One slider at a time, each applied before the next: viser's page sends only the
+    # newest GUI update of each 50 ms, so values typed faster than that can be lost.
+    rates = (("θ̇1", "qd", 0), ("θ̇2", "qd", 1), ("θ̈1", "qdd", 0), ("θ̈2", "qdd", 1))
+    for label, field, index in rates:
         _set_slider(page, label, 0)
+        wait_for_state(page, lambda s, f=field, i=index: s[f][i] == 0.0)
     _set_slider(page, "θ2", -60)  # a negative angle must show a true minus sign
-    wait_for_state(page, lambda s: s["qd"] == [0.0, 0.0] and s["qdd"] == [0.0, 0.0])
+    wait_for_state(page, lambda s: s["q"][1] < 0.0)
     page.wait_for_timeout(300)
     torques = read_torques(page)
     # At rest only gravity is left: the zero terms are the ones a sign could spoil.

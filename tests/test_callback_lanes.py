@@ -107,8 +107,11 @@ def test_a_burst_runs_at_most_cap_callbacks_and_ends_at_the_last_value(
     run_off_main(scenario())
     values = [v for _, v in gui.applied]
     assert gui.most_running <= 2
-    assert values[-1] == 19.0 and gui.values["x"] == 19.0
-    assert sorted(values[:2]) == [0.0, 1.0] and len(values) == 3
+    # 19 is applied last (viser's stored value) and started only once a slot was
+    # free; with two in flight, the callbacks may finish in either order.
+    assert gui.values["x"] == 19.0
+    assert sorted(values) == [0.0, 1.0, 19.0]
+    assert values.index(19.0) >= 1
     assert lanes.coalesced == 17
 
 
