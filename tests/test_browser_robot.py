@@ -105,10 +105,24 @@ def wait_changed(page: Any, before: dict[str, Any], timeout_ms: int = 10_000) ->
     raise AssertionError(f"the state did not change from {before['q']}")
 
 
+_ARM_KEY = """() => { const s = document.querySelector('[data-testid=state]');
+    return s ? JSON.parse(s.dataset.arm || '{}').key : null; }"""
+
+
 def choose(page: Any, option: str) -> None:
-    """Open the "Arm" chooser and pick ``option`` as a student would."""
-    page.get_by_label("Arm", exact=True).first.click()
-    page.get_by_role("option", name=option, exact=True).click()
+    """Open the "Arm" chooser and pick ``option`` as a student would, then wait for
+    that arm's page. The server refuses a switch while one is still being built or
+    within 1 s of the last (the chooser then goes back), so a refused pick is made
+    again a little later, as a student would."""
+    for _attempt in range(4):
+        page.get_by_label("Arm", exact=True).first.click()
+        page.get_by_role("option", name=option, exact=True).click()
+        try:
+            page.wait_for_function(f"() => ({_ARM_KEY})() === {json.dumps(option)}", timeout=30_000)
+            return
+        except Exception:
+            page.wait_for_timeout(1500)
+    raise AssertionError(f"the page never showed the {option} arm")
 
 
 def test_planar3_moving_theta3_updates_every_term_of_every_joint(browser_context: Any) -> None:

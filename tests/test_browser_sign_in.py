@@ -103,6 +103,11 @@ def test_a_student_signs_in_and_the_export_carries_the_name(
             "() => document.querySelector('[data-testid=poll-card]')?.dataset.answer === 'A'"
         )
 
+        # What a reload restores from: the student id the server stored in the
+        # browser (viser prefixes the key) once the lessons tab had identified it.
+        page.wait_for_function(
+            "() => Object.keys(localStorage).some(k => k.endsWith('rdl-student'))"
+        )
         page.reload()
         wait_ready(page, timeout=TIMEOUT_MS / 1000)
         page.wait_for_function(

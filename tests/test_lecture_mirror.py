@@ -199,10 +199,11 @@ def test_the_mirror_waits_for_each_followers_window_before_the_next(mirror: Mirr
         mirror.publish(state_at(0.1 * k))
     final = state_at(0.5)
     wait_until(lambda: all(s.applied and s.applied[-1] == final for s in sessions))
+    # the mirror keeps looking until the last window has left (the fourth look)
+    wait_until(lambda: all(s.looks > 3 for s in sessions))
     for session in sessions:
         # every redraw after the first found the previous one sent
         assert session.drawn_while_queued <= 1
-        assert session.looks > 3
 
 
 def test_the_mirror_draws_the_next_follower_while_one_window_is_on_the_way(
