@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
 from typing import Any
 
 from app.cluster.bus import Bus
@@ -27,8 +26,6 @@ log = logging.getLogger(__name__)
 
 SAVE_EVERY_S = 0.25
 STATE_TTL_S = 12 * 3600.0
-ID_TIMEOUT_S = 10.0
-TAB_TIMEOUT_S = 120.0
 
 
 def state_key(browser: str) -> str:
@@ -36,29 +33,13 @@ def state_key(browser: str) -> str:
     return f"state:{browser}"
 
 
-def browser_id(session: Any, timeout_s: float = ID_TIMEOUT_S) -> str | None:
-    """The browser's stable id, as the lessons know it (local storage ``rdl-student``).
+def browser_id(session: Any) -> str | None:
+    """The browser's stable id, the one the lessons and the lecture use (local
+    storage ``rdl-student``, found once per browser by ``app.lessons.student_id``)."""
+    from app.lessons.student_id import browser_id as find
 
-    An id the browser already holds is read at once; a new browser gets its id
-    from the lessons tab (which makes and stores one), so the two never differ.
-    """
-    from app.lessons.progress import is_valid_student_id
-    from app.lessons.tab import STORAGE_KEY, tab_of
-
-    try:
-        stored = session.client.local_storage.get_item(STORAGE_KEY, timeout=timeout_s)
-    except (RuntimeError, TimeoutError):
-        stored = None
-    if is_valid_student_id(stored):
-        return str(stored)
-    deadline = time.monotonic() + TAB_TIMEOUT_S
-    while time.monotonic() < deadline and not session.closed:
-        tab = tab_of(session)
-        sid = getattr(tab, "student_id", None) if tab is not None else None
-        if sid:
-            return str(sid)
-        time.sleep(0.1)
-    return None
+    found = find(session)
+    return found.student_id if found is not None and found.stored else None
 
 
 class StateSync:

@@ -27,7 +27,6 @@ from __future__ import annotations
 import html
 import logging
 import threading
-import time
 import uuid
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Literal
@@ -43,12 +42,11 @@ from app.lecture.student import StudentPanel
 from app.state import ArmState
 from app.views.framing import is_page_report
 
-__all__ = ["IDENTITY_TIMEOUT_S", "Lecture", "Mode"]
+__all__ = ["Lecture", "Mode"]
 
 log = logging.getLogger(__name__)
 
 Mode = Literal["follow", "explore"]
-IDENTITY_TIMEOUT_S = 5.0
 LESSON_POLL_S = 0.2
 TRIM_DELAY_S = 3.0
 _BANNER_DELAY_S = 0.3
@@ -561,36 +559,14 @@ class Lecture:
         return sid
 
     def _browser_id(self, session: Any) -> str:
-        # With the lessons installed, their tab (maybe still loading) keeps the id:
-        # wait for it, or the two would each make one and the browser keep only one.
-        lessons = getattr(self.app, "lessons_loader", None) is not None
-        deadline = time.monotonic() + IDENTITY_TIMEOUT_S
-        while time.monotonic() < deadline and not session.closed:
-            tab = lessons_link.tab_for(session)
-            if tab is None and not lessons:
-                break
-            sid = getattr(tab, "student_id", None)
-            if sid:
-                return str(sid)
-            time.sleep(0.05)
-        from app.lessons.progress import is_valid_student_id, new_student_id
+        # One id per browser, shared with the lessons tab (``app.lessons.student_id``:
+        # asking the browser separately made two ids, and it kept only one).
+        from app.lessons.student_id import browser_id
 
-        storage_key = "rdl-student"
-        client = session.client
-        try:
-            stored = client.local_storage.get_item(storage_key, timeout=IDENTITY_TIMEOUT_S)
-        except (RuntimeError, TimeoutError) as exc:
-            log.warning("client %s has no local storage (%s)", client.client_id, exc)
+        found = browser_id(session)
+        if found is None:  # the browser left while it was asked
             return f"connection-{uuid.uuid4().hex}"
-        if is_valid_student_id(stored):
-            return str(stored)
-        sid = new_student_id()
-        try:
-            client.local_storage.set_item(storage_key, sid)
-            client.flush()
-        except Exception as exc:
-            log.warning("could not keep the student id: %s", exc)
-        return sid
+        return found.student_id
 
     def export_csv(self) -> str:
         """Every answer of this lecture as CSV text."""

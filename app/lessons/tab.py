@@ -73,12 +73,11 @@ from app.lessons.model import (
 from app.lessons.progress import (
     ProgressStore,
     default_store_path,
-    is_valid_student_id,
-    new_student_id,
 )
 from app.lessons.quantities import QUANTITIES
 from app.lessons.render import MATRIX_CSS
 from app.lessons.sandbox import check_executor
+from app.lessons.student_id import LOCAL_STORAGE_TIMEOUTS_S, STORAGE_KEY, browser_id
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
 from app.viser_compat import handle_uuid
@@ -87,12 +86,8 @@ __all__ = ["LEAVE_LABEL", "STORAGE_KEY", "Catalogue", "LessonTab", "attach", "in
 
 log = logging.getLogger(__name__)
 
-STORAGE_KEY = "rdl-student"
-"""The browser local-storage key that holds the student id."""
-_LOCAL_STORAGE_TIMEOUTS_S = (10.0, 30.0)
-"""How long to wait for the browser's stored student id: ask, then ask once more. A
-browser still busy building a heavy page (a loaded machine) can take over 10 s, and
-giving up means a new id, so the student's saved place would be lost."""
+_LOCAL_STORAGE_TIMEOUTS_S = LOCAL_STORAGE_TIMEOUTS_S
+"""How long the tab waits for the browser's stored student id (``app.lessons.student_id``)."""
 _LETTERS = "ABCDEFGH"
 _NAV = ("◀ Previous", "Next ▶")
 LEAVE_LABEL = "Leave the lesson"
@@ -445,29 +440,11 @@ class LessonTab:
 
     def _identify(self) -> None:
         """Find this browser's student id (local storage), then restore where it was."""
-        client = self.session.client
-        sid: str | None = None
-        for attempt, timeout_s in enumerate(_LOCAL_STORAGE_TIMEOUTS_S, start=1):
-            try:
-                stored = client.local_storage.get_item(STORAGE_KEY, timeout=timeout_s)
-            except (RuntimeError, TimeoutError) as exc:
-                if self.session.closed:
-                    return
-                if attempt == len(_LOCAL_STORAGE_TIMEOUTS_S):
-                    log.warning("local storage unavailable: %s", exc)
-                    self._storage_ok = False
-                continue
-            if is_valid_student_id(stored):
-                sid = stored
-            break
-        if sid is None:
-            sid = new_student_id()
-            if self._storage_ok:
-                try:
-                    client.local_storage.set_item(STORAGE_KEY, sid)
-                    client.flush()
-                except Exception as exc:  # a closed socket
-                    log.warning("could not store the student id: %s", exc)
+        found = browser_id(self.session, _LOCAL_STORAGE_TIMEOUTS_S)
+        if found is None:  # the browser left while it was asked
+            return
+        sid = found.student_id
+        self._storage_ok = found.stored
         with self.lock:
             self.student_id = sid
         self._restore()
