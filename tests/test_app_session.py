@@ -311,3 +311,47 @@ def test_a_full_redraw_does_not_undo_a_move_whose_callback_has_not_run(lab: LabA
         assert float(slider.value) == pytest.approx(30.0)
     finally:
         client.close()
+
+
+def test_a_detour_inside_one_draw_is_drawn_once_and_keeps_a_pending_move(lab: LabApp) -> None:
+    """The mirror opens a lesson step (its preset is a state) and then sets the
+    presenter's state again. Drawn step by step, the slider was written with the
+    preset and then with the old value, over a move whose callback had not run yet;
+    the callback then read the old value and the move was lost (a presenter's second
+    window, CI)."""
+    client, session = _connect(lab)
+    try:
+        slider = session.controls.sliders["q2"]
+        start_state = session.state
+        with session.lock:  # as the mirror's thread holds it
+            client.set_value(client.uuid_for_label("θ2"), 12.0)
+            deadline = time.monotonic() + 30
+            while float(slider.value) != 12.0:
+                assert time.monotonic() < deadline, "the move never reached the slider"
+                time.sleep(0.01)
+            drawn_before = len(PROBE_UPDATES)
+            with session.one_draw():
+                assert session.update(q=(0.1, 0.7))  # the step's preset
+                assert session.state.q == (0.1, 0.7)
+                assert len(PROBE_UPDATES) == drawn_before  # nothing drawn yet
+                session.set_state(start_state)  # and back to the presenter's state
+            assert len(PROBE_UPDATES) == drawn_before + 1  # one draw at the block's end
+            assert float(slider.value) == 12.0  # the move is still in the slider
+        client.wait_for(lambda: session.state.q[1] == pytest.approx(math.radians(12.0)))
+        # A detour that ends somewhere else is drawn there, once.
+        with session.lock:
+            drawn_before = len(PROBE_UPDATES)
+            with session.one_draw():
+                session.update(q=(0.2, 0.3))
+                session.update(q=(0.25, -0.5))
+            assert PROBE_UPDATES[drawn_before:] == [(client_id(session), (0.25, -0.5))]
+        shown = math.degrees(-0.5)
+        uuid_q2 = client.uuid_for_label("θ2")
+        client.wait_for(lambda: client.gui[uuid_q2].get("value") == pytest.approx(shown))
+        assert float(slider.value) == pytest.approx(shown)
+    finally:
+        client.close()
+
+
+def client_id(session: Session) -> int:
+    return int(session.client.client_id)
