@@ -85,8 +85,6 @@ class Session:
         self._close_callbacks: list[Callable[[], None]] = []
         self._capture: list[Any] | None = None  # messages of a one_window() block
         self._sent: threading.Event | None = None  # the last one_window() send
-        self._deferring = False  # inside one_draw(): set_state draws at the block's end
-        self._pending: bool | None = None  # None: nothing to draw; True: a full redraw
         self._tab_groups: dict[str, Any] = {}
         self.controls: Any = None
         if build_ui:
@@ -126,10 +124,7 @@ class Session:
                 return False
             derived = recompute(state)
             self._state, self._derived = state, derived
-            if self._deferring:
-                self._pending = bool(self._pending) or full
-            else:
-                self._draw(previous=None if full else self._drawn)
+            self._draw(previous=None if full else self._drawn)
             return True
 
     def apply(self, change: Callable[[ArmState], ArmState]) -> bool:
@@ -162,28 +157,6 @@ class Session:
             with self._atomic():
                 yield
             self._flush()
-
-    @contextlib.contextmanager
-    def one_draw(self) -> Iterator[None]:
-        """Draw the views once, at the end of the block, however often the state
-        changes inside it.
-
-        The mirror opens a lesson step (its preset is a state) and then sets the
-        presenter's state: drawn once, a slider that ends where it started is not
-        written at all, so a move the student made meanwhile is not overwritten.
-        """
-        with self.lock:
-            if self._deferring:  # nested: the outer block draws
-                yield
-                return
-            self._deferring = True
-            try:
-                yield
-            finally:
-                self._deferring = False
-                pending, self._pending = self._pending, None
-                if pending is not None and not self.closed:
-                    self._draw(previous=None if pending else self._drawn)
 
     @contextlib.contextmanager
     def one_window(self) -> Iterator[None]:

@@ -25,6 +25,7 @@ from test_lecture_support import (
     wait_until,
 )
 
+from app.lecture import lessons_link
 from app.lecture.polls import LETTERS
 from app.server import LabApp
 
@@ -166,6 +167,26 @@ def test_send_my_camera_view_moves_following_students_cameras(
     wait_until(lambda: got("SetCameraLookAtMessage", "look_at", (0.25, 0.25, 0.0)), 20)
 
 
+def _caught_up_with_the_lesson(app: LabApp) -> bool:
+    """Every presenter window shows the lecture's lesson step, and the mirror has given
+    each the lecture's newest state."""
+    snapshot = app.lecture.mirror.snapshot
+    windows = [p.session for p in list(app.lecture.presenters.values())]
+    if len(windows) < 2:
+        return False
+    positions = {lessons_link.position_of(s) for s in windows}
+    followers = [app.lecture._followers.get(s.client.client_id) for s in windows]
+    return (
+        positions == {snapshot.lesson}
+        and all(f is not None for f in followers)
+        and all(
+            f.applied_version == snapshot.version or snapshot.source == f.client_id
+            for f in followers
+            if f is not None
+        )
+    )
+
+
 def test_a_second_presenter_window_and_a_reload_keep_the_lecture(
     app: LabApp, presenter: LectureClient, student: LectureClient
 ) -> None:
@@ -175,6 +196,10 @@ def test_a_second_presenter_window_and_a_reload_keep_the_lecture(
     try:
         second.html_with("lecture-presenter", timeout=120)
         wait_until(lambda: abs(state_in(second)["q"][1] - 61.0 * DEG) < 1e-12, 30, "caught up")
+        # ... and with the presenter's lesson step too: the mirror opens that step in a
+        # window that has just joined after its first redraw, and a move made before
+        # then can be written over by the step's preset (docs/lecture.md, "Known limits").
+        wait_until(lambda: _caught_up_with_the_lesson(app), 30, "lesson caught up")
         second.set_value(second.uuid_for_label("θ2 ("), -20.0)  # now the second one drives
         for client in (student, presenter):
             wait_until(lambda c=client: abs(state_in(c)["q"][1] + 20.0 * DEG) < 1e-12, 30)

@@ -116,10 +116,8 @@ class Follower:
             try:
                 lesson = snapshot.lesson
                 if lesson != self._lesson and self._apply_lesson is not None:
-                    # A step change redraws the lesson panel too: one message for both,
-                    # and one draw of the arm (the step's preset is not drawn first).
-                    one_draw = getattr(session, "one_draw", contextlib.nullcontext)
-                    with session.batch(), one_draw():
+                    # A step change redraws the lesson panel too: one message for both.
+                    with session.batch():
                         self._apply_lesson(session, lesson)
                         self._lesson = lesson
                         session.set_state(self._own(snapshot.state))

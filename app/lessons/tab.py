@@ -350,7 +350,11 @@ class LessonTab:
         self.catalogue = catalogue
         self.lessons = catalogue.lessons
         self.store = catalogue.store
-        self.lock = threading.RLock()
+        # The session's own lock: the mirror opens a step with the session's lock held
+        # while the tab's own threads (finding the student, a check's answer) take the
+        # tab's and then the session's. Two locks taken in both orders deadlocked a
+        # browser that joined just as the mirror opened the presenter's step.
+        self.lock: threading.RLock = session.lock
         self.student_id: str | None = None
         self.lesson: Lesson | None = None
         self.step_index = 0
@@ -465,7 +469,6 @@ class LessonTab:
         lesson = start
         if lesson is None and last is not None:
             lesson = next((x for x in self.lessons if x.lesson_id == last), None)
-        # Lock order everywhere: the tab's lock, then the session's (batch).
         with self.lock, self.session.batch():
             self._refresh_list()
             if lesson is None:
