@@ -174,17 +174,15 @@ def _caught_up_with_the_lesson(app: LabApp) -> bool:
     windows = [p.session for p in list(app.lecture.presenters.values())]
     if len(windows) < 2:
         return False
-    positions = {lessons_link.position_of(s) for s in windows}
-    followers = [app.lecture._followers.get(s.client.client_id) for s in windows]
-    return (
-        positions == {snapshot.lesson}
-        and all(f is not None for f in followers)
-        and all(
-            f.applied_version == snapshot.version or snapshot.source == f.client_id
-            for f in followers
-            if f is not None
-        )
-    )
+    if {lessons_link.position_of(s) for s in windows} != {snapshot.lesson}:
+        return False
+    for session in windows:
+        follower = app.lecture._followers.get(session.client.client_id)
+        if follower is None:
+            return False
+        if follower.applied_version != snapshot.version and snapshot.source != follower.client_id:
+            return False
+    return True
 
 
 def test_a_second_presenter_window_and_a_reload_keep_the_lecture(
@@ -198,7 +196,7 @@ def test_a_second_presenter_window_and_a_reload_keep_the_lecture(
         wait_until(lambda: abs(state_in(second)["q"][1] - 61.0 * DEG) < 1e-12, 30, "caught up")
         # ... and with the presenter's lesson step too: the mirror opens that step in a
         # window that has just joined after its first redraw, and a move made before
-        # then can be written over by the step's preset (docs/lecture.md, "Known limits").
+        # then can be written over by the step's preset (docs/lecture.md, "The mirror").
         wait_until(lambda: _caught_up_with_the_lesson(app), 30, "lesson caught up")
         second.set_value(second.uuid_for_label("θ2 ("), -20.0)  # now the second one drives
         for client in (student, presenter):
