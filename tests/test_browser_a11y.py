@@ -297,12 +297,40 @@ def test_projector_mode_on_a_small_screen_keeps_tabs_on_one_line_and_formulas_wh
               .map(t => Math.round(t.getBoundingClientRect().top)))"""
     )
     assert tops and all(len(set(row)) == 1 for row in tops), tops
-    widths = page.evaluate(
-        """() => [...document.querySelectorAll('.rdl-formula')]
-            .filter(el => el.clientWidth > 0)
-            .map(el => [el.scrollWidth, el.clientWidth])"""
+    _assert_symbolic_lines_fit(page)
+
+
+_SYMBOLIC_LINES = """() => [...document.querySelectorAll('.rdl-formula')]
+    .filter(el => el.clientWidth > 0).map(el => {
+        const panel = el.closest('.rdl').getBoundingClientRect();
+        const terms = [...el.querySelectorAll('math')].map(m => m.getBoundingClientRect());
+        return {scroll: el.scrollWidth, client: el.clientWidth, terms: terms.length,
+                right: Math.max(...terms.map(r => r.right)), panel: panel.right,
+                text: el.textContent};
+    })"""
+
+
+def _assert_symbolic_lines_fit(page: Any) -> None:
+    """Both τ_i formulas (eqs. 11-12) are whole: no scrolling, every term inside its panel."""
+    lines = page.evaluate(_SYMBOLIC_LINES)
+    assert len(lines) == 2, lines
+    for line in lines:
+        assert line["scroll"] <= line["client"], line
+        assert line["right"] <= line["panel"] + 0.5, line
+    assert [line["terms"] for line in lines] == [5, 4], lines  # one <math> per term
+    assert lines[0]["text"].replace(" ", "").endswith("G1"), lines
+
+
+def test_symbolic_torque_lines_fit_a_small_screen(new_app_page: Any) -> None:
+    page = new_app_page()
+    page.set_viewport_size({"width": 1024, "height": 768})
+    page.wait_for_timeout(1500)  # the panels take their widths for the window
+    _assert_symbolic_lines_fit(page)
+    tops = page.evaluate(
+        """() => [...document.querySelector('.rdl-formula').querySelectorAll('math')]
+            .map(m => Math.round(m.getBoundingClientRect().top))"""
     )
-    assert widths and all(scroll <= client for scroll, client in widths), widths
+    assert len(set(tops)) >= 2, tops  # τ1's five terms do not fit one line here: it wraps
 
 
 def test_projector_mode_draws_scene_labels_at_least_16_px(app_server: Any) -> None:

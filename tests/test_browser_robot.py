@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import pytest
-from browser_support import open_app, slider_thumb, start_app
+from browser_support import open_app, slider_entry, slider_thumb, start_app
 
 from app.robots import ROBOTS, robot_path
 
@@ -132,6 +132,9 @@ def test_planar3_moving_theta3_updates_every_term_of_every_joint(browser_context
             wait_room(page, 3)
             before = check_against_pinocchio(page, "planar3")
             assert page.get_by_test_id("tau4-total").count() == 0
+            # the boxes show the angles as set, not the radian round trip (30.000000000000004)
+            boxes = [slider_entry(page, f"θ{i} (").input_value() for i in (1, 2, 3)]
+            assert boxes == ["30", "45", "-30"], boxes
             thumb = slider_thumb(page, "θ3 (")
             thumb.focus()
             for _ in range(5):
@@ -229,3 +232,31 @@ def test_the_chooser_opens_the_elbow_arm_and_the_scara_and_returns(browser_conte
 
 
 ROBOT_QUILL_TRAVEL_M = 0.15  # the SCARA's quill in assets/robots/scara/scara.urdf
+
+
+def test_eq13_formulas_fit_a_small_screen_in_projector_mode(browser_context: Any) -> None:
+    with start_app("--arm", "arm6") as app:
+        page = open_app(browser_context, app.url)
+        try:
+            wait_room(page, 6)
+            page.set_viewport_size({"width": 1024, "height": 768})
+            page.get_by_label("Large text (projector mode)").check()
+            page.wait_for_function("() => !!document.querySelector('style[data-rdl=projector]')")
+            page.wait_for_timeout(1500)  # the panels take their widths for the window
+            lines = page.evaluate(
+                """() => [...document.querySelectorAll('.rdl-formula')].map(el => {
+                    const panel = el.closest('.rdl').getBoundingClientRect();
+                    const terms = [...el.querySelectorAll('math')]
+                        .map(m => m.getBoundingClientRect());
+                    return [el.scrollWidth, el.clientWidth, terms.length,
+                            Math.max(...terms.map(r => r.right)), panel.right,
+                            new Set(terms.map(r => Math.round(r.top))).size];
+                })"""
+            )
+            assert len(lines) == 6, lines  # one τ_i per joint
+            for scroll, client, terms, right, panel_right, rows in lines:
+                assert terms == 5  # the five groups of eq. 13, each its own <math>
+                assert scroll <= client and right <= panel_right + 0.5, lines
+                assert rows >= 2  # too long for one line at this width: it wraps
+        finally:
+            page.close()

@@ -97,9 +97,6 @@ table td,table th{{color:#000 !important}}
 .rdl-sub,.rdl-head span{{color:#000 !important}}
 .rdl-formula math{{font-size:1.0em !important}}
 .rdl-track{{background:#d0d0d8 !important}}
-@media (max-width: 1180px) {{
- .rdl-formula math{{font-size:0.74em !important}}
-}}
 </style>"""
 
 

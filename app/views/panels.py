@@ -81,6 +81,7 @@ PANEL_CSS = (
 .rdl-head span{font-size:0.86em;color:#666}
 .rdl-formula{margin:6px 0 8px 0;overflow-x:auto;overflow-y:hidden}
 .rdl-formula math{font-size:1.2em}
+.rdl-fp{white-space:nowrap;display:inline-block;margin:1px 0}
 .rdl-t{border-bottom:3px solid var(--c);padding:0 1px}
 .rdl-row{display:grid;grid-template-columns:7.2em minmax(40px,1fr) minmax(5.6em,max-content);
  align-items:center;height:1.5em;white-space:nowrap}
@@ -160,17 +161,29 @@ _TERM_SYMBOLS: dict[tuple[int, str], tuple[str, str]] = {
 }
 
 
+# A sign that starts its own <math> would be drawn as a prefix sign (no space after
+# it); these keep the spacing of a binary + or − between terms.
+_BINARY = {s: f'<mo form="infix" lspace="0.22em" rspace="0.22em">{s}</mo>' for s in ("+", MINUS)}
+
+
 @cache
 def _formula(joint: int, hidden: frozenset[str]) -> str:
-    """τ_i = (the terms of eq. 11 or 12, each underlined in its colour), cached per hidden set."""
-    parts = [sym("τ", str(joint)), mo("=")]
+    """τ_i = (the terms of eq. 11 or 12, each underlined in its colour), cached per hidden set.
+
+    One small <math> per term, so the line breaks between terms in a narrow panel
+    (a browser never breaks inside a <math>); "τ_i =" stays with the first term.
+    """
+    pieces: list[list[str]] = [[sym("τ", str(joint)), mo("=")]]
     for k, term in enumerate(t for t in TERMS if (joint, t) != (2, "coriolis")):
         # joint 2 has no θ̇1θ̇2 product (h_212 = h_221 = 0), so eq. (12) has four terms
         sign, body = _TERM_SYMBOLS[(joint, term)]
+        piece = pieces[0] if k == 0 else []
         if k > 0 or sign == MINUS:
-            parts.append(mo(sign))
-        parts.append(_chip(term, body, term in hidden))
-    return math_block(*parts)
+            piece.append(_BINARY[sign] if k > 0 else mo(sign))
+        piece.append(_chip(term, body, term in hidden))
+        if k > 0:
+            pieces.append(piece)
+    return " ".join(f'<span class="rdl-fp">{math_inline(*piece)}</span>' for piece in pieces)
 
 
 # The ledger's per-term lines are plain HTML, not MathML: a browser lays MathML out

@@ -48,8 +48,9 @@ TITLES = TERM_TITLES
 
 _STYLE = (
     "<style>.rdl-sub.rdl-wrap{white-space:normal;height:auto;overflow-wrap:anywhere;"
-    "padding-bottom:4px}.rdl-formula.rdl-eq13{overflow-x:visible}"
-    ".rdl-formula.rdl-eq13 math{font-size:1.05em}.rdl-eq13 div{margin:2px 0}</style>"
+    "padding-bottom:4px}.rdl-formula.rdl-eq13{overflow-x:auto}"
+    ".rdl-formula.rdl-eq13 math{font-size:1.05em}"
+    ".rdl-eq13 .rdl-fp{white-space:nowrap;display:inline-block;margin:2px 0}</style>"
 )
 
 EXPANDED_UP_TO = 3
@@ -100,14 +101,19 @@ def _formula(i: int, letter: str, hidden: frozenset[str]) -> str:
         ),
         "gravity": sym("G", s),
     }
-    chips = {term: _chip(term, parts[term], term in hidden) for term in TERMS}
-    # two lines, so that it fits the panel whatever the font: the accelerations, then
-    # the velocity products and gravity
-    first = math_inline(sym("τ", s), mo("="), chips["inertial"], mo("+"), chips["coupling"])
-    second = math_inline(
-        mo("+"), chips["centripetal"], mo("+"), chips["coriolis"], mo("+"), chips["gravity"]
-    )
-    return f"<div>{first}</div><div style='padding-left:1.2em'>{second}</div>"
+    # one <math> per term, so that the line breaks between terms in a narrow panel
+    # (a browser never breaks inside a <math>); "τ_i =" stays with the first term
+    pieces = [
+        math_inline(
+            sym("τ", s), mo("="), _chip("inertial", parts["inertial"], "inertial" in hidden)
+        )
+    ]
+    pieces += [math_inline(_PLUS, _chip(term, parts[term], term in hidden)) for term in TERMS[1:]]
+    return " ".join(f'<span class="rdl-fp">{piece}</span>' for piece in pieces)
+
+
+# a "+" that starts its own <math> would be drawn as a prefix sign, without space after it
+_PLUS = '<mo form="infix" lspace="0.22em" rspace="0.22em">+</mo>'
 
 
 def _factor(value: float) -> str:

@@ -388,7 +388,7 @@ class RobotRoom:
                     min=spec.minimum,
                     max=spec.maximum,
                     step=spec.step,
-                    initial_value=min(max(value, spec.minimum), spec.maximum),
+                    initial_value=round(min(max(value, spec.minimum), spec.maximum), 9),
                 )
                 handle.on_update(self._slider_callback(spec))
                 self.sliders[spec.key] = handle
@@ -518,7 +518,8 @@ class RobotRoom:
             for spec in self.specs:
                 handle = self.sliders[spec.key]
                 shown = spec.display(getattr(state, spec.group)[spec.index])
-                shown = min(max(shown, spec.minimum), spec.maximum)
+                # 9 decimals: 30° would otherwise show as 30.000000000000004 (rad -> deg)
+                shown = round(min(max(shown, spec.minimum), spec.maximum), 9)
                 if abs(float(handle.value) - shown) > 1e-9 * (1.0 + abs(shown)):
                     handle.value = shown
             for term, box in self.toggles.items():
