@@ -832,12 +832,6 @@ def _plane_block(
         h_out *= b["sjk"]  # Y2 holds s_i already
 
 
-def _ro(x: np.ndarray) -> np.ndarray:
-    out = np.array(x, dtype=np.float64)
-    out.flags.writeable = False
-    return out
-
-
 def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[LinkWrench, ...]:
     """The free-body diagram of each of the n links of ``arm`` at one state (eqs. 1, 3, 6)."""
     n = arm.n
@@ -866,36 +860,48 @@ def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[Lin
     # moments about joint i
     masses = np.array([link.mass for link in arm.links])
     F = masses[:, None] * (a_c - g)
-    gyro = -np.cross(omega, np.einsum("iab,ib->ia", inertia, omega))
+    gyro = -_rows_cross(omega, np.einsum("iab,ib->ia", inertia, omega))
     alpha = -np.einsum("iab,ib->ia", inertia, omega_dot)
     p_end = np.vstack([p[1:], kin.p_tip[:, 0][None, :]])
     f_in = np.cumsum(F[::-1], axis=0)[::-1]
     # eq. (3) about joint i, unrolled: N_{i-1,i} = sum_{k>=i} [(c_k - p_i) x m_k (vdot_ck - g)
     #   - inertial torque_k]; summed about the origin, then moved to p_i
-    n_origin = np.cumsum((np.cross(c, F) - alpha - gyro)[::-1], axis=0)[::-1]
-    n_in = n_origin - np.cross(p, f_in)
+    n_origin = np.cumsum((_rows_cross(c, F) - alpha - gyro)[::-1], axis=0)[::-1]
+    n_in = n_origin - _rows_cross(p, f_in)
+    zero = np.zeros((1, 3))
+    # every field of every link in one read-only block: link i's vectors are views
+    # into it (no copy per vector), and nobody can change a diagram once drawn
+    block = np.stack(
+        [
+            p, p_end, c, omega, omega_dot, a_c, f_in, n_in,
+            np.vstack([-f_in[1:], zero]), np.vstack([-n_in[1:], zero]),
+            masses[:, None] * g, -masses[:, None] * a_c, alpha + gyro, b, gyro,
+        ]
+    )  # fmt: skip
+    block.flags.writeable = False
+    taus = np.where(
+        np.array([link.revolute for link in arm.links]),
+        (b * n_in).sum(axis=1),
+        (b * f_in).sum(axis=1),
+    )
     out = []
     for i, link in enumerate(arm.links):
-        last = i == n - 1
+        v = block[:, i]
         out.append(
             LinkWrench(
-                index=i + 1,
-                p_joint=_ro(p[i]),
-                p_end=_ro(p_end[i]),
-                p_com=_ro(c[i]),
-                omega=_ro(omega[i]),
-                omega_dot=_ro(omega_dot[i]),
-                v_dot_com=_ro(a_c[i]),
-                f_in=_ro(f_in[i]),
-                n_in=_ro(n_in[i]),
-                f_out=_ro(np.zeros(3) if last else -f_in[i + 1]),
-                n_out=_ro(np.zeros(3) if last else -n_in[i + 1]),
-                weight=_ro(link.mass * g),
-                inertial_force=_ro(-link.mass * a_c[i]),
-                inertial_torque=_ro(alpha[i] + gyro[i]),
-                axis=_ro(b[i]),
-                joint_type="prismatic" if not link.revolute else "revolute",
-                gyroscopic_torque=_ro(gyro[i]),
+                i + 1, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10],
+                v[11], v[12], axis=v[13],
+                joint_type="revolute" if link.revolute else "prismatic",
+                tau=float(taus[i]), gyroscopic_torque=v[14],
             )
-        )
+        )  # fmt: skip
     return tuple(out)
+
+
+def _rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross product of (n, 3) arrays (np.cross's general path costs more)."""
+    out = np.empty_like(a)
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out

@@ -18,9 +18,10 @@ from __future__ import annotations
 import html
 import json
 import math
-from functools import cache
+from functools import cache, lru_cache
 
 from app.features.robot.model import TERMS, RobotDerived, RobotState, describe_arm
+from app.physics import SerialArm
 from app.state import TERM_TITLES
 from app.views.mathml import (
     MINUS,
@@ -294,5 +295,11 @@ def render_state(state: RobotState, key: str) -> str:
         f' data-q="{attr(list(state.q))}" data-qd="{attr(list(state.qd))}"'
         f' data-qdd="{attr(list(state.qdd))}"'
         f' data-terms="{attr(sorted(state.visible_terms))}"'
-        f' data-arm="{attr(describe_arm(state.arm, key))}"></div>'
+        f' data-arm="{_arm_attr(state.arm, key)}"></div>'
     )
+
+
+@lru_cache(maxsize=32)
+def _arm_attr(arm: SerialArm, key: str) -> str:
+    """``data-arm``, escaped: it only changes with the arm, so it is built once."""
+    return html.escape(json.dumps(describe_arm(arm, key)), quote=True)

@@ -38,6 +38,7 @@ from app.features.robot.scene import ARROW_KINDS, RobotScene, _cross
 from app.physics import SerialArm
 from app.physics.free_motion import FreeState, free_acceleration, free_step, serial_energy
 from app.state import TERM_TITLES
+from app.viser_compat.wire import set_content
 
 if TYPE_CHECKING:
     import viser
@@ -351,8 +352,8 @@ class RobotRoom:
                 self.set_state(self._state.replace(q=swing.q, qd=swing.qd, qdd=tuple(qdd.tolist())))
                 energy = sum(serial_energy(self.arm, q, qd))
                 start = self._swing_start[1] if self._swing_start else energy
-                self.motion_html.content = render_motion(
-                    (swing.t, energy, start, self._swing_stopped)
+                set_content(
+                    self.motion_html, render_motion((swing.t, energy, start, self._swing_stopped))
                 )
             self.client.flush()
 
@@ -504,10 +505,11 @@ class RobotRoom:
         client = self.client
         with client.atomic():
             self.scene_view.update(state, derived)
-            self.ledger.content = render_ledger(state, derived)
-            self.matrices.content = render_matrices(state, derived)
-            self.balance.content = render_balance(state, derived, self.scene_view)
-            self.state_html.content = render_state(state, self.key)
+            # quick writes (app.viser_compat.wire): the same messages as the setters
+            set_content(self.ledger, render_ledger(state, derived))
+            set_content(self.matrices, render_matrices(state, derived))
+            set_content(self.balance, render_balance(state, derived, self.scene_view))
+            set_content(self.state_html, render_state(state, self.key))
             self._sync_controls(state)
         client.flush()
 

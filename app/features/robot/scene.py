@@ -32,6 +32,7 @@ import numpy as np
 
 from app.features.robot.model import RobotDerived, RobotState
 from app.views.palette import FBD_COLOURS, TERM_COLOURS, hex_rgb
+from app.viser_compat.wire import set_points, set_pose, set_visible
 
 if TYPE_CHECKING:
     import viser
@@ -288,8 +289,7 @@ class RobotScene:
         )
         self.force_scale = 0.0
         self.moment_scale = 0.0
-        self._fbd_shown = True
-        self._axes_shown = True
+        self._centroids = np.zeros((n, 3), dtype=np.float32)
 
     def _add_meshes(self, path: Path) -> None:
         try:
@@ -346,30 +346,30 @@ class RobotScene:
         return bool(abs(g[1]) > abs(g[2]))
 
     def update(self, state: RobotState, derived: RobotDerived) -> None:
-        """Pose the meshes and redraw the lines for ``state``."""
+        """Pose the meshes and redraw the lines for ``state`` (quick writes,
+        app.viser_compat.wire: the messages viser's setters would send)."""
         for i, joint, frame in self._frames:
             if self._posed is None or self._posed[i] != state.q[i]:
                 T = _motion(joint, state.q[i])
-                frame.wxyz = _wxyz(T[:3, :3])
-                frame.position = T[:3, 3]
+                set_pose(frame, "wxyz", _wxyz(T[:3, :3]))
+                set_pose(frame, "position", tuple(T[:3, 3].tolist()))
         self._posed = state.q
         points = derived.joint_points()
-        self.skeleton.points = np.stack([points[:-1], points[1:]], axis=1).astype(np.float32)
-        self.centroids.points = np.asarray(derived.kin.c[:, :, 0].T, dtype=np.float32)
+        set_points(self.skeleton, np.stack([points[:-1], points[1:]], axis=1).astype(np.float32))
+        centroids = np.asarray(derived.kin.c[:, :, 0].T, dtype=np.float32)
+        if not np.array_equal(centroids, self._centroids):
+            self.centroids.points = centroids
+            self._centroids = centroids
         if state.axes:
             b = derived.kin.b[:, :, 0].T
             p = points[:-1]
             half = 0.18 * self.reach_m
-            self.axes.points = np.stack([p - half * b, p + half * b], axis=1).astype(np.float32)
-        if self._axes_shown != state.axes:
-            self.axes.visible = state.axes
-            self._axes_shown = state.axes
+            set_points(self.axes, np.stack([p - half * b, p + half * b], axis=1).astype(np.float32))
+        set_visible(self.axes, state.axes)
         self._draw_arrows(state, derived)
 
     def _draw_arrows(self, state: RobotState, derived: RobotDerived) -> None:
-        if self._fbd_shown != state.fbd:
-            self.arrows.visible = state.fbd
-            self._fbd_shown = state.fbd
+        set_visible(self.arrows, state.fbd)
         if not state.fbd:
             return
         drawn = vectors(derived)
@@ -386,9 +386,12 @@ class RobotScene:
         # one call for every arrow; the rows come back kind after kind as the colours
         shafts, lefts, rights = np.split(arrows(starts, values, head), 3)
         k = len(self._arm.links)
-        self.arrows.points = np.concatenate(
-            [
-                np.concatenate((shafts[i : i + k], lefts[i : i + k], rights[i : i + k]))
-                for i in range(0, len(starts), k)
-            ]
+        set_points(
+            self.arrows,
+            np.concatenate(
+                [
+                    np.concatenate((shafts[i : i + k], lefts[i : i + k], rights[i : i + k]))
+                    for i in range(0, len(starts), k)
+                ]
+            ),
         )
