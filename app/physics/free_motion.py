@@ -1,15 +1,18 @@
-"""Free motion of any serial arm: no motor torque, only gravity (lecture eq. 13 solved for q̈).
+"""Motion of any serial arm under a motor torque law (lecture eq. 13 solved for q̈).
 
-With τ = 0, eq. 13 reads H(q) q̈ + C(q, q̇) + G(q) = 0, so q̈ = −H⁻¹ (C + G). The arm
-swings under its own weight and its energy T + V stays constant, which the app shows
-as a check. A joint that reaches a limit stops there (an end stop that takes the
-joint's speed away), which takes energy out; that is counted and reported.
+Eq. 13 reads H(q) q̈ + C(q, q̇) + G(q) = τ, so q̈ = H⁻¹ (τ − C − G). With τ = 0 (free
+motion) the arm swings under its own weight and its energy T + V stays constant,
+which the app shows as a check; with motors, E − E0 = W, the work the motors did
+(the integral of τᵀq̇), which the integrator carries along. A joint that reaches a
+limit stops there (an end stop that takes the joint's speed away), which takes energy
+out; that is counted and reported.
 
 Nothing here imports viser; the numbers come from ``term_split`` (eq. 13 for n joints).
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -18,22 +21,36 @@ from app.physics.rnea import forward_kinematics, newton_euler
 from app.physics.serial import SerialArm
 from app.physics.split import term_split
 
-__all__ = ["FreeState", "free_acceleration", "free_step", "serial_energy"]
+__all__ = [
+    "FreeState",
+    "TorqueLaw",
+    "driven_step",
+    "forward_acceleration",
+    "free_acceleration",
+    "free_step",
+    "serial_energy",
+]
+
+TorqueLaw = Callable[[float, np.ndarray, np.ndarray], np.ndarray]
+"""τ(t, q, q̇): the motors' torques (N·m, or N for a prismatic joint), shape (n,)."""
 
 
 @dataclass(frozen=True)
 class FreeState:
-    """One instant of a free motion: time (s), q, q̇ (SI, one entry per joint), and
-    whether a joint hit its end stop during the last step."""
+    """One instant of a motion: time (s), q, q̇ (SI, one entry per joint), whether a
+    joint hit its end stop during the last step, and the motors' work so far (J)."""
 
     t: float
     q: tuple[float, ...]
     qd: tuple[float, ...]
     stopped: bool = False
+    work: float = 0.0
 
 
-def free_acceleration(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """q̈ = −H(q)⁻¹ (C(q, q̇) + G(q)): eq. 13 with no motor torque.
+def forward_acceleration(
+    arm: SerialArm, q: np.ndarray, qd: np.ndarray, tau: np.ndarray | None = None
+) -> np.ndarray:
+    """q̈ = H(q)⁻¹ (τ − C(q, q̇) − G(q)): eq. 13 solved for q̈ (τ = 0 when None).
 
     n + 1 Newton–Euler passes at this pose, run as one batch: the pass with the rates
     and gravity (the base accelerating at −g) gives C + G, and the pass with q̈ = e_j,
@@ -47,8 +64,14 @@ def free_acceleration(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> np.ndarr
     accelerations[:, 1:] = np.eye(n)
     base = np.zeros((3, n + 1))
     base[:, 0] = -arm.gravity
-    tau = newton_euler(arm, kin, rates, accelerations, base)
-    return np.asarray(np.linalg.solve(tau[:, 1:], -tau[:, 0]))
+    passes = newton_euler(arm, kin, rates, accelerations, base)
+    rhs = -passes[:, 0] if tau is None else np.asarray(tau, dtype=float) - passes[:, 0]
+    return np.asarray(np.linalg.solve(passes[:, 1:], rhs))
+
+
+def free_acceleration(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """q̈ = −H(q)⁻¹ (C(q, q̇) + G(q)): eq. 13 with no motor torque."""
+    return forward_acceleration(arm, q, qd)
 
 
 def serial_energy(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
@@ -68,23 +91,37 @@ def _limits(arm: SerialArm) -> tuple[np.ndarray, np.ndarray]:
 
 
 def free_step(arm: SerialArm, state: FreeState, dt: float) -> FreeState:
-    """One classical Runge–Kutta step of length ``dt`` (s), then the end stops."""
+    """One classical Runge–Kutta step of length ``dt`` (s) with τ = 0, then the end stops."""
+    return driven_step(arm, state, dt, None)
+
+
+def driven_step(arm: SerialArm, state: FreeState, dt: float, law: TorqueLaw | None) -> FreeState:
+    """One classical Runge–Kutta step of length ``dt`` (s) under ``law`` (None: τ = 0),
+    then the end stops. The motors' work W (dW/dt = τᵀq̇) is integrated with q and q̇."""
     if not dt > 0.0:
         raise ValueError(f"dt must be > 0 s (got {dt!r})")
     q, qd = np.array(state.q), np.array(state.qd)
+    t0 = state.t
 
-    def f(x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        return v, free_acceleration(arm, x, v)
+    def f(t: float, x: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+        if law is None:
+            return v, forward_acceleration(arm, x, v), 0.0
+        tau = np.asarray(law(t, x, v), dtype=float)
+        if tau.shape != (arm.n,) or not np.all(np.isfinite(tau)):
+            raise ValueError(f"the torque law must give {arm.n} finite torques (got {tau!r})")
+        return v, forward_acceleration(arm, x, v, tau), float(tau @ v)
 
-    k1 = f(q, qd)
-    k2 = f(q + 0.5 * dt * k1[0], qd + 0.5 * dt * k1[1])
-    k3 = f(q + 0.5 * dt * k2[0], qd + 0.5 * dt * k2[1])
-    k4 = f(q + dt * k3[0], qd + dt * k3[1])
+    h = 0.5 * dt
+    k1 = f(t0, q, qd)
+    k2 = f(t0 + h, q + h * k1[0], qd + h * k1[1])
+    k3 = f(t0 + h, q + h * k2[0], qd + h * k2[1])
+    k4 = f(t0 + dt, q + dt * k3[0], qd + dt * k3[1])
     q = q + dt / 6.0 * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
     qd = qd + dt / 6.0 * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+    work = state.work + dt / 6.0 * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
     lower, upper = _limits(arm)
     hit = (q < lower) | (q > upper)
     if hit.any():
         q = np.clip(q, lower, upper)
         qd = np.where(hit, 0.0, qd)
-    return FreeState(state.t + dt, tuple(q.tolist()), tuple(qd.tolist()), bool(hit.any()))
+    return FreeState(t0 + dt, tuple(q.tolist()), tuple(qd.tolist()), bool(hit.any()), work)
