@@ -260,3 +260,54 @@ def test_eq13_formulas_fit_a_small_screen_in_projector_mode(browser_context: Any
                 assert rows >= 2  # too long for one line at this width: it wraps
         finally:
             page.close()
+
+
+def test_computed_torque_in_the_room_tracks_and_a_dropped_term_shows(browser_context: Any) -> None:
+    with start_app("--arm", "planar3") as app:
+        page = open_app(browser_context, app.url)
+        try:
+            wait_room(page, 3)
+            page.get_by_role("tab", name="Motion").click()
+            page.get_by_label("Torque law").click()
+            page.get_by_role("option", name="Computed torque: track q_r(t)").click()
+            motion = page.get_by_test_id("robot-motion")
+            page.wait_for_function(
+                "() => document.querySelector('[data-testid=robot-motion]')"
+                ".dataset.mode === 'computed'"
+            )
+            page.get_by_role("button", name="Start the motion").click()
+            for _ in range(600):
+                if float(motion.get_attribute("data-t") or 0.0) > 2.0:
+                    break
+                page.wait_for_timeout(50)
+            page.get_by_role("button", name="Pause").click()
+            page.wait_for_timeout(500)
+            # the terms shown are those of the driven motion: Pinocchio's rnea of the
+            # shown q, q̇, q̈ gives every τ_i, and the five terms add up to it
+            check_against_pinocchio(page, "planar3")
+            errors = json.loads(motion.get_attribute("data-errors"))
+            assert max(abs(e) for e in errors) < 0.02  # rad: it tracks q_r(t)
+            energy = float(motion.get_attribute("data-energy"))
+            start = float(motion.get_attribute("data-start-energy"))
+            work = float(motion.get_attribute("data-work"))
+            assert energy - start == pytest.approx(work, abs=1e-3)  # E − E0 = W
+            assert "tracking error" in motion.inner_text()
+
+            page.get_by_label("leave out: gravity").check()
+            page.get_by_role("button", name="Start the motion").click()
+            t0 = float(motion.get_attribute("data-t"))
+            for _ in range(600):
+                if float(motion.get_attribute("data-t")) > t0 + 1.5:
+                    break
+                page.wait_for_timeout(50)
+            page.get_by_role("button", name="Pause").click()
+            page.wait_for_timeout(500)
+            missed = json.loads(motion.get_attribute("data-errors"))
+            assert max(abs(e) for e in missed) > 2 * max(abs(e) for e in errors)
+            check_against_pinocchio(page, "planar3")
+            # the τ(t) plot of joint 1 is drawn
+            page.get_by_role("tab", name="τ(t) plots").click()
+            page.locator(".uplot canvas").first.wait_for(timeout=10_000)
+            assert "τ1(t) by term" in page.locator(".uplot").first.inner_text()
+        finally:
+            page.close()

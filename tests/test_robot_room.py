@@ -7,9 +7,11 @@ one recompute per change, and switching arms over a raw websocket.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Iterator
+from html import unescape as html_unescape
 from typing import Any
 
 import numpy as np
@@ -17,6 +19,7 @@ import pytest
 from browser_support import RawViserClient
 
 from app.config import AppConfig
+from app.features.robot.model import TERMS as TERMS_5
 from app.features.robot.model import (
     RobotState,
     joint_specs,
@@ -369,3 +372,91 @@ def test_the_view_moves_back_and_aside_for_the_panels() -> None:
     # and by half the panels' difference, in pixels at the arm's distance
     metres_per_px = 2.0 * distance * math.tan(0.35) / 700.0
     assert -a[0] == pytest.approx(0.5 * (328.0 - 270.0) * metres_per_px)
+
+
+def _motion_attr(client: RawViserClient, name: str) -> str:
+    html = client.html_containing('data-testid="robot-motion"')[0]
+    return html.split(f'{name}="')[1].split('"')[0]
+
+
+def test_the_torque_laws_drive_the_room_and_each_joints_terms_add_up_to_its_motor(
+    lab: LabApp,
+) -> None:
+    from app.physics.free_motion import forward_acceleration
+
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        law = _uuid(client, "Torque law")
+        # PD: q* = the pose now; then the sliders move away and the motors bring it back
+        client.set_value(law, "PD control to a target q*")
+        client.wait_for(lambda: room._control.mode == "pd")
+        target = room.state.q
+        client.set_value(_uuid(client, "Target q* = this pose"), True)
+        client.wait_for(lambda: bool(client.html_containing("q* = (30.0°, 45.0°, −30.0°)")))
+        client.set_value(_uuid(client, "θ2 (deg)"), 20.0)
+        client.wait_for(lambda: room.state.q[1] == pytest.approx(math.radians(20.0)))
+        client.set_value(_uuid(client, "Start the motion"), True)
+        client.wait_for(lambda: room.playing)
+        client.wait_for(lambda: float(_motion_attr(client, "data-t")) > 0.3, timeout=30)
+        with room.lock:
+            run, state = room.motion, room.state
+            assert run is not None and run.mode == "pd"
+            # what is shown is the driven motion: every joint's five terms add up to the
+            # PD law's torque, and q̈ is the forward dynamics of that torque
+            tau = np.array([room.derived.term(i, "total") for i in (1, 2, 3)])
+            q, qd = np.array(state.q), np.array(state.qd)
+            expected = 20.0 * (np.array(target) - q) - 4.0 * qd + room.derived.split.G
+            np.testing.assert_allclose(tau, expected, atol=1e-9)
+            np.testing.assert_allclose(
+                state.qdd, forward_acceleration(room.arm, q, qd, tau), atol=1e-9
+            )
+            for i in (1, 2, 3):
+                parts = sum(room.derived.term(i, t) for t in TERMS_5)
+                assert parts == pytest.approx(room.derived.term(i, "total"), abs=1e-9)
+        work = float(_motion_attr(client, "data-work"))
+        energy = float(_motion_attr(client, "data-energy"))
+        start = float(_motion_attr(client, "data-start-energy"))
+        assert work != 0.0
+        assert energy - start == pytest.approx(work, abs=1e-3)  # E − E0 = W
+        room.pause()
+
+        # computed torque: tracks q_r(t); leaving G out of its model makes it miss
+        client.set_value(law, "Computed torque: track q_r(t)")
+        client.wait_for(lambda: room._control.mode == "computed" and not room.playing)
+        client.set_value(_uuid(client, "Start the motion"), True)
+        client.wait_for(lambda: float(_motion_attr(client, "data-t")) > 1.0, timeout=30)
+        exact = max(abs(e) for e in json.loads(html_unescape(_motion_attr(client, "data-errors"))))
+        assert exact < 0.02  # rad: the model is exact, only the start's offset decays
+        assert room.scene_view.ghost.visible  # the reference is drawn
+        client.set_value(_uuid(client, "leave out: gravity"), True)
+        client.wait_for(lambda: "gravity" in room.motion.control.drop)
+        t_drop = float(_motion_attr(client, "data-t"))
+        client.wait_for(lambda: float(_motion_attr(client, "data-t")) > t_drop + 1.0, timeout=30)
+        missed = max(abs(e) for e in json.loads(html_unescape(_motion_attr(client, "data-errors"))))
+        assert missed > 2 * exact and missed > 1e-3
+        room.pause()
+        # the τ(t) plot holds the last frames' terms of the chosen joint
+        data = room.plot.data
+        assert len(data) == 7 and len(data[0]) > 10
+        np.testing.assert_allclose(sum(data[1:6]), data[6], atol=1e-3)  # float32
+    finally:
+        client.close()
+
+
+def test_a_bad_torque_law_is_refused_by_name(lab: LabApp) -> None:
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        client.set_value(_uuid(client, "Torque law"), "<b>fly</b>")
+        client.wait_for(lambda: bool(client.html_containing("Torque law: unknown choice")))
+        shown = client.html_containing("Torque law: unknown choice")[0]
+        assert "<b>fly" not in shown  # escaped
+        assert room._control.mode == "zero" and not room.playing
+        client.set_value(_uuid(client, "Joint"), "joint 9")
+        client.wait_for(lambda: bool(client.html_containing("Joint: unknown choice")))
+        assert room._plot_joint == 1
+    finally:
+        client.close()

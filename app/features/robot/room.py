@@ -20,8 +20,9 @@ import logging
 import math
 import threading
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -33,10 +34,19 @@ from app.features.robot.model import (
     joint_specs,
     recompute_robot,
 )
+from app.features.robot.motion import (
+    FRAME_S,
+    MOTION_MODES,
+    MOTION_TITLES,
+    MotionRun,
+    control_for,
+    plot_series,
+    render_motion,
+)
 from app.features.robot.panels import render_ledger, render_matrices, render_state, torque_unit
 from app.features.robot.scene import ARROW_KINDS, RobotScene, _cross
 from app.physics import SerialArm
-from app.physics.free_motion import FreeState, free_acceleration, free_step, serial_energy
+from app.physics.serial_control import SerialControl
 from app.state import TERM_TITLES
 from app.viser_compat.wire import set_content
 
@@ -51,13 +61,13 @@ ARM_LABEL = "Arm"
 """The chooser's label, in the 2-link house and here."""
 READOUT_WIDTH = 440  # px, as the 2-link house's readouts (projector mode widens both)
 PLAY_LABEL = "Let it swing (τ = 0)"
+"""The start button's label in the free swing (other laws: ``START_LABEL``)."""
+START_LABEL = "Start the motion"
 PAUSE_LABEL = "Pause"
-FRAME_S = 1.0 / 30.0
-"""Time between frames of the swing (30 a second)."""
-SWING_DT_S = 1.0 / 120.0
-"""The integrator's step (classical Runge–Kutta)."""
-MAX_STEPS_PER_FRAME = 4
-"""Steps per frame at most: a busy server plays the swing slower, not choppier."""
+LAW_LABEL = "Torque law"
+PLOT_EVERY_S = 0.25
+"""The τ(t) plot is sent at most 4 times a second while a run plays (a class shares
+one Wi-Fi: the ledger and the scene go every frame, the plot need not)."""
 
 
 FREE_SHARE_1920 = (1920.0 - 440.0 - 320.0) / 1920.0
@@ -91,31 +101,6 @@ def uncovered_view(
     return (
         (float(moved_position[0]), float(moved_position[1]), float(moved_position[2])),
         (float(moved_look[0]), float(moved_look[1]), float(moved_look[2])),
-    )
-
-
-def render_motion(swing: tuple[float, float, float, bool] | None) -> str:
-    """Time and energy of the swing: (t s, E J, E at the start J, a stop was hit)."""
-    if swing is None:
-        return (
-            '<div class="rdl" data-testid="robot-motion" data-t="0">'
-            "<div class='rdl-note'>Press the button to let the arm go.</div></div>"
-        )
-    t, energy, start, stopped = swing
-    drift = energy - start
-    note = (
-        "A joint reached its limit and stopped: the stop took energy out."
-        if stopped
-        else "For the real arm E = T + V stays the same (energy balance): the change "
-        "shown is the integrator's error (Runge–Kutta, 1/120 s steps), largest when a "
-        "light link whips round fast."
-    )
-    return (
-        f'<div class="rdl" data-testid="robot-motion" data-t="{t!r}" '
-        f'data-energy="{energy!r}" data-start-energy="{start!r}">'
-        f"<div>t = {t:.2f} s</div><div>E = T + V = {energy:.4f} J "
-        f"(at the start {start:.4f} J, change {drift:+.1e} J)</div>"
-        f"<div class='rdl-note'>{note}</div></div>"
     )
 
 
@@ -173,6 +158,15 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
     )
 
 
+def _pose_text(arm: SerialArm, q: tuple[float, ...]) -> str:
+    """(30°, 45°, 0.100 m): a pose as a student reads it."""
+    parts = [
+        f"{math.degrees(v):.1f}°" if link.revolute else f"{v:.3f} m"
+        for v, link in zip(q, arm.links, strict=True)
+    ]
+    return "(" + ", ".join(parts).replace("-", "−") + ")"
+
+
 class RobotRoom:
     """State, GUI and scene of one browser showing ``arm``. Thread-safe (``lock``)."""
 
@@ -202,9 +196,10 @@ class RobotRoom:
         self._close_callbacks: list[Callable[[], None]] = []
         self._player: threading.Thread | None = None
         self._playing = threading.Event()
-        self._swing: FreeState | None = None
-        self._swing_start: tuple[RobotState, float] | None = None  # (state, energy J)
-        self._swing_stopped = False
+        self._run_: MotionRun | None = None
+        self._control = SerialControl()  # the law chosen; its vectors are set per run
+        self._plot_joint = 1
+        self._plotted_at = -math.inf
         self._build(choices, urdf_path)
 
     # ------------------------------------------------------------------ reading
@@ -273,14 +268,19 @@ class RobotRoom:
     def on_close(self, callback: Callable[[], None]) -> None:
         self._close_callbacks.append(callback)
 
-    # ------------------------------------------------------------------ free motion
+    # ------------------------------------------------------------------ motion
 
     @property
     def playing(self) -> bool:
         return self._playing.is_set()
 
+    @property
+    def motion(self) -> MotionRun | None:
+        """The current run (None before the first start, or after Reset)."""
+        return self._run_
+
     def toggle_play(self) -> None:
-        """Start the free swing from the current pose, or pause it."""
+        """Start the chosen torque law from the current pose, or pause it."""
         if self.playing:
             self.pause()
         else:
@@ -290,72 +290,130 @@ class RobotRoom:
         with self.lock:
             if self.closed or self.playing:
                 return
-            state = self._state
-            q, qd = np.array(state.q), np.array(state.qd)
-            if self._swing is None or self._swing.q != state.q or self._swing.qd != state.qd:
-                # a new swing from what the sliders show
-                self._swing = FreeState(0.0, state.q, state.qd)
-                self._swing_start = (state, sum(serial_energy(self.arm, q, qd)))
-                self._swing_stopped = False
+            state, run = self._state, self._run_
+            if run is None or run.ran_away or run.free.q != state.q or run.free.qd != state.qd:
+                # a new run from what the sliders show
+                control = control_for(self._control.mode, self.arm, state, self._control)
+                self._run_ = MotionRun(self.arm, control, state)
+                self._plotted_at = -math.inf
             self._playing.set()
             self.play_button.label = PAUSE_LABEL
-            self._player = threading.Thread(target=self._run, name="rdl-swing", daemon=True)
+            self._player = threading.Thread(target=self._loop, name="rdl-motion", daemon=True)
             self._player.start()
 
     def pause(self) -> None:
         self._playing.clear()
         with self.lock:
             if not self.closed:
-                self.play_button.label = PLAY_LABEL
+                self.play_button.label = self._start_label()
+                if self._run_ is not None:
+                    self._draw_plot(force=True)
 
     def back_to_start(self) -> None:
-        """Pause and put the arm back where the swing started."""
+        """Pause and put the arm back where the run started."""
         self.pause()
         with self.lock:
-            if self._swing_start is not None:
-                self.set_state(self._swing_start[0])
-                self._swing = None
-                self.motion_html.content = render_motion(None)
+            if self._run_ is not None:
+                self.set_state(self._run_.start)
+                self._run_ = None
+                self._show_run()
 
-    def _run(self) -> None:
+    def set_control(self, control: SerialControl) -> None:
+        """Choose the torque law. Another mode pauses and starts afresh; a term ticked
+        or unticked (or PD's G) changes the law of the run in progress."""
+        with self.lock:
+            if self.closed or control == self._control:
+                return
+            new_mode = control.mode != self._control.mode
+            self._control = control
+            if new_mode:
+                self.pause()
+                self._run_ = None
+            elif self._run_ is not None:
+                run = self._run_
+                target = control.target if len(control.target) == self.arm.n else run.control.target
+                run.with_control(replace(control, target=target, centre=run.control.centre))
+            with self.client.atomic():
+                self._show_run()
+                self._show_law_controls()
+                self.play_button.label = PAUSE_LABEL if self.playing else self._start_label()
+            self.client.flush()
+
+    def set_target_here(self) -> None:
+        """PD's target q* becomes the pose in the sliders."""
+        with self.lock:
+            self.set_control(replace(self._control, target=self._state.q))
+
+    def _start_label(self) -> str:
+        return PLAY_LABEL if self._control.mode == "zero" else START_LABEL
+
+    def _loop(self) -> None:
         import time
 
         last = time.perf_counter()
         while self._playing.is_set() and not self.closed:
             time.sleep(FRAME_S)
             now = time.perf_counter()
-            budget = min(now - last, MAX_STEPS_PER_FRAME * SWING_DT_S)  # slow down if behind
+            budget = min(now - last, 4 * FRAME_S)  # a late frame does not catch up at once
             last = now
             try:
                 self._advance(budget)
             except Exception:
-                log.exception("the free swing stopped")
+                log.exception("the motion stopped")
                 self._playing.clear()
 
     def _advance(self, seconds: float) -> None:
         with self.lock:
-            swing = self._swing
-            if swing is None or not self._playing.is_set():
+            run = self._run_
+            if run is None or not self._playing.is_set() or self.closed:
                 return
-            steps = max(1, round(seconds / SWING_DT_S))
-            stopped = False
-            for _ in range(steps):
-                swing = free_step(self.arm, swing, SWING_DT_S)
-                stopped = stopped or swing.stopped
-            self._swing = swing
-            self._swing_stopped = self._swing_stopped or stopped
-            q, qd = np.array(swing.q), np.array(swing.qd)
-            qdd = free_acceleration(self.arm, q, qd)
-            # the true rates and accelerations (a slider shows them clipped to its
-            # range), so that each joint's five terms add up to τ = 0 on screen
+            frame = run.advance(seconds)
             with self.client.atomic():
-                self.set_state(self._state.replace(q=swing.q, qd=swing.qd, qdd=tuple(qdd.tolist())))
-                energy = sum(serial_energy(self.arm, q, qd))
-                start = self._swing_start[1] if self._swing_start else energy
-                set_content(
-                    self.motion_html, render_motion((swing.t, energy, start, self._swing_stopped))
-                )
+                if frame is None:  # ran away: stop, and say why
+                    self._playing.clear()
+                    self.play_button.label = self._start_label()
+                else:
+                    # the true rates and accelerations (a slider shows them clipped to its
+                    # range), so that each joint's five terms add up to its motor's τ
+                    self.set_state(self._state.replace(q=frame.q, qd=frame.qd, qdd=frame.qdd))
+                    run.record(self._derived.split)
+                self._show_run()
+                self._draw_plot()
             self.client.flush()
+
+    def _show_run(self) -> None:
+        run = self._run_
+        set_content(self.motion_html, render_motion(run, self._control.mode))
+        reference = None
+        if run is not None and run.mode == "computed" and not run.ran_away:
+            qr, _, _ = run.control.reference(self.arm, run.free.t)
+            reference = qr
+        self.scene_view.show_reference(reference)
+
+    def _draw_plot(self, *, force: bool = False) -> None:
+        import time
+
+        run = self._run_
+        now = time.monotonic()
+        if run is None or (not force and now - self._plotted_at < PLOT_EVERY_S):
+            return
+        self._plotted_at = now
+        self.plot.data = run.plot_data(self._plot_joint)
+
+    def _show_law_controls(self) -> None:
+        mode = self._control.mode
+        self.gravity_box.visible = mode == "pd"
+        self.target_button.visible = mode == "pd"
+        for box in self.drop_boxes.values():
+            box.visible = mode == "computed"
+        target = self._control.target if len(self._control.target) == self.arm.n else None
+        if mode == "pd":
+            shown = target if target is not None else "the pose in the sliders at the start"
+            text = shown if isinstance(shown, str) else _pose_text(self.arm, shown)
+            self.target_html.content = (
+                f'<div class="rdl rdl-note" data-testid="robot-target">q* = {text}</div>'
+            )
+        self.target_html.visible = mode == "pd"
 
     # ------------------------------------------------------------------ building
 
@@ -413,13 +471,39 @@ class RobotRoom:
             fit.on_click(lambda _e: self.frame())
         with tabs.add_tab("Motion"):
             gui.add_html(
-                '<div class="rdl rdl-note">With no motor torque (τ = 0), eq. 13 gives '
-                "q̈ = −H⁻¹(C + G): the arm swings under its own weight, and each joint's "
-                "five terms add up to zero. A joint that reaches its limit stops there.</div>"
+                '<div class="rdl rdl-note">A motor torque law drives the arm: eq. 13 solved '
+                "for q̈ = H⁻¹(τ − C − G). Each joint's five terms add up to its motor's τ "
+                "(0 in the free swing). A joint that reaches its limit stops there.</div>"
             )
-            self.play_button = gui.add_button(PLAY_LABEL, hint="free motion from this pose")
+            self.law_box: Any = gui.add_dropdown(
+                LAW_LABEL,
+                [MOTION_TITLES[m] for m in MOTION_MODES],
+                initial_value=MOTION_TITLES["zero"],
+                hint="what the motors do while the arm moves",
+            )
+            self.law_box.on_update(lambda _e: self._law_chosen())
+            self.gravity_box = gui.add_checkbox(
+                "PD adds G(q)", True, hint="without it the arm sags below q*", visible=False
+            )
+            self.gravity_box.on_update(lambda _e: self._law_option_changed())
+            self.target_html = gui.add_html("", visible=False)
+            self.target_button = gui.add_button(
+                "Target q* = this pose", hint="the pose in the sliders", visible=False
+            )
+            self.target_button.on_click(lambda _e: self.set_target_here())
+            self.drop_boxes: dict[str, Any] = {}
+            for term in TERMS:
+                box = gui.add_checkbox(
+                    f"leave out: {TERM_TITLES[term]}",
+                    False,
+                    hint="the computed torque's model leaves this term out",
+                    visible=False,
+                )
+                box.on_update(lambda _e: self._law_option_changed())
+                self.drop_boxes[term] = box
+            self.play_button = gui.add_button(PLAY_LABEL, hint="run the torque law from this pose")
             self.play_button.on_click(lambda _e: self.toggle_play())
-            back = gui.add_button("Back to the start", hint="the pose the swing started from")
+            back = gui.add_button("Back to the start", hint="the pose the motion started from")
             back.on_click(lambda _e: self.back_to_start())
             self.motion_html = gui.add_html(render_motion(None))
         self.state_html = gui.add_html(render_state(state, self.key))
@@ -432,6 +516,26 @@ class RobotRoom:
             self.matrices = gui.add_html(render_matrices(state, self._derived))
         with readouts.add_tab("Free body"):
             self.balance = gui.add_html("")
+        with readouts.add_tab("τ(t) plots"):
+            gui.add_html(
+                '<div class="rdl rdl-note">One joint\'s torque over the last 5 s of a motion '
+                "(Motion tab), split into the five terms of eq. 13 in their colours; black: "
+                "the total, the motor's τ.</div>"
+            )
+            self.plot_joint_box: Any = gui.add_dropdown(
+                "Joint", [f"joint {i}" for i in range(1, self.arm.n + 1)], initial_value="joint 1"
+            )
+            self.plot_joint_box.on_update(lambda _e: self._plot_joint_chosen())
+            self.plot = gui.add_uplot(
+                tuple(np.zeros(1, dtype=np.float32) for _ in range(7)),
+                cast(Any, plot_series(1, torque_unit(self.arm.joint_types[0]))),
+                title="τ1(t) by term",
+                scales={"x": {"time": False}},
+                axes=({"label": "t (s)"}, {"size": 52}),
+                legend={"live": False},
+                padding=(10, 16, 0, 0),
+                aspect=1.55,
+            )
         readouts.dock_left()
         readouts.set_width(READOUT_WIDTH)
         from app.lecture.projector import attach
@@ -587,10 +691,47 @@ class RobotRoom:
     def _reset_clicked(self) -> None:
         self.pause()
         with self.lock:
-            self._swing = None
-            self.motion_html.content = render_motion(None)
+            self._run_ = None
+            self._show_run()
             self._show_error(None)
             self.reset()
+
+    def _law_chosen(self) -> None:
+        titles = {title: mode for mode, title in MOTION_TITLES.items()}
+        mode = titles.get(str(self.law_box.value))
+        with self.lock:
+            if mode is None:  # the browser can send anything
+                self._show_error(f"{LAW_LABEL}: unknown choice {str(self.law_box.value)[:40]!r}")
+                self.law_box.value = MOTION_TITLES[self._control.mode]
+                return
+            self._show_error(None)
+            self.set_control(replace(self._control, mode=mode))
+
+    def _law_option_changed(self) -> None:
+        with self.lock:
+            drop = frozenset(t for t, box in self.drop_boxes.items() if bool(box.value))
+            self.set_control(
+                replace(self._control, pd_gravity=bool(self.gravity_box.value), drop=drop)
+            )
+
+    def _plot_joint_chosen(self) -> None:
+        value = str(self.plot_joint_box.value)
+        options = [f"joint {i}" for i in range(1, self.arm.n + 1)]
+        with self.lock:
+            if value not in options:
+                self._show_error(f"Joint: unknown choice {value[:40]!r}")
+                self.plot_joint_box.value = f"joint {self._plot_joint}"
+                return
+            self._plot_joint = options.index(value) + 1
+            i = self._plot_joint
+            with self.client.atomic():
+                self.plot.series = cast(
+                    Any, plot_series(i, torque_unit(self.arm.joint_types[i - 1]))
+                )
+                self.plot.title = f"τ{i}(t) by term"
+                if self._run_ is not None:
+                    self._draw_plot(force=True)
+            self.client.flush()
 
     def _chosen(self, _event: Any) -> None:
         choice = str(self.chooser.value)

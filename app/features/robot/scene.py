@@ -31,7 +31,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from app.features.robot.model import RobotDerived, RobotState
-from app.views.palette import FBD_COLOURS, TERM_COLOURS, hex_rgb
+from app.views.palette import FBD_COLOURS, GHOST_COLOUR, TERM_COLOURS, hex_rgb
 from app.viser_compat.wire import set_points, set_pose, set_visible
 
 if TYPE_CHECKING:
@@ -280,6 +280,10 @@ class RobotScene:
             thickness=3.0,
             thickness_units="screen",
         )
+        # the computed torque's reference q_r(t) as a thin skeleton (the ghost arm)
+        self.ghost = scene.add_line_segments(
+            "/robot_lines/reference", zero, _rgb(GHOST_COLOUR), visible=False, **_THIN
+        )
         self.centroids = scene.add_point_cloud(
             "/robot_lines/centroids",
             np.zeros((n, 3)),
@@ -367,6 +371,18 @@ class RobotScene:
             set_points(self.axes, np.stack([p - half * b, p + half * b], axis=1).astype(np.float32))
         set_visible(self.axes, state.axes)
         self._draw_arrows(state, derived)
+
+    def show_reference(self, q: np.ndarray | None) -> None:
+        """Draw the skeleton of pose ``q`` (the reference q_r(t)), or hide it (None)."""
+        if q is None:
+            set_visible(self.ghost, False)
+            return
+        from app.physics.rnea import forward_kinematics
+
+        kin = forward_kinematics(self._arm, np.asarray(q, dtype=float)[None, :])
+        points = np.vstack([kin.p[:, :, 0].T, kin.p_tip[:, 0][None, :]])
+        set_points(self.ghost, np.stack([points[:-1], points[1:]], axis=1).astype(np.float32))
+        set_visible(self.ghost, True)
 
     def _draw_arrows(self, state: RobotState, derived: RobotDerived) -> None:
         set_visible(self.arrows, state.fbd)
