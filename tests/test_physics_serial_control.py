@@ -108,10 +108,29 @@ def test_gravity_compensation_holds_an_arm_at_rest() -> None:
 
 
 def _pd_energy(arm: SerialArm, control: SerialControl, state: FreeState) -> float:
-    """T + ½ Kp |q* − q|²: with PD + G it can only fall (dE/dt = −Kd |q̇|²)."""
+    """T + ½ eᵀ Kp e, e = q* − q: with PD + G it can only fall (dE/dt = −q̇ᵀ Kd q̇)."""
     q, qd = np.array(state.q), np.array(state.qd)
     error = np.array(control.target) - q
-    return serial_energy(arm, q, qd)[0] + 0.5 * control.pd_kp * float(error @ error)
+    kp, _ = control.pd_gains(arm)
+    return serial_energy(arm, q, qd)[0] + 0.5 * float(error @ (kp * error))
+
+
+def test_pd_gains_are_each_joints_inertia_at_the_target_times_omega_squared() -> None:
+    arm = load_robot("arm6")
+    model, pdata = _model("arm6")
+    target = (0.3, 0.2, -0.4, 0.5, -0.6, 0.7)
+    control = SerialControl(mode="pd", target=target, pd_omega=4.0, pd_zeta=0.8)
+    H = pin.crba(model, pdata, _config(model, np.array(target)))
+    inertia = np.diag(H)  # crba fills the upper triangle; the diagonal is whole
+    kp, kd = control.pd_gains(arm)
+    np.testing.assert_allclose(kp, 16.0 * inertia, rtol=1e-9)
+    np.testing.assert_allclose(kd, 2.0 * 0.8 * 4.0 * inertia, rtol=1e-9)
+    law = control.law(arm)
+    assert law is not None
+    q, qd = np.zeros(6), np.full(6, 0.2)
+    g = pin.computeGeneralizedGravity(model, pdata, _config(model, q))
+    expected = kp * (np.array(target) - q) - kd * qd + g
+    np.testing.assert_allclose(law(0.0, q, qd), expected, rtol=1e-9, atol=1e-9)
 
 
 def test_pd_with_gravity_holds_its_target_and_only_loses_energy_on_the_way() -> None:
@@ -168,7 +187,7 @@ def test_free_motion_does_no_work() -> None:
     [
         ({"mode": "fly"}, "mode"),
         ({"drop": {"friction"}}, "drop"),
-        ({"pd_kp": -1.0}, "pd_kp"),
+        ({"pd_omega": -1.0}, "pd_omega"),
         ({"ct_kd": math.inf}, "ct_kd"),
         ({"target": (math.nan,)}, "target"),
         ({"frequency_hz": -2.0}, "frequency_hz"),
@@ -188,17 +207,23 @@ def test_a_vector_of_the_wrong_length_is_refused_when_the_law_is_made() -> None:
 
 
 def test_the_step_limit_is_what_keeps_a_stiff_pd_loop_stable() -> None:
-    """planar3's lightest mode (H's smallest eigenvalue, about 0.013 kg·m²) with Kd = 12
-    decays at about 900 /s: 1/240 s steps blow up, the law's own step limit does not."""
+    """With ω = 100 rad/s, planar3's PD loop decays at several hundred per second:
+    1/240 s steps blow up, the law's own step limit does not."""
     arm = load_robot("planar3")
-    control = SerialControl(mode="pd", target=(0.5, -0.4, 0.3), pd_kp=60.0, pd_kd=12.0)
+    control = SerialControl(mode="pd", target=(0.5, -0.4, 0.3), pd_omega=100.0)
     assert control.max_step_s(arm, np.zeros(3)) < DT / 3
     law = control.law(arm)
     state = FreeState(0.0, (0.0,) * 3, (0.0,) * 3)
+    ran_away = False
     with np.errstate(all="ignore"):
         for _ in range(240):
-            state = driven_step(arm, state, DT, law)
-    assert not np.max(np.abs(np.array(state.q) - (0.5, -0.4, 0.3))) < 1.0  # ran away
+            try:
+                state = driven_step(arm, state, DT, law)
+            except ValueError as exc:  # the torques overflowed
+                assert "finite torques" in str(exc)
+                ran_away = True
+                break
+    assert ran_away or not np.max(np.abs(np.array(state.q) - (0.5, -0.4, 0.3))) < 1.0
     state = FreeState(0.0, (0.0,) * 3, (0.0,) * 3)
     energies = [_pd_energy(arm, control, state)]
     for _ in range(300):  # the same law, each step within the limit: it settles

@@ -407,7 +407,11 @@ def test_the_torque_laws_drive_the_room_and_each_joints_terms_add_up_to_its_moto
             # PD law's torque, and q̈ is the forward dynamics of that torque
             tau = np.array([room.derived.term(i, "total") for i in (1, 2, 3)])
             q, qd = np.array(state.q), np.array(state.qd)
-            expected = 20.0 * (np.array(target) - q) - 4.0 * qd + room.derived.split.G
+            kp, kd = run.control.pd_gains(room.arm)  # 25 H_ii(q*) and 10 H_ii(q*)
+            inertia = recompute_robot(RobotState(room.arm, target, (0.0,) * 3, (0.0,) * 3))
+            np.testing.assert_allclose(kp, 25.0 * np.diag(inertia.split.H), rtol=1e-9)
+            np.testing.assert_allclose(kd, 10.0 * np.diag(inertia.split.H), rtol=1e-9)
+            expected = kp * (np.array(target) - q) - kd * qd + room.derived.split.G
             np.testing.assert_allclose(tau, expected, atol=1e-9)
             np.testing.assert_allclose(
                 state.qdd, forward_acceleration(room.arm, q, qd, tau), atol=1e-9

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -22,9 +23,11 @@ from app.physics.serial import SerialArm
 from app.physics.split import term_split
 
 __all__ = [
+    "Dynamics",
     "FreeState",
     "TorqueLaw",
     "driven_step",
+    "dynamics_at",
     "forward_acceleration",
     "free_acceleration",
     "free_step",
@@ -47,26 +50,55 @@ class FreeState:
     work: float = 0.0
 
 
+class Dynamics(NamedTuple):
+    """Eq. 13's pieces at one (q, q̇): H (n, n), C + G and G (n,), SI units."""
+
+    H: np.ndarray
+    CG: np.ndarray
+    G: np.ndarray
+
+
+_LAST: list[tuple[SerialArm, bytes, Dynamics]] = []
+
+
+def dynamics_at(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> Dynamics:
+    """H, C + G and G at (q, q̇): n + 2 Newton–Euler passes at this pose, run as one
+    batch. The pass with the rates and gravity (the base accelerating at −g) gives
+    C + G, the one with gravity alone G, and the one with q̈ = e_j, no rates and no
+    gravity column j of H.
+
+    The last answer is kept: a torque law and the forward dynamics of one Runge–Kutta
+    stage ask for the same (q, q̇), and the second asks for free.
+    """
+    q = np.asarray(q, dtype=float)
+    qd = np.asarray(qd, dtype=float)
+    key = q.tobytes() + qd.tobytes()
+    last = _LAST[0] if _LAST else None  # one read: another thread may replace it
+    if last is not None and last[0] is arm and last[1] == key:
+        return last[2]
+    n = arm.n
+    kin = forward_kinematics(arm, q[None, :])
+    rates = np.zeros((n, n + 2))
+    rates[:, 0] = qd
+    accelerations = np.zeros((n, n + 2))
+    accelerations[:, 2:] = np.eye(n)
+    base = np.zeros((3, n + 2))
+    base[:, 0] = base[:, 1] = -arm.gravity
+    passes = newton_euler(arm, kin, rates, accelerations, base)
+    out = Dynamics(passes[:, 2:], passes[:, 0], passes[:, 1])
+    for array in out:
+        array.flags.writeable = False
+    _LAST[:] = [(arm, key, out)]
+    return out
+
+
 def forward_acceleration(
     arm: SerialArm, q: np.ndarray, qd: np.ndarray, tau: np.ndarray | None = None
 ) -> np.ndarray:
-    """q̈ = H(q)⁻¹ (τ − C(q, q̇) − G(q)): eq. 13 solved for q̈ (τ = 0 when None).
-
-    n + 1 Newton–Euler passes at this pose, run as one batch: the pass with the rates
-    and gravity (the base accelerating at −g) gives C + G, and the pass with q̈ = e_j,
-    no rates and no gravity gives column j of H.
-    """
-    n = arm.n
-    kin = forward_kinematics(arm, np.asarray(q, dtype=float)[None, :])
-    rates = np.zeros((n, n + 1))
-    rates[:, 0] = qd
-    accelerations = np.zeros((n, n + 1))
-    accelerations[:, 1:] = np.eye(n)
-    base = np.zeros((3, n + 1))
-    base[:, 0] = -arm.gravity
-    passes = newton_euler(arm, kin, rates, accelerations, base)
-    rhs = -passes[:, 0] if tau is None else np.asarray(tau, dtype=float) - passes[:, 0]
-    return np.asarray(np.linalg.solve(passes[:, 1:], rhs))
+    """q̈ = H(q)⁻¹ (τ − C(q, q̇) − G(q)): eq. 13 solved for q̈ (τ = 0 when None)."""
+    d = dynamics_at(arm, q, qd)
+    rhs = -d.CG if tau is None else np.asarray(tau, dtype=float) - d.CG
+    return np.asarray(np.linalg.solve(d.H, rhs))
 
 
 def free_acceleration(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -50,7 +50,10 @@ MOTION_TITLES: dict[str, str] = {
 MOTION_FORMULAS: dict[str, str] = {
     "zero": "τ = 0: eq. 13 gives q̈ = −H⁻¹(C + G); the arm swings under its own weight.",
     "gravity": "τ = G(q): the motors carry the weights. At rest the arm stays; moving, it coasts.",
-    "pd": "τ = Kp (q* − q) − Kd q̇ (+ G(q) if ticked), Kp = 20, Kd = 4 in SI.",
+    "pd": (
+        "τ = K (ω² (q* − q) − 2ω q̇) (+ G(q) if ticked), ω = 5 rad/s, K = each joint's "
+        "inertia H_ii at q*: every joint settles in about a second."
+    ),
     "computed": (
         "τ = H v + C + G with v = q̈_r + Kd (q̇_r − q̇) + Kp (q_r − q), Kp = 100, Kd = 20: "
         "q_r(t) = the start pose + 20° sin(2π · 0.5 t). A ticked term is left out of "
@@ -125,7 +128,11 @@ class MotionRun:
         free = self.free
         with np.errstate(all="ignore"):
             for _ in range(steps):
-                free = driven_step(self.arm, free, dt, self._law)
+                try:
+                    free = driven_step(self.arm, free, dt, self._law)
+                except ValueError:  # the law's torques overflowed
+                    self.ran_away = True
+                    return None
                 self.stopped = self.stopped or free.stopped
                 if not _sane(free):
                     self.ran_away = True
