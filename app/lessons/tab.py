@@ -160,20 +160,26 @@ def _lessons_dir() -> Path:
 
 
 def build_catalogue(
-    directory: Path | None = None, store_path: Path | str | None = None, lesson: str | None = None
+    directory: Path | None = None,
+    store_path: Path | str | None = None,
+    lesson: str | None = None,
+    *,
+    store: Any = None,
 ) -> Catalogue:
-    """Load the lessons and open the store. Problems are reported, never fatal."""
+    """Load the lessons and open the store (``store``: one made already, such as the
+    Redis store of a cluster). Problems are reported, never fatal."""
     lessons, errors = load_all(directory if directory is not None else _lessons_dir())
     notices: list[str] = []
     path = Path(store_path) if store_path is not None else default_store_path()
-    try:
-        store = ProgressStore(path)
-    except Exception as exc:  # an unwritable data directory must not stop the class
-        notices.append(
-            f"Progress cannot be saved ({path}: {exc}); answers are kept only until the "
-            "server stops."
-        )
-        store = ProgressStore(":memory:")
+    if store is None:
+        try:
+            store = ProgressStore(path)
+        except Exception as exc:  # an unwritable data directory must not stop the class
+            notices.append(
+                f"Progress cannot be saved ({path}: {exc}); answers are kept only until the "
+                "server stops."
+            )
+            store = ProgressStore(":memory:")
     start = None
     if lesson is not None:
         start = find_lesson(lessons, lesson)
@@ -181,6 +187,23 @@ def build_catalogue(
             known = ", ".join(x.lesson_id for x in lessons)
             notices.append(f"There is no lesson called “{lesson}” (lessons: {known}).")
     return Catalogue(lessons, errors, store, start, notices)
+
+
+def _shared(app: Any) -> Any:
+    """The Redis progress store when the server runs with ``--redis`` (progress then
+    follows a student to any worker, on any machine), else None (the SQLite file)."""
+    if not getattr(app.config, "redis_url", None):
+        return None
+    from app.cluster.bus import Bus
+    from app.cluster.progress import RedisProgressStore
+
+    try:
+        if getattr(app, "bus", None) is None:
+            app.bus = Bus(app.config.redis_url)
+        return RedisProgressStore(app.bus.client)
+    except Exception as exc:  # Redis away at start: this machine's file instead
+        log.warning("lesson progress stays on this machine (Redis: %s)", exc)
+        return None
 
 
 def install(app: Any) -> None:
@@ -192,7 +215,7 @@ def install(app: Any) -> None:
     """
 
     def load() -> None:
-        catalogue = build_catalogue(lesson=getattr(app.config, "lesson", None))
+        catalogue = build_catalogue(lesson=getattr(app.config, "lesson", None), store=_shared(app))
         for error in catalogue.errors:
             print(f"lesson error: {error}", file=sys.stderr, flush=True)
         for notice in catalogue.notices:
@@ -910,7 +933,10 @@ class LessonTab:
             write()
         except Exception as exc:
             log.exception("progress store write failed")
-            self.catalogue.notices.append(f"Progress could not be saved: {exc}")
+            notice = f"Progress could not be saved: {exc}"
+            notices = self.catalogue.notices
+            if notice not in notices and len(notices) < 20:  # every browser shows them
+                notices.append(notice)
             self.notice_html_update()
 
     def notice_html_update(self) -> None:
