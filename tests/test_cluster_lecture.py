@@ -29,6 +29,12 @@ def _counts(presenter: LectureClient) -> list[int]:
     return [int(found.get(str(i), 0)) for i in range(3)]
 
 
+def _banner(presenter: LectureClient) -> tuple[int, int]:
+    """(students, following) on the presenter's banner."""
+    content = presenter.html_with("lecture-presenter")
+    return int(attribute(content, "data-students")), int(attribute(content, "data-following-count"))
+
+
 def test_a_presenter_drives_students_on_both_workers_through_a_worker_kill() -> None:
     with (
         redis_server() as redis,
@@ -58,6 +64,24 @@ def test_a_presenter_drives_students_on_both_workers_through_a_worker_kill() -> 
             for _ in range(5)
         ]
         assert {w for _, w in students} == {0, 1}, [w for _, w in students]
+
+        # The banner counts the class on both workers (each posts its counts to Redis).
+        wait_until(lambda: _banner(presenter)[0] == 5, 30, "5 students over both workers")
+        # A second presenter window on the other worker: both windows say there are 2.
+        second, extra = None, []  # least_conn: each window left open on home tips it
+        for _ in range(4):
+            window, where = placed(lambda: LectureClient(app.port, path), "lecture-presenter")
+            if where != home:
+                second = window
+                break
+            extra.append(window)
+        assert second is not None, "no presenter window landed on the other worker"
+        for window in extra:
+            window.close()
+        for window in (presenter, second):
+            window.wait_html("presenters", lambda c: 'data-count="2"' in c, timeout=30)
+        second.close()
+        wait_until(lambda: _banner(presenter)[0] == 5, 30, "the second presenter is no student")
 
         # The presenter's moves reach the followers of both workers.
         presenter.set_value(presenter.uuid_for_label("θ1 ("), 70.0)
@@ -96,6 +120,8 @@ def test_a_presenter_drives_students_on_both_workers_through_a_worker_kill() -> 
             wait_until(lambda n=new: abs(state_in(n)["q"][0] - 70 * DEG) < 1e-9, 30, "state")
         assert time.monotonic() - killed_at < 5.0  # back, with their answers, within 5 s
         assert _counts(presenter) == [2, 2, 1]  # no acknowledged answer was lost
+        # the dead worker drops out of the class's count; its students count again
+        wait_until(lambda: _banner(presenter)[0] == 5, 30, "5 students after the kill")
 
         # The presenter keeps driving everybody.
         presenter.set_value(presenter.uuid_for_label("θ1 ("), -20.0)

@@ -9,6 +9,11 @@
 - **Polls and answers** live in Redis (app.cluster.store); a poll asked, revealed
   or closed on one worker makes the others re-read it (``PollBoard.reload``), and
   answers make them redraw their presenters' histograms (throttled).
+- **The class's size** (students, followers, presenter windows): each worker posts
+  its own counts every ``CENSUS_EVERY_S`` (``rdl:lecture:NAME:census``, one field per
+  worker with its time), and the presenter's banner and "N presenters connected"
+  add up every worker heard from within ``CENSUS_STALE_S``; a worker that died drops
+  out of the sum.
 - **The presenter key and cookies** are shared (``SharedPresenterKeys``): the
   presenter link works on any worker, the cookie it sets is valid on all of them,
   and "revoke other presenters" on one worker ends every other presenter's rights
@@ -49,6 +54,10 @@ log = logging.getLogger(__name__)
 KEY_ENV = "RDL_PRESENTER_KEY"
 MAX_MESSAGE_BYTES = 32_768
 ANSWERS_EVERY_S = 0.25
+CENSUS_EVERY_S = 1.0
+"""How often a worker posts its counts (students, following, presenters)."""
+CENSUS_STALE_S = 3.5
+"""A worker not heard from for this long is left out of the class's counts."""
 
 
 def _digest(token: str) -> str:
@@ -176,6 +185,9 @@ class ClusterRelay:
         self._answers_timer: threading.Timer | None = None
         self._lock = threading.Lock()
         self.received = 0
+        self._census_key = f"{PREFIX}lecture:{lecture.name}:census"
+        self._others: tuple[int, int, int] = (0, 0, 0)  # the other workers' sums
+        self._census_stop = threading.Event()
 
     def install(self) -> None:
         """Hook into the lecture, load what the class already shows, then listen."""
@@ -190,6 +202,62 @@ class ClusterRelay:
         if mode in (b"follow", b"explore"):
             lecture.mode = mode.decode()
         self.bus.subscribe(self.channel, self._on_message)
+        threading.Thread(target=self._census_loop, name="rdl-census", daemon=True).start()
+
+    def stop(self) -> None:
+        """Stop posting this worker's counts, and take them out of the sum."""
+        self._census_stop.set()
+        try:
+            self.bus.client.hdel(self._census_key, self.token)
+        except Exception:  # Redis away: the entry goes stale by itself
+            pass
+
+    # ------------------------------------------------------------------ census
+
+    def census(self) -> tuple[int, int, int]:
+        """(students, following, presenter windows) over every live worker."""
+        mine = self.lecture.local_counts()
+        others = self._others
+        return (mine[0] + others[0], mine[1] + others[1], mine[2] + others[2])
+
+    def _census_loop(self) -> None:
+        while not self._census_stop.wait(CENSUS_EVERY_S):
+            try:
+                changed = self._census_round()
+            except Exception as exc:  # Redis away: this worker's own counts meanwhile
+                log.debug("census: %s", exc)
+                changed = self._others != (0, 0, 0)
+                self._others = (0, 0, 0)
+            if changed:
+                self.lecture.census_changed()
+
+    def _census_round(self) -> bool:
+        """Post this worker's counts, read the others'; True if their sum changed."""
+        client = self.bus.client
+        seconds, micros = client.time()  # Redis's clock: the machines' clocks may differ
+        now = float(seconds) + 1e-6 * float(micros)
+        mine = self.lecture.local_counts()
+        client.hset(self._census_key, self.token, json.dumps([*mine, now]))
+        client.expire(self._census_key, 24 * 3600)
+        total = [0, 0, 0]
+        stale = []
+        for field, raw in client.hgetall(self._census_key).items():
+            token = field.decode() if isinstance(field, bytes) else str(field)
+            if token == self.token:
+                continue
+            counts = _census_entry(raw)
+            if counts is None or now - counts[3] > CENSUS_STALE_S:
+                stale.append(field)
+                continue
+            total[0] += counts[0]
+            total[1] += counts[1]
+            total[2] += counts[2]
+        if stale:
+            client.hdel(self._census_key, *stale)
+        others = (total[0], total[1], total[2])
+        changed = others != self._others
+        self._others = others
+        return changed
 
     # ------------------------------------------------------------------ sending
 
@@ -320,3 +388,21 @@ def presenter_key_from_env() -> str | None:
     """The key the supervisor handed this worker, if any."""
     key = os.environ.get(KEY_ENV)
     return key if key else None
+
+
+def _census_entry(raw: Any) -> tuple[int, int, int, float] | None:
+    """[students, following, presenters, time] as another worker posted it, checked."""
+    if not isinstance(raw, (bytes, str)) or len(raw) > 200:
+        return None
+    try:
+        value = json.loads(raw)
+    except (ValueError, RecursionError):
+        return None
+    if not (isinstance(value, list) and len(value) == 4):
+        return None
+    *counts, at = value
+    if not all(type(c) is int and 0 <= c < 1_000_000 for c in counts):
+        return None
+    if not isinstance(at, (int, float)) or isinstance(at, bool):
+        return None
+    return (counts[0], counts[1], counts[2], float(at))

@@ -151,6 +151,8 @@ class Lecture:
     def stop(self) -> None:
         """Stop the mirror and the workers, close the poll file."""
         self._stopped.set()
+        if self.relay is not None:
+            self.relay.stop()
         self.mirror.stop()
         self.executor.shutdown(wait=False, cancel_futures=True)
         self.store.close()
@@ -213,19 +215,39 @@ class Lecture:
 
     # ------------------------------------------------------------------ presenters
 
+    def local_counts(self) -> tuple[int, int, int]:
+        """(students, following, presenter windows) connected to this process."""
+        students, following = self.counts()
+        with self._lock:
+            return students, following, len(self.presenters)
+
+    def class_counts(self) -> tuple[int, int, int]:
+        """(students, following, presenter windows) of the whole class: with several
+        workers, every live worker's counts (``relay.census``), else this process's."""
+        if self.relay is not None:
+            students, following, presenters = self.relay.census()
+            return int(students), int(following), int(presenters)
+        return self.local_counts()
+
     def _presenters_changed(self) -> None:
-        """Tell every presenter window how many presenters there are (on a worker)."""
+        """Tell every presenter window how many presenters there are (on every worker)."""
 
         def redraw() -> None:
             with self._lock:
                 panels = list(self.presenters.values())
+            count = self.class_counts()[2] if panels else 0
             for panel in panels:
                 try:
-                    panel.refresh_presenters(len(panels))
+                    panel.refresh_presenters(max(count, len(panels)))
                 except Exception:
                     log.exception("redrawing the presenters notice failed")
 
         self._submit(redraw)
+
+    def census_changed(self) -> None:
+        """Another worker's counts changed (``relay``): redraw the banners and notice."""
+        self._banners_changed()
+        self._presenters_changed()
 
     def revoke_other_presenters(self, panel: PresenterPanel) -> str:
         """A new presenter key; every presenter but ``panel`` loses its rights now.
@@ -519,7 +541,9 @@ class Lecture:
         with self._lock:
             self._banner_timer = None
             presenters = list(self.presenters.values())
-        students, following = self.counts()
+        if not presenters:
+            return
+        students, following, _ = self.class_counts()
         for panel in presenters:
             try:
                 with panel.session.batch():
