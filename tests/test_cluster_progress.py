@@ -151,4 +151,3 @@ def test_a_server_started_with_redis_keeps_lesson_progress_there(
     finally:
         app.stop()
     assert not (tmp_path / "unused.sqlite3").exists()
-
