@@ -90,7 +90,7 @@ class LabApp:
         self.custom_robot: tuple[str, Any, Any] | None = None
         """(name, SerialArm, path) of the ``--robot`` file, loaded and checked at start."""
         self.feature_errors: list[str] = []
-        self._hooks: list[Callable[[Session], None]] = []
+        self._hooks: list[Callable[[Session], object]] = []
         self._gone: set[int] = set()  # left while their session was being built
         self._building: set[int] = set()
         self._lock = threading.Lock()
@@ -100,6 +100,15 @@ class LabApp:
         self.fatal_error: str | None = None
         """Set when a feature that must run (one whose exception has ``fatal``) failed:
         ``serve`` then stops with exit code 1 and no browser gets the app."""
+        # shared services the features install (app.protocols.LabAPI), None until then
+        self.lessons: Any = None  # the lesson catalogue (app.lessons.tab)
+        self.lessons_loader: Any = None  # the thread that loads it
+        self.bus: Any = None  # a cluster's Redis bus (app.cluster.bus)
+        self.state_sync: Any = None  # each browser's state in Redis (app.cluster.sync)
+        self.lecture: Any = None  # the lecture of --lecture (app.lecture.setup)
+        self.lecture_prepared: Any = None
+        self.lesson_arm: Any = None  # the lecture's hooks for the lessons tab
+        self.lesson_tab_ready: Any = None
         self.exercise_hold: Callable[[Session], tuple[str, int, str] | None] | None = None
         """Set by a feature that asks a lesson exercise itself (the lecture's polls):
         for a session, the (lesson id, 0-based step, note HTML) whose exercise its
@@ -119,7 +128,7 @@ class LabApp:
 
         return f"http://{url_host(self.config.host)}:{self.port}"
 
-    def on_session(self, hook: Callable[[Session], None]) -> Callable[[Session], None]:
+    def on_session(self, hook: Callable[[Session], object]) -> Callable[[Session], object]:
         """Call ``hook(session)`` for every new browser, after its default UI is built."""
         with self._lock:
             self._hooks.append(hook)
@@ -192,7 +201,7 @@ class LabApp:
             self._core_ready.set()
             self._ready.set()
 
-    def _run_hook(self, hook: Callable[[Session], None], session: Session) -> None:
+    def _run_hook(self, hook: Callable[[Session], object], session: Session) -> None:
         try:
             hook(session)
         except Exception:
@@ -297,7 +306,8 @@ class LabApp:
     @staticmethod
     def _show_current_arm(page: Any) -> None:
         """Put a page's "Arm" chooser back on the arm it shows."""
-        chooser = getattr(page, "arm_chooser", None) or getattr(page, "chooser", None)
+        features = getattr(page, "features", None) or {}
+        chooser = features.get("arm_chooser") or getattr(page, "chooser", None)
         if chooser is not None:
             chooser.value = getattr(page, "key", "lecture2")
 

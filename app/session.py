@@ -82,11 +82,12 @@ class Session:
         self._derived = recompute(self._state)
         self._drawn: ArmState | None = None
         self._views: list[View] = []
-        self._close_callbacks: list[Callable[[], None]] = []
+        self._close_callbacks: list[Callable[[], object]] = []
         self._capture: list[Any] | None = None  # messages of a one_window() block
         self._sent: threading.Event | None = None  # the last one_window() send
         self._tab_groups: dict[str, Any] = {}
         self.controls: Any = None
+        self.features: dict[str, Any] = {}  # what features keep per browser, by name
         if build_ui:
             self._build_ui()
 
@@ -252,7 +253,7 @@ class Session:
 
         return window.has_unsent(self.client)
 
-    def on_close(self, callback: Callable[[], None]) -> None:
+    def on_close(self, callback: Callable[[], object]) -> None:
         """Run ``callback()`` once when the browser disconnects."""
         self._close_callbacks.append(callback)
 

@@ -14,10 +14,10 @@ from __future__ import annotations
 
 import logging
 import threading
-from typing import Any
 
 from app.cluster.bus import Bus
 from app.cluster.codec import decode_state, encode_state
+from app.protocols import LabAPI, SessionAPI
 from app.state import ArmState, Derived
 
 __all__ = ["SAVE_EVERY_S", "STATE_TTL_S", "StateSync", "browser_id", "install"]
@@ -33,7 +33,7 @@ def state_key(browser: str) -> str:
     return f"state:{browser}"
 
 
-def browser_id(session: Any) -> str | None:
+def browser_id(session: SessionAPI) -> str | None:
     """The browser's stable id, the one the lessons and the lecture use (local
     storage ``rdl-student``, found once per browser by ``app.lessons.student_id``)."""
     from app.lessons.student_id import browser_id as find
@@ -57,13 +57,13 @@ class StateSync:
         self._writer = threading.Thread(target=self._write_loop, name="rdl-state-sync", daemon=True)
         self._writer.start()
 
-    def attach(self, session: Any) -> None:
+    def attach(self, session: SessionAPI) -> None:
         """Per-browser hook: find its id, restore its state, then save every change."""
         threading.Thread(
             target=self._start, args=(session,), name="rdl-state-restore", daemon=True
         ).start()
 
-    def _start(self, session: Any) -> None:
+    def _start(self, session: SessionAPI) -> None:
         sid = browser_id(session)
         if sid is None or session.closed:
             return
@@ -119,7 +119,7 @@ class _Saver:
             self._sync.save(self._sid, state)
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point: active when the server was started with ``--redis``."""
     url = getattr(app.config, "redis_url", None)
     if not url:

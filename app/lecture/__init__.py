@@ -21,12 +21,12 @@ unless the app was started with ``--lecture``. This package imports nothing heav
 
 from __future__ import annotations
 
-from typing import Any
+from app.protocols import LabAPI
 
 __all__ = ["install"]
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point: start the lecture when ``app.config.lecture`` is set."""
     if not getattr(app.config, "lecture", False):
         return

@@ -39,6 +39,7 @@ from app.lecture.polls import LessonQuestion, PollBoard, lesson_questions, lesso
 from app.lecture.presenter import PresenterPanel
 from app.lecture.store import PollStore
 from app.lecture.student import StudentPanel
+from app.protocols import LabAPI, SessionAPI
 from app.state import ArmState
 from app.views.framing import is_page_report
 
@@ -77,7 +78,7 @@ class Lecture:
 
     def __init__(
         self,
-        app: Any,
+        app: LabAPI,
         *,
         key: str,
         store: PollStore,
@@ -165,7 +166,7 @@ class Lecture:
 
     # ------------------------------------------------------------------ joining
 
-    def join(self, session: Any) -> None:
+    def join(self, session: SessionAPI) -> None:
         """Per-browser hook: a presenter panel or a student panel."""
         client_id = session.client.client_id
         self.guard.adopt(session.client)
@@ -293,7 +294,7 @@ class Lecture:
 
     # ------------------------------------------------------------------ publishing
 
-    def publish(self, session: Any, state: ArmState) -> None:
+    def publish(self, session: SessionAPI, state: ArmState) -> None:
         """A presenter's session drew ``state``: it becomes the lecture's state."""
         follower = self._followers.get(session.client.client_id)
         if follower is not None and follower.mirroring:
@@ -324,17 +325,17 @@ class Lecture:
                 if known:
                     self.mirror.publish(session.state, position, source=client_id)
 
-    def apply_lesson(self, session: Any, position: LessonPosition | None) -> None:
+    def apply_lesson(self, session: SessionAPI, position: LessonPosition | None) -> None:
         """Mirror hook: open the presenter's lesson step in a follower's lesson tab."""
         lessons_link.apply_position(session, position)
 
-    def show_lesson_step(self, session: Any, lesson_id: str, step: int) -> None:
+    def show_lesson_step(self, session: SessionAPI, lesson_id: str, step: int) -> None:
         """Open a lesson step on the presenter's screen (a poll about it is being asked)."""
         with session.lock:
             lessons_link.apply_position(session, LessonPosition(lesson_id, step))
             self.publish(session, session.state)
 
-    def exercise_hold(self, session: Any) -> tuple[str, int, str] | None:
+    def exercise_hold(self, session: SessionAPI) -> tuple[str, int, str] | None:
         """``app.exercise_hold``: while a poll asks a lesson step, that step's exercise
         stays closed in every lesson tab (one place to answer, no early feedback)."""
         poll = self.polls.current
@@ -364,7 +365,7 @@ class Lecture:
 
     # ------------------------------------------------------------------ following
 
-    def lesson_arm(self, session: Any) -> str | None:
+    def lesson_arm(self, session: SessionAPI) -> str | None:
         """``app.lesson_arm``: the seed of the class's arm for a browser that shows the
         class's arm (a presenter, or a student who follows), else None.
 
@@ -413,7 +414,7 @@ class Lecture:
                 student.refresh()
         self._banners_changed()
 
-    def lesson_tab_ready(self, session: Any) -> None:
+    def lesson_tab_ready(self, session: SessionAPI) -> None:
         """``app.lesson_tab_ready``: the session's lesson tab knows its student now, so
         a follower is given the presenter's lesson step again (it may have joined
         before the tab could take it)."""
@@ -472,7 +473,7 @@ class Lecture:
         for student in students:
             self._submit(lambda s=student: self._give_camera(s.session))
 
-    def _give_camera(self, session: Any) -> None:
+    def _give_camera(self, session: SessionAPI) -> None:
         view = self._camera
         if view is None or session.closed:
             return
@@ -553,7 +554,7 @@ class Lecture:
 
     # ------------------------------------------------------------------ polls
 
-    def identify(self, session: Any) -> str:
+    def identify(self, session: SessionAPI) -> str:
         """A stable id of the student's browser (blocking; run it on a worker).
 
         The same id as the lessons use (local storage key ``rdl-student``), so a
@@ -582,7 +583,7 @@ class Lecture:
         gate.admit(sid, address)
         return sid
 
-    def _browser_id(self, session: Any) -> str:
+    def _browser_id(self, session: SessionAPI) -> str:
         # One id per browser, shared with the lessons tab (``app.lessons.student_id``:
         # asking the browser separately made two ids, and it kept only one).
         from app.lessons.student_id import browser_id

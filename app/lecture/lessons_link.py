@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from app.lecture.mirror import LessonPosition
+from app.protocols import LabAPI, SessionAPI
 from app.state import ArmState
 
 __all__ = [
@@ -34,7 +35,7 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 
-def tab_for(session: Any) -> Any:
+def tab_for(session: SessionAPI) -> Any:
     """The session's lesson tab, or None."""
     try:
         from app.lessons.tab import tab_of
@@ -46,7 +47,7 @@ def tab_for(session: Any) -> Any:
         return None
 
 
-def position_of(session: Any) -> LessonPosition | None:
+def position_of(session: SessionAPI) -> LessonPosition | None:
     """Where the session is in the lessons: None when no lesson is open."""
     tab = tab_for(session)
     if tab is None or not getattr(tab, "active", False):
@@ -57,7 +58,7 @@ def position_of(session: Any) -> LessonPosition | None:
     return LessonPosition(str(lesson.lesson_id), int(getattr(tab, "step_index", 0)))
 
 
-def apply_position(session: Any, position: LessonPosition | None) -> None:
+def apply_position(session: SessionAPI, position: LessonPosition | None) -> None:
     """Open ``position`` in the session's lesson tab (None closes the lesson panel)."""
     tab = tab_for(session)
     if tab is None:
@@ -81,7 +82,7 @@ def apply_position(session: Any, position: LessonPosition | None) -> None:
         tab.open_lesson(lesson, position.step)
 
 
-def refresh_hold(session: Any) -> None:
+def refresh_hold(session: SessionAPI) -> None:
     """Let the session's lesson tab re-read ``app.exercise_hold`` (a poll changed)."""
     tab = tab_for(session)
     refresh = getattr(tab, "refresh_hold", None)
@@ -89,7 +90,7 @@ def refresh_hold(session: Any) -> None:
         refresh()
 
 
-def after_poll(session: Any, poll: Any, answer_of: Callable[[int, str], int | None]) -> None:
+def after_poll(session: SessionAPI, poll: Any, answer_of: Callable[[int, str], int | None]) -> None:
     """A poll changed: once it is revealed, a lesson-step poll's answer counts as the
     student's answer to that step; then the tab re-reads the hold.
 
@@ -112,14 +113,14 @@ def after_poll(session: Any, poll: Any, answer_of: Callable[[int, str], int | No
     refresh_hold(session)
 
 
-def personal_state(session: Any, state: ArmState) -> ArmState:
+def personal_state(session: SessionAPI, state: ArmState) -> ArmState:
     """The presenter's ``state`` as this student draws it (their own lesson view options)."""
     tab = tab_for(session)
     own = getattr(tab, "personal_state", None)
     return own(state) if callable(own) else state
 
 
-def answer_uuids(session: Any) -> frozenset[str]:
+def answer_uuids(session: SessionAPI) -> frozenset[str]:
     """The uuids of the session's exercise widgets (answering is not leaving the presenter)."""
     tab = tab_for(session)
     try:
@@ -128,7 +129,7 @@ def answer_uuids(session: Any) -> frozenset[str]:
         return frozenset()
 
 
-def pose_own_arm(session: Any) -> None:
+def pose_own_arm(session: SessionAPI) -> None:
     """The student explores now: an open randomised exercise moves to their own arm."""
     tab = tab_for(session)
     pose = getattr(tab, "pose_own_arm", None)
@@ -136,7 +137,7 @@ def pose_own_arm(session: Any) -> None:
         pose()
 
 
-def catalogue_lessons(app: Any) -> Sequence[Any]:
+def catalogue_lessons(app: LabAPI) -> Sequence[Any]:
     """The lessons the app loaded (the lessons feature's catalogue), else loaded here."""
     catalogue = getattr(app, "lessons", None)
     lessons = getattr(catalogue, "lessons", None)

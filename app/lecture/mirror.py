@@ -27,6 +27,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
+from app.protocols import SessionAPI
 from app.state import ArmState
 
 __all__ = ["Follower", "LectureSnapshot", "LessonPosition", "Mirror"]
@@ -74,7 +75,7 @@ class Follower:
 
     def __init__(
         self,
-        session: Any,
+        session: SessionAPI,
         *,
         apply_lesson: Callable[[Any, LessonPosition | None], None] | None = None,
         on_change: Callable[[bool], None] | None = None,

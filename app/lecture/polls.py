@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.lecture.identity import IdentityRefused
 from app.lecture.store import Poll, PollOption, PollStore
+from app.protocols import SessionAPI
 from app.viser_compat import handle_uuid
 
 if TYPE_CHECKING:
@@ -302,7 +303,7 @@ def typed_poll(
 class PollView:
     """One student's poll card: an HTML card and a button group A, B, C, ..."""
 
-    def __init__(self, board: PollBoard, session: Any, order: float) -> None:
+    def __init__(self, board: PollBoard, session: SessionAPI, order: float) -> None:
         self.board = board
         self.session = session
         self.student_id: str | None = None
@@ -378,7 +379,7 @@ class PollBoard:
 
     # ------------------------------------------------------------------ registering
 
-    def student_view(self, session: Any, *, order: float) -> PollView:
+    def student_view(self, session: SessionAPI, *, order: float) -> PollView:
         """Create the poll card of a student session and keep it up to date."""
         view = PollView(self, session, order)
         with self._lock:
@@ -388,13 +389,13 @@ class PollBoard:
             self._schedule(functools.partial(self._refresh_student, view, poll))
         return view
 
-    def forget(self, session: Any) -> None:
+    def forget(self, session: SessionAPI) -> None:
         """A browser left."""
         with self._lock:
             self._views.pop(session.client.client_id, None)
             self._presenters.pop(session.client.client_id, None)
 
-    def watch(self, session: Any, redraw: Callable[[], None]) -> None:
+    def watch(self, session: SessionAPI, redraw: Callable[[], None]) -> None:
         """Call ``redraw()`` (throttled) whenever the poll or its answers change."""
         with self._lock:
             self._presenters[session.client.client_id] = redraw
@@ -540,7 +541,7 @@ class PollBoard:
                 log.exception("redrawing a presenter's poll panel failed")
 
 
-def _tell(session: Any, text: str) -> None:
+def _tell(session: SessionAPI, text: str) -> None:
     """Show a short notice in one student's browser (a vote that was not counted)."""
     try:
         session.client.add_notification(

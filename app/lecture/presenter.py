@@ -30,6 +30,7 @@ from app.lecture.polls import LETTERS, POLL_CSS, histogram_html, lesson_source, 
 from app.lecture.projector import projector_of
 from app.lecture.qr import qr_svg
 from app.lecture.student import STUDENT_CSS
+from app.protocols import SessionAPI
 
 if TYPE_CHECKING:
     from app.lecture.lecture import Lecture
@@ -82,7 +83,7 @@ def _mode_label(mode: str) -> str:
 class PresenterPanel:
     """The presenter's widgets; also a session view that publishes the presenter's state."""
 
-    def __init__(self, lecture: Lecture, session: Any) -> None:
+    def __init__(self, lecture: Lecture, session: SessionAPI) -> None:
         self.lecture = lecture
         self.session = session
         self.projector = projector_of(session)  # shared with the Large text box

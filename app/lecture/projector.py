@@ -23,6 +23,7 @@ import weakref
 from collections.abc import Callable
 from typing import Any
 
+from app.protocols import LabAPI, Page
 from app.viser_compat import node_props, node_removed, scene_handles
 
 __all__ = [
@@ -116,7 +117,7 @@ class Projector:
     ``boxes`` are the checkboxes that switch it; each follows the mode.
     """
 
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: Page) -> None:
         self._session = session
         self.on = False
         self._css: Any = None
@@ -228,7 +229,7 @@ _PROJECTORS: weakref.WeakKeyDictionary[Any, Projector] = weakref.WeakKeyDictiona
 LARGE_TEXT_LABEL = "Large text (projector mode)"
 
 
-def projector_of(session: Any) -> Projector:
+def projector_of(session: Page) -> Projector:
     """The one Projector of ``session`` (created on first use)."""
     projector = _PROJECTORS.get(session)
     if projector is None:
@@ -238,7 +239,7 @@ def projector_of(session: Any) -> Projector:
     return projector
 
 
-def attach(session: Any) -> Any:
+def attach(session: Page) -> Any:
     """Give one browser the "Large text (projector mode)" checkbox, at the end of its
     control panel; returns the checkbox."""
     projector = projector_of(session)
@@ -259,7 +260,7 @@ def attach(session: Any) -> Any:
     return box
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point (``app.lecture.projector:install``): every browser, students
     included, can switch projector mode for itself."""
     app.on_session(attach)

@@ -41,6 +41,7 @@ from app.lecture.store import (
     default_db_path,
     default_lecture_name,
 )
+from app.protocols import LabAPI
 
 if TYPE_CHECKING:
     from app.lecture.lecture import Lecture
@@ -189,7 +190,7 @@ def lan_addresses() -> list[str]:
     return sorted({a for a in addresses if not a.startswith("127.")})
 
 
-def start_lecture(app: Any) -> Lecture:
+def start_lecture(app: LabAPI) -> Lecture:
     """Create the lecture, install it on ``app`` (``app.lecture``) and print the URLs.
 
     Raises ``LectureStartError`` when the poll file cannot be used.
@@ -211,15 +212,18 @@ def start_lecture(app: Any) -> Lecture:
         raise
 
 
-def _bus(app: Any) -> Any:
+def _bus(app: LabAPI) -> Any:
     from app.cluster.bus import Bus
 
     if getattr(app, "bus", None) is None:
-        app.bus = Bus(app.config.redis_url)
+        url = app.config.redis_url
+        if not url:
+            raise ValueError("redis_url: a shared lecture needs --redis")
+        app.bus = Bus(url)
     return app.bus
 
 
-def _start(app: Any, lecture_cls: type[Lecture], prepared: PreparedLecture) -> Lecture:
+def _start(app: LabAPI, lecture_cls: type[Lecture], prepared: PreparedLecture) -> Lecture:
     config = app.config
     port = app.port
     wildcard = config.host in ("0.0.0.0", "", "::")

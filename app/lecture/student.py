@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from app.lecture.identity import IdentityRefused, check_sign_in
 from app.lecture.mirror import Follower
+from app.protocols import SessionAPI
 from app.viser_compat import handle_uuid
 
 if TYPE_CHECKING:
@@ -94,7 +95,7 @@ def _status_html(following: bool, exploring_class: bool) -> str:
 class StudentPanel:
     """The lecture widgets of one student and its ``Follower`` in the mirror."""
 
-    def __init__(self, lecture: Lecture, session: Any) -> None:
+    def __init__(self, lecture: Lecture, session: SessionAPI) -> None:
         self.lecture = lecture
         self.session = session
         self.follower = Follower(

@@ -14,9 +14,10 @@ import logging
 import threading
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any, Protocol
+from typing import Protocol
 
 from app.lessons.progress import is_valid_student_id, new_student_id
+from app.protocols import SessionAPI
 
 __all__ = ["LOCAL_STORAGE_TIMEOUTS_S", "STORAGE_KEY", "BrowserId", "browser_id", "known_id"]
 
@@ -54,26 +55,26 @@ class _Slot:
 
 
 _SLOTS_LOCK = threading.Lock()
-_ATTRIBUTE = "_rdl_student_id_slot"
+_FEATURE = "student_id"  # the slot's key in ``session.features``
 
 
-def _slot(session: Any) -> _Slot:
+def _slot(session: SessionAPI) -> _Slot:
     with _SLOTS_LOCK:
-        slot = getattr(session, _ATTRIBUTE, None)
+        slot = session.features.get(_FEATURE)
         if slot is None:
             slot = _Slot()
-            setattr(session, _ATTRIBUTE, slot)
+            session.features[_FEATURE] = slot
         return slot
 
 
-def known_id(session: Any) -> BrowserId | None:
+def known_id(session: SessionAPI) -> BrowserId | None:
     """The session's id if it has been found already (never blocks)."""
-    slot = getattr(session, _ATTRIBUTE, None)
+    slot = session.features.get(_FEATURE)
     return slot.value if slot is not None else None
 
 
 def browser_id(
-    session: Any, timeouts_s: Sequence[float] = LOCAL_STORAGE_TIMEOUTS_S
+    session: SessionAPI, timeouts_s: Sequence[float] = LOCAL_STORAGE_TIMEOUTS_S
 ) -> BrowserId | None:
     """This session's student id (blocking: run it off viser's event loop).
 
@@ -92,7 +93,7 @@ def browser_id(
         return found
 
 
-def _ask(session: Any, timeouts_s: Sequence[float]) -> BrowserId | None:
+def _ask(session: SessionAPI, timeouts_s: Sequence[float]) -> BrowserId | None:
     client = session.client
     storage: _Storage = client.local_storage
     stored_ok = True

@@ -78,6 +78,7 @@ from app.lessons.quantities import QUANTITIES
 from app.lessons.render import MATRIX_CSS
 from app.lessons.sandbox import check_executor
 from app.lessons.student_id import LOCAL_STORAGE_TIMEOUTS_S, STORAGE_KEY, browser_id
+from app.protocols import LabAPI, SessionAPI
 from app.views.inertia import BOX_OPTION, InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
 from app.viser_compat import handle_uuid
@@ -189,24 +190,25 @@ def build_catalogue(
     return Catalogue(lessons, errors, store, start, notices)
 
 
-def _shared(app: Any) -> Any:
+def _shared(app: LabAPI) -> Any:
     """The Redis progress store when the server runs with ``--redis`` (progress then
     follows a student to any worker, on any machine), else None (the SQLite file)."""
-    if not getattr(app.config, "redis_url", None):
+    url = getattr(app.config, "redis_url", None)
+    if not url:
         return None
     from app.cluster.bus import Bus
     from app.cluster.progress import RedisProgressStore
 
     try:
         if getattr(app, "bus", None) is None:
-            app.bus = Bus(app.config.redis_url)
+            app.bus = Bus(url)
         return RedisProgressStore(app.bus.client)
     except Exception as exc:  # Redis away at start: this machine's file instead
         log.warning("lesson progress stays on this machine (Redis: %s)", exc)
         return None
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point: load the lessons once, then attach the tab to every browser.
 
     Loading runs the symbolic derivation (seconds), so it happens on its own thread
@@ -232,7 +234,7 @@ _TABS: dict[int, LessonTab] = {}
 _TABS_LOCK = threading.Lock()
 
 
-def attach(session: Any, catalogue: Catalogue) -> LessonTab:
+def attach(session: SessionAPI, catalogue: Catalogue) -> LessonTab:
     """Add the lessons to one browser's session."""
     tab = LessonTab(session, catalogue)
     with _TABS_LOCK:
@@ -241,12 +243,12 @@ def attach(session: Any, catalogue: Catalogue) -> LessonTab:
     return tab
 
 
-def _forget(session: Any) -> None:
+def _forget(session: SessionAPI) -> None:
     with _TABS_LOCK:
         _TABS.pop(id(session), None)
 
 
-def tab_of(session: Any) -> LessonTab | None:
+def tab_of(session: SessionAPI) -> LessonTab | None:
     """The lesson tab of a session, if the feature is installed."""
     with _TABS_LOCK:
         return _TABS.get(id(session))
@@ -368,7 +370,7 @@ def apply_preset_to_state(state: Any, preset: Preset, *, hide_values: bool = Fal
 class LessonTab:
     """The lesson widgets of one browser and where that student is."""
 
-    def __init__(self, session: Any, catalogue: Catalogue) -> None:
+    def __init__(self, session: SessionAPI, catalogue: Catalogue) -> None:
         self.session = session
         self.catalogue = catalogue
         self.lessons = catalogue.lessons

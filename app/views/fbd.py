@@ -44,6 +44,7 @@ from app.physics.interpretation import (
     interpret,
     special_state,
 )
+from app.protocols import LabAPI, SessionAPI
 from app.state import TERM_COLOURS, TERM_TITLES, ArmState, Derived
 from app.views.arrows import (
     MAX_SWEEP,
@@ -1261,7 +1262,7 @@ class FbdPanel:
     in line with the state (a listener never sets what it listens to).
     """
 
-    def __init__(self, session: Any, drawing: FbdView) -> None:
+    def __init__(self, session: SessionAPI, drawing: FbdView) -> None:
         self._session = session
         self._drawing = drawing
         self._writing = False
@@ -1366,7 +1367,7 @@ class FbdFeature:
     panel: FbdPanel
 
 
-def attach(session: Any) -> FbdFeature:
+def attach(session: SessionAPI) -> FbdFeature:
     """Add the free-body feature to one browser's session (a "Free body" readouts tab)."""
     p = session.state.params
     with session.lock:
@@ -1386,11 +1387,11 @@ def attach(session: Any) -> FbdFeature:
 _FEATURES: weakref.WeakKeyDictionary[Any, FbdFeature] = weakref.WeakKeyDictionary()
 
 
-def feature_of(session: Any) -> FbdFeature | None:
+def feature_of(session: SessionAPI) -> FbdFeature | None:
     """The free-body feature attached to ``session``, if any."""
     return _FEATURES.get(session)
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point (``app.views.fbd:install``): attach to every new session."""
     app.on_session(attach)

@@ -36,6 +36,7 @@ import threading
 from collections.abc import Callable
 from typing import Any
 
+from app.protocols import LabAPI, SessionAPI
 from app.state import ArmState, Derived
 from app.views.arrows import CHAR_PX, LINE_PX, PAD_PX
 from app.views.scene import arm_label_places
@@ -121,7 +122,7 @@ def fit_camera(
 class ViewFramer:
     """Keeps one browser's camera framed on the arm (see the module docstring)."""
 
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: SessionAPI) -> None:
         self._session = session
         self._camera = session.client.camera
         self._lock = threading.RLock()
@@ -452,7 +453,7 @@ def _handle(scene: Any, path: str) -> Any:
     return scene_handles(scene).get(path)
 
 
-def attach(session: Any) -> ViewFramer:
+def attach(session: SessionAPI) -> ViewFramer:
     """Add the framer and the "Fit view" button (above the control tabs) to a session."""
     gui = session.gui
     with session.lock, session.batch():
@@ -478,6 +479,6 @@ def attach(session: Any) -> ViewFramer:
     return framer
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point (``app.views.framing:install``): frame every browser's view."""
     app.on_session(attach)

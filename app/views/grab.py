@@ -25,6 +25,7 @@ import math
 from typing import Any
 
 from app.physics.ik import forward_tip, solve_tip
+from app.protocols import LabAPI, SessionAPI
 from app.state import ArmState, Derived
 from app.views.panels import PLAYING_OPTION
 
@@ -55,7 +56,7 @@ def _wrap(angle: float) -> float:
 class GrabView:
     """The grab handles of one session (see the module docstring)."""
 
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: SessionAPI) -> None:
         self._session = session
         scene = session.scene
         self.dragging: str | None = None
@@ -167,7 +168,7 @@ def _close(a: Any, b: Any) -> bool:
     return all(abs(float(u) - float(v)) <= 1e-9 for u, v in zip(a, b, strict=True))
 
 
-def attach(session: Any) -> GrabView:
+def attach(session: SessionAPI) -> GrabView:
     """Add the grab handles to one browser's scene."""
     with session.lock:
         view = GrabView(session)
@@ -175,6 +176,6 @@ def attach(session: Any) -> GrabView:
     return view
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point (``app.views.grab:install``)."""
     app.on_session(attach)

@@ -76,6 +76,7 @@ import numpy as np
 import viser
 
 from app.physics import ArmParams, energy
+from app.protocols import LabAPI, SessionAPI
 from app.sim_player import (
     COLUMNS,
     DT_CHOICES_MS,
@@ -457,7 +458,7 @@ class SimulateFeature:
     ``playing`` and ``message``.
     """
 
-    def __init__(self, session: Any) -> None:
+    def __init__(self, session: SessionAPI) -> None:
         self._session = session
         self.settings = SimSettings()
         self.player: SimPlayer | None = None
@@ -1415,7 +1416,7 @@ class SimulateFeature:
         return self._thread
 
 
-def attach(session: Any) -> SimulateFeature:
+def attach(session: SessionAPI) -> SimulateFeature:
     """Add the Simulate feature to one browser's session."""
     with session.lock:
         feature = SimulateFeature(session)
@@ -1430,11 +1431,11 @@ def attach(session: Any) -> SimulateFeature:
 _FEATURES: weakref.WeakKeyDictionary[Any, SimulateFeature] = weakref.WeakKeyDictionary()
 
 
-def feature_of(session: Any) -> SimulateFeature | None:
+def feature_of(session: SessionAPI) -> SimulateFeature | None:
     """The Simulate feature attached to ``session``, if any."""
     return _FEATURES.get(session)
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point (``app.views.simulate:install``): attach to every new session."""
     app.on_session(attach)

@@ -21,7 +21,7 @@ holds no user text. ``install`` adds it to every browser's panel.
 
 from __future__ import annotations
 
-from typing import Any
+from app.protocols import LabAPI, SessionAPI
 
 __all__ = ["CAMERA_KEYS", "KEY_GUARD_HTML", "install"]
 
@@ -54,12 +54,12 @@ KEY_GUARD_HTML = (
 """The element that installs the key listener (see the module docstring)."""
 
 
-def attach(session: Any) -> None:
+def attach(session: SessionAPI) -> None:
     """Add the key guard to one browser's panel."""
     with session.lock:
         session.gui.add_html(KEY_GUARD_HTML)
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Feature entry point (``app.viser_compat.keys:install``)."""
     app.on_session(attach)

@@ -16,6 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 from app.features.robot.room import ARM_LABEL, RobotRoom
+from app.protocols import LabAPI, SessionAPI
 
 __all__ = ["ARM_LABEL", "LECTURE_ARM", "RobotRoom", "arm_choices", "install"]
 
@@ -23,7 +24,7 @@ LECTURE_ARM = "lecture2"
 """The chooser's name for the lecture's 2-link arm (the lab's own house)."""
 
 
-def arm_choices(app: Any) -> tuple[str, ...]:
+def arm_choices(app: LabAPI) -> tuple[str, ...]:
     """What the chooser offers: the registry's robots, and a ``--robot`` file's name."""
     from app.robots import robot_names
 
@@ -34,12 +35,12 @@ def arm_choices(app: Any) -> tuple[str, ...]:
     return tuple(names)
 
 
-def install(app: Any) -> None:
+def install(app: LabAPI) -> None:
     """Give every 2-link browser the "Arm" chooser (not in lecture mode)."""
     if app.config.lecture:
         return
 
-    def on_session(session: Any) -> None:
+    def on_session(session: SessionAPI) -> None:
         gui = session.gui
         with session.lock:
             chooser = gui.add_dropdown(
@@ -56,6 +57,6 @@ def install(app: Any) -> None:
                 app.switch_arm(session.client, choice)
 
         chooser.on_update(chosen)
-        session.arm_chooser = chooser
+        session.features["arm_chooser"] = chooser
 
     app.on_session(on_session)

@@ -193,7 +193,7 @@ class RobotRoom:
         self.sliders: dict[str, Any] = {}
         self.toggles: dict[str, Any] = {}
         self._syncing = False
-        self._close_callbacks: list[Callable[[], None]] = []
+        self._close_callbacks: list[Callable[[], object]] = []
         self._player: threading.Thread | None = None
         self._playing = threading.Event()
         self._run_: MotionRun | None = None
@@ -265,7 +265,7 @@ class RobotRoom:
             if not self.closed:
                 self._draw()
 
-    def on_close(self, callback: Callable[[], None]) -> None:
+    def on_close(self, callback: Callable[[], object]) -> None:
         self._close_callbacks.append(callback)
 
     # ------------------------------------------------------------------ motion
