@@ -12,24 +12,10 @@ import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pin_support import pin_config, pin_model
 
 from app.physics.free_motion import FreeState, free_acceleration, free_step, serial_energy
-from app.robots import ROBOTS, load_robot, robot_path
-
-
-def _model(name: str) -> tuple[object, object]:
-    model = pin.buildModelFromUrdf(str(robot_path(name)))
-    model.gravity.linear = np.array(ROBOTS[name].gravity)
-    return model, model.createData()
-
-
-def _config(model: object, q: np.ndarray) -> np.ndarray:
-    out: list[float] = []
-    for joint in list(model.joints)[1:]:  # type: ignore[attr-defined]
-        value = q[joint.idx_v]
-        out += [np.cos(value), np.sin(value)] if joint.nq == 2 else [value]
-    return np.array(out)
-
+from app.robots import load_robot
 
 angles = st.floats(-3.0, 3.0, allow_nan=False)
 rates = st.floats(-3.0, 3.0, allow_nan=False)
@@ -39,24 +25,24 @@ rates = st.floats(-3.0, 3.0, allow_nan=False)
 @given(st.sampled_from(["planar3", "elbow3", "arm6"]), st.data())
 def test_the_acceleration_is_pinocchios_forward_dynamics(name: str, data: st.DataObject) -> None:
     arm = load_robot(name)
-    model, pdata = _model(name)
+    model, pdata = pin_model(name)
     q = np.array(data.draw(st.lists(angles, min_size=arm.n, max_size=arm.n)))
     qd = np.array(data.draw(st.lists(rates, min_size=arm.n, max_size=arm.n)))
     ours = free_acceleration(arm, q, qd)
-    ref = pin.aba(model, pdata, _config(model, q), qd, np.zeros(arm.n))
+    ref = pin.aba(model, pdata, pin_config(model, q), qd, np.zeros(arm.n))
     np.testing.assert_allclose(ours, ref, rtol=1e-8, atol=1e-8)
 
 
 @pytest.mark.parametrize("name", ["planar3", "elbow3"])
 def test_energy_matches_pinocchio_up_to_a_constant(name: str) -> None:
     arm = load_robot(name)
-    model, pdata = _model(name)
+    model, pdata = pin_model(name)
     rng = np.random.default_rng(3)
     offsets = []
     for _ in range(4):
         q, qd = rng.uniform(-1.0, 1.0, size=(2, arm.n))
         kinetic, potential = serial_energy(arm, q, qd)
-        config = _config(model, q)
+        config = pin_config(model, q)
         assert kinetic == pytest.approx(pin.computeKineticEnergy(model, pdata, config, qd))
         offsets.append(potential - pin.computePotentialEnergy(model, pdata, config))
     # the two potentials differ by one constant (their zero), whatever the pose
@@ -65,14 +51,14 @@ def test_energy_matches_pinocchio_up_to_a_constant(name: str) -> None:
 
 def test_a_swing_keeps_its_energy_and_follows_pinocchio() -> None:
     arm = load_robot("planar3")  # continuous joints: no end stop takes energy out
-    model, pdata = _model("planar3")
+    model, pdata = pin_model("planar3")
     state = FreeState(0.0, (0.3, -0.4, 0.5), (0.0, 0.5, -0.2))
     q, qd = np.array(state.q), np.array(state.qd)
     dt = 1.0 / 240.0
     start = sum(serial_energy(arm, q, qd))
 
     def acc(x: np.ndarray, v: np.ndarray) -> np.ndarray:
-        return np.asarray(pin.aba(model, pdata, _config(model, x), v, np.zeros(arm.n)))
+        return np.asarray(pin.aba(model, pdata, pin_config(model, x), v, np.zeros(arm.n)))
 
     for _ in range(240):  # one second
         state = free_step(arm, state, dt)

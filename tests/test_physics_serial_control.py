@@ -15,27 +15,14 @@ import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pin_support import pin_config, pin_model
 
 from app.physics.free_motion import FreeState, driven_step, forward_acceleration, serial_energy
 from app.physics.serial import SerialArm
 from app.physics.serial_control import SerialControl
-from app.robots import ROBOTS, load_robot, robot_path
+from app.robots import load_robot
 
 DT = 1.0 / 240.0
-
-
-def _model(name: str) -> tuple[object, object]:
-    model = pin.buildModelFromUrdf(str(robot_path(name)))
-    model.gravity.linear = np.array(ROBOTS[name].gravity)
-    return model, model.createData()
-
-
-def _config(model: object, q: np.ndarray) -> np.ndarray:
-    out: list[float] = []
-    for joint in list(model.joints)[1:]:  # type: ignore[attr-defined]
-        value = q[joint.idx_v]
-        out += [np.cos(value), np.sin(value)] if joint.nq == 2 else [value]
-    return np.array(out)
 
 
 def _run(
@@ -60,18 +47,18 @@ def test_forward_acceleration_with_torques_is_pinocchios_aba(
     name: str, data: st.DataObject
 ) -> None:
     arm = load_robot(name)
-    model, pdata = _model(name)
+    model, pdata = pin_model(name)
     q, qd = (np.array(data.draw(st.lists(small, min_size=arm.n, max_size=arm.n))) for _ in "ab")
     tau = np.array(data.draw(st.lists(st.floats(-30, 30), min_size=arm.n, max_size=arm.n)))
     ours = forward_acceleration(arm, q, qd, tau)
-    ref = pin.aba(model, pdata, _config(model, q), qd, tau)
+    ref = pin.aba(model, pdata, pin_config(model, q), qd, tau)
     np.testing.assert_allclose(ours, ref, rtol=1e-8, atol=1e-8)
 
 
 @pytest.mark.parametrize("name", ["planar3", "arm6"])
 def test_computed_torque_applies_pinocchios_inverse_dynamics_of_v(name: str) -> None:
     arm = load_robot(name)
-    model, pdata = _model(name)
+    model, pdata = pin_model(name)
     centre = tuple(0.1 * (i + 1) for i in range(arm.n))
     control = SerialControl(mode="computed", centre=centre)
     law = control.law(arm)
@@ -79,7 +66,7 @@ def test_computed_torque_applies_pinocchios_inverse_dynamics_of_v(name: str) -> 
     q, qd, t = np.array(centre) + 0.05, np.full(arm.n, 0.3), 0.7
     qr, qdr, qddr = control.reference(arm, t)
     v = qddr + 20.0 * (qdr - qd) + 100.0 * (qr - q)
-    expected = pin.rnea(model, pdata, _config(model, q), qd, v)
+    expected = pin.rnea(model, pdata, pin_config(model, q), qd, v)
     np.testing.assert_allclose(law(t, q, qd), expected, rtol=1e-9, atol=1e-9)
 
 
@@ -117,10 +104,10 @@ def _pd_energy(arm: SerialArm, control: SerialControl, state: FreeState) -> floa
 
 def test_pd_gains_are_each_joints_inertia_at_the_target_times_omega_squared() -> None:
     arm = load_robot("arm6")
-    model, pdata = _model("arm6")
+    model, pdata = pin_model("arm6")
     target = (0.3, 0.2, -0.4, 0.5, -0.6, 0.7)
     control = SerialControl(mode="pd", target=target, pd_omega=4.0, pd_zeta=0.8)
-    H = pin.crba(model, pdata, _config(model, np.array(target)))
+    H = pin.crba(model, pdata, pin_config(model, np.array(target)))
     inertia = np.diag(H)  # crba fills the upper triangle; the diagonal is whole
     kp, kd = control.pd_gains(arm)
     np.testing.assert_allclose(kp, 16.0 * inertia, rtol=1e-9)
@@ -128,7 +115,7 @@ def test_pd_gains_are_each_joints_inertia_at_the_target_times_omega_squared() ->
     law = control.law(arm)
     assert law is not None
     q, qd = np.zeros(6), np.full(6, 0.2)
-    g = pin.computeGeneralizedGravity(model, pdata, _config(model, q))
+    g = pin.computeGeneralizedGravity(model, pdata, pin_config(model, q))
     expected = kp * (np.array(target) - q) - kd * qd + g
     np.testing.assert_allclose(law(0.0, q, qd), expected, rtol=1e-9, atol=1e-9)
 

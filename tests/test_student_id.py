@@ -49,6 +49,7 @@ class FakeSession:
     def __init__(self, storage: FakeStorage) -> None:
         self.client = FakeClient(storage)
         self.closed = False
+        self.features: dict[str, object] = {}  # as app.protocols.SessionAPI has it
 
 
 def test_askers_at_once_share_one_new_id_and_the_browser_keeps_it() -> None:

@@ -24,7 +24,13 @@ import logging
 import time
 from typing import Any
 
-from app.lessons.progress import AnswerRecord, LessonProgress, is_valid_student_id
+from app.lessons.progress import (
+    MAX_ANSWER_CHARS,
+    AnswerRecord,
+    LessonProgress,
+    counted_attempt,
+    is_valid_student_id,
+)
 
 __all__ = ["PREFIX", "RedisProgressStore"]
 
@@ -226,10 +232,10 @@ class RedisProgressStore:
         self, student: str, lesson: str, step: int, answer: str, status: str
     ) -> AnswerRecord:
         """Store an answer and its verdict ("correct", "wrong" or "invalid")."""
-        if status not in ("correct", "wrong", "invalid"):
-            raise ValueError(f"unknown status {status!r}")
-        counted = 0 if status == "invalid" else 1
-        return self._run(student, lesson, step, "attempt", answer[:1000], status, counted)
+        counted = counted_attempt(status)
+        return self._run(
+            student, lesson, step, "attempt", answer[:MAX_ANSWER_CHARS], status, counted
+        )
 
     def record_hints(self, student: str, lesson: str, step: int, shown: int) -> AnswerRecord:
         """Remember how many hints the student has opened (never decreases)."""

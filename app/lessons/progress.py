@@ -21,9 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 __all__ = [
+    "MAX_ANSWER_CHARS",
     "AnswerRecord",
     "LessonProgress",
     "ProgressStore",
+    "counted_attempt",
     "default_store_path",
     "is_valid_student_id",
     "new_student_id",
@@ -101,6 +103,16 @@ class LessonProgress:
 
 
 _EMPTY = AnswerRecord("", "", 0, False, 0, False)
+MAX_ANSWER_CHARS = 1000
+"""An answer is stored cut to this many characters."""
+
+
+def counted_attempt(status: str) -> int:
+    """1 if an answer with verdict ``status`` counts as an attempt ("invalid" does not).
+    Raises ValueError for a status other than "correct", "wrong" or "invalid"."""
+    if status not in ("correct", "wrong", "invalid"):
+        raise ValueError(f"unknown status {status!r}")
+    return 0 if status == "invalid" else 1
 
 
 class ProgressStore:
@@ -259,15 +271,13 @@ class ProgressStore:
         self, student: str, lesson: str, step: int, answer: str, status: str
     ) -> AnswerRecord:
         """Store an answer and its verdict ("correct", "wrong" or "invalid")."""
-        if status not in ("correct", "wrong", "invalid"):
-            raise ValueError(f"unknown status {status!r}")
-        counted = 0 if status == "invalid" else 1
+        counted = counted_attempt(status)
         return self._upsert(
             student,
             lesson,
             step,
             "last_answer=?, last_status=?, attempts=attempts+?, solved=max(solved, ?)",
-            (answer[:1000], status, counted, 1 if status == "correct" else 0),
+            (answer[:MAX_ANSWER_CHARS], status, counted, 1 if status == "correct" else 0),
         )
 
     def record_hints(self, student: str, lesson: str, step: int, shown: int) -> AnswerRecord:
