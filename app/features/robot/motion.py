@@ -56,8 +56,8 @@ MOTION_FORMULAS: dict[str, str] = {
     ),
     "computed": (
         "τ = H v + C + G with v = q̈_r + Kd (q̇_r − q̇) + Kp (q_r − q), Kp = 100, Kd = 20: "
-        "q_r(t) = the start pose + 20° sin(2π · 0.5 t). A ticked term is left out of "
-        "the model; the tracking error shows what it does."
+        "q_r(t) = the start pose + 20° sin(2π · 0.5 t) (5 cm for a sliding joint). A "
+        "ticked term is left out of the model; the tracking error shows what it does."
     ),
 }
 """One line per mode: the torque law in words and symbols."""
