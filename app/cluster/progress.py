@@ -20,10 +20,10 @@ JSON record). No expiry: keep the progress with Redis's own persistence
 from __future__ import annotations
 
 import json
-import logging
 import time
 from typing import Any
 
+from app.cluster.store import _outage, _text
 from app.lessons.progress import (
     MAX_ANSWER_CHARS,
     AnswerRecord,
@@ -34,7 +34,6 @@ from app.lessons.progress import (
 
 __all__ = ["PREFIX", "RedisProgressStore"]
 
-log = logging.getLogger(__name__)
 
 PREFIX = "rdl:progress:"
 _MAX_LESSON_CHARS = 200
@@ -95,11 +94,16 @@ def _record(raw: Any) -> AnswerRecord:
     )
 
 
-def _text(value: Any) -> str:
-    return value.decode() if isinstance(value, bytes) else str(value)
-
-
 _EMPTY = AnswerRecord("", "", 0, False, 0, False)
+
+
+def _read(fallback: Any) -> Any:
+    """A read that finds "nothing saved" while Redis is away: the lesson still opens."""
+    return _outage(fallback, "lesson progress", "progress store")
+
+
+_write = _outage(RuntimeError, "lesson progress", "progress store")
+"""A write that raises while Redis is away: the tab tells the student it was not saved."""
 
 
 class RedisProgressStore:
@@ -128,104 +132,87 @@ class RedisProgressStore:
         if lesson is not None and not (0 < len(lesson) <= _MAX_LESSON_CHARS):
             raise ValueError(f"lesson id must be 1-{_MAX_LESSON_CHARS} characters")
 
-    def _read(self, call: Any, fallback: Any) -> Any:
-        try:
-            out = call()
-        except self._errors as exc:
-            if self.available:
-                log.warning("Redis went away (%s); lesson progress is not read or saved", exc)
-            self.available = False
-            return fallback
-        if not self.available:
-            log.warning("Redis is back; lesson progress is saved again")
-        self.available = True
-        return out
-
-    def _write(self, call: Any) -> Any:
-        try:
-            out = call()
-        except self._errors as exc:
-            if self.available:
-                log.warning("Redis went away (%s); lesson progress is not saved", exc)
-            self.available = False
-            raise RuntimeError(f"the progress store (Redis) is not reachable: {exc}") from None
-        self.available = True
-        return out
-
     # ------------------------------------------------------------------ position
 
+    @_read(None)
     def position(self, student: str, lesson: str) -> LessonProgress | None:
         """The saved position in ``lesson``, or None if the student never opened it."""
         self._check(student, lesson)
-        raw = self._read(lambda: self._r.hget(PREFIX + student + ":pos", lesson), None)
+        raw = self._r.hget(PREFIX + student + ":pos", lesson)
         if raw is None:
             return None
         step, furthest = _text(raw).split()
         return LessonProgress(int(step), int(furthest))
 
+    @_read(dict)
     def all_positions(self, student: str) -> dict[str, LessonProgress]:
         """Every lesson the student opened, keyed by lesson id."""
         self._check(student)
-        rows = self._read(lambda: self._r.hgetall(PREFIX + student + ":pos"), {})
+        rows = self._r.hgetall(PREFIX + student + ":pos")
         out = {}
         for lesson, raw in rows.items():
             step, furthest = _text(raw).split()
             out[_text(lesson)] = LessonProgress(int(step), int(furthest))
         return out
 
+    @_write
     def set_position(self, student: str, lesson: str, step: int) -> LessonProgress:
         """Save the open step (and remember the lesson as the student's last)."""
         self._check(student, lesson)
         if step < 0:
             raise ValueError(f"step must be >= 0 (got {step})")
         keys = [PREFIX + student + ":pos", PREFIX + student + ":last"]
-        furthest = self._write(
-            lambda: self._set_position(keys=keys, args=[lesson, int(step), repr(time.time())])
-        )
+        furthest = self._set_position(keys=keys, args=[lesson, int(step), repr(time.time())])
         return LessonProgress(int(step), int(furthest))
 
+    @_read(None)
     def last_lesson(self, student: str) -> str | None:
         """The lesson the student had open most recently."""
         self._check(student)
-        raw = self._read(lambda: self._r.hget(PREFIX + student + ":last", "lesson"), None)
+        raw = self._r.hget(PREFIX + student + ":last", "lesson")
         return None if raw is None else _text(raw)
 
+    @_read(False)
     def lesson_active(self, student: str) -> bool:
         """Whether the student was in a lesson (not exploring freely) when last seen."""
         self._check(student)
-        raw = self._read(lambda: self._r.hget(PREFIX + student + ":last", "active"), None)
+        raw = self._r.hget(PREFIX + student + ":last", "active")
         return raw is not None and _text(raw) == "1"
 
+    @_write
     def set_lesson_active(self, student: str, active: bool) -> None:
         """Remember whether the student is in the last lesson or exploring freely."""
         self._check(student)
         key = PREFIX + student + ":last"
         flag = "1" if active else "0"
-        self._write(lambda: self._active(keys=[key], args=[flag, repr(time.time())]))
+        self._active(keys=[key], args=[flag, repr(time.time())])
 
     # ------------------------------------------------------------------ answers
 
     def _answers_key(self, student: str, lesson: str) -> str:
         return f"{PREFIX}{student}:ans:{lesson}"
 
+    @_read(_EMPTY)
     def answer(self, student: str, lesson: str, step: int) -> AnswerRecord:
         """The student's record on one exercise (empty if never tried)."""
         self._check(student, lesson)
         key = self._answers_key(student, lesson)
-        raw = self._read(lambda: self._r.hget(key, str(int(step))), None)
+        raw = self._r.hget(key, str(int(step)))
         return _EMPTY if raw is None else _record(raw)
 
+    @_read(dict)
     def answers(self, student: str, lesson: str) -> dict[int, AnswerRecord]:
         """Every exercise record of one lesson, keyed by step index."""
         self._check(student, lesson)
         key = self._answers_key(student, lesson)
-        rows = self._read(lambda: self._r.hgetall(key), {})
+        rows = self._r.hgetall(key)
         return {int(_text(step)): _record(raw) for step, raw in rows.items()}
 
+    @_write
     def _run(self, student: str, lesson: str, step: int, *args: object) -> AnswerRecord:
         self._check(student, lesson)
         key = self._answers_key(student, lesson)
-        raw = self._write(lambda: self._record_script(keys=[key], args=[str(int(step)), *args]))
+        raw = self._record_script(keys=[key], args=[str(int(step)), *args])
         return _record(raw)
 
     def record_attempt(

@@ -115,25 +115,28 @@ def _text(value: Any) -> str:
     return value.decode() if isinstance(value, bytes) else str(value)
 
 
-def _outage(fallback: Any) -> Any:
+def _outage(fallback: Any, what: str = "polls", store: str = "poll store") -> Any:
     """Turn a Redis failure inside a store method into ``fallback`` (logged once per
     outage): a worker whose Redis went away keeps serving; a vote it cannot store is
-    not acknowledged (the student's card does not show it), which is the truth."""
+    not acknowledged (the student's card does not show it), which is the truth.
+    ``fallback`` is a value, a callable that makes one, or an exception class to raise
+    (naming ``store``); ``what`` names the data in the log. The store has ``_errors``
+    (the exceptions that mean Redis is away) and ``available``."""
 
     def wrap(method: Any) -> Any:
         @functools.wraps(method)
-        def guarded(self: RedisPollStore, *args: Any, **kwargs: Any) -> Any:
+        def guarded(self: Any, *args: Any, **kwargs: Any) -> Any:
             try:
                 out = method(self, *args, **kwargs)
             except self._errors as exc:
                 if self.available:
-                    log.warning("Redis went away (%s); polls wait until it is back", exc)
+                    log.warning("Redis went away (%s); %s wait until it is back", exc, what)
                 self.available = False
                 if isinstance(fallback, type) and issubclass(fallback, Exception):
-                    raise fallback(f"the poll store (Redis) is not reachable: {exc}") from None
+                    raise fallback(f"the {store} (Redis) is not reachable: {exc}") from None
                 return fallback() if callable(fallback) else fallback
             if not self.available:
-                log.warning("Redis is back; polls are stored again")
+                log.warning("Redis is back; %s are stored again", what)
             self.available = True
             return out
 

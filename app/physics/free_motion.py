@@ -7,7 +7,7 @@ which the app shows as a check; with motors, E − E0 = W, the work the motors d
 limit stops there (an end stop that takes the joint's speed away), which takes energy
 out; that is counted and reported.
 
-Nothing here imports viser; the numbers come from ``term_split`` (eq. 13 for n joints).
+Nothing here imports viser; the numbers come from batched Newton–Euler passes (app.physics.rnea).
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ import numpy as np
 
 from app.physics.rnea import forward_kinematics, newton_euler
 from app.physics.serial import SerialArm
-from app.physics.split import term_split
 
 __all__ = [
     "Dynamics",
@@ -108,8 +107,9 @@ def free_acceleration(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> np.ndarr
 
 def serial_energy(arm: SerialArm, q: np.ndarray, qd: np.ndarray) -> tuple[float, float]:
     """(T, V) in J: T = ½ q̇ᵀ H q̇, V = −Σ m_i gᵀ c_i (zero at the world origin)."""
-    split = term_split(arm, q, qd, np.zeros(arm.n))
-    kinetic = 0.5 * float(qd @ split.H @ qd)
+    q, qd = np.asarray(q, dtype=float), np.asarray(qd, dtype=float)
+    H = dynamics_at(arm, q, qd).H  # the frame's forward dynamics asked for it already
+    kinetic = 0.5 * float(qd @ H @ qd)
     centroids = forward_kinematics(arm, q[None, :]).c[:, :, 0].T  # (n, 3)
     masses = np.array([link.mass for link in arm.links])
     potential = -float(masses @ (centroids @ arm.gravity))

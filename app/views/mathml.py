@@ -25,6 +25,7 @@ __all__ = [
     "mi",
     "mn",
     "mo",
+    "mo_between",
     "msub",
     "msup",
     "num",
@@ -59,6 +60,14 @@ def mn(text: str) -> str:
 def mo(text: str) -> str:
     """An operator."""
     return f"<mo>{html.escape(text)}</mo>"
+
+
+@cache
+def mo_between(text: str) -> str:
+    """A binary operator (+, −) that starts its own <math>: without ``form="infix"`` it
+    would be drawn as a prefix sign, with no space after it (a line of formulas that
+    wraps between terms is one <math> per term)."""
+    return f'<mo form="infix" lspace="0.22em" rspace="0.22em">{html.escape(text)}</mo>'
 
 
 def row(*parts: str) -> str:

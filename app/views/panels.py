@@ -35,6 +35,7 @@ from app.views.mathml import (
     mi,
     mn,
     mo,
+    mo_between,
     msub,
     num,
     row,
@@ -161,11 +162,6 @@ _TERM_SYMBOLS: dict[tuple[int, str], tuple[str, str]] = {
 }
 
 
-# A sign that starts its own <math> would be drawn as a prefix sign (no space after
-# it); these keep the spacing of a binary + or − between terms.
-_BINARY = {s: f'<mo form="infix" lspace="0.22em" rspace="0.22em">{s}</mo>' for s in ("+", MINUS)}
-
-
 @cache
 def _formula(joint: int, hidden: frozenset[str]) -> str:
     """τ_i = (the terms of eq. 11 or 12, each underlined in its colour), cached per hidden set.
@@ -179,7 +175,7 @@ def _formula(joint: int, hidden: frozenset[str]) -> str:
         sign, body = _TERM_SYMBOLS[(joint, term)]
         piece = pieces[0] if k == 0 else []
         if k > 0 or sign == MINUS:
-            piece.append(_BINARY[sign] if k > 0 else mo(sign))
+            piece.append(mo_between(sign) if k > 0 else mo(sign))
         piece.append(_chip(term, body, term in hidden))
         if k > 0:
             pieces.append(piece)

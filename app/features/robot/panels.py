@@ -31,6 +31,7 @@ from app.views.mathml import (
     mi,
     mn,
     mo,
+    mo_between,
     msub,
     msup,
     row,
@@ -109,12 +110,10 @@ def _formula(i: int, letter: str, hidden: frozenset[str]) -> str:
             sym("τ", s), mo("="), _chip("inertial", parts["inertial"], "inertial" in hidden)
         )
     ]
-    pieces += [math_inline(_PLUS, _chip(term, parts[term], term in hidden)) for term in TERMS[1:]]
+    pieces += [
+        math_inline(mo_between("+"), _chip(term, parts[term], term in hidden)) for term in TERMS[1:]
+    ]
     return " ".join(f'<span class="rdl-fp">{piece}</span>' for piece in pieces)
-
-
-# a "+" that starts its own <math> would be drawn as a prefix sign, without space after it
-_PLUS = '<mo form="infix" lspace="0.22em" rspace="0.22em">+</mo>'
 
 
 def _factor(value: float) -> str:
