@@ -311,3 +311,24 @@ def test_a_full_redraw_does_not_undo_a_move_whose_callback_has_not_run(lab: LabA
         assert float(slider.value) == pytest.approx(30.0)
     finally:
         client.close()
+
+
+def test_a_playback_frame_does_not_undo_a_move_whose_callback_has_not_run(lab: LabApp) -> None:
+    """A playback frame writes the joint sliders. One that lands between viser storing
+    a student's move and the move's callback used to put its own value in the slider,
+    and the callback then applied that: the move was lost."""
+    client, session = _connect(lab)
+    try:
+        slider = session.controls.sliders["q1"]
+        with session.lock:  # as a frame on the playback thread would
+            client.set_value(client.uuid_for_label("θ1"), 41.0)
+            deadline = time.monotonic() + 30
+            while float(slider.value) != 41.0:
+                assert time.monotonic() < deadline, "the move never reached the slider"
+                time.sleep(0.01)
+            session.apply(lambda s: s.with_joint("q1", math.radians(-7.0)))  # the frame
+            assert float(slider.value) == pytest.approx(-7.0)
+        client.wait_for(lambda: session.state.q[0] == pytest.approx(math.radians(41.0)))
+        client.wait_for(lambda: client.gui[client.uuid_for_label("θ1")].get("value") == 41.0)
+    finally:
+        client.close()

@@ -280,6 +280,31 @@ def test_the_free_swing_plays_keeps_its_energy_and_pauses_for_a_slider(lab: LabA
         client.close()
 
 
+def test_a_motion_frame_does_not_undo_a_slider_move_whose_callback_has_not_run(
+    lab: LabApp,
+) -> None:
+    """A motion frame writes every slider; one that lands between viser storing a
+    student's move and the move's callback must not win over the move."""
+    before = set(lab.rooms)
+    client = RawViserClient(f"http://127.0.0.1:{lab.port}")
+    try:
+        room = _room(lab, before)
+        slider = room.sliders["q1"]
+        with room.lock:  # as a frame on the motion thread would
+            client.set_value(_uuid(client, "θ1 (deg)"), 37.0)
+            deadline = time.monotonic() + 30
+            while float(slider.value) != 37.0:
+                assert time.monotonic() < deadline, "the move never reached the slider"
+                time.sleep(0.01)
+            q = list(room.state.q)
+            q[0] = math.radians(-11.0)
+            room.set_state(room.state.replace(q=tuple(q)))  # the frame
+            assert float(slider.value) == pytest.approx(-11.0)
+        client.wait_for(lambda: room.state.q[0] == pytest.approx(math.radians(37.0)))
+    finally:
+        client.close()
+
+
 def test_projector_mode_works_in_the_room(lab: LabApp) -> None:
     from app.lecture.projector import LARGE_TEXT_LABEL, projector_of
 

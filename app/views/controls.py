@@ -10,9 +10,10 @@ Rules kept here:
   goes away once the field holds a valid value again.
 - A listener never sets what it listens to: while the view writes widget values
   (``_writing``), the widgets' own callbacks ignore the echo.
-- Callbacks run on viser's thread pool and may arrive out of order, so each one
-  reads the widget's current value under the session lock rather than trusting
-  the event's order.
+- Callbacks run on viser's thread pool, some time after viser stored the value in
+  the widget; a playback frame may write the slider in that gap. So a slider's
+  value is read on viser's event loop the moment it is applied (``SentValues``) and
+  the callback applies that value under the session lock.
 """
 
 from __future__ import annotations
@@ -84,6 +85,34 @@ def _shows(text: Any, name: str, value: float) -> bool:
         return False
 
 
+def from_student(event: Any) -> bool:
+    """Whether a control's callback runs for a browser's change: viser also calls it
+    for the server's own writes, with no client."""
+    return getattr(event, "client_id", None) is not None
+
+
+class SentValues:
+    """The value a student sent to each slider, taken on viser's event loop right
+    after viser applied it and before any other thread can write the slider again.
+
+    ``watch`` must come before the slider's ordinary callback: viser awaits a
+    coroutine callback inline and submits plain ones to its pool afterwards."""
+
+    def __init__(self) -> None:
+        self._values: dict[str, Any] = {}
+
+    def watch(self, key: str, handle: Any) -> None:
+        async def snapshot(event: Any) -> None:
+            if from_student(event):
+                self._values[key] = handle.value
+
+        handle.on_update(snapshot)
+
+    def take(self, key: str, handle: Any) -> Any:
+        """The value sent last (once), or what the slider holds if none is kept."""
+        return self._values.pop(key, handle.value)
+
+
 class ControlsView:
     """Builds the widgets into the current GUI container and keeps them in sync."""
 
@@ -102,6 +131,7 @@ class ControlsView:
         # runs, and a full redraw in that gap (the end of the page's build, projector
         # mode) must not put the old value back over it.
         self._given: dict[str, float] = {}
+        self._sent = SentValues()
         self.reset_button: Any = None
 
     # ------------------------------------------------------------------ building
@@ -120,6 +150,7 @@ class ControlsView:
                 step=spec.step,
                 initial_value=round(spec.display(state.joint(spec.key)), 9),
             )
+            self._sent.watch(spec.key, handle)
             handle.on_update(self._slider_callback(spec.key))
             self.sliders[spec.key] = handle
             self._given[spec.key] = state.joint(spec.key)
@@ -178,12 +209,14 @@ class ControlsView:
             slot.content = ""
 
     def _slider_callback(self, key: str) -> Any:
-        def callback(_event: Any) -> None:
+        def callback(event: Any) -> None:
             session = self._session
+            if not from_student(event):
+                return  # the echo of this view's own write (``update``)
             with session.lock:
+                raw = self._sent.take(key, self.sliders[key])
                 if self._writing or session.closed:
                     return
-                raw = self.sliders[key].value
                 try:
                     value_si = validate_joint(key, raw)
                 except ValueError as exc:

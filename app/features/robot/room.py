@@ -48,6 +48,7 @@ from app.features.robot.scene import ARROW_KINDS, RobotScene, _cross
 from app.physics import SerialArm
 from app.physics.serial_control import SerialControl
 from app.state import TERM_TITLES
+from app.views.controls import SentValues, from_student
 from app.viser_compat.wire import set_content
 
 if TYPE_CHECKING:
@@ -192,7 +193,7 @@ class RobotRoom:
         self.specs: tuple[JointSpec, ...] = joint_specs(arm)
         self.sliders: dict[str, Any] = {}
         self.toggles: dict[str, Any] = {}
-        self._syncing = False
+        self._sent = SentValues()  # a slider's value as its student sent it
         self._close_callbacks: list[Callable[[], object]] = []
         self._player: threading.Thread | None = None
         self._playing = threading.Event()
@@ -449,6 +450,7 @@ class RobotRoom:
                     step=spec.step,
                     initial_value=round(min(max(value, spec.minimum), spec.maximum), 9),
                 )
+                self._sent.watch(spec.key, handle)  # first: on viser's event loop
                 handle.on_update(self._slider_callback(spec))
                 self.sliders[spec.key] = handle
         tabs = gui.add_tab_group()
@@ -460,11 +462,11 @@ class RobotRoom:
             self.axes_box: Any = gui.add_checkbox(
                 "joint axes b_i", state.axes, hint="τ_i is the moment's component along b_i (eq. 6)"
             )
-            self.axes_box.on_update(lambda _e: self._set_flag("axes", bool(self.axes_box.value)))
+            self.axes_box.on_update(lambda e: self._set_flag(e, "axes", bool(self.axes_box.value)))
             self.fbd_box: Any = gui.add_checkbox(
                 "free-body vectors", state.fbd, hint="forces and moments on every link"
             )
-            self.fbd_box.on_update(lambda _e: self._set_flag("fbd", bool(self.fbd_box.value)))
+            self.fbd_box.on_update(lambda e: self._set_flag(e, "fbd", bool(self.fbd_box.value)))
             reset = gui.add_button("Reset")
             reset.on_click(lambda _e: self._reset_clicked())
             fit = gui.add_button("Fit view", hint="Put the camera back in front of the arm")
@@ -618,25 +620,24 @@ class RobotRoom:
         client.flush()
 
     def _sync_controls(self, state: RobotState) -> None:
-        """Controls show the state (after Reset, or a refused value)."""
-        self._syncing = True
-        try:
-            for spec in self.specs:
-                handle = self.sliders[spec.key]
-                shown = spec.display(getattr(state, spec.group)[spec.index])
-                # 9 decimals: 30° would otherwise show as 30.000000000000004 (rad -> deg)
-                shown = round(min(max(shown, spec.minimum), spec.maximum), 9)
-                if abs(float(handle.value) - shown) > 1e-9 * (1.0 + abs(shown)):
-                    handle.value = shown
-            for term, box in self.toggles.items():
-                if bool(box.value) != state.shows(term):
-                    box.value = state.shows(term)
-            if bool(self.axes_box.value) != state.axes:
-                self.axes_box.value = state.axes
-            if bool(self.fbd_box.value) != state.fbd:
-                self.fbd_box.value = state.fbd
-        finally:
-            self._syncing = False
+        """Controls show the state (after Reset, a refused value, or a motion frame).
+
+        viser calls a control's callbacks for these writes too, with no client
+        (``from_student``): the callbacks ignore them."""
+        for spec in self.specs:
+            handle = self.sliders[spec.key]
+            shown = spec.display(getattr(state, spec.group)[spec.index])
+            # 9 decimals: 30° would otherwise show as 30.000000000000004 (rad -> deg)
+            shown = round(min(max(shown, spec.minimum), spec.maximum), 9)
+            if abs(float(handle.value) - shown) > 1e-9 * (1.0 + abs(shown)):
+                handle.value = shown
+        for term, box in self.toggles.items():
+            if bool(box.value) != state.shows(term):
+                box.value = state.shows(term)
+        if bool(self.axes_box.value) != state.axes:
+            self.axes_box.value = state.axes
+        if bool(self.fbd_box.value) != state.fbd:
+            self.fbd_box.value = state.fbd
 
     # ------------------------------------------------------------------ callbacks
 
@@ -651,13 +652,13 @@ class RobotRoom:
         self.error.visible = True
 
     def _slider_callback(self, spec: JointSpec) -> Callable[[Any], None]:
-        def callback(_event: Any) -> None:
-            if self._syncing:
+        def callback(event: Any) -> None:
+            if not from_student(event):
                 return
+            value = self._sent.take(spec.key, self.sliders[spec.key])
             if self.playing:  # the student takes the arm: the swing pauses
                 self.pause()
             with self.lock:
-                value = self.sliders[spec.key].value
                 try:
                     si = spec.check(value)
                 except ValueError as exc:
@@ -672,8 +673,8 @@ class RobotRoom:
         return callback
 
     def _term_callback(self, term: str) -> Callable[[Any], None]:
-        def callback(_event: Any) -> None:
-            if self._syncing:
+        def callback(event: Any) -> None:
+            if not from_student(event):
                 return
             with self.lock:
                 terms = set(self._state.visible_terms)
@@ -682,8 +683,8 @@ class RobotRoom:
 
         return callback
 
-    def _set_flag(self, name: str, value: bool) -> None:
-        if self._syncing:
+    def _set_flag(self, event: Any, name: str, value: bool) -> None:
+        if not from_student(event):
             return
         with self.lock:
             self.set_state(self._state.replace(**{name: value}))
