@@ -24,6 +24,9 @@ newer version, or another program's SQLite file are all refused before anything
 is written to them. ``LectureFileLock`` keeps a second server off a file that a
 running server uses.
 
+The SQL is the part both SQLite and PostgreSQL understand (``?`` placeholders
+aside), so ``app.cluster.pgstore`` runs these same methods on a PostgreSQL database.
+
 The connection is shared between threads under a lock; the journal is WAL with
 ``synchronous=NORMAL``, which keeps every committed answer through a crash or a
 restart of the server (only a power cut could lose the last ones). Nothing here
@@ -283,13 +286,14 @@ class PollStore:
         if not name:
             raise ValueError("a lecture needs a name")
         with self._lock, self._db:
-            row = self._db.execute("SELECT id FROM lectures WHERE name = ?", (name,)).fetchone()
-            if row is not None:
-                return int(row[0])
-            cur = self._db.execute(
-                "INSERT INTO lectures (name, started_at) VALUES (?, ?)", (name, _now())
+            # two servers of one PostgreSQL database may ask at once: insert if new, then read
+            self._db.execute(
+                "INSERT INTO lectures (name, started_at) VALUES (?, ?) "
+                "ON CONFLICT (name) DO NOTHING",
+                (name, _now()),
             )
-            return int(cur.lastrowid or 0)
+            row = self._db.execute("SELECT id FROM lectures WHERE name = ?", (name,)).fetchone()
+            return int(row[0])
 
     def summary(self, name: str) -> LectureSummary | None:
         """How many polls and answers the lecture called ``name`` holds (None: no such lecture)."""
@@ -366,13 +370,13 @@ class PollStore:
                 "WHERE lecture_id = ? AND status != 'closed'",
                 (now, lecture_id),
             )
-            cur = self._db.execute(
+            row = self._db.execute(
                 "INSERT INTO polls (lecture_id, source, question_text, question_html, "
                 "options_json, correct_index, status, opened_at) "
-                "VALUES (?, ?, ?, ?, ?, ?, 'open', ?)",
+                "VALUES (?, ?, ?, ?, ?, ?, 'open', ?) RETURNING id",
                 (lecture_id, source, question_text, question_html, payload, correct_index, now),
-            )
-            poll_id = int(cur.lastrowid or 0)
+            ).fetchone()
+            poll_id = int(row[0])
         return Poll(
             poll_id,
             lecture_id,
@@ -461,7 +465,8 @@ class PollStore:
                 "INSERT INTO answers (poll_id, student, option_index, answered_at) "
                 "VALUES (?, ?, ?, ?) ON CONFLICT (poll_id, student) DO UPDATE SET "
                 "option_index = excluded.option_index, answered_at = excluded.answered_at, "
-                "changes = answers.changes + (answers.option_index != excluded.option_index)",
+                "changes = answers.changes + "
+                "CASE WHEN answers.option_index = excluded.option_index THEN 0 ELSE 1 END",
                 (poll_id, student, option_index, _now()),
             )
         return True

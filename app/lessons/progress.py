@@ -11,12 +11,14 @@ XDG_DATA_HOME is unset). Tests pass a path under ``tmp_path``.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 import sqlite3
 import threading
 import time
 import uuid
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -132,6 +134,18 @@ class ProgressStore:
         with self._lock:
             self._db.close()
 
+    @contextlib.contextmanager
+    def _transaction(self) -> Iterator[None]:
+        """One write transaction that takes the file's write lock first (another
+        process may share the file)."""
+        self._db.execute("BEGIN IMMEDIATE")
+        try:
+            yield
+        except BaseException:
+            self._db.execute("ROLLBACK")
+            raise
+        self._db.execute("COMMIT")
+
     @staticmethod
     def _check(student: str) -> None:
         if not is_valid_student_id(student):
@@ -164,30 +178,25 @@ class ProgressStore:
         if step < 0:
             raise ValueError(f"step must be >= 0 (got {step})")
         now = time.time()
-        with self._lock:
-            self._db.execute("BEGIN IMMEDIATE")
-            try:
-                self._db.execute(
-                    "INSERT INTO position (student, lesson, step, furthest, updated) "
-                    "VALUES (?, ?, ?, ?, ?) ON CONFLICT(student, lesson) DO UPDATE SET "
-                    "step=excluded.step, furthest=max(furthest, excluded.step), "
-                    "updated=excluded.updated",
-                    (student, lesson, step, step, now),
-                )
-                self._db.execute(
-                    "INSERT INTO last_lesson (student, lesson, updated, active) "
-                    "VALUES (?, ?, ?, 1) ON CONFLICT(student) DO UPDATE SET "
-                    "lesson=excluded.lesson, updated=excluded.updated, active=1",
-                    (student, lesson, now),
-                )
-                row = self._db.execute(
-                    "SELECT step, furthest FROM position WHERE student=? AND lesson=?",
-                    (student, lesson),
-                ).fetchone()
-                self._db.execute("COMMIT")
-            except BaseException:
-                self._db.execute("ROLLBACK")
-                raise
+        with self._lock, self._transaction():
+            self._db.execute(
+                "INSERT INTO position (student, lesson, step, furthest, updated) "
+                "VALUES (?, ?, ?, ?, ?) ON CONFLICT(student, lesson) DO UPDATE SET "
+                "step=excluded.step, furthest=CASE WHEN position.furthest > excluded.step "
+                "THEN position.furthest ELSE excluded.step END, "
+                "updated=excluded.updated",
+                (student, lesson, step, step, now),
+            )
+            self._db.execute(
+                "INSERT INTO last_lesson (student, lesson, updated, active) "
+                "VALUES (?, ?, ?, 1) ON CONFLICT(student) DO UPDATE SET "
+                "lesson=excluded.lesson, updated=excluded.updated, active=1",
+                (student, lesson, now),
+            )
+            row = self._db.execute(
+                "SELECT step, furthest FROM position WHERE student=? AND lesson=?",
+                (student, lesson),
+            ).fetchone()
         return LessonProgress(int(row[0]), int(row[1]))
 
     def last_lesson(self, student: str) -> str | None:
@@ -276,14 +285,19 @@ class ProgressStore:
             student,
             lesson,
             step,
-            "last_answer=?, last_status=?, attempts=attempts+?, solved=max(solved, ?)",
+            "last_answer=?, last_status=?, attempts=attempts+?, solved=CASE WHEN solved=1 "
+            "THEN 1 ELSE ? END",
             (answer[:MAX_ANSWER_CHARS], status, counted, 1 if status == "correct" else 0),
         )
 
     def record_hints(self, student: str, lesson: str, step: int, shown: int) -> AnswerRecord:
         """Remember how many hints the student has opened (never decreases)."""
         return self._upsert(
-            student, lesson, step, "hints_shown=max(hints_shown, ?)", (max(0, int(shown)),)
+            student,
+            lesson,
+            step,
+            "hints_shown=CASE WHEN hints_shown > ? THEN hints_shown ELSE ? END",
+            (max(0, int(shown)),) * 2,
         )
 
     def record_reveal(self, student: str, lesson: str, step: int) -> AnswerRecord:
