@@ -15,8 +15,9 @@ from pathlib import Path
 from typing import Any
 
 import pytest
-from cluster_support import RedisServer, redis_server
+from cluster_support import PostgresServer, RedisServer, drop_schema, postgres_server, redis_server
 
+from app.cluster.pgstore import PostgresProgressStore
 from app.cluster.progress import RedisProgressStore
 from app.lessons.progress import AnswerRecord, LessonProgress, ProgressStore
 
@@ -30,20 +31,30 @@ def redis() -> Iterator[RedisServer]:
         yield server
 
 
+@pytest.fixture(scope="module")
+def postgres() -> Iterator[PostgresServer]:
+    with postgres_server() as server:
+        yield server
+
+
 def _client(server: RedisServer) -> Any:
     import redis as redis_py
 
     return redis_py.Redis.from_url(server.url, socket_timeout=1.0, socket_connect_timeout=1.0)
 
 
-@pytest.fixture(params=["sqlite", "redis"])
+@pytest.fixture(params=["sqlite", "redis", "postgres"])
 def store(request: pytest.FixtureRequest, tmp_path: Path, redis: RedisServer) -> Any:
     if request.param == "sqlite":
         s: Any = ProgressStore(tmp_path / "progress.sqlite3")
-    else:
+    elif request.param == "redis":
         client = _client(redis)
         client.flushdb()
         s = RedisProgressStore(client)
+    else:
+        server = request.getfixturevalue("postgres")
+        drop_schema(server.url)
+        s = PostgresProgressStore(server.url)
     yield s
     s.close()
 
@@ -151,3 +162,42 @@ def test_a_server_started_with_redis_keeps_lesson_progress_there(
     finally:
         app.stop()
     assert not (tmp_path / "unused.sqlite3").exists()
+
+
+def test_two_workers_on_one_postgres_share_progress_and_all_writes_count(
+    postgres: PostgresServer,
+) -> None:
+    drop_schema(postgres.url)
+    first, second = PostgresProgressStore(postgres.url), PostgresProgressStore(postgres.url)
+    try:
+        first.set_position(SID, "09_matrix_form", 5)
+        assert second.position(SID, "09_matrix_form") == LessonProgress(5, 5)
+        second.set_position(SID, "09_matrix_form", 2)
+        assert first.position(SID, "09_matrix_form") == LessonProgress(2, 5)
+
+        def attempts(store: PostgresProgressStore) -> None:
+            for _ in range(40):
+                store.record_attempt(SID, "09_matrix_form", 3, "x", "wrong")
+
+        threads = [threading.Thread(target=attempts, args=(s,)) for s in (first, second)]
+        for thread in threads:
+            thread.start()
+        for thread in threads:
+            thread.join()
+        assert first.answer(SID, "09_matrix_form", 3).attempts == 80  # none lost
+    finally:
+        first.close()
+        second.close()
+
+
+def test_a_postgres_outage_reads_nothing_and_refuses_writes_by_name() -> None:
+    with postgres_server() as server:
+        store = PostgresProgressStore(server.url)
+        store.set_position(SID, "05_joint_torque", 4)
+        server.stop()
+        assert store.position(SID, "05_joint_torque") is None  # the lesson still opens
+        assert store.answers(SID, "05_joint_torque") == {}
+        with pytest.raises(RuntimeError, match=r"progress store \(PostgreSQL\) is not reachable"):
+            store.set_position(SID, "05_joint_torque", 5)
+        assert not store.available
+        store.close()

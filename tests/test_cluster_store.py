@@ -9,13 +9,16 @@ from __future__ import annotations
 import csv
 import io
 import threading
+import time
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from cluster_support import RedisServer, redis_server
+from browser_support import free_port
+from cluster_support import PostgresServer, RedisServer, drop_schema, postgres_server, redis_server
 
+from app.cluster.pgstore import PostgresPollStore
 from app.cluster.store import RedisPollStore
 from app.lecture.store import PollOption, PollStore
 
@@ -28,6 +31,12 @@ def redis() -> Iterator[RedisServer]:
         yield server
 
 
+@pytest.fixture(scope="module")
+def postgres() -> Iterator[PostgresServer]:
+    with postgres_server() as server:
+        yield server
+
+
 def _redis_store(server: RedisServer) -> RedisPollStore:
     import redis as redis_py
 
@@ -36,12 +45,19 @@ def _redis_store(server: RedisServer) -> RedisPollStore:
     return RedisPollStore(client)
 
 
-@pytest.fixture(params=["sqlite", "redis"])
+def _pg_store(server: PostgresServer) -> PostgresPollStore:
+    drop_schema(server.url)
+    return PostgresPollStore(server.url)
+
+
+@pytest.fixture(params=["sqlite", "redis", "postgres"])
 def store(request: pytest.FixtureRequest, tmp_path: Path, redis: RedisServer) -> Any:
     if request.param == "sqlite":
         s: Any = PollStore(tmp_path / "polls.sqlite3")
-    else:
+    elif request.param == "redis":
         s = _redis_store(redis)
+    else:
+        s = _pg_store(request.getfixturevalue("postgres"))
     yield s
     s.close()
 
@@ -130,9 +146,11 @@ def _rows(text: str) -> list[list[str]]:
     return [rows[0], *body]  # the order of answers given in the same millisecond may differ
 
 
-def test_both_stores_export_the_same_csv(tmp_path: Path, redis: RedisServer) -> None:
+def test_every_store_exports_the_same_csv(
+    tmp_path: Path, redis: RedisServer, postgres: PostgresServer
+) -> None:
     exports = []
-    for s in (PollStore(tmp_path / "polls.sqlite3"), _redis_store(redis)):
+    for s in (PollStore(tmp_path / "polls.sqlite3"), _redis_store(redis), _pg_store(postgres)):
         one, two = s.lecture("L1"), s.lecture("L2")
         p1 = _ask(s, one)
         s.answer(p1.poll_id, "alice", 1)
@@ -143,9 +161,10 @@ def test_both_stores_export_the_same_csv(tmp_path: Path, redis: RedisServer) -> 
         s.answer(p2.poll_id, "carol", 0)
         exports.append((s.export_csv_text(), s.export_csv_text(["L2"])))
         s.close()
-    assert _rows(exports[0][0]) == _rows(exports[1][0])
-    assert _rows(exports[0][1]) == _rows(exports[1][1])
-    assert "'=HYPERLINK(evil)" in exports[1][0]  # defused in the Redis export too
+    for other in exports[1:]:
+        assert _rows(exports[0][0]) == _rows(other[0])
+        assert _rows(exports[0][1]) == _rows(other[1])
+        assert "'=HYPERLINK(evil)" in other[0]  # defused in every export
 
 
 def test_a_redis_outage_is_said_once_and_nothing_raises_out_of_a_vote(
@@ -167,3 +186,72 @@ def test_a_redis_outage_is_said_once_and_nothing_raises_out_of_a_vote(
                 _ask(store, lecture)
         assert sum("Redis went away" in r.getMessage() for r in caplog.records) == 1
         assert not store.available
+
+
+def test_two_workers_on_one_postgres_share_the_polls(postgres: PostgresServer) -> None:
+    first = _pg_store(postgres)
+    second = PostgresPollStore(postgres.url)  # another worker, its own connection
+    try:
+        assert first.lecture("Shared") == second.lecture("Shared")
+        poll = _ask(first, first.lecture("Shared"))
+        assert second.current_poll(second.lecture("Shared")) == poll
+
+        def vote(store: PostgresPollStore, k: int) -> None:
+            for j in range(30):
+                assert store.answer(poll.poll_id, f"w{k}-{j}", j % 3)
+
+        pairs = enumerate((first, second))
+        threads = [threading.Thread(target=vote, args=(s, k)) for k, s in pairs]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert first.counts(poll.poll_id, 3) == second.counts(poll.poll_id, 3) == [20, 20, 20]
+        second.set_status(poll.poll_id, "closed")
+        assert first.answer(poll.poll_id, "late", 0) is False  # closed on the other worker
+        assert first.current_poll(poll.lecture_id) is None
+    finally:
+        first.close()
+        second.close()
+
+
+def test_a_postgres_outage_is_said_once_and_the_store_comes_back(
+    caplog: pytest.LogCaptureFixture,
+) -> None:
+    from app.lecture.store import PollStoreError
+
+    with postgres_server() as server:
+        store = PostgresPollStore(server.url)
+        lecture = store.lecture("Outage")
+        poll = _ask(store, lecture)
+        assert store.answer(poll.poll_id, "s1", 0)
+        server.stop()
+        with caplog.at_level("WARNING"):
+            assert store.answer(poll.poll_id, "s2", 1) is False  # not acknowledged
+            assert store.counts(poll.poll_id, 3) == [0, 0, 0]
+            assert store.current_poll(lecture) is None
+            with pytest.raises(PollStoreError, match=r"poll store \(PostgreSQL\) is not reachable"):
+                _ask(store, lecture)
+            assert not store.available
+            server.restart()
+            deadline = time.monotonic() + 20
+            while not store.answer(poll.poll_id, "s3", 2):  # reconnects, at most once a second
+                assert time.monotonic() < deadline, "the store never came back"
+                time.sleep(0.2)
+        assert store.available
+        assert store.counts(poll.poll_id, 3) == [1, 0, 1]  # s1 kept; s2 was never acknowledged
+        messages = [r.getMessage() for r in caplog.records]
+        assert sum("PostgreSQL went away" in m for m in messages) == 1
+        assert sum("PostgreSQL is back" in m for m in messages) == 1
+        store.close()
+
+
+def test_a_postgres_that_does_not_answer_is_named_with_the_fix() -> None:
+    from app.lecture.store import PollStoreError
+
+    url = f"postgresql://someone:secret@127.0.0.1:{free_port()}/x"
+    with pytest.raises(PollStoreError) as caught:
+        PostgresPollStore(url)
+    message = str(caught.value)
+    assert "--db postgresql://someone@127.0.0.1" in message and "leave out --db" in message
+    assert "secret" not in message  # a password never reaches a screen

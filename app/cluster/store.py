@@ -121,22 +121,24 @@ def _outage(fallback: Any, what: str = "polls", store: str = "poll store") -> An
     not acknowledged (the student's card does not show it), which is the truth.
     ``fallback`` is a value, a callable that makes one, or an exception class to raise
     (naming ``store``); ``what`` names the data in the log. The store has ``_errors``
-    (the exceptions that mean Redis is away) and ``available``."""
+    (the exceptions that mean its database is away), ``available``, and may name its
+    database in ``engine`` (default "Redis")."""
 
     def wrap(method: Any) -> Any:
         @functools.wraps(method)
         def guarded(self: Any, *args: Any, **kwargs: Any) -> Any:
+            engine = getattr(self, "engine", "Redis")
             try:
                 out = method(self, *args, **kwargs)
             except self._errors as exc:
                 if self.available:
-                    log.warning("Redis went away (%s); %s wait until it is back", exc, what)
+                    log.warning("%s went away (%s); %s wait until it is back", engine, exc, what)
                 self.available = False
                 if isinstance(fallback, type) and issubclass(fallback, Exception):
-                    raise fallback(f"the {store} (Redis) is not reachable: {exc}") from None
+                    raise fallback(f"the {store} ({engine}) is not reachable: {exc}") from None
                 return fallback() if callable(fallback) else fallback
             if not self.available:
-                log.warning("Redis is back; %s are stored again", what)
+                log.warning("%s is back; %s are stored again", engine, what)
             self.available = True
             return out
 
