@@ -25,7 +25,7 @@ commands:
   check-lessons [DIR]   validate every lesson file (default: the lessons that ship
                         with the app); prints each error with file, step and field,
                         exits 1 if there is any error
-  export-polls [--db PATH] [--lecture NAME] [-o FILE]
+  export-polls [--db PATH|URL] [--lecture NAME] [-o FILE]
                         write the answers of lecture polls as CSV
 
 examples:
@@ -81,6 +81,15 @@ def _redis_url(text: str) -> str:
             f"--redis must be a URL such as redis://127.0.0.1:6379/0 (got {text!r})"
         )
     return text
+
+
+def _db_url(text: str) -> str:
+    from app.cluster.pgstore import check_db_url
+
+    try:
+        return check_db_url(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def _per_minute(text: str) -> int:
@@ -245,6 +254,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="URL",
         help="Redis the workers share, e.g. redis://127.0.0.1:6379/0",
     )
+    cluster.add_argument(
+        "--db",
+        type=_db_url,
+        default=None,
+        metavar="URL",
+        help="PostgreSQL for polls, answers and lesson progress, shared by every worker, "
+        "e.g. postgresql://rdl@127.0.0.1/rdl (psycopg 3; default: SQLite, or Redis with --redis)",
+    )
     cluster.add_argument("--worker-id", type=int, default=None, help=argparse.SUPPRESS)
     cluster.add_argument("--public-address", default=None, help=argparse.SUPPRESS)
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
@@ -295,6 +312,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error(f"{', '.join(given)}: these options need --lecture")
     if args.lecture_name is not None and not args.lecture_name.strip():
         parser.error("--lecture-name needs a name")
+    if args.db is not None and args.lecture_db is not None:
+        parser.error("--db and --lecture-db name two places for the polls: give one")
     if args.workers > 1 and not args.redis:
         parser.error("--workers needs --redis (the workers share state through Redis)")
     if args.lecture and (args.arm != "lecture2" or args.robot is not None):
@@ -328,6 +347,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         lecture_new_ids_per_minute=args.new_ids_per_minute,
         workers=args.workers,
         redis_url=args.redis,
+        db_url=args.db,
         worker_id=args.worker_id,
         verbose=args.worker_id is None,  # a worker's supervisor prints the addresses
         public_address=args.public_address,
@@ -340,8 +360,8 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return serve_cluster(config)
     if config.lecture and config.redis_url is None:
-        # Open and lock the poll file before anything listens: a lecture that cannot
-        # start must not leave an ordinary, unguarded app in front of the class.
+        # Open and lock the poll file (or reach --db) before anything listens: a lecture
+        # that cannot start must not leave an ordinary, unguarded app in front of the class.
         from app.lecture.setup import LectureStartError, prepare_lecture
 
         try:

@@ -46,6 +46,10 @@ class AppConfig:
       embedded default, one process and no other service.
     - ``redis_url``: Redis for what the workers share (each browser's state, the
       lecture); None without ``--redis``.
+    - ``db_url``: a PostgreSQL database (``--db postgresql://...``) for the lecture's
+      polls and answers and the students' lesson progress, shared by every worker and
+      machine (app.cluster.pgstore); None keeps them in the SQLite files (one
+      process) or, with ``--redis``, in Redis.
     - ``worker_id``: set in a worker started by the supervisor (internal).
     - ``public_address``: ``host:port`` browsers use to reach a worker behind nginx.
     - ``lecture_new``: start a fresh lecture even when one of that name exists
@@ -70,6 +74,7 @@ class AppConfig:
     lecture_name: str | None = None
     workers: int = 1
     redis_url: str | None = None
+    db_url: str | None = None
     worker_id: int | None = None
     public_address: str | None = None
     lecture_new: bool = False

@@ -18,15 +18,16 @@ services:
     image: postgres:15
     environment:
       POSTGRES_USER: rdl
-      POSTGRES_PASSWORD: change-me
+      POSTGRES_PASSWORD: ${RDL_DB_PASSWORD:-change-me}
       POSTGRES_DB: rdl
     volumes: [pg-data:/var/lib/postgresql/data]
   app1: &app
     build: {context: .., dockerfile: deploy/Dockerfile}
+    # Redis: each browser's state and the lecture's live traffic; PostgreSQL (--db):
+    # polls, answers and lesson progress, the records kept for the course.
     command: ["--host", "0.0.0.0", "--port", "8080", "--redis", "redis://redis:6379/0",
+              "--db", "postgresql://rdl:${RDL_DB_PASSWORD:-change-me}@postgres:5432/rdl",
               "--public-host", "${RDL_PUBLIC_HOST:-localhost}"]
-    environment:
-      RDL_PROGRESS_DB: /srv/progress.sqlite3
     depends_on: [redis, postgres]
   app2: *app
 volumes:

@@ -121,5 +121,6 @@ def test_compose_file_names_every_service_and_the_tls_readme_exists() -> None:
     for service in ("nginx:", "redis:", "postgres:", "app1:", "app2:"):
         assert re.search(rf"(?m)^  {service}", compose), service
     assert "--redis" in compose
+    assert '"--db", "postgresql://rdl:' in compose  # polls and progress in the database
     readme = (DEPLOY / "README.md").read_text()
     assert "wss://" in readme and "ssl_certificate" in readme

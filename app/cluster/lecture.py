@@ -79,11 +79,22 @@ def prepare_shared_lecture(config: Any, bus: Bus) -> Any:
     from app.lecture.setup import PreparedLecture
     from app.lecture.store import default_lecture_name
 
-    store = RedisPollStore(bus.client)
+    store, where = shared_poll_store(config, bus.client, bus.url)
     name = (config.lecture_name or default_lecture_name()).strip()
     summary = store.summary(name)
     resumed = summary if summary is not None and summary.polls > 0 else None
-    return PreparedLecture(f"Redis {bus.url}", store, NoLock(), name, resumed, None)  # type: ignore[arg-type]
+    return PreparedLecture(where, store, NoLock(), name, resumed, None)  # type: ignore[arg-type]
+
+
+def shared_poll_store(config: Any, client: Any, redis_url: str) -> tuple[Any, str]:
+    """The poll store every worker shares, and its name for the notice: the PostgreSQL
+    database of ``--db`` if given, else Redis."""
+    url = getattr(config, "db_url", None)
+    if url:
+        from app.cluster.pgstore import PostgresPollStore, shown_url
+
+        return PostgresPollStore(str(url)), f"PostgreSQL {shown_url(str(url))}"
+    return RedisPollStore(client), f"Redis {redis_url}"
 
 
 class SharedPresenterKeys(PresenterKeys):

@@ -43,6 +43,8 @@ def worker_command(config: AppConfig, index: int) -> list[str]:
     """The command line of worker ``index`` (loopback, any free port)."""
     cmd = [sys.executable, "-m", "app", "--host", "127.0.0.1", "--port", "0"]
     cmd += ["--worker-id", str(index), "--redis", str(config.redis_url)]
+    if config.db_url:
+        cmd += ["--db", config.db_url]
     cmd += ["--public-address", _public(config)]
     for name in _front_names(config):
         cmd += ["--public-host", name]
@@ -240,15 +242,16 @@ def _prepare_lecture(config: AppConfig) -> tuple[AppConfig, str, str]:
     import redis
 
     from app.cluster.bus import PREFIX
-    from app.cluster.lecture import NoLock
-    from app.cluster.store import RedisPollStore
+    from app.cluster.lecture import NoLock, shared_poll_store
     from app.lecture.keys import new_key
     from app.lecture.setup import choose_lecture
 
     client = redis.Redis.from_url(str(config.redis_url), socket_timeout=2.0)
     try:
-        store = RedisPollStore(client)
-        prepared = choose_lecture(config, f"Redis {config.redis_url}", store, NoLock())
+        store, where = shared_poll_store(config, client, str(config.redis_url))
+        prepared = choose_lecture(config, where, store, NoLock())
+        if config.db_url:
+            store.close()
         key = new_key()
         pipe = client.pipeline(transaction=True)
         pipe.set(f"{PREFIX}lecture:{prepared.name}:key", key)

@@ -1,6 +1,6 @@
 """``robot-dynamics-lab export-polls``: the answers of lecture polls as CSV.
 
-    robot-dynamics-lab export-polls [--db PATH] [--lecture NAME ...] [-o FILE]
+    robot-dynamics-lab export-polls [--db PATH|postgresql://...] [--lecture NAME ...] [-o FILE]
 
 Writes one row per answer (columns in ``app.lecture.store.CSV_COLUMNS``) to FILE,
 or to standard output. Every text cell is made safe against spreadsheet formulas
@@ -30,9 +30,10 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument(
         "--db",
-        metavar="PATH",
+        metavar="PATH|URL",
         default=None,
-        help=f"the lecture poll file (default: {default_db_path()})",
+        help=f"the lecture poll file (default: {default_db_path()}), or the PostgreSQL "
+        "database of a server started with --db postgresql://...",
     )
     parser.add_argument(
         "--lecture",
@@ -50,12 +51,19 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the command; returns the exit code."""
     args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
-    path = Path(args.db) if args.db else default_db_path()
-    if not path.is_file():
+    in_database = bool(args.db) and str(args.db).startswith(("postgresql://", "postgres://"))
+    path: Path | str = Path(args.db) if args.db and not in_database else default_db_path()
+    if not in_database and not Path(path).is_file():
         print(f"error: no poll file at {path}", file=sys.stderr)
         return 1
     try:
-        store = PollStore(path)
+        if in_database:
+            from app.cluster.pgstore import PostgresPollStore
+
+            store: PollStore = PostgresPollStore(args.db)
+            path = store.path
+        else:
+            store = PollStore(path)
     except PollStoreError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1

@@ -116,6 +116,11 @@ def prepare_lecture(config: Any, *, hand_over: bool = False) -> PreparedLecture:
     Raises ``LectureStartError`` naming the file and the fix. With ``hand_over``
     the result is kept for ``start_lecture`` of this process (``app.cli``).
     """
+    if getattr(config, "db_url", None):
+        prepared = _prepare_in_database(config)
+        if hand_over:
+            _handed_over.append(prepared)
+        return prepared
     db_path = Path(getattr(config, "lecture_db", None) or default_db_path()).expanduser()
     lock = LectureFileLock(db_path)
     try:
@@ -138,6 +143,33 @@ def prepare_lecture(config: Any, *, hand_over: bool = False) -> PreparedLecture:
     if hand_over:
         _handed_over.append(prepared)
     return prepared
+
+
+def _prepare_in_database(config: Any) -> PreparedLecture:
+    """The polls in the PostgreSQL database of ``--db``: no file, no lock (each change
+    is one transaction)."""
+    from app.cluster.lecture import NoLock
+    from app.cluster.pgstore import PostgresPollStore
+
+    try:
+        store = PostgresPollStore(str(config.db_url))
+    except PollStoreError as exc:
+        raise LectureStartError(str(exc)) from None
+    try:
+        return _choose(config, _where(config), store, NoLock())  # type: ignore[arg-type]
+    except Exception:
+        store.close()
+        raise
+
+
+def _where(config: Any) -> Path | str:
+    """Where the polls are kept, as the notice names it."""
+    url = getattr(config, "db_url", None)
+    if url:
+        from app.cluster.pgstore import shown_url
+
+        return f"PostgreSQL {shown_url(str(url))}"
+    return Path(getattr(config, "lecture_db", None) or default_db_path()).expanduser()
 
 
 def _choose(
@@ -173,7 +205,7 @@ def choose_lecture(config: Any, where: Path | str, store: Any, lock: Any) -> Pre
 
 
 def _take_handed_over(config: Any) -> PreparedLecture | None:
-    wanted = Path(getattr(config, "lecture_db", None) or default_db_path()).expanduser()
+    wanted = _where(config)
     for prepared in list(_handed_over):
         if prepared.db_path == wanted:
             _handed_over.remove(prepared)

@@ -191,8 +191,18 @@ def build_catalogue(
 
 
 def _shared(app: LabAPI) -> Any:
-    """The Redis progress store when the server runs with ``--redis`` (progress then
-    follows a student to any worker, on any machine), else None (the SQLite file)."""
+    """The shared progress store: PostgreSQL with ``--db``, else Redis with ``--redis``
+    (progress then follows a student to any worker, on any machine), else None (the
+    SQLite file)."""
+    db_url = getattr(app.config, "db_url", None)
+    if db_url:
+        from app.cluster.pgstore import PostgresProgressStore
+
+        try:
+            return PostgresProgressStore(str(db_url))
+        except Exception as exc:  # PostgreSQL away at start: this machine's file instead
+            log.warning("lesson progress stays on this machine (%s)", exc)
+            return None
     url = getattr(app.config, "redis_url", None)
     if not url:
         return None
