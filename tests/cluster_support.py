@@ -23,10 +23,17 @@ class RedisServer:
 
     proc: subprocess.Popen[bytes]
     port: int
+    workdir: str = ""
 
     @property
     def url(self) -> str:
         return f"redis://127.0.0.1:{self.port}/0"
+
+    def restart(self) -> None:
+        """Start the stopped server again on the same port (empty: no persistence)."""
+        self.stop()
+        self.proc = _start_redis(self.port, self.workdir)
+        _wait_for_redis(self)
 
     def cli(self, *args: str) -> str:
         out = subprocess.run(
@@ -44,42 +51,37 @@ class RedisServer:
             self.proc.wait(10)
 
 
-@contextlib.contextmanager
-def redis_server() -> Iterator[RedisServer]:
-    """Start redis-server on a free loopback port; stop it afterwards."""
+def _start_redis(port: int, workdir: str) -> subprocess.Popen[bytes]:
     binary = shutil.which("redis-server")
     assert binary, "redis-server is not installed (.ci/run installs it from Debian)"
-    port = free_port()
-    workdir = tempfile.mkdtemp(prefix="rdl-redis-")
-    proc = subprocess.Popen(
-        [
-            binary,
-            "--port",
-            str(port),
-            "--bind",
-            "127.0.0.1",
-            "--save",
-            "",
-            "--appendonly",
-            "no",
-            "--dir",
-            workdir,
-        ],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    server = RedisServer(proc, port)
+    return subprocess.Popen(
+        [binary, "--port", str(port), "--bind", "127.0.0.1", "--save", "",
+         "--appendonly", "no", "--dir", workdir],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+
+
+def _wait_for_redis(server: RedisServer) -> None:
     deadline = time.monotonic() + 10
     while True:
         try:
             if server.cli("ping") == "PONG":
-                break
+                return
         except subprocess.CalledProcessError:
             pass
         if time.monotonic() > deadline:
             server.stop()
             raise RuntimeError("redis-server did not start")
         time.sleep(0.05)
+
+
+@contextlib.contextmanager
+def redis_server() -> Iterator[RedisServer]:
+    """Start redis-server on a free loopback port; stop it afterwards."""
+    port = free_port()
+    workdir = tempfile.mkdtemp(prefix="rdl-redis-")
+    server = RedisServer(_start_redis(port, workdir), port, workdir)
+    _wait_for_redis(server)
     try:
         yield server
     finally:

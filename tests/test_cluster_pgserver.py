@@ -2,7 +2,8 @@
 PostgreSQL, and the command line around it (a private PostgreSQL on 127.0.0.1).
 
 The stores' contract on PostgreSQL is tested beside SQLite and Redis in
-tests/test_cluster_store.py and tests/test_cluster_progress.py; two workers on one
+tests/test_cluster_store.py and tests/test_cluster_progress.py (with a server whose
+lesson progress goes to the database); two workers on one
 database, with a worker killed during a poll, in tests/test_cluster_lecture.py.
 """
 
@@ -16,11 +17,10 @@ from pathlib import Path
 import pytest
 from cluster_support import PostgresServer, drop_schema, postgres_server
 
-from app.cluster.pgstore import PostgresPollStore, PostgresProgressStore, shown_url
+from app.cluster.pgstore import PostgresPollStore, shown_url
 from app.config import AppConfig
 from app.lecture.setup import PreparedLecture, prepare_lecture
 from app.lecture.store import PollOption, default_lecture_name
-from app.lessons.progress import LessonProgress
 
 SID = "pg-student-0001"
 
@@ -69,28 +69,6 @@ def test_a_lecture_with_db_keeps_its_polls_in_postgres_and_resumes_them(
         for prepared in held:
             prepared.store.close()
             prepared.lock.release()
-
-
-def test_a_server_started_with_db_keeps_lesson_progress_there(
-    postgres: PostgresServer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
-) -> None:
-    from app.server import start
-
-    drop_schema(postgres.url)
-    monkeypatch.setenv("RDL_PROGRESS_DB", str(tmp_path / "unused.sqlite3"))
-    app = start(AppConfig(port=0, verbose=False, db_url=postgres.url))
-    try:
-        assert app.wait_ready(120)
-        app.lessons_loader.join(120)
-        store = app.lessons.store
-        assert isinstance(store, PostgresProgressStore)
-        store.set_position(SID, "06_example_two_link", 2)
-        other = PostgresProgressStore(postgres.url)  # a server on another machine
-        assert other.position(SID, "06_example_two_link") == LessonProgress(2, 2)
-        other.close()
-    finally:
-        app.stop()
-    assert not (tmp_path / "unused.sqlite3").exists()
 
 
 def test_the_poll_export_reads_the_database(postgres: PostgresServer, tmp_path: Path) -> None:

@@ -110,15 +110,35 @@ def test_long_answers_are_cut_and_bad_input_is_refused_by_name(store: Any) -> No
         store.record_attempt(SID, "07_general_form", 1, "x", "maybe")
 
 
-def test_two_workers_share_progress_and_concurrent_writes_all_count(redis: RedisServer) -> None:
-    first, second = RedisProgressStore(_client(redis)), RedisProgressStore(_client(redis))
-    _client(redis).flushdb()
+@pytest.fixture(params=["redis", "postgres"])
+def two_workers(request: pytest.FixtureRequest) -> Iterator[tuple[Any, Any]]:
+    """Two stores on one shared database, as two workers have (each its own connection)."""
+    if request.param == "redis":
+        server = request.getfixturevalue("redis")
+        _client(server).flushdb()
+        pair: tuple[Any, Any] = (
+            RedisProgressStore(_client(server)),
+            RedisProgressStore(_client(server)),
+        )
+    else:
+        server = request.getfixturevalue("postgres")
+        drop_schema(server.url)
+        pair = (PostgresProgressStore(server.url), PostgresProgressStore(server.url))
+    yield pair
+    for store in pair:
+        store.close()
+
+
+def test_two_workers_share_progress_and_concurrent_writes_all_count(
+    two_workers: tuple[Any, Any],
+) -> None:
+    first, second = two_workers
     first.set_position(SID, "09_matrix_form", 5)
     assert second.position(SID, "09_matrix_form") == LessonProgress(5, 5)  # another worker
     second.set_position(SID, "09_matrix_form", 2)
     assert first.position(SID, "09_matrix_form") == LessonProgress(2, 5)
 
-    def attempts(store: RedisProgressStore) -> None:
+    def attempts(store: Any) -> None:
         for _ in range(50):
             store.record_attempt(SID, "09_matrix_form", 3, "x", "wrong")
 
@@ -130,74 +150,58 @@ def test_two_workers_share_progress_and_concurrent_writes_all_count(redis: Redis
     assert first.answer(SID, "09_matrix_form", 3).attempts == 100  # none lost
 
 
-def test_a_redis_outage_reads_nothing_and_refuses_writes_by_name() -> None:
-    with redis_server() as server:
-        store = RedisProgressStore(_client(server))
+@pytest.mark.parametrize("engine", ["Redis", "PostgreSQL"])
+def test_an_outage_reads_nothing_and_refuses_writes_by_name(engine: str) -> None:
+    if engine == "Redis":
+        context: Any = redis_server()
+        make: Any = lambda server: RedisProgressStore(_client(server))  # noqa: E731
+    else:
+        context, make = postgres_server(), lambda server: PostgresProgressStore(server.url)
+    with context as server:
+        store = make(server)
         store.set_position(SID, "05_joint_torque", 4)
         server.stop()
         assert store.position(SID, "05_joint_torque") is None  # the lesson still opens
         assert store.answers(SID, "05_joint_torque") == {}
         assert not store.lesson_active(SID)
-        with pytest.raises(RuntimeError, match=r"progress store \(Redis\) is not reachable"):
+        with pytest.raises(RuntimeError, match=rf"progress store \({engine}\) is not reachable"):
             store.set_position(SID, "05_joint_torque", 5)
         assert not store.available
+        store.close()
 
 
-def test_a_server_started_with_redis_keeps_lesson_progress_there(
-    redis: RedisServer, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+@pytest.mark.parametrize("option", ["redis", "db"])
+def test_a_server_started_with_redis_or_db_keeps_lesson_progress_there(
+    option: str,
+    request: pytest.FixtureRequest,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
+    """``--redis`` puts the progress in Redis; ``--db`` (with or without it) in PostgreSQL."""
     from app.config import AppConfig
     from app.server import start
 
     monkeypatch.setenv("RDL_PROGRESS_DB", str(tmp_path / "unused.sqlite3"))
-    app = start(AppConfig(port=0, verbose=False, redis_url=redis.url))
+    if option == "redis":
+        redis = request.getfixturevalue("redis")
+        config = AppConfig(port=0, verbose=False, redis_url=redis.url)
+        kind: type = RedisProgressStore
+        other: Any = RedisProgressStore(_client(redis))  # a worker on another machine
+    else:
+        postgres = request.getfixturevalue("postgres")
+        drop_schema(postgres.url)
+        config = AppConfig(port=0, verbose=False, db_url=postgres.url)
+        kind = PostgresProgressStore
+        other = PostgresProgressStore(postgres.url)
+    app = start(config)
     try:
         assert app.wait_ready(120)
         app.lessons_loader.join(120)
         store = app.lessons.store
-        assert isinstance(store, RedisProgressStore)
+        assert isinstance(store, kind)
         store.set_position(SID, "06_example_two_link", 2)
-        other = RedisProgressStore(_client(redis))  # a worker on another machine
         assert other.position(SID, "06_example_two_link") == LessonProgress(2, 2)
     finally:
         app.stop()
+        other.close()
     assert not (tmp_path / "unused.sqlite3").exists()
-
-
-def test_two_workers_on_one_postgres_share_progress_and_all_writes_count(
-    postgres: PostgresServer,
-) -> None:
-    drop_schema(postgres.url)
-    first, second = PostgresProgressStore(postgres.url), PostgresProgressStore(postgres.url)
-    try:
-        first.set_position(SID, "09_matrix_form", 5)
-        assert second.position(SID, "09_matrix_form") == LessonProgress(5, 5)
-        second.set_position(SID, "09_matrix_form", 2)
-        assert first.position(SID, "09_matrix_form") == LessonProgress(2, 5)
-
-        def attempts(store: PostgresProgressStore) -> None:
-            for _ in range(40):
-                store.record_attempt(SID, "09_matrix_form", 3, "x", "wrong")
-
-        threads = [threading.Thread(target=attempts, args=(s,)) for s in (first, second)]
-        for thread in threads:
-            thread.start()
-        for thread in threads:
-            thread.join()
-        assert first.answer(SID, "09_matrix_form", 3).attempts == 80  # none lost
-    finally:
-        first.close()
-        second.close()
-
-
-def test_a_postgres_outage_reads_nothing_and_refuses_writes_by_name() -> None:
-    with postgres_server() as server:
-        store = PostgresProgressStore(server.url)
-        store.set_position(SID, "05_joint_torque", 4)
-        server.stop()
-        assert store.position(SID, "05_joint_torque") is None  # the lesson still opens
-        assert store.answers(SID, "05_joint_torque") == {}
-        with pytest.raises(RuntimeError, match=r"progress store \(PostgreSQL\) is not reachable"):
-            store.set_position(SID, "05_joint_torque", 5)
-        assert not store.available
-        store.close()

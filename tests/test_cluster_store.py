@@ -167,27 +167,6 @@ def test_every_store_exports_the_same_csv(
         assert "'=HYPERLINK(evil)" in other[0]  # defused in every export
 
 
-def test_a_redis_outage_is_said_once_and_nothing_raises_out_of_a_vote(
-    caplog: pytest.LogCaptureFixture,
-) -> None:
-    from app.lecture.store import PollStoreError
-
-    with redis_server() as server:
-        store = _redis_store(server)
-        lecture = store.lecture("Outage")
-        poll = _ask(store, lecture)
-        assert store.answer(poll.poll_id, "s1", 0)
-        server.stop()
-        with caplog.at_level("WARNING"):
-            assert store.answer(poll.poll_id, "s2", 1) is False  # not acknowledged
-            assert store.counts(poll.poll_id, 3) == [0, 0, 0]
-            assert store.current_poll(lecture) is None
-            with pytest.raises(PollStoreError, match="not reachable"):
-                _ask(store, lecture)
-        assert sum("Redis went away" in r.getMessage() for r in caplog.records) == 1
-        assert not store.available
-
-
 def test_two_workers_on_one_postgres_share_the_polls(postgres: PostgresServer) -> None:
     first = _pg_store(postgres)
     second = PostgresPollStore(postgres.url)  # another worker, its own connection
@@ -215,13 +194,16 @@ def test_two_workers_on_one_postgres_share_the_polls(postgres: PostgresServer) -
         second.close()
 
 
-def test_a_postgres_outage_is_said_once_and_the_store_comes_back(
-    caplog: pytest.LogCaptureFixture,
+@pytest.mark.parametrize("engine", ["Redis", "PostgreSQL"])
+def test_an_outage_is_said_once_nothing_raises_out_of_a_vote_and_the_store_comes_back(
+    engine: str, caplog: pytest.LogCaptureFixture
 ) -> None:
     from app.lecture.store import PollStoreError
 
-    with postgres_server() as server:
-        store = PostgresPollStore(server.url)
+    servers = {"Redis": (redis_server, _redis_store), "PostgreSQL": (postgres_server, _pg_store)}
+    start_server, make_store = servers[engine]
+    with start_server() as server:
+        store: Any = make_store(server)  # type: ignore[operator]
         lecture = store.lecture("Outage")
         poll = _ask(store, lecture)
         assert store.answer(poll.poll_id, "s1", 0)
@@ -230,19 +212,22 @@ def test_a_postgres_outage_is_said_once_and_the_store_comes_back(
             assert store.answer(poll.poll_id, "s2", 1) is False  # not acknowledged
             assert store.counts(poll.poll_id, 3) == [0, 0, 0]
             assert store.current_poll(lecture) is None
-            with pytest.raises(PollStoreError, match=r"poll store \(PostgreSQL\) is not reachable"):
+            with pytest.raises(PollStoreError, match=rf"poll store \({engine}\) is not reachable"):
                 _ask(store, lecture)
             assert not store.available
             server.restart()
+            if engine == "Redis":  # this Redis keeps nothing: the poll is asked again
+                poll = _ask(store, store.lecture("Outage"))
             deadline = time.monotonic() + 20
-            while not store.answer(poll.poll_id, "s3", 2):  # reconnects, at most once a second
+            while not store.answer(poll.poll_id, "s3", 2):  # reconnects
                 assert time.monotonic() < deadline, "the store never came back"
                 time.sleep(0.2)
         assert store.available
-        assert store.counts(poll.poll_id, 3) == [1, 0, 1]  # s1 kept; s2 was never acknowledged
+        if engine == "PostgreSQL":  # s1 kept; s2 was never acknowledged
+            assert store.counts(poll.poll_id, 3) == [1, 0, 1]
         messages = [r.getMessage() for r in caplog.records]
-        assert sum("PostgreSQL went away" in m for m in messages) == 1
-        assert sum("PostgreSQL is back" in m for m in messages) == 1
+        assert sum(f"{engine} went away" in m for m in messages) == 1
+        assert sum(f"{engine} is back" in m for m in messages) == 1
         store.close()
 
 

@@ -33,7 +33,9 @@ from contextlib import contextmanager
 from typing import Any, Protocol
 
 from app.cluster.store import _outage
+from app.lecture.store import SCHEMA_SQL as POLL_SCHEMA
 from app.lecture.store import PollStore, PollStoreError
+from app.lessons.progress import SCHEMA_SQL as PROGRESS_SCHEMA
 from app.lessons.progress import AnswerRecord, ProgressStore
 
 __all__ = ["SCHEMA", "PostgresPollStore", "PostgresProgressStore", "check_db_url"]
@@ -47,72 +49,17 @@ MAX_URL_CHARS = 500
 RECONNECT_EVERY_S = 1.0
 CONNECT_TIMEOUT_S = 5
 
-_POLL_TABLES = """
-CREATE TABLE IF NOT EXISTS lectures (
-    id BIGSERIAL PRIMARY KEY,
-    name TEXT NOT NULL UNIQUE,
-    started_at TEXT NOT NULL
-);
-CREATE TABLE IF NOT EXISTS polls (
-    id BIGSERIAL PRIMARY KEY,
-    lecture_id BIGINT NOT NULL REFERENCES lectures(id),
-    source TEXT NOT NULL,
-    question_text TEXT NOT NULL,
-    question_html TEXT NOT NULL,
-    options_json TEXT NOT NULL,
-    correct_index INTEGER,
-    status TEXT NOT NULL CHECK (status IN ('open', 'revealed', 'closed')),
-    opened_at TEXT NOT NULL,
-    revealed_at TEXT,
-    closed_at TEXT
-);
-CREATE TABLE IF NOT EXISTS answers (
-    poll_id BIGINT NOT NULL REFERENCES polls(id),
-    student TEXT NOT NULL,
-    option_index INTEGER NOT NULL,
-    answered_at TEXT NOT NULL,
-    changes INTEGER NOT NULL DEFAULT 0,
-    PRIMARY KEY (poll_id, student)
-);
-CREATE INDEX IF NOT EXISTS answers_by_student ON answers (student);
-CREATE TABLE IF NOT EXISTS signins (
-    lecture_id BIGINT NOT NULL REFERENCES lectures(id),
-    student TEXT NOT NULL,
-    name TEXT NOT NULL,
-    signed_at TEXT NOT NULL,
-    PRIMARY KEY (lecture_id, student)
-);
-"""
 
-_PROGRESS_TABLES = """
-CREATE TABLE IF NOT EXISTS position (
-    student TEXT NOT NULL,
-    lesson TEXT NOT NULL,
-    step INTEGER NOT NULL,
-    furthest INTEGER NOT NULL,
-    updated DOUBLE PRECISION NOT NULL,
-    PRIMARY KEY (student, lesson)
-);
-CREATE TABLE IF NOT EXISTS last_lesson (
-    student TEXT PRIMARY KEY,
-    lesson TEXT NOT NULL,
-    updated DOUBLE PRECISION NOT NULL,
-    active INTEGER NOT NULL DEFAULT 1
-);
-CREATE TABLE IF NOT EXISTS answer (
-    student TEXT NOT NULL,
-    lesson TEXT NOT NULL,
-    step INTEGER NOT NULL,
-    last_answer TEXT NOT NULL DEFAULT '',
-    last_status TEXT NOT NULL DEFAULT '',
-    attempts INTEGER NOT NULL DEFAULT 0,
-    solved INTEGER NOT NULL DEFAULT 0,
-    hints_shown INTEGER NOT NULL DEFAULT 0,
-    revealed INTEGER NOT NULL DEFAULT 0,
-    updated DOUBLE PRECISION NOT NULL,
-    PRIMARY KEY (student, lesson, step)
-);
-"""
+def _on_postgres(sqlite_schema: str) -> str:
+    """The SQLite schema in PostgreSQL's types: an INTEGER PRIMARY KEY numbers itself
+    there as SERIAL does here, and SQLite's REAL is an 8-byte float (DOUBLE PRECISION)."""
+    return sqlite_schema.replace("INTEGER PRIMARY KEY", "SERIAL PRIMARY KEY").replace(
+        " REAL ", " DOUBLE PRECISION "
+    )
+
+
+_POLL_TABLES = _on_postgres(POLL_SCHEMA)
+_PROGRESS_TABLES = _on_postgres(PROGRESS_SCHEMA)
 
 
 def check_db_url(text: str) -> str:
@@ -239,21 +186,26 @@ def _connect_or_explain(url: str, tables: str, what: str) -> PgConnection:
         ) from None
 
 
-_PG = "PostgreSQL"
+def _attach(store: Any, url: str, tables: str, what: str) -> None:
+    """Give a SQLite store class's instance a PostgreSQL connection instead of a file:
+    ``path`` (the URL without its password, as notices name it), ``_lock``, ``_db``,
+    and what ``_outage`` reads (``_errors``, ``available``, ``engine``)."""
+    store.path = shown_url(url)
+    store._lock = threading.Lock()
+    store._db = _connect_or_explain(url, tables, what)
+    store._errors = store._db.errors
+    store.available = True
+    store.engine = "PostgreSQL"
 
 
 class PostgresPollStore(PollStore):
     """``PollStore`` on a PostgreSQL database shared by every worker (module docstring)."""
 
+    _errors: tuple[type[BaseException], ...]
+
     def __init__(self, url: str) -> None:  # no file to check or lock
-        self.path = shown_url(url)  # type: ignore[assignment]
-        self._lock = threading.Lock()
         self.file_lock = None
-        db = _connect_or_explain(url, _POLL_TABLES, "polls")
-        self._db = db  # type: ignore[assignment]
-        self._errors = db.errors
-        self.available = True
-        self.engine = _PG
+        _attach(self, url, _POLL_TABLES, "polls")
 
     def close(self) -> None:
         self._db.close()
@@ -295,13 +247,7 @@ class PostgresProgressStore(ProgressStore):
     """``ProgressStore`` on a PostgreSQL database shared by every worker."""
 
     def __init__(self, url: str) -> None:
-        self.path = shown_url(url)  # type: ignore[assignment]  # named in the tab's notices
-        self._lock = threading.Lock()
-        db = _connect_or_explain(url, _PROGRESS_TABLES, "lesson progress")
-        self._db = db  # type: ignore[assignment]
-        self._errors = db.errors
-        self.available = True
-        self.engine = _PG
+        _attach(self, url, _PROGRESS_TABLES, "lesson progress")
 
     def close(self) -> None:
         self._db.close()

@@ -80,7 +80,7 @@ CSV_COLUMNS: tuple[str, ...] = (
 )
 """Columns of the CSV export, one row per answer."""
 
-_SCHEMA = """
+SCHEMA_SQL = """
 CREATE TABLE IF NOT EXISTS lectures (
     id INTEGER PRIMARY KEY,
     name TEXT NOT NULL UNIQUE,
@@ -116,6 +116,7 @@ CREATE TABLE IF NOT EXISTS signins (
     PRIMARY KEY (lecture_id, student)
 );
 """
+"""The tables of the poll file (and, in PostgreSQL's types, of ``--db``)."""
 _SCHEMA_VERSION = 2
 _TABLES: dict[str, frozenset[str]] = {
     "lectures": frozenset({"id", "name", "started_at"}),
@@ -267,7 +268,7 @@ class PollStore:
         db.execute("PRAGMA synchronous=NORMAL")
         db.execute("PRAGMA foreign_keys=ON")
         with db:
-            db.executescript(_SCHEMA)
+            db.executescript(SCHEMA_SQL)
             db.execute(f"PRAGMA user_version = {_SCHEMA_VERSION}")
 
     def close(self) -> None:

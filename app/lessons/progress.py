@@ -34,7 +34,7 @@ __all__ = [
 ]
 
 _STUDENT_ID = re.compile(r"^[A-Za-z0-9_-]{8,64}$")
-_SCHEMA = """
+SCHEMA_SQL = """
 CREATE TABLE IF NOT EXISTS position (
     student TEXT NOT NULL,
     lesson TEXT NOT NULL,
@@ -63,6 +63,7 @@ CREATE TABLE IF NOT EXISTS answer (
     PRIMARY KEY (student, lesson, step)
 );
 """
+"""The tables of the progress file (and, in PostgreSQL's types, of ``--db``)."""
 
 
 def default_store_path() -> Path:
@@ -128,7 +129,7 @@ class ProgressStore:
         with self._lock:
             self._db.execute("PRAGMA journal_mode=WAL")
             self._db.execute("PRAGMA busy_timeout=5000")
-            self._db.executescript(_SCHEMA)
+            self._db.executescript(SCHEMA_SQL)
 
     def close(self) -> None:
         with self._lock:
