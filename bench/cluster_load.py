@@ -1,7 +1,8 @@
 """Explore-mode load against 1 worker and against 2 workers behind nginx, in one run.
 
     python bench/cluster_load.py [--students 25 50 100 150 200] [--seconds 10]
-                                 [--rate 10] [--time-limit 1500]
+                                 [--rate 10] [--time-limit 1500] [--followers 400]
+                                 [--fault-students 20] [--skip-explore]
 
 Each student is a raw websocket client speaking viser's wire format (msgpack
 windows compressed with zstd) that answers local-storage requests as a browser
@@ -15,6 +16,14 @@ redis-server) it steps N up and reports p50/p95 and the loss at each N, then the
 largest N at which p95 stays under 150 ms, and the ratio of the two (target: at
 least 1.7x with 2 workers on a 2-core machine). The load generator runs on the
 same machine and takes CPU of its own, which the figures include.
+
+Then, in the same run (bench/cluster_lecture.py), lecture mode over two workers:
+``--followers`` raw followers spread over both while the presenter, on one of them,
+moves θ1 at 20 Hz (target: follower p95 under 150 ms at 400), and the fault run: a
+poll open and answered by ``--fault-students`` students, the worker holding students
+but not the presenter killed with SIGKILL, and its students reconnecting (target:
+back within 5 s with their answers, none lost, the presenter still driving).
+``--followers 0`` or ``--fault-students 0`` skips a part; ``--skip-explore`` the first.
 
 Everything runs on 127.0.0.1 and every wait is bounded.
 """
@@ -250,13 +259,23 @@ def largest_ok(rows: list[dict]) -> int:
 async def main_async(args: argparse.Namespace) -> int:
     args.deadline = time.monotonic() + args.time_limit
     with redis_server() as redis:
-        print(
-            f"explore mode: each student moves its own θ1 at {args.rate:g} Hz for "
-            f"{args.seconds:g} s; target p95 < {TARGET_MS:g} ms",
-            flush=True,
-        )
-        one = await layout(1, args, None)
-        two = await layout(2, args, redis.url)
+        if not args.skip_explore:
+            await explore(args, redis.url)
+        if args.followers > 0:
+            await followers(args, redis.url)
+        if args.fault_students > 0:
+            fault(args, redis.url)
+    return 0
+
+
+async def explore(args: argparse.Namespace, redis_url: str) -> None:
+    print(
+        f"explore mode: each student moves its own θ1 at {args.rate:g} Hz for "
+        f"{args.seconds:g} s; target p95 < {TARGET_MS:g} ms",
+        flush=True,
+    )
+    one = await layout(1, args, None)
+    two = await layout(2, args, redis_url)
     n1, n2 = largest_ok(one), largest_ok(two)
     ratio = n2 / n1 if n1 else math.inf
     print(
@@ -264,7 +283,47 @@ async def main_async(args: argparse.Namespace) -> int:
         f"ratio {ratio:.2f}x (target >= 1.7x)",
         flush=True,
     )
-    return 0
+
+
+async def followers(args: argparse.Namespace, redis_url: str) -> None:
+    from cluster_lecture import followers_run
+
+    print(
+        f"lecture mode, 2 workers: {args.followers} followers, the presenter moving θ1 "
+        "at 20 Hz for 10 s",
+        flush=True,
+    )
+    r = await followers_run(redis_url, args.followers)
+    print(
+        f"  followers per worker {r['spread']} (presenter on worker {r['presenter_on']}), "
+        f"connected in {r['connect_s']:.1f} s; each received {r['received_per_s']:.1f} "
+        f"θ1 updates/s; workers' CPU {r['cpu_cores']:.2f} cores",
+        flush=True,
+    )
+    verdict = "met" if r["p95_ms"] < TARGET_MS and r["missed"] == 0 else "missed"
+    print(
+        f"  follower p50 {r['p50_ms']:.1f} ms, p95 {r['p95_ms']:.1f} ms, "
+        f"{r['missed']} of {r['pairs']} changes never seen; target p95 < {TARGET_MS:g} ms "
+        f"at 400: {verdict}",
+        flush=True,
+    )
+
+
+def fault(args: argparse.Namespace, redis_url: str) -> None:
+    from cluster_lecture import fault_run
+
+    print(f"fault run: a poll open, {args.fault_students} students, kill -9 one worker")
+    r = fault_run(redis_url, args.fault_students)
+    ok = r["back_max_s"] < 5.0 and r["answers_kept"]
+    print(
+        f"  students per worker {r['spread']}; {r['moved']} moved after the kill, back "
+        f"with their arm and answer in median {r['back_median_s']:.2f} s, max "
+        f"{r['back_max_s']:.2f} s; histogram {r['counts'][0]} (expected "
+        f"{r['counts'][1]}); the presenter's next move reached all in "
+        f"{r['drive_after_s']:.2f} s; target (back < 5 s, nothing lost): "
+        f"{'met' if ok else 'missed'}",
+        flush=True,
+    )
 
 
 def main() -> int:
@@ -273,6 +332,9 @@ def main() -> int:
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=10.0)
     parser.add_argument("--time-limit", type=float, default=1500.0)
+    parser.add_argument("--followers", type=int, default=400, help="0 skips the follower run")
+    parser.add_argument("--fault-students", type=int, default=20, help="0 skips the fault run")
+    parser.add_argument("--skip-explore", action="store_true")
     return asyncio.run(main_async(parser.parse_args()))
 
 
