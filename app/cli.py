@@ -316,6 +316,16 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.error("--db and --lecture-db name two places for the polls: give one")
     if args.workers > 1 and not args.redis:
         parser.error("--workers needs --redis (the workers share state through Redis)")
+    if args.workers > 1 and args.new_lecture:
+        parser.error(
+            "--new-lecture cannot be used with --workers: give the new lecture a name of "
+            "its own with --lecture-name"
+        )
+    if args.workers > 1 and args.lecture_db is not None:
+        parser.error(
+            "--lecture-db cannot be used with --workers: the workers keep the polls in "
+            "Redis, or in PostgreSQL with --db"
+        )
     if args.lecture and (args.arm != "lecture2" or args.robot is not None):
         parser.error(
             "--arm and --robot cannot be used with --lecture: lecture mode mirrors the "

@@ -90,6 +90,8 @@ def lecture_cluster(redis_url: str, timeout: float = 240.0) -> Iterator[Cluster]
     cmd = [
         sys.executable, "-u", "-m", "app", "--host", "127.0.0.1", "--port", str(port),
         "--workers", "2", "--redis", redis_url, "--lecture", "--lecture-name", "bench",
+        # the whole class comes from 127.0.0.1: lift the new-ids-per-address limit
+        "--new-ids-per-minute", "0",
     ]  # fmt: skip
     env = dict(os.environ, RDL_PROGRESS_DB=str(db), RDL_SESSION_RATE="1000,1000")
     proc = subprocess.Popen(

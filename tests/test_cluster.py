@@ -119,6 +119,48 @@ def test_workers_need_redis_and_a_sane_count() -> None:
     assert out.returncode == 1 and "does not answer" in out.stderr
 
 
+def test_workers_start_with_the_lecturers_options(capsys: pytest.CaptureFixture[str]) -> None:
+    """What the lecturer set on the command line holds on every worker."""
+    from app.cli import main as cli_main
+    from app.cluster.supervisor import worker_command
+    from app.config import AppConfig
+
+    redis = "redis://127.0.0.1:6379/0"
+    base = AppConfig(port=8080, workers=2, redis_url=redis)
+    lecture = AppConfig(
+        port=8080,
+        workers=2,
+        redis_url=redis,
+        lecture=True,
+        lecture_name="week 3",
+        lecture_sign_in=True,
+        lecture_new_ids_per_minute=0,
+    )
+    cmd = worker_command(lecture, 1)
+    assert cmd[cmd.index("--worker-id") + 1] == "1"
+    assert cmd[cmd.index("--lecture-name") + 1] == "week 3"
+    assert "--sign-in" in cmd
+    assert cmd[cmd.index("--new-ids-per-minute") + 1] == "0"
+    plain = worker_command(base, 0)
+    assert "--lecture" not in plain and "--sign-in" not in plain and "--arm" not in plain
+    arm = worker_command(AppConfig(port=8080, workers=2, redis_url=redis, arm="planar3"), 0)
+    assert arm[arm.index("--arm") + 1] == "planar3"
+    urdf = str(REPO_ROOT / "assets" / "robots" / "x.urdf")
+    robot = worker_command(
+        AppConfig(port=8080, workers=2, redis_url=redis, arm="x", robot_path=urdf), 0
+    )
+    assert robot[robot.index("--robot") + 1] == urdf and "--arm" not in robot
+    # What a cluster cannot do is refused with a message, before anything starts.
+    for extra, words in (
+        (["--new-lecture"], "--new-lecture cannot be used with --workers"),
+        (["--lecture-db", "/tmp/x.sqlite3"], "--lecture-db cannot be used with --workers"),
+    ):
+        with pytest.raises(SystemExit) as stop:
+            cli_main(["--workers", "2", "--redis", redis, "--lecture", *extra])
+        assert stop.value.code == 2
+        assert words in capsys.readouterr().err
+
+
 # ----------------------------------------------------------------------------- cluster
 
 

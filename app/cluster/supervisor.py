@@ -50,10 +50,18 @@ def worker_command(config: AppConfig, index: int) -> list[str]:
         cmd += ["--public-host", name]
     if config.lesson:
         cmd += ["--lesson", config.lesson]
+    if config.robot_path:
+        cmd += ["--robot", str(Path(config.robot_path).resolve())]
+    elif config.arm != "lecture2":
+        cmd += ["--arm", config.arm]
     if config.lecture:
         cmd.append("--lecture")
         if config.lecture_name:
             cmd += ["--lecture-name", config.lecture_name]
+        if config.lecture_sign_in:
+            cmd.append("--sign-in")
+        # every worker keeps the lecturer's limit (app.lecture.identity)
+        cmd += ["--new-ids-per-minute", str(config.lecture_new_ids_per_minute)]
     return cmd
 
 
