@@ -7,6 +7,8 @@
 - A revealed lesson poll counts as the student's answer to that step; a student who
   did not answer keeps the step as it was.
 - A first move made the moment the page appears detaches cleanly and is kept.
+- A presenter's step change that leaves the arm as it was still reaches the class
+  at once (the tab tells the lecture; nothing polls it).
 
 Expected values come from the closed form in the lecture (eq. 12a), not the core.
 """
@@ -149,6 +151,43 @@ def _answer(client: LectureClient, text: str) -> str:
         "feedback",
     )
     return client.html_with("exercise-feedback")
+
+
+def _steps_with_one_preset() -> tuple[str, int]:
+    """A lesson and a step whose next step has the same preset and no exercise."""
+    from app.lessons import load_all
+    from app.resources import data_dir
+
+    lessons, _errors = load_all(data_dir("lessons"))
+    for lesson in lessons:
+        for i, (a, b) in enumerate(zip(lesson.steps[:-1], lesson.steps[1:], strict=True)):
+            if a.preset == b.preset and a.exercise is None and b.exercise is None:
+                return lesson.lesson_id, i
+    raise LookupError("no two steps in a row share a preset")
+
+
+def test_a_step_change_that_keeps_the_arm_reaches_the_class_without_polling(
+    app: LabApp, presenter: LectureClient, student: LectureClient
+) -> None:
+    import threading
+
+    lesson_id, step = _steps_with_one_preset()
+    _open_on_presenter(app, lesson_id, step)
+    _at_step(student, step)
+    before = state_in(student)
+    version = app.lecture.mirror.snapshot.version
+    # The presenter turns the page; the arm stays as it was.
+    session = _presenter_session(app)
+    _tab(session).go_to(step + 1)
+    # Published in the presenter's own call, before any thread could look at the tab.
+    snapshot = app.lecture.mirror.snapshot
+    assert snapshot.version == version + 1
+    assert (snapshot.lesson.lesson_id, snapshot.lesson.step) == (lesson_id, step + 1)
+    assert snapshot.source == session.client.client_id
+    _at_step(student, step + 1)
+    assert state_in(student) == before
+    assert _following(student)
+    assert not [t for t in threading.enumerate() if t.name == "rdl-lecture-lessons"]
 
 
 def test_a_follower_is_asked_about_the_arm_on_screen_and_answering_keeps_following(

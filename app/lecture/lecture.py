@@ -48,7 +48,6 @@ __all__ = ["Lecture", "Mode"]
 log = logging.getLogger(__name__)
 
 Mode = Literal["follow", "explore"]
-LESSON_POLL_S = 0.2
 TRIM_DELAY_S = 3.0
 _BANNER_DELAY_S = 0.3
 _GATE_LOCK = threading.Lock()  # creates a lecture's NewIdGate once (Lecture.identify)
@@ -118,11 +117,7 @@ class Lecture:
         self._trim_timer: threading.Timer | None = None
         self._questions: list[LessonQuestion] | None = None
         self._stopped = threading.Event()
-        self._positions: dict[int, LessonPosition | None] = {}
         self._touched_early: set[int] = set()
-        self._watcher = threading.Thread(
-            target=self._watch_lessons, name="rdl-lecture-lessons", daemon=True
-        )
         self.relay: Any = None
         """With several workers (app.cluster.lecture): tells the others of the class
         mode, the shared camera and poll changes made here."""
@@ -145,9 +140,9 @@ class Lecture:
         self.app.exercise_hold = self.exercise_hold
         self.app.lesson_arm = self.lesson_arm
         self.app.lesson_tab_ready = self.lesson_tab_ready
+        self.app.lesson_moved = self.lesson_moved
         self.mirror.start()
         self.app.on_session(self.join)
-        self._watcher.start()
 
     def stop(self) -> None:
         """Stop the mirror and the workers, close the poll file."""
@@ -203,7 +198,6 @@ class Lecture:
         with self._lock:
             self.students.pop(client_id, None)
             was_presenter = self.presenters.pop(client_id, None) is not None
-            self._positions.pop(client_id, None)
             self._touched_early.discard(client_id)
             follower = self._followers.pop(client_id, None)
         if follower is not None:
@@ -302,28 +296,23 @@ class Lecture:
         position = lessons_link.position_of(session)
         self.mirror.publish(state, position, source=session.client.client_id)
 
-    def _watch_lessons(self) -> None:
-        """Publish a presenter's lesson step as soon as it changes.
+    def lesson_moved(self, session: SessionAPI) -> None:
+        """``app.lesson_moved``: a lesson tab changed its lesson or step.
 
-        A step change does not always change the arm (two steps may share a preset),
-        so the presenters' lesson tabs are looked at a few times a second as well.
+        A presenter's own move is published at once, even when the arm stays as it
+        was (two steps may share a preset); a move the mirror made (bringing a second
+        presenter window in step) or one the lecture already has is not. Runs in the
+        tab's call, under the session's lock, so ``mirroring`` is read reliably.
         """
-        while not self._stopped.wait(LESSON_POLL_S):
-            with self._lock:
-                presenters = list(self.presenters.values())
-            for panel in presenters:
-                session = panel.session
-                client_id = session.client.client_id
-                follower = self._followers.get(client_id)
-                if follower is None or follower.mirroring or follower.applied_version < 0:
-                    continue  # not yet given the lecture's state: nothing to publish
-                position = lessons_link.position_of(session)
-                known = client_id in self._positions
-                if known and self._positions[client_id] == position:
-                    continue
-                self._positions[client_id] = position
-                if known:
-                    self.mirror.publish(session.state, position, source=client_id)
+        client_id = session.client.client_id
+        if client_id not in self.presenters:
+            return
+        follower = self._followers.get(client_id)
+        if follower is None or follower.mirroring or follower.applied_version < 0:
+            return  # the mirror's own change, or not yet given the lecture's state
+        position = lessons_link.position_of(session)
+        if position != self.mirror.snapshot.lesson:
+            self.mirror.publish(session.state, position, source=client_id)
 
     def apply_lesson(self, session: SessionAPI, position: LessonPosition | None) -> None:
         """Mirror hook: open the presenter's lesson step in a follower's lesson tab."""

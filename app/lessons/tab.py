@@ -569,6 +569,7 @@ class LessonTab:
                 and not self._is_held()
             ):
                 self._check_async(record.last_answer, self._token, save=False)
+            self._moved()
 
     # ------------------------------------------------------------------ whose arm
 
@@ -728,6 +729,17 @@ class LessonTab:
                 self.panel.visible = False
                 self._show_values()
                 self.back_button.visible = self.lesson is not None
+            self._moved()
+
+    def _moved(self) -> None:
+        """Tell a lecture (``app.lesson_moved``) that the lesson or step shown changed:
+        a presenter's move is published at once, no one polls the tab."""
+        moved = getattr(getattr(self.session, "app", None), "lesson_moved", None)
+        if callable(moved):
+            try:
+                moved(self.session)
+            except Exception:
+                log.exception("lesson_moved failed")
 
     def _select_in_chooser(self, lesson: Lesson) -> None:
         option = self._option(lesson)
