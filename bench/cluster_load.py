@@ -1,6 +1,6 @@
 """Explore-mode load against 1 worker and against 2 workers behind nginx, in one run.
 
-    python bench/cluster_load.py [--students 25 50 100 150 200] [--seconds 10]
+    python bench/cluster_load.py [--students 25 35 50 70 100 140 200] [--seconds 10]
                                  [--rate 10] [--time-limit 1500] [--followers 400]
                                  [--fault-students 20] [--skip-explore]
 
@@ -11,9 +11,11 @@ A change counts as seen when the student's own ``data-testid="state"`` element
 carries the new angle; latency is that time minus the send time. Changes not
 seen within 2 s count as lost.
 
-For each layout (one plain server; ``--workers 2`` behind nginx with a private
-redis-server) it steps N up and reports p50/p95 and the loss at each N, then the
-largest N at which p95 stays under 150 ms, and the ratio of the two (target: at
+Both layouts (one plain server; ``--workers 2`` behind nginx with a private
+redis-server) are up at once, and at each N they are measured one after the other in
+alternating order. It reports p50/p95, the loss and the share of CPU time the
+hypervisor took (steal) at each N, then the largest N at which p95 stays under
+150 ms with every lost change counted as late, and the ratio of the two (target: at
 least 1.7x with 2 workers on a 2-core machine). The load generator runs on the
 same machine and takes CPU of its own, which the figures include.
 
@@ -73,15 +75,32 @@ class Student:
     storage: dict[str, str] = field(default_factory=dict)
 
 
+STATE_MARK = b'data-testid="state"'
+Q1_BYTES = re.compile(rb'data-q="\[([-0-9.e]+),')
+
+
 async def _reader(student: Student) -> None:
+    """Answer local-storage requests, find the θ1 slider, time the state elements.
+
+    Once the slider is known, a window is only decoded when it carries a local-storage
+    message: the state element's θ1 is read from the decompressed bytes (msgpack keeps
+    strings as they are), which keeps the load generator's own CPU low, since it shares
+    the machine with the servers it measures.
+    """
     decompress = zstandard.ZstdDecompressor()
     ws = student.ws
     async for raw in ws:  # type: ignore[attr-defined]
         if not isinstance(raw, bytes):
             continue
         size = int.from_bytes(raw[0:8], "little")
-        window = msgspec.msgpack.decode(decompress.decompress(raw[16:], max_output_size=size))
+        inner = decompress.decompress(raw[16:], max_output_size=size)
         now = time.perf_counter()
+        if student.slider is not None and b"LocalStorage" not in inner:
+            if student.sent and STATE_MARK in inner:
+                for match in Q1_BYTES.finditer(inner):
+                    _seen(student, float(match.group(1)), now)
+            continue
+        window = msgspec.msgpack.decode(inner)
         for m in window.get("messages", ()):
             kind = m.get("type", "")
             if kind == "LocalStorageGetItemRequestMessage":
@@ -103,11 +122,14 @@ async def _reader(student: Student) -> None:
                 content = m.get("props", {}).get("content")
             if isinstance(content, str) and 'data-testid="state"' in content and student.sent:
                 match = Q1.search(content)
-                if match is None:
-                    continue
-                q1 = float(match.group(1))
-                for sent_q1 in [k for k in student.sent if abs(k - q1) < 1e-9]:
-                    student.latencies.append(now - student.sent.pop(sent_q1))
+                if match is not None:
+                    _seen(student, float(match.group(1)), now)
+
+
+def _seen(student: Student, q1: float, now: float) -> None:
+    """The student's page shows θ1 = ``q1`` (rad) at ``now``: time the change(s) sent."""
+    for sent_q1 in [k for k in student.sent if abs(k - q1) < 1e-9]:
+        student.latencies.append(now - student.sent.pop(sent_q1))
 
 
 async def connect(port: int) -> Student:
@@ -180,7 +202,11 @@ async def run_level(port: int, n: int, seconds: float, rate: float) -> dict[str,
         await asyncio.sleep(0.2)
     ready = [s for s in students if s.slider is not None]
     await asyncio.sleep(2.0)  # the pages finish building
+    before, mine = cpu_ticks(), time.process_time()
+    wall = time.perf_counter()
     await drive(ready, seconds, rate)
+    steal = share_stolen(before, cpu_ticks())
+    generator = (time.process_time() - mine) / (time.perf_counter() - wall)
     lat = [x * 1e3 for s in ready for x in s.latencies]
     lost = sum(s.lost for s in ready)
     total = len(lat) + lost
@@ -193,8 +219,25 @@ async def run_level(port: int, n: int, seconds: float, rate: float) -> dict[str,
         "ready": len(ready),
         "p50": pct(lat, 50),
         "p95": pct(lat, 95),
+        "p95_all": pct(lat + [math.inf] * lost, 95),
         "lost": lost / total if total else 1.0,
+        "steal": steal,
+        "generator": generator,
     }
+
+
+def cpu_ticks() -> list[int]:
+    """The machine's CPU time counters (/proc/stat, first line)."""
+    with open("/proc/stat") as stat:
+        return [int(x) for x in stat.readline().split()[1:]]
+
+
+def share_stolen(before: list[int], after: list[int]) -> float:
+    """The share of the machine's CPU time the hypervisor gave to others (steal) in
+    between: on a shared virtual machine this moves every figure above."""
+    delta = [b - a for a, b in zip(before, after, strict=True)]
+    total = sum(delta)
+    return delta[7] / total if total > 0 and len(delta) > 7 else 0.0
 
 
 @contextlib.contextmanager
@@ -229,30 +272,39 @@ def server(workers: int, redis_url: str | None):
             proc.kill()
 
 
-async def layout(workers: int, args: argparse.Namespace, redis_url: str | None) -> list[dict]:
-    results = []
-    with server(workers, redis_url) as port:
+async def layouts(args: argparse.Namespace, redis_url: str) -> dict[int, list[dict]]:
+    """Both layouts up at once (the idle one costs next to nothing); at each N the two
+    are measured one after the other, in alternating order, so that a noisy spell of
+    the machine falls on both alike."""
+    results: dict[int, list[dict]] = {1: [], 2: []}
+    with server(1, None) as one, server(2, redis_url) as two:
+        ports = {1: one, 2: two}
         await asyncio.sleep(3.0)
-        warm = await run_level(port, 2, 3.0, args.rate)  # the lessons and meshes load
-        del warm
-        for n in args.students:
-            if time.monotonic() > args.deadline:
-                break
-            row = await run_level(port, n, args.seconds, args.rate)
-            results.append(row)
-            print(
-                f"  workers={workers} N={n:4d}: ready {row['ready']:.0f}, "
-                f"p50 {row['p50']:7.1f} ms, p95 {row['p95']:7.1f} ms, "
-                f"lost {100 * row['lost']:5.1f}%",
-                flush=True,
-            )
-            if row["p95"] > 4 * TARGET_MS:
-                break  # far past the target: larger N only take longer
+        for port in ports.values():
+            await run_level(port, 2, 3.0, args.rate)  # the lessons and meshes load
+        for k, n in enumerate(args.students):
+            for workers in (1, 2) if k % 2 == 0 else (2, 1):
+                if time.monotonic() > args.deadline:
+                    return results
+                rows = results[workers]
+                if rows and rows[-1]["p95"] > 4 * TARGET_MS:
+                    continue  # far past the target: larger N only take longer
+                row = await run_level(ports[workers], n, args.seconds, args.rate)
+                rows.append(row)
+                print(
+                    f"  workers={workers} N={n:4d}: ready {row['ready']:.0f}, "
+                    f"p50 {row['p50']:7.1f} ms, p95 {row['p95']:7.1f} ms, "
+                    f"lost {100 * row['lost']:5.1f}%, CPU stolen {100 * row['steal']:4.1f}%, "
+                    f"load generator {row['generator']:.2f} cores",
+                    flush=True,
+                )
     return results
 
 
 def largest_ok(rows: list[dict]) -> int:
-    ok = [r["n"] for r in rows if r["p95"] < TARGET_MS and r["lost"] < 0.01]
+    """The largest N whose p95 is under the target with every change lost (coalesced
+    away or later than 2 s) counted as later than any: so also under 5% lost."""
+    ok = [r["n"] for r in rows if r["p95_all"] < TARGET_MS]
     return int(max(ok)) if ok else 0
 
 
@@ -274,12 +326,12 @@ async def explore(args: argparse.Namespace, redis_url: str) -> None:
         f"{args.seconds:g} s; target p95 < {TARGET_MS:g} ms",
         flush=True,
     )
-    one = await layout(1, args, None)
-    two = await layout(2, args, redis_url)
-    n1, n2 = largest_ok(one), largest_ok(two)
+    rows = await layouts(args, redis_url)
+    n1, n2 = largest_ok(rows[1]), largest_ok(rows[2])
     ratio = n2 / n1 if n1 else math.inf
     print(
-        f"largest N with p95 < {TARGET_MS:g} ms and < 1% lost: 1 worker {n1}, 2 workers {n2}; "
+        f"largest N with p95 < {TARGET_MS:g} ms (lost changes counted as late): "
+        f"1 worker {n1}, 2 workers {n2}; "
         f"ratio {ratio:.2f}x (target >= 1.7x)",
         flush=True,
     )
@@ -328,7 +380,7 @@ def fault(args: argparse.Namespace, redis_url: str) -> None:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--students", type=int, nargs="+", default=[25, 50, 100, 150, 200])
+    parser.add_argument("--students", type=int, nargs="+", default=[25, 35, 50, 70, 100, 140, 200])
     parser.add_argument("--seconds", type=float, default=10.0)
     parser.add_argument("--rate", type=float, default=10.0)
     parser.add_argument("--time-limit", type=float, default=1500.0)

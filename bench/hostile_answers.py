@@ -6,7 +6,7 @@ One real server (``python -m app --host 127.0.0.1 --port <free> --lesson
 08_meaning_of_terms``) and raw websocket clients speaking viser's wire format (as in
 bench/lecture_load.py):
 
-- ``--draggers`` clients press "Explore freely" and then drag θ1: each sends a new
+- ``--draggers`` clients press "Leave the lesson" and then drag θ1: each sends a new
   slider value, waits until the torque panel it receives shows that state (the
   server's recompute), and sends the next one. Latency = that round trip.
 - ``--hostile`` clients go to step 5 of lesson 8 (the symbolic H12 exercise) and
@@ -232,9 +232,9 @@ async def close_all(clients: list[Client]) -> None:
 
 async def make_dragger(k: int, port: int) -> Client:
     client = await connect(f"drag{k}", port)
-    ok = await wait_until(client, lambda: client.uuid("Explore freely") is not None, 120)
+    ok = await wait_until(client, lambda: client.uuid("Leave the lesson") is not None, 120)
     assert ok, "no Explore button"
-    explore = client.uuid("Explore freely")
+    explore = client.uuid("Leave the lesson")
     assert explore is not None
     await client.set_value(explore, True)
     ok = await wait_until(client, lambda: client.uuid("θ1 (") is not None, 60)
