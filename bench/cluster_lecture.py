@@ -182,7 +182,7 @@ async def followers_run(
 
 def fault_run(redis_url: str, n: int = 20) -> dict[str, Any]:
     """Kill -9 a worker with a poll open; time the reconnects and count the answers."""
-    from test_lecture_support import LectureClient, attribute, state_in, wait_until
+    from test_lecture_support import LectureClient, ask_poll, state_in, wait_until
 
     out: dict[str, Any] = {"n": n}
     with lecture_cluster(redis_url) as cluster:
@@ -210,12 +210,7 @@ def fault_run(redis_url: str, n: int = 20) -> dict[str, Any]:
         presenter.set_value(presenter.uuid_for_label("θ1 ("), 70.0)
         for client, _ in students:
             wait_until(lambda c=client: abs(state_in(c)["q"][0] - 70 * DEG) < 1e-9, 60, "θ1")
-        presenter.set_value(presenter.uuid_of("Question text"), "Which way does G1 point?")
-        presenter.set_value(presenter.uuid_of("Options"), "Up\nDown\nNowhere")
-        presenter.set_value(presenter.uuid_of("Correct answer"), "A")
-        presenter.click("Ask the class")
-        status = presenter.wait_html("poll-status", lambda c: 'data-status="open"' in c)
-        poll = attribute(status, "data-poll")
+        poll = ask_poll(presenter, "Which way does G1 point?", "Up\nDown\nNowhere", "A")
         letters = ["ABC"[k % 3] for k in range(n)]
         for client, _ in students:
             client.wait_html("poll-card", lambda c, p=poll: f'data-poll="{p}"' in c, timeout=60)

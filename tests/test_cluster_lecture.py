@@ -24,6 +24,7 @@ from cluster_support import (
 from test_lecture_support import (
     PRESENTER_LINE,
     LectureClient,
+    ask_poll,
     attribute,
     state_in,
     wait_until,
@@ -108,12 +109,7 @@ def _drive_through_a_kill(app: Any, db_url: str | None) -> None:
         wait_until(lambda c=client: abs(state_in(c)["q"][0] - 70 * DEG) < 1e-9, 30, "θ1")
 
     # A poll asked on the presenter's worker reaches everybody; answers come back.
-    presenter.set_value(presenter.uuid_of("Question text"), "Which way does G1 point?")
-    presenter.set_value(presenter.uuid_of("Options"), "Up\nDown\nNowhere")
-    presenter.set_value(presenter.uuid_of("Correct answer"), "A")
-    presenter.click("Ask the class")
-    status = presenter.wait_html("poll-status", lambda c: 'data-status="open"' in c)
-    poll = attribute(status, "data-poll")
+    poll = ask_poll(presenter, "Which way does G1 point?", "Up\nDown\nNowhere", "A")
     for client, _ in students:
         client.wait_html("poll-card", lambda c, p=poll: f'data-poll="{p}"' in c, timeout=30)
     letters = ["A", "B", "B", "C", "A"]

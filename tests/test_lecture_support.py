@@ -158,6 +158,17 @@ class LectureClient(RawViserClient):
         self.set_value(self.uuid_for_label(label_start), True)
 
 
+def ask_poll(presenter: LectureClient, question: str, options: str, correct: str) -> str:
+    """Type a poll on the presenter's page and ask it, as a browser does; its id once
+    the presenter's status says it is open."""
+    presenter.set_value(presenter.uuid_of("Question text"), question)
+    presenter.set_value(presenter.uuid_of("Options"), options)
+    presenter.set_value(presenter.uuid_of("Correct answer"), correct)
+    presenter.click("Ask the class")
+    status = presenter.wait_html("poll-status", lambda c: 'data-status="open"' in c)
+    return attribute(status, "data-poll")
+
+
 def attribute(content: str, name: str) -> str:
     """One attribute of the first tag in ``content`` that has it (unescaped)."""
     match = re.search(rf'{name}="([^"]*)"', content)

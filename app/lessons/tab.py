@@ -489,12 +489,7 @@ class LessonTab:
         self._restore()
         # A lecture mirrors the presenter's lesson step into this tab; it could not
         # do so before the tab knew its student (no exercise without one).
-        ready = getattr(getattr(self.session, "app", None), "lesson_tab_ready", None)
-        if callable(ready):
-            try:
-                ready(self.session)
-            except Exception:
-                log.exception("lesson_tab_ready failed")
+        self._tell_app("lesson_tab_ready")
 
     def _restore(self) -> None:
         sid = self.student_id
@@ -734,12 +729,16 @@ class LessonTab:
     def _moved(self) -> None:
         """Tell a lecture (``app.lesson_moved``) that the lesson or step shown changed:
         a presenter's move is published at once, no one polls the tab."""
-        moved = getattr(getattr(self.session, "app", None), "lesson_moved", None)
-        if callable(moved):
+        self._tell_app("lesson_moved")
+
+    def _tell_app(self, hook: str) -> None:
+        """Call the app's hook ``hook(session)`` if a feature (the lecture) set one."""
+        fn = getattr(getattr(self.session, "app", None), hook, None)
+        if callable(fn):
             try:
-                moved(self.session)
+                fn(self.session)
             except Exception:
-                log.exception("lesson_moved failed")
+                log.exception("%s failed", hook)
 
     def _select_in_chooser(self, lesson: Lesson) -> None:
         option = self._option(lesson)
