@@ -35,6 +35,7 @@ from app.state import (
     validate_joint,
     validate_param,
 )
+from app.units import on_screen
 
 if TYPE_CHECKING:
     from app.session import Session
@@ -56,13 +57,8 @@ _TERM_HINTS = {
 
 
 def readable_error(message: str) -> str:
-    """Tidy a validation message for the screen (≤, ², ·)."""
-    return (
-        message.replace("<=", "≤")
-        .replace(">=", "≥")
-        .replace("kg m^2", "kg·m²")
-        .replace("m/s^2", "m/s²")
-    )
+    """Tidy a validation message for the screen (≤, and units as app.units shows them)."""
+    return on_screen(message.replace("<=", "≤").replace(">=", "≥"))
 
 
 def error_html(message: str) -> str:

@@ -46,6 +46,7 @@ from app.physics.interpretation import (
 )
 from app.protocols import LabAPI, SessionAPI
 from app.state import TERM_COLOURS, TERM_TITLES, ArmState, Derived
+from app.units import on_screen
 from app.views.arrows import (
     MAX_SWEEP,
     MIN_SWEEP,
@@ -178,8 +179,8 @@ def _sci1(x: float) -> str:
 
 
 def _unit(unit: str) -> str:
-    """A unit as shown on screen: N·m, not "N m" (the physics core writes plain ASCII)."""
-    return unit.replace("N m", "N·m").replace("kg m^2", "kg·m²").replace("m^2", "m²")
+    """A unit as shown on screen: N·m, not "N m" (app.units)."""
+    return on_screen(unit)
 
 
 def _vector_colour(v: InterpVector) -> str:
