@@ -8,8 +8,9 @@ Rules kept here:
   m <= 0, lc > l, ...). An invalid value shows a message under its field naming the
   field; the state keeps its last valid value and nothing else changes. The message
   goes away once the field holds a valid value again.
-- A listener never sets what it listens to: while the view writes widget values
-  (``_writing``), the widgets' own callbacks ignore the echo.
+- A listener never sets what it listens to: viser calls a widget's callbacks for the
+  server's own writes too, at once and with no client; the callbacks ignore those
+  (``from_student``).
 - Callbacks run on viser's thread pool, some time after viser stored the value in
   the widget; a playback frame may write the slider in that gap. So a slider's
   value is read on viser's event loop the moment it is applied (``SentValues``) and
@@ -115,7 +116,6 @@ class ControlsView:
     def __init__(self, session: Session) -> None:
         self._session = session
         self._gui = session.gui
-        self._writing = False
         self.sliders: dict[str, Any] = {}
         self.numbers: dict[str, Any] = {}
         self.toggles: dict[str, Any] = {}
@@ -211,7 +211,7 @@ class ControlsView:
                 return  # the echo of this view's own write (``update``)
             with session.lock:
                 raw = self._sent.take(key, self.sliders[key])
-                if self._writing or session.closed:
+                if session.closed:
                     return
                 try:
                     value_si = validate_joint(key, raw)
@@ -228,10 +228,12 @@ class ControlsView:
         return callback
 
     def _number_callback(self, name: str) -> Any:
-        def callback(_event: Any) -> None:
+        def callback(event: Any) -> None:
             session = self._session
+            if not from_student(event):
+                return
             with session.lock:
-                if self._writing or session.closed:
+                if session.closed:
                     return
                 raw = self.numbers[name].value
                 current = session.state.params
@@ -263,10 +265,12 @@ class ControlsView:
         return callback
 
     def _toggle_callback(self, term: str) -> Any:
-        def callback(_event: Any) -> None:
+        def callback(event: Any) -> None:
             session = self._session
+            if not from_student(event):
+                return
             with session.lock:
-                if self._writing or session.closed:
+                if session.closed:
                     return
                 visible = bool(self.toggles[term].value)
                 session.apply(lambda s: s.replace(view=s.view.with_term(term, visible)))
@@ -284,36 +288,32 @@ class ControlsView:
 
     def update(self, state: ArmState, derived: Derived, previous: ArmState | None) -> None:
         """Make the widgets show ``state`` where it changed (all if ``previous`` is None)."""
-        self._writing = True
-        try:
-            for key, handle in self.sliders.items():
-                value = state.joint(key)
-                if previous is not None and previous.joint(key) == value:
-                    continue
-                if self._given.get(key) == value:
-                    if previous is None:
-                        self._clear_error(key)
-                    continue  # given already: the slider holds it or a newer move
-                self._given[key] = value
-                shown = joint_input(key).display(value)
-                if not _close(float(handle.value), shown):
-                    handle.value = round(shown, 9)
-                self._clear_error(key)
-            if previous is not None and previous.params == state.params:
-                if previous.view.visible_terms == state.view.visible_terms:
-                    return  # a joint moved: the boxes and toggles stay as they are
-            params = state.params.as_dict()
-            before = previous.params.as_dict() if previous is not None else None
-            for name, handle in self.numbers.items():
-                if before is not None and before[name] == params[name]:
-                    continue
-                if not _shows(handle.value, name, params[name]):
-                    handle.value = format_param(params[name])
-                self._clear_error(name)
-                self._pending.discard(name)
-            for term, handle in self.toggles.items():
-                shown_term = state.view.shows(term)
-                if bool(handle.value) != shown_term:
-                    handle.value = shown_term
-        finally:
-            self._writing = False
+        for key, handle in self.sliders.items():
+            value = state.joint(key)
+            if previous is not None and previous.joint(key) == value:
+                continue
+            if self._given.get(key) == value:
+                if previous is None:
+                    self._clear_error(key)
+                continue  # given already: the slider holds it or a newer move
+            self._given[key] = value
+            shown = joint_input(key).display(value)
+            if not _close(float(handle.value), shown):
+                handle.value = round(shown, 9)
+            self._clear_error(key)
+        if previous is not None and previous.params == state.params:
+            if previous.view.visible_terms == state.view.visible_terms:
+                return  # a joint moved: the boxes and toggles stay as they are
+        params = state.params.as_dict()
+        before = previous.params.as_dict() if previous is not None else None
+        for name, handle in self.numbers.items():
+            if before is not None and before[name] == params[name]:
+                continue
+            if not _shows(handle.value, name, params[name]):
+                handle.value = format_param(params[name])
+            self._clear_error(name)
+            self._pending.discard(name)
+        for term, handle in self.toggles.items():
+            shown_term = state.view.shows(term)
+            if bool(handle.value) != shown_term:
+                handle.value = shown_term
