@@ -91,6 +91,8 @@ class LabApp:
         """(name, SerialArm, path) of the ``--robot`` file, loaded and checked at start."""
         self.feature_errors: list[str] = []
         self._hooks: list[Callable[[Session], object]] = []
+        self._room_hooks: list[Callable[[Any, Any], object]] = []
+        self._lesson_places: dict[int, Any] = {}  # see take_lesson_place
         self._gone: set[int] = set()  # left while their session was being built
         self._building: set[int] = set()
         self._lock = threading.Lock()
@@ -137,6 +139,20 @@ class LabApp:
         for session in existing:
             self._run_hook(hook, session)
         return hook
+
+    def on_room(self, hook: Callable[[Any, Any], object]) -> Callable[[Any, Any], object]:
+        """Call ``hook(room, lesson_place)`` for every robot room built from now on;
+        ``lesson_place`` is what ``switch_arm`` was given (None when the room was
+        opened without a lesson)."""
+        with self._lock:
+            self._room_hooks.append(hook)
+        return hook
+
+    def take_lesson_place(self, client_id: int) -> Any:
+        """The lesson place a ``switch_arm`` to the 2-link house carried for this
+        browser (once; None if there is none): its lessons tab opens it."""
+        with self._lock:
+            return self._lesson_places.pop(client_id, None)
 
     def wait_ready(self, timeout: float | None = _WARM_UP_TIMEOUT_S) -> bool:
         """Block until the session modules are loaded and every feature is installed.
@@ -233,9 +249,13 @@ class LabApp:
             self.builds_dropped += 1
         self._trim_later()
 
-    def switch_arm(self, client: viser.ClientHandle, key: str) -> None:
+    def switch_arm(self, client: viser.ClientHandle, key: str, lesson: Any = None) -> bool:
         """Show ``key`` (a robot name, or the lecture's "lecture2") in this browser: its
-        GUI and scene are dropped and the other house is built, off viser's threads."""
+        GUI and scene are dropped and the other house is built, off viser's threads.
+
+        ``lesson`` (an ``app.lessons.model.LessonPlace``) opens that lesson step in the
+        new house. False when the switch was refused (one at a time, at most one a
+        ``SWITCH_INTERVAL_S``); the page then stays as it is."""
         now = time.monotonic()
         with self._lock:
             # One switch at a time per browser, and a pause between them: a page
@@ -252,23 +272,25 @@ class LabApp:
         if refused:
             if current is not None:  # the chooser goes back to the arm that is shown
                 self._show_current_arm(current)
-            return
+            return False
         try:
-            self._builder.submit(self._switch_once, client, key)
+            self._builder.submit(self._switch_once, client, key, lesson)
         except RuntimeError:  # stopping
             with self._lock:
                 self._switching.discard(client.client_id)
+            return False
+        return True
 
-    def _switch_once(self, client: viser.ClientHandle, key: str) -> None:
+    def _switch_once(self, client: viser.ClientHandle, key: str, lesson: Any = None) -> None:
         try:
-            self._switch(client, key)
+            self._switch(client, key, lesson)
         except Exception:
             log.exception("switching client %s to %r failed", client.client_id, key)
         finally:
             with self._lock:
                 self._switching.discard(client.client_id)
 
-    def _switch(self, client: viser.ClientHandle, key: str) -> None:
+    def _switch(self, client: viser.ClientHandle, key: str, lesson: Any = None) -> None:
         client_id = client.client_id
         try:
             self._load_arm(key)
@@ -298,7 +320,12 @@ class LabApp:
                     client.camera.up_direction = (0.0, 1.0, 0.0)
                     client.camera.position = CAMERA_POSITION
                     client.camera.look_at = CAMERA_LOOK_AT
-            self._build_session(client, arm=key)
+            with self._lock:
+                if lesson is not None and key == "lecture2":
+                    self._lesson_places[client_id] = lesson
+                else:
+                    self._lesson_places.pop(client_id, None)
+            self._build_session(client, arm=key, lesson=lesson)
         finally:
             with self._lock:
                 self._building.discard(client_id)
@@ -322,7 +349,7 @@ class LabApp:
 
         return load_robot(key)
 
-    def _build_room(self, client: viser.ClientHandle, key: str) -> None:
+    def _build_room(self, client: viser.ClientHandle, key: str, lesson: Any = None) -> None:
         from app.features.robot import RobotRoom, arm_choices
 
         arm = self._load_arm(key)
@@ -340,6 +367,13 @@ class LabApp:
             choices=arm_choices(self),
             on_choose=lambda choice: self.switch_arm(client, choice),
         )
+        with self._lock:
+            hooks = list(self._room_hooks)
+        for hook in hooks:
+            try:
+                hook(room, lesson)
+            except Exception:
+                log.exception("a robot room hook failed")
         connected = self.connected(client.client_id)
         with self._lock:
             if connected and client.client_id not in self._gone:
@@ -347,7 +381,9 @@ class LabApp:
                 return
         room.close()
 
-    def _build_session(self, client: viser.ClientHandle, arm: str | None = None) -> None:
+    def _build_session(
+        self, client: viser.ClientHandle, arm: str | None = None, lesson: Any = None
+    ) -> None:
         if not self._core_ready.wait(_WARM_UP_TIMEOUT_S) or self._warm_up_error is not None:
             client.gui.add_markdown(
                 "**Robot Dynamics Lab could not start.** See the terminal for the error."
@@ -359,7 +395,7 @@ class LabApp:
             return
         arm = arm if arm is not None else self.config.arm
         if arm != "lecture2":
-            self._build_room(client, arm)
+            self._build_room(client, arm, lesson)
             return
         from app.session import BuildCancelled, Session
 
@@ -396,6 +432,7 @@ class LabApp:
 
     def _disconnect(self, client: viser.ClientHandle) -> None:
         with self._lock:
+            self._lesson_places.pop(client.client_id, None)
             session = self.sessions.pop(client.client_id, None)
             room = self.rooms.pop(client.client_id, None)
             self._last_switch.pop(client.client_id, None)

@@ -387,7 +387,11 @@ class RawViserClient:
 
     def _track(self, message: dict[str, Any]) -> None:
         kind = message.get("type", "")
-        if kind.startswith("Gui") and "uuid" in message and "props" in message:
+        if kind == "ResetGuiMessage":  # an arm switch rebuilds the page
+            self.gui.clear()
+        elif kind == "GuiRemoveMessage":
+            self.gui.pop(message.get("uuid", ""), None)
+        elif kind.startswith("Gui") and "uuid" in message and "props" in message:
             self.gui[message["uuid"]] = dict(message["props"])
         elif kind == "GuiUpdateMessage" and message.get("uuid") in self.gui:
             self.gui[message["uuid"]].update(message.get("updates", {}))

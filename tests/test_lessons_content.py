@@ -417,7 +417,12 @@ def test_no_statement_left_that_the_issue_found_wrong() -> None:
 
 NEW_TEACHING = {
     "recursive_newton_euler": ["recursive", "Outward", "Inward", "O(n)"],
-    "general_form": ["Three links", "q_3 = 40°", "does the last joint have a Coriolis term"],
+    "general_form": [
+        "Three links",
+        "opens a **three-link arm** live",
+        "does the last joint have a Coriolis term",
+    ],
+    "plane_to_space": ["base-yaw coupling", r"\boldsymbol{\omega}_i \times", "parallel-axis"],
     "inertia_tensor": ["Choosing the reference point", "principal moment"],
     "free_body_diagram": ["a moment about the centroid"],
     "joint_torque": ["a prismatic joint", r"\mathbf{b}_1^{\top}\mathbf{f}_{1,2}"],
@@ -447,9 +452,11 @@ def test_every_new_item_has_a_checked_exercise() -> None:
         "f01_x",  # inward sweep
         "n12_z",
         "n01_z",
-        "chain3_c1_23",  # eq. (13), three links
-        "chain3_c3_11",
-        "chain3_c3_12",
+        "c1_23",  # eq. (13), three links, on the live planar3 arm
+        "c3_11",
+        "c3_12",
+        "H11",  # the elbow arm (lesson 11)
+        "h211",
         "box_c_Izz",  # reference point
         "box_parallel_z",
         "moment_f_in_c2",  # eq. (3)
@@ -476,18 +483,27 @@ def test_every_new_item_has_a_checked_exercise() -> None:
         if s.exercise is not None and s.exercise.kind == "choice"
         for o in s.exercise.options
     }
-    assert {"chain3_c3_12", "qd_skew_qd", "box_principal3"} <= choices
+    assert {"c3_12", "qd_skew_qd", "box_principal3", "G1"} <= choices
 
 
-def test_three_link_arm_in_the_text_is_the_one_the_quantities_use() -> None:
-    from app.lessons.quantities import LINK3, THETA3_DEG
+def test_three_link_arm_is_the_one_the_text_describes() -> None:
+    """Lesson 7 says links 1 and 2 of planar3 are the lecture arm's and each bar has its
+    centroid at its middle; its steps open planar3, and lesson 11's open elbow3."""
+    from app.lessons.arm_quantities import planar_links, preset_arm
+    from app.physics import ArmParams
 
-    text = _all_text("general_form")
-    assert f"m_3 = {LINK3['m3']}" in text
-    assert f"l_3 = {LINK3['l3']}" in text
-    assert f"l_{{c3}} = {LINK3['lc3']}" in text
-    assert f"I_3 = {LINK3['I3']}" in text
-    assert f"q_3 = {THETA3_DEG:g}°" in text
+    p = ArmParams.default()
+    links = planar_links(preset_arm("planar3"))
+    assert links is not None and len(links) == 3
+    assert links[0] == pytest.approx((p.m1, p.l1, p.lc1, p.I1))
+    assert links[1] == pytest.approx((p.m2, p.l2, p.lc2, p.I2))
+    assert all(lc == pytest.approx(length / 2) for _m, length, lc, _i in links)
+    arms = {
+        lesson.name: {s.preset.arm for s in lesson.steps} - {None}
+        for lesson in LESSONS
+        if lesson.name in ("general_form", "plane_to_space")
+    }
+    assert arms == {"general_form": {"planar3"}, "plane_to_space": {"elbow3"}}
 
 
 def test_last_joint_of_a_three_link_arm_has_a_coriolis_term_but_not_of_two() -> None:

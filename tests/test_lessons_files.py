@@ -96,9 +96,70 @@ def _three_link_reference(p: Any, t1: float, t2: float) -> dict[str, float]:
     return out
 
 
+# The shipped arms that lessons open, as their specification states them (not read
+# from the URDF files or app.physics): planar3 is the lecture arm with a third bar.
+PLANAR3 = {
+    "m": (2.0, 1.5, 1.0),
+    "l": (0.8, 0.6, 0.4),
+    "lc": (0.4, 0.3, 0.2),
+    "I": (0.107, 0.045, 0.0135),
+}
+G = 9.81
+
+
+def _planar3_reference(preset: Preset) -> dict[str, float]:
+    """Coefficients c{i}_{jk} of planar3 from the Lagrange derivation above."""
+    _args, fn = _three_link_christoffel()
+    a = PLANAR3
+    h = fn(*a["m"], *a["l"], *a["lc"], *a["I"], *preset.q)
+    out = {}
+    for i in range(3):
+        for j in range(3):
+            for k in range(j, 3):
+                value = h[i][j][k] if j == k else h[i][j][k] + h[i][k][j]
+                out[f"c{i + 1}_{j + 1}{k + 1}"] = float(value)
+    return out
+
+
+def _elbow3_h11(t2: float, t3: float) -> float:
+    """H11 of elbow3 by hand: each link's inertia about the vertical through its
+    centroid plus m r^2 (shoulder 0.09 m off the axis, upper arm a 2 kg bar
+    0.5 x 0.06 x 0.06 m, forearm a 1.2 kg bar 0.4 x 0.05 x 0.05 m; turret a 3 kg
+    cylinder of radius 0.06 m, meshed as a 16-sided prism, whose polar moment is
+    m R^2 (2 + cos(2 pi / 16)) / 6). A positive pitch about +y turns x towards -z."""
+    turret = 3.0 * 0.06**2 * (2 + math.cos(2 * math.pi / 16)) / 6
+    total = turret
+    reach = 0.0
+    for mass, length, side, angle, start in (
+        (2.0, 0.5, 0.06, t2, 0.0),
+        (1.2, 0.4, 0.05, t2 + t3, 0.5 * math.cos(t2)),
+    ):
+        along = mass * (2 * side**2) / 12  # about the bar's own long axis
+        across = mass * (length**2 + side**2) / 12
+        own = along * math.sin(angle) ** 2 + across * math.cos(angle) ** 2
+        reach = start + 0.5 * length * math.cos(angle)
+        total += own + mass * (reach**2 + 0.09**2)
+    return total
+
+
+def _elbow3_reference(preset: Preset) -> dict[str, float]:
+    _t1, t2, t3 = preset.q
+    step = 1e-5
+    dh11 = (_elbow3_h11(t2 + step, t3) - _elbow3_h11(t2 - step, t3)) / (2 * step)
+    # G_i = dV/dq_i with V = g sum m z_c: the centroids' heights fall as the pitches grow.
+    g2 = -G * (2.0 * 0.25 * math.cos(t2) + 1.2 * (0.5 * math.cos(t2) + 0.2 * math.cos(t2 + t3)))
+    g3 = -G * 1.2 * 0.2 * math.cos(t2 + t3)
+    return {"H11": _elbow3_h11(t2, t3), "h211": -0.5 * dh11, "G1": 0.0, "G2": g2, "G3": g3}
+
+
 def reference(preset: Preset) -> dict[str, float]:
     """Every quantity of app.lessons.quantities, from the lecture's closed form and the
-    centroid kinematics, written independently of app.physics."""
+    centroid kinematics, written independently of app.physics (for a step on another
+    arm: that arm's quantities the shipped lessons ask for)."""
+    if preset.arm == "planar3":
+        return _planar3_reference(preset)
+    if preset.arm == "elbow3":
+        return _elbow3_reference(preset)
     p = preset.params
     t1, t2 = preset.q
     d1, d2 = preset.qd
@@ -233,7 +294,7 @@ def test_reference_checks_itself() -> None:
 
 def test_every_shipped_lesson_loads() -> None:
     assert ERRORS == ()
-    assert [lesson.number for lesson in LESSONS] == list(range(1, 11))
+    assert [lesson.number for lesson in LESSONS] == list(range(1, 12))
     for lesson in LESSONS:
         assert lesson.steps, lesson.lesson_id
         for step in lesson.steps:
@@ -253,6 +314,7 @@ def test_lessons_follow_the_lecture_in_order() -> None:
         "meaning_of_terms",
         "matrix_form",
         "recursive_newton_euler",
+        "plane_to_space",
     ]
 
 
@@ -331,19 +393,20 @@ def test_corrected_eq19_is_taught_and_the_printed_one_is_flagged() -> None:
 @pytest.mark.parametrize(("lesson", "index", "step"), EXERCISES, ids=_ids(EXERCISES))
 def test_exercise_expected_answer_matches_independent_derivation(lesson, index, step) -> None:
     ex = step.exercise
+    rel = 1e-9
     if isinstance(ex, NumericExercise):
         ref = reference(step.preset)
-        assert ex.expected == pytest.approx(ref[ex.quantity], rel=1e-9, abs=1e-12)
+        assert ex.expected == pytest.approx(ref[ex.quantity], rel=rel, abs=1e-12)
         for student in ("student-aaaa", "student-bbbb", "student-cccc"):
             inst = instantiate(ex, step.preset, lesson.lesson_id, index, student)
             assert inst.expected == pytest.approx(
-                reference(inst.preset)[ex.quantity], rel=1e-9, abs=1e-12
+                reference(inst.preset)[ex.quantity], rel=rel, abs=1e-12
             )
             assert check_answer(inst, f"{inst.expected:.6g}").correct
     elif isinstance(ex, ChoiceExercise):
         ref = reference(step.preset)
         values = [ref[o.quantity] for o in ex.options]
-        assert values == pytest.approx(list(ex.values), rel=1e-9, abs=1e-12)
+        assert values == pytest.approx(list(ex.values), rel=rel, abs=1e-12)
         scale = max([abs(v) for v in values] + [1.0])
         if ex.ask == "zero":
             expected = [i for i, v in enumerate(values) if abs(v) < 1e-9 * scale]

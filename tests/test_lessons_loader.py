@@ -275,7 +275,7 @@ def test_check_lessons_passes_on_the_shipped_lessons(capsys: pytest.CaptureFixtu
     assert check_main([]) == 0
     out, err = capsys.readouterr()
     assert err == ""
-    assert "10 of 10 lesson file(s) valid" in out and out.rstrip().endswith(": ok")
+    assert "11 of 11 lesson file(s) valid" in out and out.rstrip().endswith(": ok")
 
 
 def test_check_lessons_fails_and_prints_each_error(

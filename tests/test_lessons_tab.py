@@ -322,3 +322,63 @@ def test_torque_numbers_hide_while_a_torque_exercise_is_open(lab: Any) -> None:
         assert not session.state.view.option(VALUES_HIDDEN_OPTION, False)
     finally:
         client.close()
+
+
+def test_a_step_on_another_arm_opens_the_room_and_refuses_junk(lab: Any) -> None:
+    """Lesson 7's three-link steps, over the wire: the page becomes the planar3 room with
+    the lesson panel; junk answers and step values change nothing; a wrong then a right
+    answer are stored; Previous from the first room step brings the 2-link house back
+    at the step before."""
+    from app.lessons.room_panel import RoomLesson
+
+    sid = new_student_id()
+    client, session, tab = _connect(lab, sid)
+    try:
+        _eventually(lambda: tab.student_id == sid)
+        lesson7 = next(x for x in lab.lessons.lessons if x.name == "general_form")
+        first = next(i for i, s in enumerate(lesson7.steps) if s.preset.arm == "planar3")
+        tab.open_lesson(lesson7, first + 1)  # a numeric exercise on planar3
+        client_id = session.client.client_id
+        _eventually(lambda: client_id in lab.rooms and "lesson" in lab.rooms[client_id].features)
+        room = lab.rooms[client_id]
+        panel: RoomLesson = room.features["lesson"]
+        assert room.key == "planar3" and panel.step_index == first + 1
+        assert room.state.hidden == "christoffel"
+        instance = panel.instance
+        assert instance is not None and instance.preset.arm == "planar3"
+        assert room.state.q == instance.preset.q  # the student's own drawn pose
+        before = (panel.step_index, room.state)
+        nav = client.uuid_for_label("Step")
+        for junk in ("<img src=x onerror=alert(1)>", "Next", 7, None, "Next ▶" * 40):
+            client.set_value(nav, junk)
+        answer, check = client.uuid_for_label("Your answer"), client.uuid_for_label("Check")
+        for junk in ("9" * 100_000, "1e99999999", "<script>", "nan"):
+            client.set_value(answer, junk)
+            client.set_value(check, True)
+        _eventually(lambda: bool(client.html_containing('data-status="invalid"')))
+        time.sleep(0.3)
+        assert (panel.step_index, room.state) == before and not room.closed
+        record = lab.lessons.store.answer(sid, lesson7.lesson_id, first + 1)
+        assert record is None or (record.attempts == 0 and len(record.last_answer) <= 1000)
+        expected = instance.expected
+        assert expected is not None
+        client.set_value(answer, f"{-expected:.6f}")
+        client.set_value(check, True)
+        _eventually(lambda: bool(client.html_containing('data-status="wrong"')))
+        client.set_value(answer, f"{expected:.6f}")
+        client.set_value(check, True)
+        _eventually(lambda: panel.solved)
+        assert room.state.hidden == ""  # the numbers come back
+        record = lab.lessons.store.answer(sid, lesson7.lesson_id, first + 1)
+        assert record.solved and record.attempts == 2
+        # Previous twice: the step before the room's first is on the lecture arm.
+        panel.go_to(first)
+        assert panel.step_index == first and room.state.hidden == ""
+        time.sleep(1.1)  # one arm switch a second per browser
+        panel.go_to(first - 1)
+        _eventually(lambda: client_id in lab.sessions)
+        back = lesson_tab.tab_of(lab.sessions[client_id])
+        _eventually(lambda: back is not None and back.step_index == first - 1 and back.active)
+        assert back.student_id == sid and back.lesson.lesson_id == lesson7.lesson_id
+    finally:
+        client.close()

@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Literal
 
 from app.lessons import quantities as _q
+from app.lessons.arm_quantities import describe_quantity, preset_quantities
 from app.lessons.expr import (
     ARM_SYMBOL_NAMES,
     Expr,
@@ -91,11 +92,11 @@ def randomized_preset(preset: Preset, spec: Randomize, student_id: str) -> Prese
     rng = random.Random(_seed("randomize", student_id))
 
     def joints(
-        ranges: tuple[tuple[float, float] | None, tuple[float, float] | None] | None,
-        current: tuple[float, float],
+        ranges: tuple[tuple[float, float] | None, ...] | None,
+        current: tuple[float, ...],
         step: float,
         to_si: float,
-    ) -> tuple[float, float]:
+    ) -> tuple[float, ...]:
         if ranges is None:
             return current
         out = []
@@ -104,7 +105,7 @@ def randomized_preset(preset: Preset, spec: Randomize, student_id: str) -> Prese
                 out.append(value)
             else:
                 out.append(_draw(rng, rng_j[0], rng_j[1], step) * to_si)
-        return out[0], out[1]
+        return tuple(out)
 
     q = joints(spec.q_deg, preset.q, spec.angle_step, DEG)
     qd = joints(spec.qd_rad_s, preset.qd, spec.rate_step, 1.0)
@@ -159,7 +160,7 @@ def instantiate(
             preset = randomized_preset(
                 preset, exercise.randomize, f"{student_id}|{lesson_id}|{step_index}"
             )
-        value = _q.evaluate_quantities(preset, (exercise.quantity,))[exercise.quantity]
+        value = preset_quantities(preset, (exercise.quantity,))[exercise.quantity]
         return ExerciseInstance(
             lesson_id,
             step_index,
@@ -179,7 +180,15 @@ _BOX_NAMES = ("box_m", "box_w", "box_l", "box_h")
 
 def numeric_mistake_names(preset: Preset) -> tuple[str, ...]:
     """Names a numeric exercise's ``mistakes`` formula may use at this preset: the arm's
-    symbols, every quantity the preset can give, and the box's m, w, l, h on a box step."""
+    symbols, every quantity the preset can give, and the box's m, w, l, h on a box step.
+    On another arm's step: its joint symbols (``theta1`` ... ``ddtheta{n}``) and its
+    quantities (``app.lessons.arm_quantities``)."""
+    if preset.arm is not None:
+        from app.lessons.arm_quantities import arm_quantity_names, preset_arm
+
+        arm = preset_arm(preset.arm)
+        joints = tuple(f"{d}theta{i}" for d in ("", "d", "dd") for i in range(1, arm.n + 1))
+        return (*joints, *arm_quantity_names(arm))
     quantities = [
         name for name, q in _q.QUANTITIES.items() if q.source != "box" or preset.box is not None
     ]
@@ -188,6 +197,13 @@ def numeric_mistake_names(preset: Preset) -> tuple[str, ...]:
 
 
 def _mistake_env(preset: Preset, names: frozenset[str]) -> dict[str, float]:
+    if preset.arm is not None:
+        joints: dict[str, float] = {}
+        for j, (q, qd, qdd) in enumerate(zip(preset.q, preset.qd, preset.qdd, strict=True)):
+            joints.update({f"theta{j + 1}": q, f"dtheta{j + 1}": qd, f"ddtheta{j + 1}": qdd})
+        wanted = tuple(n for n in names if n not in joints)
+        joints.update(preset_quantities(preset, wanted))
+        return joints
     params = preset.params.as_dict()
     env: dict[str, float] = {name: float(value) for name, value in params.items()}
     for j in (0, 1):
@@ -268,6 +284,8 @@ _PARAM_LATEX: dict[str, tuple[str, str]] = {
 def givens_html(preset: Preset, exercise: NumericExercise) -> str:
     """The numbers the exercise needs, as a compact table: Example 1's box for a box
     quantity, else the state (degrees and radians) and the arm's parameters."""
+    if preset.arm is not None:
+        return _arm_givens_html(preset)
     rows: list[str] = []
     if _q.QUANTITIES[exercise.quantity].source == "box" and preset.box is not None:
         b = preset.box
@@ -309,6 +327,70 @@ def givens_html(preset: Preset, exercise: NumericExercise) -> str:
     return (
         '<table data-testid="exercise-givens" style="border-collapse:collapse;'
         'font-size:0.92em;margin:0.3em 0;">' + "".join(rows) + "</table>"
+    )
+
+
+def _arm_givens_html(preset: Preset) -> str:
+    """Another arm's step: its pose, rates and accelerations, and its links (m, l, l_c,
+    I for a planar arm; else each link's mass, centroid distance from axis 1 and
+    inertia about the parallel line through the centroid, at this pose)."""
+    from app.lessons.arm_quantities import link_table, planar_links, preset_arm
+
+    assert preset.arm is not None
+    arm = preset_arm(preset.arm)
+    rows: list[str] = []
+    for dots, values in (("", preset.q), (r"\dot", preset.qd), (r"\ddot", preset.qdd)):
+        cells = []
+        for j, (value, link) in enumerate(zip(values, arm.links, strict=True), start=1):
+            letter = rf"{dots}{{\theta}}" if link.revolute else rf"{dots}{{d}}"
+            if not dots and link.revolute:
+                latex = rf"{letter}_{{{j}}} = {_fmt(value / DEG)}^{{\circ}}"
+            else:
+                unit = ("rad" if link.revolute else "m") + {"": "", r"\dot": "/s"}.get(
+                    dots, "/s^{2}"
+                )
+                latex = rf"{letter}_{{{j}}} = {_fmt(value)}\,\mathrm{{{unit}}}"
+            cells.append(f"<td>{math_html(latex)}</td>")
+        rows.append("<tr>" + "".join(cells) + "</tr>")
+    planar = planar_links(arm)
+    head: tuple[str, ...]
+    units: tuple[str, ...]
+    if planar is not None:
+        head = ("m_i", "l_i", "l_{ci}", "I_i")
+        units = (r"\mathrm{kg}", r"\mathrm{m}", r"\mathrm{m}", r"\mathrm{kg\,m^{2}}")
+        table: tuple[tuple[float, ...], ...] = planar
+    else:
+        head = ("m_i", "r_i", "I_{i,b_1}")
+        units = (r"\mathrm{kg}", r"\mathrm{m}", r"\mathrm{kg\,m^{2}}")
+        table = link_table(arm, preset.q)
+    header = (
+        "<tr><td></td>"
+        + "".join(
+            "<td>" + math_html(h + r"\ (" + u + ")") + "</td>"
+            for h, u in zip(head, units, strict=True)
+        )
+        + "</tr>"
+    )
+    body = "".join(
+        f"<tr><td>link {i}</td>" + "".join(f"<td>{math_html(_fmt(v))}</td>" for v in row) + "</tr>"
+        for i, row in enumerate(table, start=1)
+    )
+    note = (
+        ""
+        if planar is not None
+        else '<div class="rdl-note">r<sub>i</sub>: the distance of link i\'s centroid from '
+        "joint 1's axis; I<sub>i,b1</sub>: its inertia about the parallel line through its "
+        "centroid, at this pose.</div>"
+    )
+    return (
+        '<div data-testid="exercise-givens"><table style="border-collapse:collapse;'
+        'font-size:0.92em;margin:0.3em 0;">' + "".join(rows) + "</table>"
+        '<table style="border-collapse:collapse;font-size:0.92em;margin:0.3em 0;">'
+        + header
+        + body
+        + "</table>"
+        + note
+        + "</div>"
     )
 
 
@@ -393,7 +475,7 @@ def check_answer(instance: ExerciseInstance, answer: str | int) -> Feedback:
 
 
 def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str) -> Feedback:
-    quantity = _q.QUANTITIES[ex.quantity]
+    latex, unit_text, _source = describe_quantity(instance.preset.arm, ex.quantity)
     if len(answer) > _MAX_NUMBER_TEXT:
         return _say("invalid", "That is not a number: type one number, for example -3.25.")
     try:
@@ -403,8 +485,8 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
     expected = instance.expected
     assert expected is not None
     tolerance = ex.tolerance(expected)
-    name = math_html(quantity.latex)
-    unit = html.escape(quantity.unit)
+    name = math_html(latex)
+    unit = html.escape(unit_text)
     if abs(value - expected) <= tolerance:
         return _say("correct", f"Right: {name} = {_plain(expected)} {unit}.")
     slips = instance.slips
@@ -422,7 +504,12 @@ def _check_numeric(instance: ExerciseInstance, ex: NumericExercise, answer: str)
             "wrong", f"Not yet: {html.escape(_plain(value))} {unit}. ", mistake.feedback_html
         )
     if abs(expected) > tolerance and abs(value + expected) <= tolerance:
-        return _say("wrong", "The size is right but the sign is not. ", _sign_hint(ex.quantity))
+        hint = (
+            _sign_hint(ex.quantity)
+            if instance.preset.arm is None
+            else "Check the sign of each contribution against the joint's positive direction."
+        )
+        return _say("wrong", "The size is right but the sign is not. ", hint)
     if abs(expected) > tolerance and abs(value) > tolerance:
         ratio = value / expected
         if abs(ratio - 180.0 / math.pi) < 0.02 * ratio or abs(ratio - math.pi / 180.0) < 0.0005:
@@ -674,7 +761,15 @@ def solution_html(instance: ExerciseInstance) -> str:
     """The lesson's worked solution plus the answer from the core, for "Show solution"."""
     ex = instance.exercise
     parts = [ex.solution_html]
-    if isinstance(ex, NumericExercise):
+    if isinstance(ex, NumericExercise) and instance.preset.arm is not None:
+        assert instance.expected is not None
+        latex, unit, _source = describe_quantity(instance.preset.arm, ex.quantity)
+        parts.append(
+            "<p>"
+            + math_html(rf"{latex} = {_fmt(instance.expected)}\,\mathrm{{{_unit(unit)}}}")
+            + "</p>"
+        )
+    elif isinstance(ex, NumericExercise):
         assert instance.expected is not None
         quantity = _q.QUANTITIES[ex.quantity]
         p = instance.preset
@@ -717,4 +812,4 @@ def solution_html(instance: ExerciseInstance) -> str:
 
 
 def _unit(unit: str) -> str:
-    return {"N·m": r"N\,m", "kg·m²": r"kg\,m^{2}"}.get(unit, unit)
+    return {"N·m": r"N\,m", "kg·m²": r"kg\,m^{2}", "N": "N", "kg": "kg", "m": "m"}.get(unit, unit)

@@ -431,7 +431,11 @@ def _read_preset(r: _Reader, raw: Any) -> Preset | None:
     if not isinstance(raw, dict):
         r.error("preset", f"expected a table, got {_type_name(raw)}")
         return None
-    r.unknown_keys("preset.", raw, _PRESET_KEYS)
+    if "arm" in raw and raw["arm"] != "lecture2":  # another arm: the robot room
+        from app.lessons.arm_steps import read_arm_preset
+
+        return read_arm_preset(r, raw)
+    r.unknown_keys("preset.", raw, (*_PRESET_KEYS, "arm"))
     base = _default_preset()
     ok = True
 
@@ -637,6 +641,10 @@ def _read_exercise(r: _Reader, raw: Any, preset: Preset) -> Exercise | None:
                 _md(r, f"exercise.hints[{i + 1}]", text, preset) for i, text in enumerate(texts)
             ]
             hints = tuple(h for h in rendered if h is not None)
+    if preset.arm is not None:
+        from app.lessons.arm_steps import read_arm_exercise
+
+        return read_arm_exercise(r, raw, preset, kind, prompt, hints, solution, n_errors)
     if kind == "numeric":
         return _numeric(r, raw, preset, prompt, hints, solution, n_errors)
     if kind == "symbolic":

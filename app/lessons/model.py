@@ -25,6 +25,7 @@ __all__ = [
     "ChoiceOption",
     "Exercise",
     "Lesson",
+    "LessonPlace",
     "Mistake",
     "NumericExercise",
     "Preset",
@@ -63,15 +64,22 @@ class BoxSpec:
 
 @dataclass(frozen=True)
 class Preset:
-    """The scene a step sets up: state (rad, rad/s, rad/s^2), arm, view and visible terms."""
+    """The scene a step sets up: state (rad, rad/s, rad/s^2), arm, view and visible terms.
 
-    q: tuple[float, float]
-    qd: tuple[float, float]
-    qdd: tuple[float, float]
+    ``arm`` names a shipped robot (``planar3``, ``elbow3`` ...) for a step shown in the
+    robot room: then q, qd and qdd have one entry per joint of that arm, ``params``
+    is the lecture arm's default (unused) and the view is ``arm``. None: the
+    lecture's 2-link arm, with ``params``.
+    """
+
+    q: tuple[float, ...]
+    qd: tuple[float, ...]
+    qdd: tuple[float, ...]
     params: ArmParams
     view: str
     terms: tuple[str, ...]
     box: BoxSpec | None = None
+    arm: str | None = None
 
     def replace(self, **changes: Any) -> Preset:
         """A copy with some fields changed (values must already be valid)."""
@@ -91,9 +99,9 @@ class Randomize:
     ``None`` in a joint slot keeps the preset's value for that joint.
     """
 
-    q_deg: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None
-    qd_rad_s: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None
-    qdd_rad_s2: tuple[tuple[float, float] | None, tuple[float, float] | None] | None = None
+    q_deg: tuple[tuple[float, float] | None, ...] | None = None
+    qd_rad_s: tuple[tuple[float, float] | None, ...] | None = None
+    qdd_rad_s2: tuple[tuple[float, float] | None, ...] | None = None
     params: tuple[tuple[str, tuple[float, float]], ...] = ()
     angle_step: float = 5.0
     rate_step: float = 0.5
@@ -218,3 +226,15 @@ class Lesson:
     def lesson_id(self) -> str:
         """The file's stem, e.g. ``03_inertia``; the key used in the progress store."""
         return f"{self.number:02d}_{self.name}"
+
+
+@dataclass(frozen=True)
+class LessonPlace:
+    """Where a student is, carried across an arm switch: a step on another arm opens
+    the robot room there, and a step on the lecture arm brings the 2-link house back."""
+
+    lesson_id: str
+    step_index: int
+    student_id: str
+    storage_ok: bool = True
+    """Whether the browser keeps its id in local storage (else a reload starts afresh)."""

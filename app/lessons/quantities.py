@@ -70,7 +70,7 @@ class _At:
         self._f_cor: tuple[float, float, float] | None = None
 
     @property
-    def qd(self) -> tuple[float, float]:
+    def qd(self) -> tuple[float, ...]:
         return self._args[2]
 
     @property

@@ -58,18 +58,29 @@ from app.lessons.exercises import (
     Feedback,
     check_answer,
     instantiate,
-    solution_html,
 )
-from app.lessons.expr import FUNCTIONS
 from app.lessons.loader import LessonError, find_lesson, load_all
 from app.lessons.model import (
     ChoiceExercise,
     Lesson,
+    LessonPlace,
     NumericExercise,
     Preset,
     Step,
     SymbolicExercise,
 )
+from app.lessons.panel_html import (
+    CSS,
+    LETTERS,
+    NAV,
+    complete_html,
+    exercise_html,
+    feedback_html,
+    header_html,
+    hints_html,
+    solution_block,
+)
+from app.lessons.panel_html import attr as _attr
 from app.lessons.progress import (
     ProgressStore,
     default_store_path,
@@ -89,51 +100,11 @@ log = logging.getLogger(__name__)
 
 _LOCAL_STORAGE_TIMEOUTS_S = LOCAL_STORAGE_TIMEOUTS_S
 """How long the tab waits for the browser's stored student id (``app.lessons.student_id``)."""
-_LETTERS = "ABCDEFGH"
-_NAV = ("◀ Previous", "Next ▶")
+_LETTERS = LETTERS
+_NAV = NAV
+_CSS = CSS
 LEAVE_LABEL = "Leave the lesson"
 """The lesson panel's button that closes the panel (the lesson can be resumed)."""
-
-_CSS = """
-<style>
-.rdl-lesson{font-size:0.9rem;line-height:1.45;padding:2px 10px 6px 10px;color:#1d1d22}
-.rdl-lesson h4,.rdl-lesson h5,.rdl-lesson h6{font-size:0.95rem}
-.rdl-lesson math[display=block]{font-size:1.02em}
-.rdl-lesson code{background:#f1f1f4;padding:0 3px;border-radius:3px}
-.rdl-lesson-head{padding:6px 10px 2px 10px}
-.rdl-lesson-head .rdl-l-title{font-weight:700;font-size:0.95rem}
-.rdl-lesson-head .rdl-l-step{color:#333;font-size:0.88rem;margin-top:2px}
-.rdl-dots{display:flex;gap:3px;flex-wrap:wrap;margin:5px 0 2px 0}
-.rdl-dot{width:14px;height:6px;border-radius:3px;background:#d6d6de}
-.rdl-dot.rdl-seen{background:#9aa4b8}
-.rdl-dot.rdl-done{background:#009E73}
-.rdl-dot.rdl-here{outline:2px solid #0072B2;outline-offset:1px}
-.rdl-ex{border-left:3px solid #0072B2;background:#f6f8fb;margin:4px 10px;padding:4px 8px;
- font-size:0.9rem;line-height:1.4}
-.rdl-ex td{padding:1px 8px 1px 0}
-.rdl-fb{margin:2px 10px 4px 10px;padding:4px 8px;border-radius:4px;font-size:0.9rem}
-.rdl-fb[data-status=correct]{background:#e3f4ec;color:#0b5d3f}
-.rdl-fb[data-status=wrong]{background:#fbeee2;color:#7a3300}
-.rdl-fb[data-status=invalid]{background:#f3f0f7;color:#4b2d6b}
-.rdl-fb[data-status=checking]{background:#f1f1f4;color:#444}
-.rdl-hints,.rdl-sol{margin:2px 10px;padding:4px 8px;font-size:0.9rem;border-radius:4px}
-.rdl-hints{background:#fff8e6}
-.rdl-sol{background:#eef4fb}
-.rdl-list{font-size:0.85rem;padding:0 4px}
-.rdl-list p{margin:0.4em 0}
-.rdl-list ol,.rdl-opts{list-style:none;padding-left:0.2em;margin:0.3em 0}
-.rdl-list li{margin:1px 0}
-.rdl-muted{color:#666}
-.rdl-note{font-size:0.85em;color:#444;margin-top:0.3em}
-.rdl-notice{font-size:0.8rem;color:#4b2d6b}
-.rdl-errors{font-size:0.8rem;color:#7a3300}
-.rdl-opts li{padding:1px 4px;border-radius:3px}
-.rdl-opts li.rdl-chosen{background:#e7f0fa;outline:2px solid #0072B2}
-.rdl-done-box{margin:4px 10px;padding:6px 8px;border-radius:4px;background:#e3f4ec;
- color:#0b5d3f;font-size:0.9rem}
-.rdl-row{font-size:0.78rem;color:#555;padding:0 12px 4px 12px;margin-top:-4px}
-</style>
-"""
 
 
 # --------------------------------------------------------------------------- catalogue
@@ -234,6 +205,11 @@ def install(app: LabAPI) -> None:
             print(f"warning: {notice}", file=sys.stderr, flush=True)
         app.lessons = catalogue
         app.on_session(lambda session: attach(session, catalogue))
+        on_room = getattr(app, "on_room", None)
+        if callable(on_room):  # a step on another arm opens in the robot room
+            from app.lessons.room_panel import attach_room
+
+            on_room(lambda room, place: attach_room(room, place, catalogue, app))
 
     loader = threading.Thread(target=load, name="rdl-lessons", daemon=True)
     app.lessons_loader = loader
@@ -267,14 +243,6 @@ def tab_of(session: SessionAPI) -> LessonTab | None:
 # --------------------------------------------------------------------------- helpers
 
 
-def _attr(value: object) -> str:
-    return html.escape(str(value), quote=True)
-
-
-def _step_done(record: Any) -> bool:
-    return bool(record.solved or record.revealed)
-
-
 def _progress_text(n_steps: int, n_exercises: int, saved: Any, solved: int) -> str:
     """One lesson's progress, e.g. ``step 3 of 8 · 5/8 steps, 2/3 exercises``."""
     if saved is None:
@@ -301,6 +269,8 @@ def _hides_answer(step: Step) -> bool:
     (The free-body numbers appear only in the free-body view, which numeric exercises
     do not use: the loader refuses it.)"""
     ex = step.exercise
+    if step.preset.arm is not None:  # the robot room hides its own numbers
+        return False
     if isinstance(ex, NumericExercise):
         return QUANTITIES[ex.quantity].source == "terms"
     if isinstance(ex, ChoiceExercise):
@@ -479,21 +449,41 @@ class LessonTab:
 
     def _identify(self) -> None:
         """Find this browser's student id (local storage), then restore where it was."""
-        found = browser_id(self.session, _LOCAL_STORAGE_TIMEOUTS_S)
-        if found is None:  # the browser left while it was asked
-            return
-        sid = found.student_id
-        self._storage_ok = found.stored
+        place = self._place_from_switch()
+        if place is not None:  # back from a step on another arm: the id came along
+            sid, self._storage_ok = place.student_id, place.storage_ok
+        else:
+            found = browser_id(self.session, _LOCAL_STORAGE_TIMEOUTS_S)
+            if found is None:  # the browser left while it was asked
+                return
+            sid = found.student_id
+            self._storage_ok = found.stored
         with self.lock:
             self.student_id = sid
-        self._restore()
+        self._restore(place)
         # A lecture mirrors the presenter's lesson step into this tab; it could not
         # do so before the tab knew its student (no exercise without one).
         self._tell_app("lesson_tab_ready")
 
-    def _restore(self) -> None:
+    def _place_from_switch(self) -> LessonPlace | None:
+        """The lesson step a switch from the robot room asked this house to open."""
+        take = getattr(getattr(self.session, "app", None), "take_lesson_place", None)
+        client = getattr(self.session, "client", None)
+        if not callable(take) or client is None:
+            return None
+        place = take(client.client_id)
+        return place if isinstance(place, LessonPlace) else None
+
+    def _restore(self, place: LessonPlace | None = None) -> None:
         sid = self.student_id
         assert sid is not None
+        if place is not None:
+            lesson = next((x for x in self.lessons if x.lesson_id == place.lesson_id), None)
+            if lesson is not None:
+                with self.lock, self.session.batch():
+                    self._refresh_list()
+                    self.open_lesson(lesson, place.step_index)
+                return
         start = self.catalogue.start_lesson
         last = self.store.last_lesson(sid)
         lesson = start
@@ -506,7 +496,10 @@ class LessonTab:
             self._select_in_chooser(lesson)
             saved = self.store.position(sid, lesson.lesson_id)
             step = min(saved.step, len(lesson.steps) - 1) if saved else 0
-            if start is not None or self.store.lesson_active(sid):
+            # A reload, or the Arm chooser, left a step on another arm: offer the way
+            # back rather than switching the page again on its own.
+            away = lesson.steps[step].preset.arm is not None and not self._in_lecture()
+            if (start is not None or self.store.lesson_active(sid)) and not away:
                 self.open_lesson(lesson, step)
             else:  # the student was exploring: offer the way back
                 self.lesson, self.step_index = lesson, step
@@ -531,12 +524,16 @@ class LessonTab:
             if lesson is None:
                 return
             index = max(0, min(int(step_index), len(lesson.steps) - 1))
-            self.step_index = index
-            self._token += 1
             step = lesson.steps[index]
             sid = self.student_id
+            if step.preset.arm is not None and not self._in_lecture() and sid is not None:
+                self._open_on_other_arm(lesson, index, step.preset.arm, sid)
+                return
+            self.step_index = index
+            self._token += 1
             self.instance = None
-            if step.exercise is not None and sid is not None:
+            elsewhere = step.preset.arm is not None  # in a lecture: text only, see below
+            if step.exercise is not None and sid is not None and not elsewhere:
                 # In a lecture the class shares one arm (the presenter's), as it shares
                 # a poll; exploring, each student has their own.
                 seed = self._class_seed() or sid
@@ -554,7 +551,8 @@ class LessonTab:
             preset = self.instance.preset if self.instance is not None else step.preset
             hide = self._must_hide(step)
             with self.session.batch():
-                self.session.apply(lambda s: apply_preset_to_state(s, preset, hide_values=hide))
+                if not elsewhere:
+                    self.session.apply(lambda s: apply_preset_to_state(s, preset, hide_values=hide))
                 self._render_step(step, record.last_answer if record else "")
                 self._refresh_list()
             if (
@@ -565,6 +563,24 @@ class LessonTab:
             ):
                 self._check_async(record.last_answer, self._token, save=False)
             self._moved()
+
+    def _in_lecture(self) -> bool:
+        config = getattr(self.session, "config", None)
+        return bool(getattr(config, "lecture", False))
+
+    def _open_on_other_arm(self, lesson: Lesson, index: int, arm: str, sid: str) -> None:
+        """A step on another arm: save the place and let the robot room show it."""
+        place = LessonPlace(lesson.lesson_id, index, sid, self._storage_ok)
+        self._save(lambda: self.store.set_position(sid, lesson.lesson_id, index))
+        switch = getattr(getattr(self.session, "app", None), "switch_arm", None)
+        accepted = callable(switch) and switch(self.session.client, arm, lesson=place)
+        if not accepted:  # another switch is under way or came a moment ago
+            with self.session.batch():
+                self.feedback_html.content = self._feedback_block(
+                    "invalid",
+                    f"Opening the {html.escape(arm)} arm for this step: press "
+                    "Next or Previous again in a moment.",
+                )
 
     # ------------------------------------------------------------------ whose arm
 
@@ -990,6 +1006,9 @@ class LessonTab:
         self.text_html.content = (
             f'<div class="rdl-lesson" data-testid="lesson-text">{step.html}</div>'
         )
+        if step.preset.arm is not None:  # only in a lecture: the mirror shows 2 links
+            self._render_elsewhere(step, step.preset.arm)
+            return
         ex = step.exercise
         instance = self.instance
         hold = self._held = self._hold()
@@ -1018,40 +1037,41 @@ class LessonTab:
         self._render_solution()
         self._render_complete(step)
 
+    def _render_elsewhere(self, step: Step, arm: str) -> None:
+        """A step on another arm, in a lecture: its text, and where its arm is."""
+        self.exercise_html.content = (
+            '<div class="rdl-ex" data-testid="exercise-elsewhere">'
+            f"This step opens the <strong>{html.escape(arm)}</strong> arm, which a lecture "
+            "does not mirror: outside the lecture, open this lesson again to work on it "
+            "live, with its exercise.</div>"
+        )
+        for handle in (
+            self.answer_text,
+            self.check_button,
+            self.choice_buttons,
+            self.hint_button,
+            self.reveal_button,
+        ):
+            handle.visible = False
+        self.feedback_html.content = ""
+        self.hints_html.content = ""
+        self.solution_html.content = ""
+        self._render_complete(step)
+
     def _render_hints(self, step: Step) -> None:
-        ex = step.exercise
-        if ex is None or not ex.hints_html:
-            self.hints_html.content = ""
-            return
-        shown = ex.hints_html[: self.hints_shown]
-        total = len(ex.hints_html)
-        self.hint_button.label = (
-            f"Hint ({self.hints_shown + 1} of {total})"
-            if self.hints_shown < total
-            else "No more hints"
-        )
-        self.hint_button.disabled = self.hints_shown >= total
-        body = "".join(
-            f'<div class="rdl-hint"><strong>Hint {i + 1}.</strong> {h}</div>'
-            for i, h in enumerate(shown)
-        )
-        self.hints_html.content = (
-            f'<div class="rdl-hints" data-testid="exercise-hints" data-shown="{len(shown)}">'
-            f"{body}</div>"
-            if shown
-            else ""
-        )
+        block, label, disabled = hints_html(step, self.hints_shown)
+        if step.exercise is not None and step.exercise.hints_html:
+            self.hint_button.label = label
+            self.hint_button.disabled = disabled
+        self.hints_html.content = block
 
     def _render_solution(self) -> None:
         """The worked solution: once shown on request, or once answered right."""
-        if not (self.revealed or self.solved) or self.instance is None or self._is_held():
+        if self.instance is None or self._is_held():
             self.solution_html.content = ""
             return
-        title = "Solution." if self.revealed and not self.solved else "Worked solution."
-        self.solution_html.content = (
-            f'<div class="rdl-sol" data-testid="exercise-solution"><strong>{title}</strong> '
-            + solution_html(self.instance)
-            + "</div>"
+        self.solution_html.content = solution_block(
+            self.instance, revealed=self.revealed, solved=self.solved
         )
 
     def _next_lesson(self) -> Lesson | None:
@@ -1065,7 +1085,7 @@ class LessonTab:
         """On the last step, once it is done, say the lesson is complete; offer the next."""
         lesson = self.lesson
         last = lesson is not None and self.step_index == len(lesson.steps) - 1
-        done = step.exercise is None or self.solved or self.revealed
+        done = step.exercise is None or self.solved or self.revealed or bool(step.preset.arm)
         if lesson is None or not last or not done:
             if self.complete_html.content:
                 self.complete_html.content = ""
@@ -1073,26 +1093,8 @@ class LessonTab:
             return
         sid = self.student_id
         records = self.store.answers(sid, lesson.lesson_id) if sid else {}
-        n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
-        solved = sum(
-            1
-            for i, s in enumerate(lesson.steps)
-            if s.exercise is not None and i in records and records[i].solved
-        )
         nxt = self._next_lesson()
-        exercises = f" You solved {solved} of its {n_ex} exercises." if n_ex else ""
-        offer = (
-            f" Next: Lesson {nxt.number}, {html.escape(nxt.title)}."
-            if nxt is not None
-            else " That was the last lesson: well done."
-        )
-        self.complete_html.content = (
-            f'<div class="rdl-done-box" data-testid="lesson-complete" '
-            f'data-lesson="{_attr(lesson.lesson_id)}" '
-            f'data-next="{_attr(nxt.lesson_id if nxt is not None else "")}">'
-            f"<strong>Lesson {lesson.number} complete.</strong> You have worked through all "
-            f"{len(lesson.steps)} steps.{exercises}{offer}</div>"
-        )
+        self.complete_html.content = complete_html(lesson, records, nxt)
         if nxt is not None:
             self.next_lesson_button.label = f"Next lesson: {nxt.number}. {nxt.title}"
         self.next_lesson_button.visible = nxt is not None
@@ -1100,50 +1102,18 @@ class LessonTab:
     def _exercise_block(self, step: Step) -> str:
         ex = step.exercise
         assert ex is not None
-        parts = [ex.prompt_html]
-        if self.instance is not None and self.instance.givens_html:
-            parts.append(self.instance.givens_html)
-        if isinstance(ex, ChoiceExercise):
-            chosen = None if self._is_held() else self.chosen  # a poll asks it: no marks
-            items = "".join(
-                f'<li data-letter="{_LETTERS[i]}"'
-                + (' class="rdl-chosen" data-chosen="1"' if i == chosen else "")
-                + f"><strong>{_LETTERS[i]}.</strong> {o.label_html}"
-                + (" <em>(your answer)</em>" if i == chosen else "")
-                + "</li>"
-                for i, o in enumerate(ex.options)
-            )
-            parts.append(f'<ul class="rdl-opts" data-testid="exercise-options">{items}</ul>')
-        if isinstance(ex, SymbolicExercise):
-            names = " ".join(f"<code>{html.escape(s)}</code>" for s in ex.symbols)
-            funcs = " ".join(f"<code>{f}</code>" for f in FUNCTIONS)
-            parts.append(
-                '<div class="rdl-note" data-testid="exercise-symbols">'
-                f"Symbols: {names}<br>Functions: {funcs}, <code>pi</code>; "
-                "write <code>^</code> for powers, e.g. <code>m2*lc2^2</code>.</div>"
-            )
-        if isinstance(ex, NumericExercise):
-            unit = html.escape(QUANTITIES[ex.quantity].unit)
-            parts.append(
-                f'<div class="rdl-note">Type a number in {unit}; '
-                "you may use a decimal point or comma.</div>"
-            )
-        if _hides_answer(step) and not (self.solved or self.revealed):
-            parts.append(
-                '<div class="rdl-note">The numbers in the torque and matrix panels are '
-                "hidden until you answer or show the solution.</div>"
-            )
-        return (
-            f'<div class="rdl-ex" data-testid="exercise" data-kind="{_attr(ex.kind)}">'
-            f'<div data-testid="exercise-prompt">{parts[0]}</div>{"".join(parts[1:])}</div>'
+        unit = QUANTITIES[ex.quantity].unit if isinstance(ex, NumericExercise) else ""
+        return exercise_html(
+            step,
+            self.instance,
+            None if self._is_held() else self.chosen,  # a poll asks it: no marks
+            unit=unit,
+            hidden_note=_hides_answer(step) and not (self.solved or self.revealed),
         )
 
     @staticmethod
     def _feedback_block(status: str, body: str) -> str:
-        return (
-            f'<div class="rdl-fb" data-testid="exercise-feedback" data-status="{_attr(status)}">'
-            f"{body}</div>"
-        )
+        return feedback_html(status, body)
 
     def _refresh_header(self, step: Step) -> None:
         lesson = self.lesson
@@ -1152,33 +1122,7 @@ class LessonTab:
         records = self.store.answers(sid, lesson.lesson_id) if sid else {}
         saved = self.store.position(sid, lesson.lesson_id) if sid else None
         furthest = saved.furthest if saved else self.step_index
-        dots = []
-        for i, s in enumerate(lesson.steps):
-            classes = ["rdl-dot"]
-            if i <= furthest:
-                classes.append("rdl-seen")
-            if s.exercise is not None and i in records and _step_done(records[i]):
-                classes.append("rdl-done")
-            if i == self.step_index:
-                classes.append("rdl-here")
-            dots.append(f'<span class="{" ".join(classes)}" title="{_attr(s.title)}"></span>')
-        n_ex = sum(1 for s in lesson.steps if s.exercise is not None)
-        n_done = sum(
-            1
-            for i, s in enumerate(lesson.steps)
-            if s.exercise is not None and i in records and records[i].solved
-        )
-        self.head_html.content = (
-            f'<div class="rdl-lesson-head" data-testid="lesson-panel" '
-            f'data-lesson="{_attr(lesson.lesson_id)}">'
-            f'<div class="rdl-l-title" data-testid="lesson-title">Lesson {lesson.number}: '
-            f"{html.escape(lesson.title)}</div>"
-            f'<div class="rdl-l-step" data-testid="lesson-step" data-step="{self.step_index + 1}" '
-            f'data-count="{len(lesson.steps)}">Step {self.step_index + 1} of {len(lesson.steps)}: '
-            f"<strong>{html.escape(step.title)}</strong></div>"
-            f'<div class="rdl-dots" data-testid="lesson-progress" data-solved="{n_done}" '
-            f'data-exercises="{n_ex}" data-furthest="{furthest + 1}">{"".join(dots)}</div></div>'
-        )
+        self.head_html.content = header_html(lesson, self.step_index, records, furthest)
 
     def _list_html(self) -> str:
         return (

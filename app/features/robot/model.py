@@ -27,6 +27,7 @@ from app.physics.rnea import Kinematics, forward_kinematics
 from app.state import JointInput
 
 __all__ = [
+    "HIDDEN_MODES",
     "RATE_LIMIT",
     "JointSpec",
     "RobotDerived",
@@ -36,6 +37,10 @@ __all__ = [
 ]
 
 TERMS: tuple[str, ...] = ("inertial", "coupling", "centripetal", "coriolis", "gravity")
+HIDDEN_MODES: tuple[str, ...] = ("", "all", "christoffel")
+"""What a lesson exercise may hide (``RobotState.hidden``)."""
+HIDDEN_BY_CHRISTOFFEL: frozenset[str] = frozenset(("centripetal", "coriolis", "total"))
+"""The ledger rows the "christoffel" mode hides: with them, h_ijk could be read off."""
 
 RATE_LIMIT = 10.0
 """Largest |q̇_i| a slider offers, rad/s or m/s (as the 2-link arm's sliders)."""
@@ -147,6 +152,9 @@ class RobotState:
     - ``q`` (rad or m), ``qd``, ``qdd``: one entry per joint, finite floats.
     - ``visible_terms``: the term groups shown (the total is always shown).
     - ``axes``: draw each joint's axis b_i; ``fbd``: draw the free-body vectors.
+    - ``hidden``: numbers a lesson exercise keeps off the screen until it is answered
+      (``HIDDEN_MODES``): "" none, "all" every torque-side number, "christoffel" the
+      velocity products, the totals and the h_ijk (H and G stay).
     """
 
     arm: SerialArm = field(repr=False)
@@ -156,8 +164,11 @@ class RobotState:
     visible_terms: frozenset[str] = frozenset(TERMS)
     axes: bool = True
     fbd: bool = True
+    hidden: str = ""
 
     def __post_init__(self) -> None:
+        if self.hidden not in HIDDEN_MODES:
+            raise ValueError(f"hidden: unknown mode {str(self.hidden)[:20]!r}")
         n = self.arm.n
         for name in ("q", "qd", "qdd"):
             object.__setattr__(self, name, _vector(name, getattr(self, name), n))

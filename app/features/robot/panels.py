@@ -20,7 +20,13 @@ import json
 import math
 from functools import cache, lru_cache
 
-from app.features.robot.model import TERMS, RobotDerived, RobotState, describe_arm
+from app.features.robot.model import (
+    HIDDEN_BY_CHRISTOFFEL,
+    TERMS,
+    RobotDerived,
+    RobotState,
+    describe_arm,
+)
 from app.physics import SerialArm
 from app.state import TERM_TITLES
 from app.views.mathml import (
@@ -184,6 +190,19 @@ def torque_scale(derived: RobotDerived) -> float:
     return 10.0 ** math.ceil(math.log10(largest))
 
 
+def _hides(state: RobotState, term: str) -> bool:
+    """Whether a lesson exercise keeps this ledger row's number off the screen."""
+    if state.hidden == "all":
+        return True
+    return state.hidden == "christoffel" and term in HIDDEN_BY_CHRISTOFFEL
+
+
+HIDDEN_NOTE = (
+    '<div class="rdl rdl-note" data-testid="values-hidden">Some numbers are hidden until '
+    "you answer the lesson's exercise or show its solution.</div>"
+)
+
+
 def render_ledger(state: RobotState, derived: RobotDerived) -> str:
     """One block per joint: eq. 13's formula, the five groups with bars, and the total."""
     arm = state.arm
@@ -200,6 +219,15 @@ def render_ledger(state: RobotState, derived: RobotDerived) -> str:
             colour = TERM_COLOURS[term]
             dim = " rdl-dim" if term in hidden else ""
             total = " rdl-total" if term == "total" else ""
+            if _hides(state, term):  # a lesson exercise asks for it: no number, no bar
+                rows.append(
+                    f'<div class="rdl-row{total}{dim}" style="--c:{colour}">'
+                    f'<span class="rdl-name"><span class="rdl-sw"></span>{TITLES[term]}</span>'
+                    f"{_bar(0.0, scale)}"
+                    f'<span class="rdl-val" data-testid="tau{i}-{term}" data-hidden="1">'
+                    "?</span></div>"
+                )
+                continue
             rows.append(
                 f'<div class="rdl-row{total}{dim}" style="--c:{colour}">'
                 f'<span class="rdl-name"><span class="rdl-sw"></span>{TITLES[term]}</span>'
@@ -226,7 +254,7 @@ def render_ledger(state: RobotState, derived: RobotDerived) -> str:
         "∂H<sub>jk</sub>/∂q<sub>i</sub>) (Christoffel symbols of the first kind), so "
         f"Coriolis sums j &lt; k with a factor 2. Bars: half width = {scale:g} N·m.</div>"
     )
-    return _STYLE + "".join(blocks) + note
+    return _STYLE + (HIDDEN_NOTE if state.hidden else "") + "".join(blocks) + note
 
 
 def _matrix(rows: list[list[str]]) -> str:
@@ -245,10 +273,17 @@ def render_matrices(state: RobotState, derived: RobotDerived) -> str:
     """τ = H q̈ + C + G (eq. 13 in matrix form) with today's numbers, and the h_ijk."""
     n = state.arm.n
     split = derived.split
+    if state.hidden == "all":
+        return (
+            '<div class="rdl" data-testid="robot-matrices">'
+            '<div class="rdl-h3">τ = H q̈ + C(q, q̇) + G(q) (eq. 13), SI units</div>'
+            f"{HIDDEN_NOTE}</div>"
+        )
     H = [[_num(float(split.H[r, c])) for c in range(n)] for r in range(n)]
-    col = [[_num(float(v))] for v in split.C]
+    veiled = state.hidden == "christoffel"
+    col = [[mi("?") if veiled else _num(float(v))] for v in split.C]
     grav = [[_num(float(v))] for v in split.G]
-    tau = [[_num(float(v))] for v in split.total]
+    tau = [[mi("?") if veiled else _num(float(v))] for v in split.total]
     qdd = [[_num(float(v))] for v in state.qdd]
     eq = math_block(
         _matrix(tau),
@@ -260,8 +295,8 @@ def render_matrices(state: RobotState, derived: RobotDerived) -> str:
         mo("+"),
         _matrix(grav),
     )
-    table = ""
-    if n <= EXPANDED_UP_TO:
+    table = HIDDEN_NOTE if veiled else ""
+    if n <= EXPANDED_UP_TO and not veiled:
         cells = []
         for i in range(n):
             for j in range(n):
@@ -294,6 +329,7 @@ def render_state(state: RobotState, key: str) -> str:
         f' data-q="{attr(list(state.q))}" data-qd="{attr(list(state.qd))}"'
         f' data-qdd="{attr(list(state.qdd))}"'
         f' data-terms="{attr(sorted(state.visible_terms))}"'
+        f' data-hidden="{html.escape(state.hidden)}"'
         f' data-arm="{_arm_attr(state.arm, key)}"></div>'
     )
 

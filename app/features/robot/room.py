@@ -131,13 +131,17 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
         i = w.index
         kind = state.arm.joint_types[i - 1]
         along = "f" if kind == "prismatic" else "N"
+        shown = (
+            f'<span data-testid="fbd-tau{i}" data-hidden="1">?</span> '
+            if state.hidden  # a lesson exercise asks for a torque-side number
+            else f'<span data-testid="fbd-tau{i}" data-value="{w.tau!r}">{fmt(w.tau, 3)}</span> '
+        )
         rows.append(
             f'<tr data-testid="balance-link{i}"><td>link {i}</td>'
             f"<td>{force_error[k]:.1e} N</td>"
             f"<td>{moment_error[k]:.1e} N·m</td>"
             f"<td>b<sub>{i}</sub>ᵀ{along}<sub>{i - 1},{i}</sub> = "
-            f'<span data-testid="fbd-tau{i}" data-value="{w.tau!r}">{fmt(w.tau, 3)}</span> '
-            f"{torque_unit(kind)}</td></tr>"
+            f"{shown}{torque_unit(kind)}</td></tr>"
         )
     legend = "".join(
         f'<div><span class="rdl-sw" style="--c:{colour}"></span>{html.escape(caption)}</div>'
@@ -179,7 +183,7 @@ class RobotRoom:
         *,
         urdf_path: Path | None = None,
         choices: tuple[str, ...] = (),
-        on_choose: Callable[[str], None] | None = None,
+        on_choose: Callable[[str], object] | None = None,
     ) -> None:
         self.client = client
         self.arm = arm
@@ -195,6 +199,8 @@ class RobotRoom:
         self.toggles: dict[str, Any] = {}
         self._sent = SentValues()  # a slider's value as its student sent it
         self._close_callbacks: list[Callable[[], object]] = []
+        self.features: dict[str, Any] = {}
+        """What features keep for this browser, by name (``"lesson"``: its lesson panel)."""
         self._player: threading.Thread | None = None
         self._playing = threading.Event()
         self._run_: MotionRun | None = None
