@@ -326,10 +326,10 @@ def main(argv: Sequence[str] | None = None) -> int:
             "--lecture-db cannot be used with --workers: the workers keep the polls in "
             "Redis, or in PostgreSQL with --db"
         )
-    if args.lecture and (args.arm != "lecture2" or args.robot is not None):
+    if args.lecture and args.workers > 1 and (args.arm != "lecture2" or args.robot is not None):
         parser.error(
-            "--arm and --robot cannot be used with --lecture: lecture mode mirrors the "
-            "lecture's 2-link arm"
+            "--arm and --robot cannot be used with --lecture and --workers: the workers "
+            "share the lecture's 2-link arm only; run one process for another arm"
         )
     arm = args.arm
     if args.robot is not None or arm != "lecture2":

@@ -339,6 +339,11 @@ class LabApp:
         if chooser is not None:
             chooser.value = getattr(page, "key", "lecture2")
 
+    def load_arm(self, key: str) -> Any:
+        """The SerialArm called ``key`` (None for the lecture's own 2-link house): a
+        shipped robot, or the ``--robot`` file. ValueError for an unknown name."""
+        return self._load_arm(key)
+
     def _load_arm(self, key: str) -> Any:
         """The SerialArm called ``key`` (None for the lecture's own 2-link house)."""
         if key == "lecture2":
@@ -359,13 +364,14 @@ class LabApp:
             from app.robots import robot_path
 
             path = robot_path(key)
+        lecture = bool(self.config.lecture)  # the class shares one arm: no chooser
         room = RobotRoom(
             client,
             arm,
             key,
             urdf_path=path,
-            choices=arm_choices(self),
-            on_choose=lambda choice: self.switch_arm(client, choice),
+            choices=() if lecture else arm_choices(self),
+            on_choose=None if lecture else (lambda choice: self.switch_arm(client, choice)),
         )
         with self._lock:
             hooks = list(self._room_hooks)

@@ -53,7 +53,10 @@ def test_defaults_are_local_and_port_8080() -> None:
             ["--arm", "planar3", "--robot", "assets/robots/scara/scara.urdf"],
             "not allowed with argument",
         ),
-        (["--arm", "elbow3", "--lecture"], "lecture mode mirrors the lecture's 2-link arm"),
+        (
+            ["--arm", "elbow3", "--lecture", "--workers", "2", "--redis", "redis://127.0.0.1:1"],
+            "--arm and --robot cannot be used with --lecture and --workers",
+        ),
     ],
 )
 def test_bad_flags_are_refused_with_a_message(args: list[str], fragment: str) -> None:

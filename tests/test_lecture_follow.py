@@ -190,6 +190,29 @@ def test_a_step_change_that_keeps_the_arm_reaches_the_class_without_polling(
     assert not [t for t in threading.enumerate() if t.name == "rdl-lecture-lessons"]
 
 
+def test_a_step_on_another_arm_shows_its_text_and_switches_no_page(
+    app: LabApp, presenter: LectureClient, student: LectureClient
+) -> None:
+    """The mirror is written for the 2-link arm: a lesson step that opens planar3
+    outside a lecture shows its text and a note here, for presenter and class alike."""
+    lesson_id = "07_general_form"
+    lesson = next(x for x in app.lessons.lessons if x.lesson_id == lesson_id)
+    step = next(i for i, s in enumerate(lesson.steps) if s.preset.arm is not None) + 1
+    assert lesson.steps[step].exercise is not None  # an exercise on planar3
+    session = _presenter_session(app)
+    before = session.state
+    _open_on_presenter(app, lesson_id, step)
+    _at_step(student, step)
+    for client in (presenter, student):
+        client.html_with("exercise-elsewhere", timeout=60)
+        (note,) = client.html_containing("exercise-elsewhere")
+        assert "planar3" in note
+        assert not client.html_containing('data-testid="exercise-prompt"')
+    assert not app.rooms  # nobody was switched to the robot room
+    assert session.state.q == before.q and session.state.params == before.params
+    assert _following(student)
+
+
 def test_a_follower_is_asked_about_the_arm_on_screen_and_answering_keeps_following(
     app: LabApp, presenter: LectureClient, student: LectureClient
 ) -> None:

@@ -204,9 +204,13 @@ def wait_until(condition: Any, timeout: float = 30.0, message: str = "condition"
 
 @contextlib.contextmanager
 def lecture_app(
-    db: Path, *, features: tuple[str, ...] | None = None, name: str = "test lecture"
+    db: Path,
+    *,
+    features: tuple[str, ...] | None = None,
+    name: str = "test lecture",
+    arm: str = "lecture2",
 ) -> Iterator[LabApp]:
-    """An in-process lecture server on 127.0.0.1 (port chosen by the OS)."""
+    """An in-process lecture server on 127.0.0.1 (port chosen by the OS), on ``arm``."""
     config = AppConfig(
         host="127.0.0.1",
         port=0,
@@ -215,6 +219,7 @@ def lecture_app(
         lecture_db=str(db),
         lecture_name=name,
         features=features,
+        arm=arm,
     )
     app = start(config)
     try:

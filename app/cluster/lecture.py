@@ -40,6 +40,7 @@ from app.cluster.codec import decode_state, encode_state
 from app.cluster.store import RedisPollStore
 from app.lecture.keys import KEY_BYTES, PresenterKeys, key_matches, new_key
 from app.lecture.mirror import LectureSnapshot, LessonPosition
+from app.state import ArmState
 
 __all__ = [
     "KEY_ENV",
@@ -278,6 +279,9 @@ class ClusterRelay:
 
     def snapshot_published(self, snapshot: LectureSnapshot) -> None:
         """``Mirror.on_publish``: a presenter here moved; the other workers follow."""
+        if not isinstance(snapshot.state, ArmState):  # the cli refuses --workers with --arm
+            log.warning("a robot room's lecture state is not shared between workers")
+            return
         lesson = snapshot.lesson
         body = {
             "state": json.loads(encode_state(snapshot.state)),

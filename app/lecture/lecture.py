@@ -34,7 +34,7 @@ from typing import Any, Literal
 from app.lecture import lessons_link
 from app.lecture.guard import MessageGuard
 from app.lecture.keys import PresenterKeys
-from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror
+from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror, MirroredState
 from app.lecture.polls import LessonQuestion, PollBoard, lesson_questions, lesson_step
 from app.lecture.presenter import PresenterPanel
 from app.lecture.store import PollStore
@@ -99,7 +99,7 @@ class Lecture:
         self.mode: Mode = "follow"
         guard = getattr(app, "guard", None)
         self.guard: MessageGuard = guard if guard is not None else MessageGuard(app.server)
-        self.mirror = Mirror(LectureSnapshot(ArmState.default(), None, 0))
+        self.mirror = Mirror(LectureSnapshot(_initial_state(app), None, 0))
         self.executor = ThreadPoolExecutor(max_workers=4, thread_name_prefix="rdl-lecture")
         self.polls = PollBoard(
             store,
@@ -143,6 +143,9 @@ class Lecture:
         self.app.lesson_moved = self.lesson_moved
         self.mirror.start()
         self.app.on_session(self.join)
+        on_room = getattr(self.app, "on_room", None)
+        if callable(on_room):  # --lecture --arm NAME: every browser is a robot room
+            on_room(lambda room, _place: self.join(room))
 
     def stop(self) -> None:
         """Stop the mirror and the workers, close the poll file."""
@@ -585,6 +588,18 @@ class Lecture:
     def export_csv(self) -> str:
         """Every answer of this lecture as CSV text."""
         return self.store.export_csv_text([self.name])
+
+
+def _initial_state(app: LabAPI) -> MirroredState:
+    """The state the class starts from: the default of the lecture's arm (the 2-link
+    arm, or the one ``--arm``/``--robot`` names; a robot room is the page then)."""
+    key = getattr(app.config, "arm", "lecture2")
+    load = getattr(app, "load_arm", None)
+    if key == "lecture2" or not callable(load):
+        return ArmState.default()
+    from app.features.robot.model import RobotState
+
+    return RobotState.default(load(key))
 
 
 def _malloc_trim() -> None:

@@ -24,13 +24,18 @@ import logging
 import threading
 import time
 from collections.abc import Callable
+from contextlib import AbstractContextManager
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
-from app.protocols import SessionAPI
+from app.features.robot.model import RobotState
 from app.state import ArmState
 
-__all__ = ["Follower", "LectureSnapshot", "LessonPosition", "Mirror"]
+__all__ = ["Follower", "LectureSnapshot", "LessonPosition", "Mirror", "MirroredState"]
+
+MirroredState = ArmState | RobotState
+"""What a lecture mirrors: the 2-link house's state, or a robot room's (``--lecture
+--arm NAME``): both immutable, compared with ``==``, set through ``set_state``."""
 
 log = logging.getLogger(__name__)
 
@@ -55,10 +60,22 @@ class LectureSnapshot:
     id of the presenter window that published it (None for the initial state).
     """
 
-    state: ArmState
+    state: MirroredState
     lesson: LessonPosition | None
     version: int
     source: int | None = None
+
+
+class MirrorPage(Protocol):
+    """What the mirror needs of a page: the 2-link house's ``Session`` or a robot room."""
+
+    lock: Any
+    closed: bool
+    client: Any
+
+    def batch(self) -> AbstractContextManager[None]: ...
+
+    def set_state(self, state: Any) -> object: ...
 
 
 class Follower:
@@ -75,7 +92,7 @@ class Follower:
 
     def __init__(
         self,
-        session: SessionAPI,
+        session: MirrorPage,
         *,
         apply_lesson: Callable[[Any, LessonPosition | None], None] | None = None,
         on_change: Callable[[bool], None] | None = None,
@@ -87,7 +104,7 @@ class Follower:
         """True while the mirror itself changes the session (not the student)."""
         self._apply_lesson = apply_lesson
         self._on_change = on_change
-        self.personalise: Callable[[Any, ArmState], ArmState] | None = None
+        self.personalise: Callable[[Any, Any], Any] | None = None
         self._lesson: LessonPosition | bool | None = False  # False: never applied
 
     @property
@@ -131,7 +148,7 @@ class Follower:
             self.applied_version = snapshot.version
             return True
 
-    def _own(self, state: ArmState) -> ArmState:
+    def _own(self, state: MirroredState) -> MirroredState:
         """The presenter's ``state`` as this session draws it (see ``personalise``)."""
         personalise = self.personalise
         return state if personalise is None else personalise(self.session, state)
@@ -206,7 +223,7 @@ class Mirror:
 
     def publish(
         self,
-        state: ArmState | None = None,
+        state: MirroredState | None = None,
         lesson: LessonPosition | bool | None = False,
         *,
         source: int | None = None,

@@ -5,8 +5,8 @@
 - The "Arm" chooser, in the 2-link house and in the room, switches one browser's arm
   without a restart: the server drops that browser's GUI and scene and builds the
   other house (``LabApp.switch_arm``).
-- Lecture mode keeps the lecture's 2-link arm (the mirror and the polls are written
-  for it), so there is no chooser there.
+- In lecture mode the class shares one arm, so there is no chooser; ``--lecture
+  --arm NAME`` mirrors the presenter's room into every student's (docs/lecture.md).
 
 Feature entry point ``app.features.robot:install`` (app/features/__init__.py).
 """

@@ -201,6 +201,8 @@ class RobotRoom:
         self._close_callbacks: list[Callable[[], object]] = []
         self.features: dict[str, Any] = {}
         """What features keep for this browser, by name (``"lesson"``: its lesson panel)."""
+        self._views: list[Any] = []  # feature views (a lecture's panels), see add_view
+        self._drawn: RobotState | None = None  # the state the last redraw showed
         self._player: threading.Thread | None = None
         self._playing = threading.Event()
         self._run_: MotionRun | None = None
@@ -243,6 +245,13 @@ class RobotRoom:
             if self.closed:
                 return
             self.closed = True
+            hooks = [getattr(v, "close", None) for v in self._views]
+        for hook in hooks:
+            if callable(hook):
+                try:
+                    hook()
+                except Exception:
+                    log.exception("a view of the robot room failed to close")
         for callback in self._close_callbacks:
             try:
                 callback()
@@ -274,6 +283,30 @@ class RobotRoom:
 
     def on_close(self, callback: Callable[[], object]) -> None:
         self._close_callbacks.append(callback)
+
+    # What a feature view needs of a page, as a Session has it (a lecture's panels).
+
+    def add_view(self, view: Any, *, draw: bool = True) -> Any:
+        """Register ``view``: ``view.update(state, derived, previous)`` runs after every
+        redraw (and now, unless ``draw`` is False); ``view.close()`` when the room closes."""
+        if not callable(getattr(view, "update", None)):
+            raise TypeError(f"{view!r} has no update(state, derived, previous) method")
+        with self.lock:
+            self._views.append(view)
+            if draw and not self.closed:
+                with self.client.atomic():
+                    view.update(self._state, self._derived, None)
+                self.client.flush()
+        return view
+
+    def add_tab(self, label: str, icon: Any = None, *, where: str = "controls") -> Any:
+        """A new tab (use ``with`` to fill it): in the controls' tab group, or
+        ``where="readouts"`` in the readouts panel."""
+        if where == "controls":
+            return self.tabs.add_tab(label, icon)
+        if where == "readouts":
+            return self.readouts.add_tab(label, icon)
+        raise ValueError(f"where must be 'controls' or 'readouts' (got {where!r})")
 
     # ------------------------------------------------------------------ motion
 
@@ -432,14 +465,15 @@ class RobotRoom:
         gui.set_panel_label("Robot Dynamics Lab")
         gui.main_panel.dock_right()
         gui.add_html(PANEL_CSS)
-        options = choices if self.key in choices else (*choices, self.key)
-        self.chooser = gui.add_dropdown(
-            ARM_LABEL,
-            options,
-            initial_value=self.key,
-            hint="Switch to another arm (the lecture's 2-link arm is lecture2)",
-        )
-        self.chooser.on_update(self._chosen)
+        if self._on_choose is not None:  # none in a lecture: the class shares one arm
+            options = choices if self.key in choices else (*choices, self.key)
+            self.chooser = gui.add_dropdown(
+                ARM_LABEL,
+                options,
+                initial_value=self.key,
+                hint="Switch to another arm (the lecture's 2-link arm is lecture2)",
+            )
+            self.chooser.on_update(self._chosen)
         gui.add_html(
             f'<div class="rdl rdl-note" data-testid="arm-title">{html.escape(self.arm.name)}: '
             f"{self.arm.n} joints ({html.escape(', '.join(self.arm.joint_types))}). "
@@ -459,7 +493,7 @@ class RobotRoom:
                 self._sent.watch(spec.key, handle)  # first: on viser's event loop
                 handle.on_update(self._slider_callback(spec))
                 self.sliders[spec.key] = handle
-        tabs = gui.add_tab_group()
+        tabs = self.tabs = gui.add_tab_group()
         with tabs.add_tab("Show"):
             for term in TERMS:
                 box = gui.add_checkbox(TERM_TITLES[term], state.shows(term))
@@ -623,6 +657,12 @@ class RobotRoom:
             set_content(self.balance, render_balance(state, derived, self.scene_view))
             set_content(self.state_html, render_state(state, self.key))
             self._sync_controls(state)
+            previous, self._drawn = self._drawn, state
+            for view in self._views:
+                try:
+                    view.update(state, derived, previous)
+                except Exception:
+                    log.exception("a view of the robot room failed")
         client.flush()
 
     def _sync_controls(self, state: RobotState) -> None:
