@@ -191,6 +191,44 @@ def test_set_points_matches_viser(server: viser.ViserServer, queued: list[Any]) 
         wire.set_points(b, np.zeros((3, 2, 3)))
 
 
+@pytest.mark.parametrize(
+    ("make", "values"),
+    [
+        (
+            lambda g: g.add_slider("s", min=-180.0, max=180.0, step=1.0, initial_value=30.0),
+            [30.0, 45.0, 45.0, -179.5, 0.0],
+        ),
+        (lambda g: g.add_checkbox("c", True), [True, False, False, True]),
+        (lambda g: g.add_text("t", "a"), ["a", "b <i>", "", "b <i>"]),
+        (lambda g: g.add_dropdown("d", ("x", "y"), initial_value="x"), ["x", "y", "y", "x"]),
+    ],
+)
+def test_set_value_matches_viser_and_runs_no_callback(
+    server: viser.ViserServer, queued: list[Any], make: Any, values: list[Any]
+) -> None:
+    a, b = make(server.gui), make(server.gui)
+    calls: list[str] = []
+    a.on_update(lambda _e: calls.append("viser"))
+    b.on_update(lambda _e: calls.append("wire"))
+    sent = _compare(
+        queued,
+        a,
+        b,
+        values,
+        lambda h, v: setattr(h, "value", v),
+        wire.set_value,
+        lambda h: (h.value, type(h.value)),
+    )
+    changes, previous = 0, values[0]
+    for value in values[1:]:  # the first value is each handle's initial one
+        changes += value != previous
+        previous = value
+    assert sent == changes  # one message per real change, none for a repeat
+    assert calls.count("viser") == changes and "wire" not in calls
+    with pytest.raises(ValueError, match="does not press buttons"):
+        wire.set_value(server.gui.add_button("b"), True)
+
+
 def test_with_another_viser_version_the_writes_take_viser_setters(
     server: viser.ViserServer,
     queued: list[Any],

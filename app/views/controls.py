@@ -37,6 +37,7 @@ from app.state import (
     validate_param,
 )
 from app.units import on_screen
+from app.viser_compat.wire import set_value
 
 if TYPE_CHECKING:
     from app.session import Session
@@ -299,7 +300,7 @@ class ControlsView:
             self._given[key] = value
             shown = joint_input(key).display(value)
             if not _close(float(handle.value), shown):
-                handle.value = round(shown, 9)
+                set_value(handle, round(shown, 9))  # no callbacks: they ignore it anyway
             self._clear_error(key)
         if previous is not None and previous.params == state.params:
             if previous.view.visible_terms == state.view.visible_terms:
@@ -316,4 +317,4 @@ class ControlsView:
         for term, handle in self.toggles.items():
             shown_term = state.view.shows(term)
             if bool(handle.value) != shown_term:
-                handle.value = shown_term
+                set_value(handle, shown_term)

@@ -6,8 +6,9 @@ with numpy and then queues its message, about 35-60 µs per write in viser 1.1.1
 in a lecture that is repeated for every following student, so the views write
 through these functions instead. Each one stores the value on the handle exactly as
 viser's setter does and queues the same message, and does nothing when the value is
-unchanged; nothing else is skipped. Anything not covered here (slider values, which
-also run callbacks; colours; points of a new shape) goes through viser's own setter.
+unchanged; nothing else is skipped, except in ``set_value``, which does not run the
+control's update callbacks (see there). Anything not covered here (colours; points of
+a new shape) goes through viser's own setter.
 These functions read viser's handle internals, which is why pyproject.toml pins viser
 below 1.2. With another viser version (``app.viser_compat.TESTED``), or a handle that
 is not laid out as expected, each function uses viser's public setter instead, and
@@ -20,6 +21,7 @@ stored value and the same queued messages.
 from __future__ import annotations
 
 import logging
+import time
 from typing import Any
 
 import numpy as np
@@ -27,7 +29,15 @@ from viser import _messages
 
 from app.viser_compat import TESTED
 
-__all__ = ["QUICK", "set_content", "set_points", "set_pose", "set_prop", "set_visible"]
+__all__ = [
+    "QUICK",
+    "set_content",
+    "set_points",
+    "set_pose",
+    "set_prop",
+    "set_value",
+    "set_visible",
+]
 
 log = logging.getLogger(__name__)
 
@@ -151,3 +161,31 @@ def set_visible(handle: Any, visible: bool) -> None:
         return
     impl.api._queue_scene_message(_messages.SetSceneNodeVisibilityMessage(impl.name, visible))
     impl.visible = visible
+
+
+def set_value(handle: Any, value: float | bool | str) -> None:
+    """``handle.value = value`` for a slider, number, checkbox, text box or dropdown,
+    written by the server (a redraw, the mirror, a motion frame): the same stored
+    value, timestamp and message as viser's setter, but without running the control's
+    update callbacks.
+
+    viser runs them for the server's own writes too (with no client), and every
+    callback of the app ignores those (``app.views.controls.from_student``). One of
+    them is a coroutine (``SentValues``), which viser schedules on its event loop:
+    each server write then woke the loop once, about 0.1-0.3 ms a slider on a busy
+    machine. Buttons are refused (their value is an event, not a state).
+    """
+    if _public(handle):
+        handle.value = value
+        return
+    impl = _alive(handle, "value")
+    if impl.is_button:
+        raise ValueError("set_value does not press buttons")
+    value = type(impl.value)(value)
+    if impl.value == value:
+        return
+    impl.gui_api._websock_interface.queue_message(
+        _messages.GuiUpdateMessage(impl.uuid, {"value": value})
+    )
+    impl.value = value
+    impl.update_timestamp = time.time()

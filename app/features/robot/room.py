@@ -49,7 +49,7 @@ from app.physics import SerialArm
 from app.physics.serial_control import SerialControl
 from app.state import TERM_TITLES
 from app.views.controls import SentValues, from_student
-from app.viser_compat.wire import set_content
+from app.viser_compat.wire import set_content, set_value
 
 if TYPE_CHECKING:
     import viser
@@ -258,7 +258,7 @@ class RobotRoom:
             except Exception:
                 log.exception("a close hook of the robot room failed")
 
-    # What projector mode (app.lecture.projector) needs of a page, as a Session has it.
+    # What projector mode (app.features.lecture.projector) needs of a page, as a Session has it.
 
     @property
     def gui(self) -> Any:
@@ -580,7 +580,7 @@ class RobotRoom:
             )
         readouts.dock_left()
         readouts.set_width(READOUT_WIDTH)
-        from app.lecture.projector import attach
+        from app.features.lecture.projector import attach
         from app.views.framing import add_view_size_box
 
         attach(self)  # "Large text (projector mode)", as in the 2-link house
@@ -597,7 +597,7 @@ class RobotRoom:
             self._draw()
 
     def _on_size(self, _event: Any) -> None:
-        from app.lecture.projector import projector_of
+        from app.features.lecture.projector import projector_of
         from app.views.framing import parse_view_size
 
         size = parse_view_size(str(self.size_box.value))  # None for anything odd
@@ -617,7 +617,7 @@ class RobotRoom:
         """Point the camera at the arm (planar: from the front; spatial: front-right,
         above), in the part of the canvas that no panel covers: further back when the
         panels leave less of the window, and moved toward the wider gap."""
-        from app.lecture.projector import projector_of
+        from app.features.lecture.projector import projector_of
 
         position, look_at, up = self.scene_view.camera(self._derived)
         camera = self.client.camera
@@ -668,22 +668,22 @@ class RobotRoom:
     def _sync_controls(self, state: RobotState) -> None:
         """Controls show the state (after Reset, a refused value, or a motion frame).
 
-        viser calls a control's callbacks for these writes too, with no client
-        (``from_student``): the callbacks ignore them."""
+        Written without running the controls' callbacks (``set_value``): they would
+        ignore a write of the server's own (``from_student``) anyway."""
         for spec in self.specs:
             handle = self.sliders[spec.key]
             shown = spec.display(getattr(state, spec.group)[spec.index])
             # 9 decimals: 30° would otherwise show as 30.000000000000004 (rad -> deg)
             shown = round(min(max(shown, spec.minimum), spec.maximum), 9)
             if abs(float(handle.value) - shown) > 1e-9 * (1.0 + abs(shown)):
-                handle.value = shown
+                set_value(handle, shown)
         for term, box in self.toggles.items():
             if bool(box.value) != state.shows(term):
-                box.value = state.shows(term)
+                set_value(box, state.shows(term))
         if bool(self.axes_box.value) != state.axes:
-            self.axes_box.value = state.axes
+            set_value(self.axes_box, state.axes)
         if bool(self.fbd_box.value) != state.fbd:
-            self.fbd_box.value = state.fbd
+            set_value(self.fbd_box, state.fbd)
 
     # ------------------------------------------------------------------ callbacks
 
