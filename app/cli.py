@@ -270,12 +270,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def _check_lessons(argv: list[str]) -> int:
     try:
-        from app.lessons.check import main as check_main
+        from app.features.lessons.check import main as check_main
     except ModuleNotFoundError as exc:
-        if exc.name is not None and exc.name.startswith("app.lessons"):
+        if exc.name is not None and exc.name.startswith("app.features.lessons"):
             print(
                 "error: check-lessons is not available: the lesson checker "
-                f"(app.lessons.check) is not installed ({exc})",
+                f"(app.features.lessons.check) is not installed ({exc})",
                 file=sys.stderr,
             )
             return 2
@@ -293,7 +293,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
         return int(check_robot_main(args_list[1:]))
     if args_list and args_list[0] == "export-polls":
-        from app.lecture.export import main as export_main
+        from app.features.lecture.export import main as export_main
 
         return int(export_main(args_list[1:]))
     parser = build_parser()
@@ -372,7 +372,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if config.lecture and config.redis_url is None:
         # Open and lock the poll file (or reach --db) before anything listens: a lecture
         # that cannot start must not leave an ordinary, unguarded app in front of the class.
-        from app.lecture.setup import LectureStartError, prepare_lecture
+        from app.features.lecture.setup import LectureStartError, prepare_lecture
 
         try:
             prepare_lecture(config, hand_over=True)

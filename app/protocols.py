@@ -1,10 +1,11 @@
 """The typed API a feature sees: ``Page`` (any browser's page), ``SessionAPI`` (one
 browser in the 2-link house) and ``LabAPI`` (the server).
 
-Features (app/lessons, app/lecture, app/views' feature views, app/cluster) type their
-parameters with these protocols instead of ``Any`` or a concrete class, so no
-feature imports the house it plugs into (no import cycles: app.session imports the
-controls, which would otherwise import app.session back) and mypy checks every use.
+Features (app/features/: lessons, lecture, fbd, simulate, robot; app/views' feature
+views; app/cluster) type their parameters with these protocols instead of ``Any`` or
+a concrete class, so no feature imports the house it plugs into (no import cycles:
+app.session imports the controls, which would otherwise import app.session back) and
+mypy checks every use.
 ``app.session.Session`` satisfies ``SessionAPI``; ``app.server.LabApp`` satisfies
 ``LabAPI``; ``app.features.robot.room.RobotRoom`` satisfies ``Page``.
 """

@@ -7,7 +7,7 @@ right after; a browser that connects before that finishes waits for it.
 
 Every server, plain or lecture, is guarded from its first request: the request
 gate (app.access: Host and Origin checks, new sessions per address, messages per
-connection) and the message guard (app.lecture.guard). If a viser internal they
+connection) and the message guard (app.features.lecture.guard). If a viser internal they
 need is missing, ``start`` raises ``ViserCompatError`` and ``serve`` exits with
 a message instead of serving unguarded (app.viser_compat).
 
@@ -103,11 +103,11 @@ class LabApp:
         """Set when a feature that must run (one whose exception has ``fatal``) failed:
         ``serve`` then stops with exit code 1 and no browser gets the app."""
         # shared services the features install (app.protocols.LabAPI), None until then
-        self.lessons: Any = None  # the lesson catalogue (app.lessons.tab)
+        self.lessons: Any = None  # the lesson catalogue (app.features.lessons.tab)
         self.lessons_loader: Any = None  # the thread that loads it
         self.bus: Any = None  # a cluster's Redis bus (app.cluster.bus)
         self.state_sync: Any = None  # each browser's state in Redis (app.cluster.sync)
-        self.lecture: Any = None  # the lecture of --lecture (app.lecture.setup)
+        self.lecture: Any = None  # the lecture of --lecture (app.features.lecture.setup)
         self.lecture_prepared: Any = None
         self.lesson_arm: Any = None  # the lecture's hooks for the lessons tab
         self.lesson_tab_ready: Any = None
@@ -253,7 +253,7 @@ class LabApp:
         """Show ``key`` (a robot name, or the lecture's "lecture2") in this browser: its
         GUI and scene are dropped and the other house is built, off viser's threads.
 
-        ``lesson`` (an ``app.lessons.model.LessonPlace``) opens that lesson step in the
+        ``lesson`` (an ``app.features.lessons.model.LessonPlace``) opens that lesson step in the
         new house. False when the switch was refused (one at a time, at most one a
         ``SWITCH_INTERVAL_S``); the page then stays as it is."""
         now = time.monotonic()
@@ -489,7 +489,7 @@ def start(config: AppConfig) -> LabApp:
     Raises OSError when the address cannot be used, ViserCompatError when the guards
     cannot be installed on this viser (the server is not left running then).
     """
-    from app.lecture.guard import MessageGuard, check_frame
+    from app.features.lecture.guard import MessageGuard, check_frame
 
     bound: list[viser.ViserServer] = []
     access = Access(

@@ -24,9 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import viser
 
+from app.features.fbd import EXPLODED_OPTION, FbdView, preset_state
 from app.physics.interpretation import PRESETS
 from app.state import ArmState, ViewOptions, recompute
-from app.views.fbd import EXPLODED_OPTION, FbdView, preset_state
 from app.views.scene import ArmSceneView
 
 

@@ -28,9 +28,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "tests"))
 from browser_support import RawViserClient
 
 from app.config import AppConfig
+from app.features.simulate import CHART_EVERY, FRAME_HZ, feature_of
 from app.server import start
-from app.sim_player import SimSettings
-from app.views.simulate import CHART_EVERY, FRAME_HZ, feature_of
+from app.simulation import SimSettings
 
 FRAMES = 300
 

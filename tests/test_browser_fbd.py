@@ -15,9 +15,9 @@ from typing import Any
 
 from browser_support import dismiss_notifications, isclose, press_slider, read_state
 
+from app.features.fbd import FBD_NAMES, PRESET_BUTTONS
 from app.physics import ArmParams, link_wrenches, torque_terms
 from app.physics.interpretation import PRESETS, is_special_case
-from app.views.fbd import FBD_NAMES, PRESET_BUTTONS
 
 
 def _read_fbd(page: Any) -> dict[str, list[float]]:

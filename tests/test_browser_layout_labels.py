@@ -29,8 +29,8 @@ from test_browser_layout import (
     wait_reframed,
 )
 
+from app.features.fbd import PRESET_BUTTONS
 from app.physics.interpretation import PRESETS
-from app.views.fbd import PRESET_BUTTONS
 
 MIN_OVERLAP_PX2 = 1.0  # boxes that share more than one square pixel overlap
 

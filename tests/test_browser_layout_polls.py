@@ -14,9 +14,9 @@ from typing import Any
 import pytest
 from browser_support import launch_browser
 
-from app.lecture.polls import POLL_CSS, histogram_html, typed_poll
-from app.lecture.projector import PROJECTOR_CSS
-from app.lecture.store import Poll
+from app.features.lecture.polls import POLL_CSS, histogram_html, typed_poll
+from app.features.lecture.projector import PROJECTOR_CSS
+from app.features.lecture.store import Poll
 
 OPTIONS = [
     "The inertial torque H11 θ̈1 of link 1",

@@ -22,10 +22,10 @@ from browser_support import (
 )
 from test_physics_reference import energy_reference
 
+from app.features.simulate import PHASE_TITLE, SCRUB_LABEL
 from app.physics import TERM_NAMES, ArmParams, simulate
-from app.sim_player import MODE_TITLES, SimPlayer, SimSettings
+from app.simulation import MODE_TITLES, SimPlayer, SimSettings
 from app.state import JOINT_INPUTS
-from app.views.simulate import PHASE_TITLE, SCRUB_LABEL
 
 _READ_PANEL = """() => {
     const v = (id, a = 'value') => {

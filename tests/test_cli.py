@@ -155,7 +155,9 @@ def test_check_lessons_forwards_the_directory_and_exit_status(
 def test_check_lessons_without_the_checker_says_so(
     monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    monkeypatch.setitem(sys.modules, "app.lessons.check", None)  # as if it were not installed
+    monkeypatch.setitem(
+        sys.modules, "app.features.lessons.check", None
+    )  # as if it were not installed
     assert main(["check-lessons"]) == 2
     assert "check-lessons is not available" in capsys.readouterr().err
 
@@ -173,7 +175,7 @@ def test_check_lessons_without_the_checker_says_so(
 )
 def test_printed_urls_bracket_ipv6_addresses(host: str, shown: str) -> None:
     from app.config import url_host
-    from app.lecture.keys import presenter_url, shown_host, student_url
+    from app.features.lecture.keys import presenter_url, shown_host, student_url
 
     assert url_host(host) == shown == shown_host(host)
     assert student_url(shown, 8080) == f"http://{shown}:8080/"

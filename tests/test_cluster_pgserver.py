@@ -19,8 +19,8 @@ from cluster_support import PostgresServer, drop_schema, postgres_server
 
 from app.cluster.pgstore import PostgresPollStore, shown_url
 from app.config import AppConfig
-from app.lecture.setup import PreparedLecture, prepare_lecture
-from app.lecture.store import PollOption, default_lecture_name
+from app.features.lecture.setup import PreparedLecture, prepare_lecture
+from app.features.lecture.store import PollOption, default_lecture_name
 
 SID = "pg-student-0001"
 

@@ -19,7 +19,7 @@ from cluster_support import PostgresServer, RedisServer, drop_schema, postgres_s
 
 from app.cluster.pgstore import PostgresProgressStore
 from app.cluster.progress import RedisProgressStore
-from app.lessons.progress import AnswerRecord, LessonProgress, ProgressStore
+from app.features.lessons.progress import AnswerRecord, LessonProgress, ProgressStore
 
 SID = "student_0001"
 OTHER = "student_0002"

@@ -20,7 +20,7 @@ from cluster_support import PostgresServer, RedisServer, drop_schema, postgres_s
 
 from app.cluster.pgstore import PostgresPollStore
 from app.cluster.store import RedisPollStore
-from app.lecture.store import PollOption, PollStore
+from app.features.lecture.store import PollOption, PollStore
 
 OPTIONS = (PollOption("A text", "<b>A</b>"), PollOption("=1+1", "B"), PollOption("C", "C"))
 
@@ -198,7 +198,7 @@ def test_two_workers_on_one_postgres_share_the_polls(postgres: PostgresServer) -
 def test_an_outage_is_said_once_nothing_raises_out_of_a_vote_and_the_store_comes_back(
     engine: str, caplog: pytest.LogCaptureFixture
 ) -> None:
-    from app.lecture.store import PollStoreError
+    from app.features.lecture.store import PollStoreError
 
     servers = {"Redis": (redis_server, _redis_store), "PostgreSQL": (postgres_server, _pg_store)}
     start_server, make_store = servers[engine]
@@ -232,7 +232,7 @@ def test_an_outage_is_said_once_nothing_raises_out_of_a_vote_and_the_store_comes
 
 
 def test_a_postgres_that_does_not_answer_is_named_with_the_fix() -> None:
-    from app.lecture.store import PollStoreError
+    from app.features.lecture.store import PollStoreError
 
     url = f"postgresql://someone:secret@127.0.0.1:{free_port()}/x"
     with pytest.raises(PollStoreError) as caught:

@@ -23,8 +23,8 @@ from browser_support import REPO_ROOT, RawViserClient, free_port, wait_http
 from test_lecture_support import lecture_process
 
 from app.config import AppConfig
-from app.lecture.store import PollOption, PollStore
-from app.lessons.progress import ProgressStore
+from app.features.lecture.store import PollOption, PollStore
+from app.features.lessons.progress import ProgressStore
 from app.server import serve, start
 
 
@@ -198,7 +198,7 @@ def test_the_server_itself_stops_when_the_lecture_cannot_start(tmp_path: Path) -
         verbose=False,
         lecture=True,
         lecture_db=str(bad),
-        features=("app.lecture:install",),
+        features=("app.features.lecture:install",),
     )
     app = start(config)
     try:

@@ -30,10 +30,10 @@ from test_lecture_support import (
     wait_until,
 )
 
-from app.lecture.polls import LETTERS
-from app.lecture.student import UNFOLLOW_LABEL
-from app.lessons.quantities import QUANTITIES
-from app.lessons.tab import tab_of
+from app.features.lecture.polls import LETTERS
+from app.features.lecture.student import UNFOLLOW_LABEL
+from app.features.lessons.quantities import QUANTITIES
+from app.features.lessons.tab import tab_of
 from app.server import LabApp
 from app.views.panels import VALUES_HIDDEN_OPTION
 
@@ -42,7 +42,7 @@ H11_LESSON = "08_meaning_of_terms"
 
 def _step_index(lesson_id: str, title_start: str) -> int:
     """0-based index of a lesson step, found by its title (steps get inserted)."""
-    from app.lessons import load_all
+    from app.features.lessons import load_all
     from app.resources import data_dir
 
     lessons, _errors = load_all(data_dir("lessons"))
@@ -155,7 +155,7 @@ def _answer(client: LectureClient, text: str) -> str:
 
 def _steps_with_one_preset() -> tuple[str, int]:
     """A lesson and a step whose next step has the same preset and no exercise."""
-    from app.lessons import load_all
+    from app.features.lessons import load_all
     from app.resources import data_dir
 
     lessons, _errors = load_all(data_dir("lessons"))

@@ -9,7 +9,7 @@ from typing import Any
 import msgspec
 import pytest
 
-from app.lecture.guard import (
+from app.features.lecture.guard import (
     MAX_ITEMS,
     MAX_TEXT_LENGTH,
     check_camera,

@@ -8,8 +8,8 @@ from typing import Any
 
 import pytest
 
-from app.lecture import keys
-from app.lecture.keys import (
+from app.features.lecture import keys
+from app.features.lecture.keys import (
     PRESENTER_PREFIX,
     PresenterKeys,
     key_matches,

@@ -10,7 +10,7 @@ from typing import Any
 
 import pytest
 
-from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror
+from app.features.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror
 from app.state import ArmState
 
 

@@ -7,11 +7,11 @@ import re
 
 import pytest
 
-from app.lecture import polls
-from app.lecture.polls import histogram_html, lesson_questions, poll_card_html, typed_poll
-from app.lecture.qr import qr_matrix, qr_svg
-from app.lecture.store import Poll
-from app.lessons import load_all
+from app.features.lecture import polls
+from app.features.lecture.polls import histogram_html, lesson_questions, poll_card_html, typed_poll
+from app.features.lecture.qr import qr_matrix, qr_svg
+from app.features.lecture.store import Poll
+from app.features.lessons import load_all
 from app.physics import torque_terms
 from app.resources import data_dir
 

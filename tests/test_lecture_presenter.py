@@ -25,8 +25,8 @@ from test_lecture_support import (
     wait_until,
 )
 
-from app.lecture import lessons_link
-from app.lecture.polls import LETTERS
+from app.features.lecture import lessons_link
+from app.features.lecture.polls import LETTERS
 from app.server import LabApp
 
 DEG = math.pi / 180.0

@@ -29,11 +29,11 @@ from test_lecture_support import (
 )
 
 from app.access import Rate
-from app.lecture.presenter import REVOKE_LABEL
+from app.features.lecture.presenter import REVOKE_LABEL
 from app.server import LabApp
 
 DEG = math.pi / 180.0
-FEATURES = ("app.lecture:install",)
+FEATURES = ("app.features.lecture:install",)
 
 
 @pytest.fixture(scope="module")

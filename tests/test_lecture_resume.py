@@ -21,8 +21,8 @@ from browser_support import REPO_ROOT
 from test_lecture_support import lecture_process
 
 from app.config import AppConfig
-from app.lecture.setup import PreparedLecture, prepare_lecture
-from app.lecture.store import PollOption, PollStore, default_lecture_name
+from app.features.lecture.setup import PreparedLecture, prepare_lecture
+from app.features.lecture.store import PollOption, PollStore, default_lecture_name
 
 
 def _fill(db: Path, name: str, polls: int, answers: int) -> None:

@@ -19,7 +19,7 @@ from test_lecture_support import (
     wait_until,
 )
 
-from app.lecture.student import FOLLOW_LABEL
+from app.features.lecture.student import FOLLOW_LABEL
 from app.server import LabApp
 
 

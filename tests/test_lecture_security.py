@@ -33,7 +33,7 @@ DEG = math.pi / 180.0
 @pytest.fixture(scope="module")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LabApp]:
     db = tmp_path_factory.mktemp("lecture") / "polls.sqlite3"
-    with lecture_app(db, features=("app.lecture:install",)) as running:
+    with lecture_app(db, features=("app.features.lecture:install",)) as running:
         yield running
 
 

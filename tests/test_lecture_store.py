@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from app.lecture.export import main as export_main
-from app.lecture.store import CSV_COLUMNS, PollOption, PollStore, PollStoreError
+from app.features.lecture.export import main as export_main
+from app.features.lecture.store import CSV_COLUMNS, PollOption, PollStore, PollStoreError
 
 OPTIONS = (PollOption("gravity", "gravity"), PollOption("inertia", "inertia"))
 
@@ -222,7 +222,7 @@ def test_sign_ins_belong_to_one_lecture_and_a_later_one_replaces_the_first(
 
 
 def test_the_lecture_file_lock_keeps_a_second_holder_out(tmp_path: Path) -> None:
-    from app.lecture.store import LectureFileLock
+    from app.features.lecture.store import LectureFileLock
 
     first = LectureFileLock(tmp_path / "p.sqlite3")
     first.acquire()
@@ -261,7 +261,7 @@ def test_the_store_refuses_a_bad_file_and_leaves_it_alone(
 
 def test_closing_the_store_of_a_lecture_lets_its_file_go(tmp_path: Path) -> None:
     from app.config import AppConfig
-    from app.lecture.setup import LectureStartError, prepare_lecture
+    from app.features.lecture.setup import LectureStartError, prepare_lecture
 
     config = AppConfig(lecture=True, lecture_db=str(tmp_path / "p.sqlite3"))
     first = prepare_lecture(config)

@@ -6,7 +6,7 @@
   it first opens the link over HTTP, as a browser does, and connects with the
   cookie it got (``presenter_cookie``); a link that gets no cookie is then tried
   as a websocket path, which makes a student.
-- ``lecture_app``: an in-process lecture server on 127.0.0.1 (``app.lecture`` set).
+- ``lecture_app``: an in-process lecture server on 127.0.0.1 (``app.features.lecture`` set).
 - ``lecture_process``: the real ``python -m app --lecture`` subprocess, with its
   presenter URL read from what it prints.
 - ``state_in``: the ``data-testid="state"`` element of a raw client, decoded.

@@ -19,14 +19,14 @@ import pytest
 from test_lecture_support import LectureClient, lecture_app, wait_until
 
 from app.config import DEFAULT_NEW_IDS_PER_MINUTE
-from app.lecture.identity import (
+from app.features.lecture.identity import (
     SIGN_IN_MAX_LENGTH,
     IdentityRefused,
     NewIdGate,
     check_sign_in,
     client_address,
 )
-from app.lecture.store import CSV_COLUMNS, PollOption, PollStore, csv_safe
+from app.features.lecture.store import CSV_COLUMNS, PollOption, PollStore, csv_safe
 from app.server import LabApp
 
 # --------------------------------------------------------------------------- the gate
@@ -80,7 +80,7 @@ def test_known_ids_pass_and_zero_means_no_limit() -> None:
 
 
 def test_addresses_are_grouped_as_one_machine_would_hold_them() -> None:
-    from app.lecture.identity import _address_key
+    from app.features.lecture.identity import _address_key
 
     assert _address_key("2001:db8:1:2::5") == _address_key("2001:db8:1:2:ffff::9")
     assert _address_key("2001:db8:1:2::5") != _address_key("2001:db8:1:3::5")
@@ -94,7 +94,7 @@ def test_addresses_are_grouped_as_one_machine_would_hold_them() -> None:
 @pytest.fixture(scope="module")
 def app(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LabApp]:
     db = tmp_path_factory.mktemp("votes") / "polls.sqlite3"
-    with lecture_app(db, features=("app.lecture:install",), name="votes") as running:
+    with lecture_app(db, features=("app.features.lecture:install",), name="votes") as running:
         yield running
 
 

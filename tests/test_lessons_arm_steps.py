@@ -14,8 +14,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.lessons import LessonLoadError, load_lesson
-from app.lessons.arm_quantities import (
+from app.features.lessons import LessonLoadError, load_lesson
+from app.features.lessons.arm_quantities import (
     arm_quantity,
     arm_quantity_names,
     evaluate_arm_quantities,
@@ -23,9 +23,9 @@ from app.lessons.arm_quantities import (
     planar_links,
     preset_arm,
 )
-from app.lessons.exercises import check_answer, instantiate
-from app.lessons.model import NumericExercise
-from app.lessons.room_panel import hide_mode
+from app.features.lessons.exercises import check_answer, instantiate
+from app.features.lessons.model import NumericExercise
+from app.features.lessons.room_panel import hide_mode
 
 ARM_LESSON = """
 title = "Three links"

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from app.lessons import load_all
-from app.lessons.loader import tomllib
+from app.features.lessons import load_all
+from app.features.lessons.loader import tomllib
 from app.physics import ArmParams, torque_terms
 from app.physics.chain import chain_terms
 from app.physics.steps import derivation_steps
@@ -489,7 +489,7 @@ def test_every_new_item_has_a_checked_exercise() -> None:
 def test_three_link_arm_is_the_one_the_text_describes() -> None:
     """Lesson 7 says links 1 and 2 of planar3 are the lecture arm's and each bar has its
     centroid at its middle; its steps open planar3, and lesson 11's open elbow3."""
-    from app.lessons.arm_quantities import planar_links, preset_arm
+    from app.features.lessons.arm_quantities import planar_links, preset_arm
     from app.physics import ArmParams
 
     p = ArmParams.default()
@@ -544,8 +544,8 @@ def test_coriolis_term_is_the_rate_of_H11_times_theta1_dot() -> None:
         coriolis = torque_terms(p, q, qd, (0.0, 0.0)).coriolis[0]
         assert hdot11 * qd[0] == pytest.approx(coriolis, rel=1e-6, abs=1e-7)
         # ... and the lesson's quantity Hdot11 is that rate.
-        from app.lessons.loader import _default_preset
-        from app.lessons.quantities import evaluate_quantities
+        from app.features.lessons.presets import _default_preset
+        from app.features.lessons.quantities import evaluate_quantities
 
         preset = _default_preset().replace(params=p, q=q, qd=qd)
         assert evaluate_quantities(preset, ("Hdot11",))["Hdot11"] == pytest.approx(
@@ -554,8 +554,8 @@ def test_coriolis_term_is_the_rate_of_H11_times_theta1_dot() -> None:
 
 
 def test_hdot_minus_2c_is_skew_and_energy_is_kept_with_zero_torque() -> None:
-    from app.lessons.loader import _default_preset
-    from app.lessons.quantities import evaluate_quantities
+    from app.features.lessons.presets import _default_preset
+    from app.features.lessons.quantities import evaluate_quantities
     from app.physics import simulate
 
     rng = random.Random(34)
@@ -580,8 +580,8 @@ def test_hdot_minus_2c_is_skew_and_energy_is_kept_with_zero_torque() -> None:
 
 
 def test_the_recursion_gives_the_closed_form_torques() -> None:
-    from app.lessons.loader import _default_preset
-    from app.lessons.quantities import evaluate_quantities
+    from app.features.lessons.presets import _default_preset
+    from app.features.lessons.quantities import evaluate_quantities
 
     rng = random.Random(55)
     for _ in range(20):
@@ -621,8 +621,8 @@ MISTAKE_EXERCISES = _mistake_exercises()
 def test_listed_slips_and_5_percent_off_are_refused_for_99_percent_of_students(
     lesson, index, step
 ) -> None:
-    from app.lessons import check_answer, instantiate
-    from app.lessons.exercises import numeric_mistake_value
+    from app.features.lessons import check_answer, instantiate
+    from app.features.lessons.exercises import numeric_mistake_value
 
     ex = step.exercise
     draws = 200 if ex.randomize is not None else 1
@@ -644,9 +644,9 @@ def test_listed_slips_and_5_percent_off_are_refused_for_99_percent_of_students(
 def test_the_acceleration_of_c2_is_typed_and_checked_as_a_derivation() -> None:
     """06: the student types (v̇_c2)_y; the target is eq. (9d) differentiated twice,
     which must equal the core's centroid acceleration at any state."""
-    from app.lessons import check_answer
-    from app.lessons.exercises import instantiate
-    from app.lessons.loader import _closed_form
+    from app.features.lessons import check_answer
+    from app.features.lessons.directives import _closed_form
+    from app.features.lessons.exercises import instantiate
     from app.physics import link_wrenches
 
     lesson = BY_NAME["example_two_link"]

@@ -9,9 +9,9 @@ from pathlib import Path
 
 import pytest
 
-from app.lessons import check_answer, instantiate, load_lesson
-from app.lessons.exercises import parse_number, solution_html
-from app.lessons.model import ChoiceExercise, NumericExercise, SymbolicExercise
+from app.features.lessons import check_answer, instantiate, load_lesson
+from app.features.lessons.exercises import parse_number, solution_html
+from app.features.lessons.model import ChoiceExercise, NumericExercise, SymbolicExercise
 from app.resources import data_dir
 
 LESSONS_DIR = data_dir("lessons")

@@ -11,7 +11,7 @@ import sympy as sp
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.lessons.expr import (
+from app.features.lessons.expr import (
     ARM_SYMBOL_NAMES,
     MAX_DEPTH,
     ExpressionError,
@@ -143,7 +143,7 @@ def test_only_whitelisted_symbols_when_restricted() -> None:
 
 
 def test_latex_round_trip_is_valid_mathml() -> None:
-    from app.lessons.render import math_html
+    from app.features.lessons.render import math_html
 
     for text in ("m2*(lc2^2 + l1*lc2*cos(theta2)) + I2", "-(l1 - -lc2)/2", "sin(theta2)^2"):
         html = math_html(parse_expression(text).to_latex())

@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from app.lessons import instantiate, load_all
-from app.lessons.exercises import check_answer
-from app.lessons.loader import _newton_euler_steps, newton_euler_key
-from app.lessons.model import ChoiceExercise, NumericExercise, Preset, SymbolicExercise
+from app.features.lessons import instantiate, load_all
+from app.features.lessons.directives import _newton_euler_steps
+from app.features.lessons.exercises import check_answer
+from app.features.lessons.loader import newton_euler_key
+from app.features.lessons.model import ChoiceExercise, NumericExercise, Preset, SymbolicExercise
 from app.physics.interpretation import PRESETS
 from app.resources import data_dir
 
@@ -278,7 +279,7 @@ def reference(preset: Preset) -> dict[str, float]:
 
 def test_reference_checks_itself() -> None:
     """The reference is not the code under test: check it on a case done by hand."""
-    from app.lessons.loader import _default_preset
+    from app.features.lessons.presets import _default_preset
 
     preset = _default_preset().replace(q=(0.0, 0.0))
     ref = reference(preset)
@@ -463,7 +464,7 @@ def test_randomised_numbers_are_per_student_and_stable() -> None:
 
 def test_no_expected_number_is_typed_into_a_lesson_file() -> None:
     """Exercises name a quantity or target; the numbers come from the core."""
-    from app.lessons.loader import tomllib
+    from app.features.lessons.loader import tomllib
 
     for lesson in LESSONS:
         with open(lesson.path, "rb") as fh:

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from app.lessons import LessonLoadError, find_lesson, load_all, load_lesson
-from app.lessons.check import main as check_main
+from app.features.lessons import LessonLoadError, find_lesson, load_all, load_lesson
+from app.features.lessons.check import main as check_main
 
 GOOD = """
 title = "A small lesson"
@@ -333,7 +333,7 @@ def test_a_deep_table_nests_too_deeply_to_read(tmp_path: Path) -> None:
 
 
 def test_a_huge_lesson_file_is_refused_without_being_read(tmp_path: Path) -> None:
-    from app.lessons.loader import MAX_FILE_BYTES
+    from app.features.lessons.loader import MAX_FILE_BYTES
 
     path = tmp_path / "lessons" / "05_huge.toml"
     path.parent.mkdir()

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from app.lessons import LessonLoadError, check_answer, instantiate, load_lesson
+from app.features.lessons import LessonLoadError, check_answer, instantiate, load_lesson
 from app.physics import ArmParams
 
 NUMERIC = """
@@ -182,7 +182,7 @@ def test_the_written_tolerance_is_the_one_used(
 def test_check_lessons_names_a_slip_that_too_many_students_get_away_with(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from app.lessons.check import main as check_main
+    from app.features.lessons.check import main as check_main
 
     # At the preset the slip is refused, but the drawn velocities are often small, and
     # then the missing half of the Coriolis term hides inside the 2 % tolerance.
@@ -203,8 +203,8 @@ def test_check_lessons_names_a_slip_that_too_many_students_get_away_with(
 
 
 def test_every_shipped_numeric_exercise_lists_its_slips() -> None:
-    from app.lessons import load_all
-    from app.lessons.model import NumericExercise
+    from app.features.lessons import load_all
+    from app.features.lessons.model import NumericExercise
     from app.resources import data_dir
 
     lessons, errors = load_all(data_dir("lessons"))

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from app.lessons.progress import (
+from app.features.lessons.progress import (
     AnswerRecord,
     LessonProgress,
     ProgressStore,

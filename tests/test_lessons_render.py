@@ -6,7 +6,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
-from app.lessons.render import RenderError, math_html, render_markdown
+from app.features.lessons.render import RenderError, math_html, render_markdown
 
 
 def test_paragraphs_lists_headings_and_emphasis() -> None:

@@ -18,10 +18,10 @@ from pathlib import Path
 
 import pytest
 
-from app.lessons import Feedback, check_answer, instantiate, load_lesson, sandbox
-from app.lessons.exercises import MAX_ANSWER_LENGTH
-from app.lessons.model import SymbolicExercise
-from app.lessons.sandbox import TOO_COMPLEX, CheckerPool, Verdict
+from app.features.lessons import Feedback, check_answer, instantiate, load_lesson, sandbox
+from app.features.lessons.exercises import MAX_ANSWER_LENGTH
+from app.features.lessons.model import SymbolicExercise
+from app.features.lessons.sandbox import TOO_COMPLEX, CheckerPool, Verdict
 from app.resources import data_dir
 
 H12 = "m2*(lc2^2 + l1*lc2*cos(θ2)) + I2"

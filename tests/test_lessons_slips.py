@@ -14,8 +14,8 @@ from pathlib import Path
 
 import pytest
 
-from app.lessons import check_answer, instantiate, load_lesson
-from app.lessons.model import Lesson, NumericExercise, Preset
+from app.features.lessons import check_answer, instantiate, load_lesson
+from app.features.lessons.model import Lesson, NumericExercise, Preset
 from app.resources import data_dir
 
 DRAWS = 1000
@@ -241,7 +241,7 @@ def test_sign_feedback_fits_the_quantity() -> None:
 def test_shipped_symbolic_exercises_name_their_slips(
     lesson_file: str, target: str, slip: str, said: str
 ) -> None:
-    from app.lessons.model import SymbolicExercise
+    from app.features.lessons.model import SymbolicExercise
 
     lesson = load_lesson(data_dir("lessons") / lesson_file)
     index, step = next(

@@ -14,9 +14,9 @@ from typing import Any
 
 import pytest
 
-from app.lessons import tab as lesson_tab
-from app.lessons.loader import load_lesson
-from app.lessons.progress import ProgressStore, new_student_id
+from app.features.lessons import tab as lesson_tab
+from app.features.lessons.loader import load_lesson
+from app.features.lessons.progress import ProgressStore, new_student_id
 from app.resources import data_dir
 from app.state import ArmState, ViewOptions
 from app.views.inertia import BOX_OPTION
@@ -122,7 +122,7 @@ def lab(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Any]:
             port=0,
             verbose=False,
             lesson="why_dynamics",
-            features=("app.lessons.tab:install",),
+            features=("app.features.lessons.tab:install",),
         )
     )
     try:
@@ -329,7 +329,7 @@ def test_a_step_on_another_arm_opens_the_room_and_refuses_junk(lab: Any) -> None
     the lesson panel; junk answers and step values change nothing; a wrong then a right
     answer are stored; Previous from the first room step brings the 2-link house back
     at the step before."""
-    from app.lessons.room_panel import RoomLesson
+    from app.features.lessons.room_panel import RoomLesson
 
     sid = new_student_id()
     client, session, tab = _connect(lab, sid)

@@ -306,7 +306,7 @@ def test_a_motion_frame_does_not_undo_a_slider_move_whose_callback_has_not_run(
 
 
 def test_projector_mode_works_in_the_room(lab: LabApp) -> None:
-    from app.lecture.projector import LARGE_TEXT_LABEL, projector_of
+    from app.features.lecture.projector import LARGE_TEXT_LABEL, projector_of
 
     before = set(lab.rooms)
     client = RawViserClient(f"http://127.0.0.1:{lab.port}")

@@ -1,4 +1,4 @@
-"""app.lessons.student_id: one id per browser, however many features ask at once."""
+"""app.features.lessons.student_id: one id per browser, however many features ask at once."""
 
 from __future__ import annotations
 
@@ -6,8 +6,8 @@ import threading
 import time
 from concurrent.futures import ThreadPoolExecutor
 
-from app.lessons.progress import is_valid_student_id, new_student_id
-from app.lessons.student_id import STORAGE_KEY, BrowserId, browser_id, known_id
+from app.features.lessons.progress import is_valid_student_id, new_student_id
+from app.features.lessons.student_id import STORAGE_KEY, BrowserId, browser_id, known_id
 
 
 class FakeStorage:

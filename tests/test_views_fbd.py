@@ -21,6 +21,19 @@ import viser
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from app.features.fbd import (
+    EXPLODED_OPTION,
+    FBD_NAMES,
+    FORCE_NAMES,
+    MOMENT_NAMES,
+    FbdView,
+    fbd_label,
+    interp_mode,
+    preset_of_mode,
+    preset_state,
+    with_exploded,
+    with_mode,
+)
 from app.physics import ArmParams, link_wrenches, torque_terms
 from app.physics.interpretation import PRESETS, interpret, is_special_case, special_state
 from app.state import ArmState, ViewOptions, recompute
@@ -33,19 +46,6 @@ from app.views.arrows import (
     label_box,
     layout_labels,
     nice_ceil,
-)
-from app.views.fbd import (
-    EXPLODED_OPTION,
-    FBD_NAMES,
-    FORCE_NAMES,
-    MOMENT_NAMES,
-    FbdView,
-    fbd_label,
-    interp_mode,
-    preset_of_mode,
-    preset_state,
-    with_exploded,
-    with_mode,
 )
 
 finite = {"allow_nan": False, "allow_infinity": False}
@@ -458,7 +458,7 @@ def lab() -> Iterator[Any]:
     from app.server import start
 
     app = start(
-        AppConfig(host="127.0.0.1", port=0, verbose=False, features=("app.views.fbd:install",))
+        AppConfig(host="127.0.0.1", port=0, verbose=False, features=("app.features.fbd:install",))
     )
     assert app.wait_ready(120)
     try:
@@ -492,7 +492,7 @@ def _eventually(condition: Any, timeout: float = 10.0) -> None:
 
 
 def test_tab_controls_drive_the_state_and_refuse_garbage(lab: Any) -> None:
-    from app.views.fbd import PRESET_BUTTONS, VIEW_CHOICES, feature_of
+    from app.features.fbd import PRESET_BUTTONS, VIEW_CHOICES, feature_of
 
     client, session = _connect(lab)
     try:

@@ -11,7 +11,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from app.lecture.projector import PANEL_GAP_PX, PANEL_WIDTHS, panel_widths
+from app.features.lecture.projector import PANEL_GAP_PX, PANEL_WIDTHS, panel_widths
 from app.views.framing import MARGIN_PX, Item, fit_camera, parse_view_size
 
 

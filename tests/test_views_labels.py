@@ -20,10 +20,10 @@ from typing import Any
 import pytest
 import viser
 
+from app.features.fbd import FbdView, preset_state, with_exploded, with_mode
 from app.physics.interpretation import PRESETS
 from app.server import CAMERA_FOV_RAD, CAMERA_LOOK_AT, CAMERA_POSITION
 from app.state import ArmState, recompute
-from app.views.fbd import FbdView, preset_state, with_exploded, with_mode
 from app.views.framing import label_item
 from app.views.scene import LINK1, LINK2, ArmSceneView, arm_label_places
 

@@ -13,12 +13,12 @@ import pytest
 import viser
 
 from app import state as app_state
+from app.features.fbd import PRESET_BUTTONS, PRESET_TERMS, FbdView, preset_state, with_mode
+from app.features.simulate.plots import _torque_series
 from app.physics.interpretation import PRESETS
 from app.state import ArmState, recompute
 from app.views import palette
-from app.views.fbd import PRESET_BUTTONS, PRESET_TERMS, FbdView, preset_state, with_mode
 from app.views.panels import render_formula, render_torques
-from app.views.simulate import _torque_series
 
 CONVENTIONS = {
     "inertial": "#0072B2",

@@ -24,10 +24,11 @@ from browser_support import RawViserClient, values_from_html
 from test_physics_reference import closed_form, energy_reference
 
 from app.config import AppConfig
+from app.features.simulate import GHOST_PATHS, SCRUB_LABEL, STEP_S, SimulateFeature, feature_of
 from app.physics import TERM_NAMES, ArmParams, simulate
 from app.physics.control import QuinticMove, Sinusoid, computed_torque
 from app.server import LabApp, start
-from app.sim_player import (
+from app.simulation import (
     CHUNK_S,
     DT_CHOICES_MS,
     MODE_TITLES,
@@ -50,7 +51,6 @@ from app.sim_player import (
 )
 from app.state import TERMS
 from app.views.panels import PLAYING_OPTION
-from app.views.simulate import GHOST_PATHS, SCRUB_LABEL, STEP_S, SimulateFeature, feature_of
 
 P = ArmParams.default()
 PD = P.as_dict()
@@ -460,7 +460,7 @@ def test_choices_flags_and_dt() -> None:
 
 @pytest.fixture(scope="module")
 def lab() -> Iterator[LabApp]:
-    app = start(AppConfig(port=0, verbose=False, features=("app.views.simulate:install",)))
+    app = start(AppConfig(port=0, verbose=False, features=("app.features.simulate:install",)))
     assert app.wait_ready(120)
     assert app.feature_errors == []
     try:

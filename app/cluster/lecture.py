@@ -38,8 +38,8 @@ from typing import Any
 from app.cluster.bus import PREFIX, Bus
 from app.cluster.codec import decode_state, encode_state
 from app.cluster.store import RedisPollStore
-from app.lecture.keys import KEY_BYTES, PresenterKeys, key_matches, new_key
-from app.lecture.mirror import LectureSnapshot, LessonPosition
+from app.features.lecture.keys import KEY_BYTES, PresenterKeys, key_matches, new_key
+from app.features.lecture.mirror import LectureSnapshot, LessonPosition
 from app.state import ArmState
 
 __all__ = [
@@ -77,8 +77,8 @@ class NoLock:
 
 def prepare_shared_lecture(config: Any, bus: Bus) -> Any:
     """The lecture a worker serves: its polls in Redis, its name chosen by the supervisor."""
-    from app.lecture.setup import PreparedLecture
-    from app.lecture.store import default_lecture_name
+    from app.features.lecture.setup import PreparedLecture
+    from app.features.lecture.store import default_lecture_name
 
     store, where = shared_poll_store(config, bus.client, bus.url)
     name = (config.lecture_name or default_lecture_name()).strip()

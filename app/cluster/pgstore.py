@@ -1,6 +1,6 @@
 """Polls, answers and lesson progress in PostgreSQL (``--db postgresql://...``).
 
-The SQLite stores (``app.lecture.store.PollStore``, ``app.lessons.progress.
+The SQLite stores (``app.features.lecture.store.PollStore``, ``app.features.lessons.progress.
 ProgressStore``) are written in the SQL both engines understand, so the classes
 here are those stores on a PostgreSQL connection: the same methods, the same
 meaning, the same CSV export. Several workers, on one machine or several, share
@@ -33,10 +33,10 @@ from contextlib import contextmanager
 from typing import Any, Protocol
 
 from app.cluster.store import _outage
-from app.lecture.store import SCHEMA_SQL as POLL_SCHEMA
-from app.lecture.store import PollStore, PollStoreError
-from app.lessons.progress import SCHEMA_SQL as PROGRESS_SCHEMA
-from app.lessons.progress import AnswerRecord, ProgressStore
+from app.features.lecture.store import SCHEMA_SQL as POLL_SCHEMA
+from app.features.lecture.store import PollStore, PollStoreError
+from app.features.lessons.progress import SCHEMA_SQL as PROGRESS_SCHEMA
+from app.features.lessons.progress import AnswerRecord, ProgressStore
 
 __all__ = ["SCHEMA", "PostgresPollStore", "PostgresProgressStore", "check_db_url"]
 

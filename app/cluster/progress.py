@@ -1,6 +1,6 @@
 """Lesson progress in Redis, shared by every worker on every machine.
 
-``RedisProgressStore`` has the methods and meaning of ``app.lessons.progress.
+``RedisProgressStore`` has the methods and meaning of ``app.features.lessons.progress.
 ProgressStore`` (the SQLite file of one machine), so the lessons tab uses either.
 With ``--redis`` a student who opens the app on another worker, or on a worker of
 another machine behind the same address, finds their lesson, step and answers.
@@ -24,7 +24,7 @@ import time
 from typing import Any
 
 from app.cluster.store import _outage, _text
-from app.lessons.progress import (
+from app.features.lessons.progress import (
     MAX_ANSWER_CHARS,
     AnswerRecord,
     LessonProgress,

@@ -1,6 +1,6 @@
 """The lecture's polls and answers in Redis, shared by every worker.
 
-``RedisPollStore`` has the same methods and meaning as ``app.lecture.store.
+``RedisPollStore`` has the same methods and meaning as ``app.features.lecture.store.
 PollStore`` (the SQLite file of a one-process server), so the poll board, the
 sign-in and the export use either. Every change that must not half-happen runs as
 one Lua script inside Redis (an answer is checked against the poll's status and
@@ -26,7 +26,7 @@ from collections.abc import Iterable, Sequence
 from datetime import datetime, timezone
 from typing import Any, TextIO
 
-from app.lecture.store import (
+from app.features.lecture.store import (
     LectureSummary,
     Poll,
     PollOption,

@@ -60,7 +60,7 @@ def worker_command(config: AppConfig, index: int) -> list[str]:
             cmd += ["--lecture-name", config.lecture_name]
         if config.lecture_sign_in:
             cmd.append("--sign-in")
-        # every worker keeps the lecturer's limit (app.lecture.identity)
+        # every worker keeps the lecturer's limit (app.features.lecture.identity)
         cmd += ["--new-ids-per-minute", str(config.lecture_new_ids_per_minute)]
     return cmd
 
@@ -68,7 +68,7 @@ def worker_command(config: AppConfig, index: int) -> list[str]:
 def _front_names(config: AppConfig) -> list[str]:
     """Host names browsers use to reach nginx, which the workers must accept in Host
     and Origin (they listen on loopback only)."""
-    from app.lecture.setup import lan_addresses
+    from app.features.lecture.setup import lan_addresses
 
     names = list(config.public_hosts)
     if config.host in ("0.0.0.0", "", "::"):
@@ -251,8 +251,8 @@ def _prepare_lecture(config: AppConfig) -> tuple[AppConfig, str, str]:
 
     from app.cluster.bus import PREFIX
     from app.cluster.lecture import NoLock, shared_poll_store
-    from app.lecture.keys import new_key
-    from app.lecture.setup import choose_lecture
+    from app.features.lecture.keys import new_key
+    from app.features.lecture.setup import choose_lecture
 
     client = redis.Redis.from_url(str(config.redis_url), socket_timeout=2.0)
     try:
@@ -273,7 +273,7 @@ def _prepare_lecture(config: AppConfig) -> tuple[AppConfig, str, str]:
 def _announce(
     config: AppConfig, workers: Sequence[Worker], key: str | None, notice: str | None
 ) -> None:
-    from app.lecture.keys import presenter_url, shown_host, student_url
+    from app.features.lecture.keys import presenter_url, shown_host, student_url
 
     host = shown_host(config.host)
     print(

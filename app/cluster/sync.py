@@ -35,8 +35,8 @@ def state_key(browser: str) -> str:
 
 def browser_id(session: SessionAPI) -> str | None:
     """The browser's stable id, the one the lessons and the lecture use (local
-    storage ``rdl-student``, found once per browser by ``app.lessons.student_id``)."""
-    from app.lessons.student_id import browser_id as find
+    storage ``rdl-student``, found once per browser by ``app.features.lessons.student_id``)."""
+    from app.features.lessons.student_id import browser_id as find
 
     found = find(session)
     return found.student_id if found is not None and found.stored else None

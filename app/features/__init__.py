@@ -18,14 +18,14 @@ from typing import Any
 __all__ = ["DEFAULT_FEATURES", "load_feature"]
 
 DEFAULT_FEATURES: tuple[str, ...] = (
-    "app.views.fbd:install",
-    "app.lessons.tab:install",
-    "app.views.simulate:install",
+    "app.features.fbd:install",
+    "app.features.lessons.tab:install",
+    "app.features.simulate:install",
     "app.views.grab:install",  # drag the tip (inverse kinematics) or turn one joint
     "app.viser_compat.keys:install",  # arrow keys on a control leave the camera alone
-    "app.lecture.projector:install",  # "Large text (projector mode)" for every browser
+    "app.features.lecture.projector:install",  # "Large text (projector mode)" for every browser
     "app.views.framing:install",  # the camera frames the arm; "Fit view"
-    "app.lecture:install",  # does nothing unless --lecture
+    "app.features.lecture:install",  # does nothing unless --lecture
     "app.cluster.sync:install",  # does nothing unless --redis
     "app.features.robot:install",  # the "Arm" chooser: any serial arm (not in lecture mode)
 )

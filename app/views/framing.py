@@ -17,7 +17,7 @@ canvas with a margin. It frames again when the canvas changes size (a window res
 projector mode, a panel docked or resized), when the scene mode or the arm's size
 changes, and when the student presses "Fit view". Moving a joint does not move the
 camera. On a new canvas size it first sizes the side panels for the window
-(``app.lecture.projector.Projector.fit_window``: narrower on a small screen).
+(``app.features.lecture.projector.Projector.fit_window``: narrower on a small screen).
 
 Test hook: ``data-testid="view-frame"`` (hidden) with ``data-camera`` (JSON:
 position, look_at, fov, width, height, as the browser reported them after the last
@@ -162,7 +162,7 @@ class ViewFramer:
         scale = self._font_factor()
         for x, y, anchor, text in arm_label_places(p, (q1, q2)):
             out.append(label_item(x, y, 0.0, anchor, text, 1.0 * scale))
-        from app.views import fbd
+        from app.features import fbd
 
         feature = fbd.feature_of(session)
         if feature is not None:
@@ -220,7 +220,7 @@ class ViewFramer:
             if width < 8 or height < 8:
                 return False
             k = self.px_scale(width, height)
-            from app.views import fbd
+            from app.features import fbd
 
             session = self._session
             feature = fbd.feature_of(session)
@@ -251,7 +251,7 @@ class ViewFramer:
     def fit(self) -> None:
         """Size the side panels for the window (narrower on a small screen; the
         browser answers with the canvas's new size, framed then), and frame now."""
-        from app.lecture.projector import projector_of
+        from app.features.lecture.projector import projector_of
 
         css = self.css
         if css is not None:
@@ -469,7 +469,7 @@ def attach(session: SessionAPI) -> ViewFramer:
     framer.button = button  # type: ignore[attr-defined]
     session.add_view(framer, draw=False)
     framer.fit()  # the browser's first camera report came before the hook existed
-    from app.lecture.projector import projector_of
+    from app.features.lecture.projector import projector_of
 
     # Labels grow in projector mode: frame again once they have.
     def reframe(_on: bool) -> None:

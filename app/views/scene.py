@@ -299,7 +299,7 @@ def arm_label_places(p: ArmParams, q: tuple[float, float]) -> list[tuple[float, 
     """Where this view's labels sit in the world's x-y plane: (x, y, anchor, text).
 
     The same places ``ArmSceneView`` gives them (axes, g, C1, C2, θ1, θ2), for views
-    that lay their own labels out around them (app.views.fbd).
+    that lay their own labels out around them (app.features.fbd).
     """
     q1, q2 = q
     c1, s1 = math.cos(q1), math.sin(q1)
@@ -493,7 +493,7 @@ class ArmSceneView:
 
         # Angle arcs: θ1 from the x axis at joint 1, θ2 from link 1 at joint 2.
         r1, r2 = angle_radii(p)
-        # The exploded free-body view (app.views.fbd) draws link 2 apart from joint 2;
+        # The exploded free-body view (app.features.fbd) draws link 2 apart from joint 2;
         # the assembled link 2 and its angle would sit on top of it, so hide them.
         exploded = state.view.mode == "fbd" and bool(state.view.option("fbd.exploded", False))
         self._set_lines("/world/lines", p.g > 0.0, lambda: world_lines(p.g))

@@ -2,7 +2,7 @@
 
 ``robot-dynamics-lab --lecture [--host 0.0.0.0] [--lecture-db PATH] [--lecture-name NAME]``
 prints a student URL and a presenter URL that carries a secret key (see
-``app.lecture.keys`` and docs/lecture.md). Modules:
+``app.features.lecture.keys`` and docs/lecture.md). Modules:
 
 - ``keys``: the presenter key and URLs (constant-time comparison);
 - ``guard``: websocket guards (value-only GUI updates, finite values, no shared
@@ -30,6 +30,6 @@ def install(app: LabAPI) -> None:
     """Feature entry point: start the lecture when ``app.config.lecture`` is set."""
     if not getattr(app.config, "lecture", False):
         return
-    from app.lecture.setup import start_lecture
+    from app.features.lecture.setup import start_lecture
 
     start_lecture(app)

@@ -2,9 +2,9 @@
 
     robot-dynamics-lab export-polls [--db PATH|postgresql://...] [--lecture NAME ...] [-o FILE]
 
-Writes one row per answer (columns in ``app.lecture.store.CSV_COLUMNS``) to FILE,
+Writes one row per answer (columns in ``app.features.lecture.store.CSV_COLUMNS``) to FILE,
 or to standard output. Every text cell is made safe against spreadsheet formulas
-(``app.lecture.store.csv_safe``). Exit codes: 0 written, 1 the file or lecture is missing,
+(``app.features.lecture.store.csv_safe``). Exit codes: 0 written, 1 the file or lecture is missing,
 2 bad arguments.
 """
 
@@ -17,7 +17,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
-from app.lecture.store import PollStore, PollStoreError, default_db_path
+from app.features.lecture.store import PollStore, PollStoreError, default_db_path
 
 __all__ = ["build_parser", "main"]
 

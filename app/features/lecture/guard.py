@@ -65,7 +65,7 @@ log = logging.getLogger(__name__)
 
 MAX_TEXT_LENGTH = 100_000
 """Longest string a GUI value may carry (a text box), in characters: the longest
-answer the lessons' checker answers in words (app.lessons.check_answer)."""
+answer the lessons' checker answers in words (app.features.lessons.check_answer)."""
 
 MAX_ITEMS = 64
 """Longest list a GUI value may carry (vector and colour inputs have 2-4)."""

@@ -11,7 +11,7 @@ token): the server answers ``303 See Other`` to ``/presenter/`` with
 (which shows the websocket address, ``ws://HOST:PORT/presenter``, in a text field)
 and the DOM hold no secret, and JavaScript cannot read an HttpOnly cookie. The
 page's websocket handshake carries the cookie (its path is ``/presenter``),
-and the guard (app.lecture.guard) makes that connection a presenter. A student
+and the guard (app.features.lecture.guard) makes that connection a presenter. A student
 page at ``/`` in the same browser does not get the cookie, so it stays a student.
 A key in the websocket path (this app's first design,
 ``?websocket=ws://HOST:PORT/presenter/<key>``) no longer makes a presenter.

@@ -31,14 +31,20 @@ import uuid
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, Literal
 
-from app.lecture import lessons_link
-from app.lecture.guard import MessageGuard
-from app.lecture.keys import PresenterKeys
-from app.lecture.mirror import Follower, LectureSnapshot, LessonPosition, Mirror, MirroredState
-from app.lecture.polls import LessonQuestion, PollBoard, lesson_questions, lesson_step
-from app.lecture.presenter import PresenterPanel
-from app.lecture.store import PollStore
-from app.lecture.student import StudentPanel
+from app.features.lecture import lessons_link
+from app.features.lecture.guard import MessageGuard
+from app.features.lecture.keys import PresenterKeys
+from app.features.lecture.mirror import (
+    Follower,
+    LectureSnapshot,
+    LessonPosition,
+    Mirror,
+    MirroredState,
+)
+from app.features.lecture.polls import LessonQuestion, PollBoard, lesson_questions, lesson_step
+from app.features.lecture.presenter import PresenterPanel
+from app.features.lecture.store import PollStore
+from app.features.lecture.student import StudentPanel
 from app.protocols import LabAPI, SessionAPI
 from app.state import ArmState
 from app.views.framing import is_page_report
@@ -363,7 +369,7 @@ class Lecture:
 
         A lesson exercise is posed on the arm its student sees: following, that is the
         presenter's arm, the same for everybody (as a poll is); exploring, the
-        student's own randomised one (app.lessons.tab).
+        student's own randomised one (app.features.lessons.tab).
         """
         client_id = session.client.client_id
         with self._lock:
@@ -553,10 +559,10 @@ class Lecture:
         reload or a restarted server finds the student's answers again. A browser
         without local storage gets an id for this connection only. An id this
         lecture has not seen before must pass the per-address gate
-        (``app.lecture.identity.NewIdGate``), which raises ``IdentityRefused``.
+        (``app.features.lecture.identity.NewIdGate``), which raises ``IdentityRefused``.
         """
         sid = self._browser_id(session)
-        from app.lecture.identity import (
+        from app.features.lecture.identity import (
             DEFAULT_NEW_IDS_PER_MINUTE,
             NewIdGate,
             client_address,
@@ -576,9 +582,9 @@ class Lecture:
         return sid
 
     def _browser_id(self, session: SessionAPI) -> str:
-        # One id per browser, shared with the lessons tab (``app.lessons.student_id``:
+        # One id per browser, shared with the lessons tab (``app.features.lessons.student_id``:
         # asking the browser separately made two ids, and it kept only one).
-        from app.lessons.student_id import browser_id
+        from app.features.lessons.student_id import browser_id
 
         found = browser_id(session)
         if found is None:  # the browser left while it was asked

@@ -1,4 +1,4 @@
-"""The lecture's link to the lessons feature (``app.lessons.tab``), if it is installed.
+"""The lecture's link to the lessons feature (``app.features.lessons.tab``), if it is installed.
 
 The lecture mirrors *where* the presenter is in the lessons (lesson id and step);
 the lessons tab of each browser does the rest (text, exercise, preset). Only the
@@ -16,7 +16,7 @@ import logging
 from collections.abc import Callable, Sequence
 from typing import Any
 
-from app.lecture.mirror import LessonPosition
+from app.features.lecture.mirror import LessonPosition
 from app.protocols import LabAPI, SessionAPI
 from app.state import ArmState
 
@@ -38,7 +38,7 @@ log = logging.getLogger(__name__)
 def tab_for(session: SessionAPI) -> Any:
     """The session's lesson tab, or None."""
     try:
-        from app.lessons.tab import tab_of
+        from app.features.lessons.tab import tab_of
     except ImportError:
         return None
     try:
@@ -98,7 +98,7 @@ def after_poll(session: SessionAPI, poll: Any, answer_of: Callable[[int, str], i
     option index) or None. A poll closed without a reveal counts nothing: the step
     is left as it was before the poll.
     """
-    from app.lecture.polls import lesson_step
+    from app.features.lecture.polls import lesson_step
 
     tab = tab_for(session)
     if tab is None:
@@ -144,7 +144,7 @@ def catalogue_lessons(app: LabAPI) -> Sequence[Any]:
     if lessons is not None:
         return tuple(lessons)
     try:
-        from app.lessons import load_all
+        from app.features.lessons import load_all
         from app.resources import data_dir
 
         lessons, _errors = load_all(data_dir("lessons"))

@@ -27,13 +27,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
-from app.lecture.identity import IdentityRefused
-from app.lecture.store import Poll, PollOption, PollStore
+from app.features.lecture.identity import IdentityRefused
+from app.features.lecture.store import Poll, PollOption, PollStore
 from app.protocols import SessionAPI
 from app.viser_compat import handle_uuid
 
 if TYPE_CHECKING:
-    from app.lessons.model import ChoiceExercise, Lesson
+    from app.features.lessons.model import ChoiceExercise, Lesson
 
 __all__ = [
     "LETTERS",
@@ -230,7 +230,7 @@ def _group(part: str) -> str:
 
 def lesson_questions(lessons: Sequence[Lesson]) -> list[LessonQuestion]:
     """Every step with a multiple-choice exercise, in lesson order."""
-    from app.lessons.model import ChoiceExercise
+    from app.features.lessons.model import ChoiceExercise
 
     out = []
     for lesson in lessons:

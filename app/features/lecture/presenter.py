@@ -26,15 +26,15 @@ import html
 import logging
 from typing import TYPE_CHECKING, Any
 
-from app.lecture.polls import LETTERS, POLL_CSS, histogram_html, lesson_source, typed_poll
-from app.lecture.projector import projector_of
-from app.lecture.qr import qr_svg
-from app.lecture.student import STUDENT_CSS
+from app.features.lecture.polls import LETTERS, POLL_CSS, histogram_html, lesson_source, typed_poll
+from app.features.lecture.projector import projector_of
+from app.features.lecture.qr import qr_svg
+from app.features.lecture.student import STUDENT_CSS
 from app.protocols import SessionAPI
 
 if TYPE_CHECKING:
-    from app.lecture.lecture import Lecture
-    from app.lecture.polls import LessonQuestion
+    from app.features.lecture.lecture import Lecture
+    from app.features.lecture.polls import LessonQuestion
 
 __all__ = ["MODE_OPTIONS", "TYPED", "PresenterPanel"]
 

@@ -261,6 +261,6 @@ def attach(session: Page) -> Any:
 
 
 def install(app: LabAPI) -> None:
-    """Feature entry point (``app.lecture.projector:install``): every browser, students
+    """Feature entry point (``app.features.lecture.projector:install``): every browser, students
     included, can switch projector mode for itself."""
     app.on_session(attach)

@@ -16,7 +16,7 @@ lecture, numbering the name when it is taken. A lecture without polls holds
 nothing to mix up, so a start uses it as a new one.
 
 Importing this module loads the lecture (viser); ``prepare_lecture`` needs only the
-store, so ``app.cli`` imports ``app.lecture.store`` and this module lazily.
+store, so ``app.cli`` imports ``app.features.lecture.store`` and this module lazily.
 """
 
 from __future__ import annotations
@@ -31,8 +31,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from app.lecture.keys import new_key, presenter_url, shown_host, student_url
-from app.lecture.store import (
+from app.features.lecture.keys import new_key, presenter_url, shown_host, student_url
+from app.features.lecture.store import (
     LectureFileLock,
     LectureSummary,
     PollStore,
@@ -44,7 +44,7 @@ from app.lecture.store import (
 from app.protocols import LabAPI
 
 if TYPE_CHECKING:
-    from app.lecture.lecture import Lecture
+    from app.features.lecture.lecture import Lecture
 
 __all__ = [
     "SWITCH_INTERVAL_S",
@@ -223,11 +223,11 @@ def lan_addresses() -> list[str]:
 
 
 def start_lecture(app: LabAPI) -> Lecture:
-    """Create the lecture, install it on ``app`` (``app.lecture``) and print the URLs.
+    """Create the lecture, install it on ``app`` (``app.features.lecture``) and print the URLs.
 
     Raises ``LectureStartError`` when the poll file cannot be used.
     """
-    from app.lecture.lecture import Lecture
+    from app.features.lecture.lecture import Lecture
 
     config = app.config
     if getattr(config, "redis_url", None):  # several workers: polls and key in Redis

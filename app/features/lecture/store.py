@@ -323,7 +323,7 @@ class PollStore:
     def sign_in(self, lecture_id: int, student: str, name: str) -> None:
         """Remember the name (or student number) a student gave; a later one replaces it.
 
-        ``name`` must already be checked (``app.lecture.identity.check_sign_in``).
+        ``name`` must already be checked (``app.features.lecture.identity.check_sign_in``).
         """
         if not student or not name:
             raise ValueError("a sign-in needs a student id and a name")

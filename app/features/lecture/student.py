@@ -10,7 +10,7 @@ afterwards only changed when the follow state or the poll changes.
 
 With ``--sign-in`` a student also gets a text field ("Name or student number"), a
 "Sign in" button and a line saying under which name their answers are kept. The
-name is checked on the server (``app.lecture.identity.check_sign_in``), escaped
+name is checked on the server (``app.features.lecture.identity.check_sign_in``), escaped
 wherever it is shown, and stored per browser id and lecture, so a reload shows it
 again and the CSV export carries it.
 
@@ -25,14 +25,14 @@ import html
 import logging
 from typing import TYPE_CHECKING, Any
 
-from app.lecture.identity import IdentityRefused, check_sign_in
-from app.lecture.mirror import Follower
+from app.features.lecture.identity import IdentityRefused, check_sign_in
+from app.features.lecture.mirror import Follower
 from app.protocols import SessionAPI
 from app.viser_compat import handle_uuid
 
 if TYPE_CHECKING:
-    from app.lecture.lecture import Lecture
-    from app.lecture.polls import PollView
+    from app.features.lecture.lecture import Lecture
+    from app.features.lecture.polls import PollView
 
 __all__ = [
     "FOLLOW_LABEL",

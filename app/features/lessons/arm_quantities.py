@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.lessons.model import Preset
+from app.features.lessons.model import Preset
 from app.physics import SerialArm, SplitTerms, term_split
 from app.physics.rnea import Kinematics, forward_kinematics
 
@@ -244,7 +244,7 @@ def describe_quantity(arm_name: str | None, name: str) -> tuple[str, str, str]:
     """(LaTeX, unit, source) of quantity ``name``: on the lecture arm when ``arm_name``
     is None, else on that shipped arm. KeyError for a name it does not have."""
     if arm_name is None:
-        from app.lessons.quantities import QUANTITIES
+        from app.features.lessons.quantities import QUANTITIES
 
         q = QUANTITIES[name]
         return q.latex, q.unit, q.source
@@ -257,7 +257,7 @@ def describe_quantity(arm_name: str | None, name: str) -> tuple[str, str, str]:
 def preset_quantities(preset: Preset, names: tuple[str, ...]) -> dict[str, float]:
     """Values of the named quantities at a step's preset, on whichever arm it shows."""
     if preset.arm is None:
-        from app.lessons.quantities import evaluate_quantities
+        from app.features.lessons.quantities import evaluate_quantities
 
         return evaluate_quantities(preset, names)
     return evaluate_arm_quantities(preset_arm(preset.arm), preset.q, preset.qd, preset.qdd, names)

@@ -1,7 +1,7 @@
 """Lesson steps on another serial arm: ``arm = "planar3"`` in a step's preset.
 
 Such a step is shown in the robot room (app.features.robot) with the arm live, and its
-exercise asks about that arm (``app.lessons.arm_quantities``). The file's fields keep
+exercise asks about that arm (``app.features.lessons.arm_quantities``). The file's fields keep
 their units in their names and have one entry per joint::
 
     [steps.preset]
@@ -15,7 +15,7 @@ Exercises are ``numeric`` (any quantity of the arm; ``randomize`` draws the join
 range per joint) or ``choice``; a symbolic exercise needs the lecture arm's closed form
 and is refused here. Every value must be one the room's sliders can show.
 
-The loader (app.lessons.loader) calls these readers with its own ``_Reader``, so each
+The loader (app.features.lessons.loader) calls these readers with its own ``_Reader``, so each
 problem is reported as ``file: step N: field: message``.
 """
 
@@ -26,13 +26,13 @@ import math
 from collections.abc import Callable
 from typing import Any
 
-from app.lessons.arm_quantities import (
+from app.features.lessons.arm_quantities import (
     arm_quantity,
     arm_quantity_names,
     preset_arm,
     preset_quantities,
 )
-from app.lessons.model import (
+from app.features.lessons.model import (
     ALL_TERMS,
     ChoiceExercise,
     ChoiceOption,
@@ -58,7 +58,7 @@ def _specs(arm_name: str) -> dict[str, Any]:
 
 
 def _arm_name(value: Any) -> str:
-    from app.lessons.loader import _Bad
+    from app.features.lessons.reading import _Bad
     from app.robots import robot_names
 
     names = robot_names(include_extra=False)
@@ -77,7 +77,7 @@ def _arm_name(value: Any) -> str:
 
 
 def _vector(n: int) -> Callable[[Any], tuple[float, ...]]:
-    from app.lessons.loader import _Bad, _number
+    from app.features.lessons.reading import _Bad, _number
 
     def parse(value: Any) -> tuple[float, ...]:
         if not isinstance(value, list) or len(value) != n:
@@ -115,7 +115,7 @@ def _within_sliders(r: Any, preset: Preset, prefix: str) -> bool:
 
 def read_arm_preset(r: Any, raw: dict[str, Any]) -> Preset | None:
     """A preset that names an arm; None (errors recorded on ``r``) when it is not valid."""
-    from app.lessons.loader import _terms
+    from app.features.lessons.presets import _terms
 
     r.unknown_keys("preset.", raw, ARM_PRESET_KEYS)
     name = r.attempt("preset.arm", _arm_name, raw["arm"])
@@ -157,7 +157,7 @@ def read_arm_preset(r: Any, raw: dict[str, Any]) -> Preset | None:
 
 
 def _arm_quantity_name(arm_name: str) -> Callable[[Any], str]:
-    from app.lessons.loader import _Bad, _text
+    from app.features.lessons.reading import _Bad, _text
 
     arm = preset_arm(arm_name)
 
@@ -212,12 +212,8 @@ def _numeric(
 ) -> NumericExercise | None:
     from dataclasses import replace
 
-    from app.lessons.loader import (
-        DEFAULT_TOLERANCE_ABS,
-        DEFAULT_TOLERANCE_REL,
-        _read_mistakes,
-        _tolerance,
-    )
+    from app.features.lessons.exercise_files import _read_mistakes, _tolerance
+    from app.features.lessons.reading import DEFAULT_TOLERANCE_ABS, DEFAULT_TOLERANCE_REL
 
     assert preset.arm is not None
     if "quantity" not in raw:
@@ -252,7 +248,7 @@ def _numeric(
     )
     if "mistakes" not in raw:
         return exercise
-    from app.lessons.exercises import numeric_mistake_names, numeric_mistake_value
+    from app.features.lessons.exercises import numeric_mistake_names, numeric_mistake_value
 
     mistakes = _read_mistakes(r, raw["mistakes"], numeric_mistake_names(preset))
     if mistakes is None:
@@ -275,8 +271,9 @@ def _numeric(
 
 
 def _read_randomize(r: Any, raw: Any, preset: Preset) -> Randomize | None:
-    from app.lessons.exercises import randomized_preset
-    from app.lessons.loader import _Bad, _positive, _range
+    from app.features.lessons.exercises import randomized_preset
+    from app.features.lessons.presets import _positive
+    from app.features.lessons.reading import _Bad, _range
 
     field = "exercise.randomize"
     assert preset.arm is not None
@@ -354,9 +351,10 @@ def _choice(
     solution: str | None,
     n_errors: int,
 ) -> ChoiceExercise | None:
-    from app.lessons.exercises import decide_choice
-    from app.lessons.loader import _ASKS, _text
-    from app.lessons.render import render_inline
+    from app.features.lessons.exercise_files import _ASKS
+    from app.features.lessons.exercises import decide_choice
+    from app.features.lessons.reading import _text
+    from app.features.lessons.render import render_inline
 
     assert preset.arm is not None
     ask: Any = raw.get("ask")

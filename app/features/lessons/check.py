@@ -18,9 +18,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
-from app.lessons.exercises import check_answer, instantiate
-from app.lessons.loader import LessonError, lesson_files, load_all
-from app.lessons.model import Lesson, NumericExercise
+from app.features.lessons.exercises import check_answer, instantiate
+from app.features.lessons.loader import LessonError, lesson_files, load_all
+from app.features.lessons.model import Lesson, NumericExercise
 from app.resources import data_dir
 
 __all__ = [

@@ -3,10 +3,10 @@
 - Numeric: the answer is compared with ``torque_terms`` at the student's state,
   within ``NumericExercise.tolerance`` (the tolerance the lesson file writes); an
   answer that matches one of the lesson's ``mistakes`` gets that slip's feedback.
-- Symbolic: the answer is read by ``app.lessons.expr`` (never eval, with bounds on
+- Symbolic: the answer is read by ``app.features.lessons.expr`` (never eval, with bounds on
   its size, nesting and numbers), compared with the closed form from the core at
   random points with plain floats, and an answer that agrees there is confirmed
-  equal by sympy in a child process with limits (``app.lessons.sandbox``). Call
+  equal by sympy in a child process with limits (``app.features.lessons.sandbox``). Call
   ``check_answer`` off the GUI thread for symbolic answers: it waits for the child.
 - Choice: the right option is the one the core says is zero (non-zero, largest,
   smallest) at the step's state.
@@ -28,9 +28,9 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any, Literal
 
-from app.lessons import quantities as _q
-from app.lessons.arm_quantities import describe_quantity, preset_quantities
-from app.lessons.expr import (
+from app.features.lessons import quantities as _q
+from app.features.lessons.arm_quantities import describe_quantity, preset_quantities
+from app.features.lessons.expr import (
     ARM_SYMBOL_NAMES,
     Expr,
     ExpressionError,
@@ -38,7 +38,7 @@ from app.lessons.expr import (
     parse_expression,
     symbol_latex,
 )
-from app.lessons.model import (
+from app.features.lessons.model import (
     ChoiceExercise,
     Exercise,
     Mistake,
@@ -47,8 +47,8 @@ from app.lessons.model import (
     Randomize,
     SymbolicExercise,
 )
-from app.lessons.render import math_html
-from app.lessons.sandbox import TOO_COMPLEX
+from app.features.lessons.render import math_html
+from app.features.lessons.sandbox import TOO_COMPLEX
 from app.physics import torque_terms
 from app.state import param_input
 
@@ -182,9 +182,9 @@ def numeric_mistake_names(preset: Preset) -> tuple[str, ...]:
     """Names a numeric exercise's ``mistakes`` formula may use at this preset: the arm's
     symbols, every quantity the preset can give, and the box's m, w, l, h on a box step.
     On another arm's step: its joint symbols (``theta1`` ... ``ddtheta{n}``) and its
-    quantities (``app.lessons.arm_quantities``)."""
+    quantities (``app.features.lessons.arm_quantities``)."""
     if preset.arm is not None:
-        from app.lessons.arm_quantities import arm_quantity_names, preset_arm
+        from app.features.lessons.arm_quantities import arm_quantity_names, preset_arm
 
         arm = preset_arm(preset.arm)
         joints = tuple(f"{d}theta{i}" for d in ("", "d", "dd") for i in range(1, arm.n + 1))
@@ -334,7 +334,7 @@ def _arm_givens_html(preset: Preset) -> str:
     """Another arm's step: its pose, rates and accelerations, and its links (m, l, l_c,
     I for a planar arm; else each link's mass, centroid distance from axis 1 and
     inertia about the parallel line through the centroid, at this pose)."""
-    from app.lessons.arm_quantities import link_table, planar_links, preset_arm
+    from app.features.lessons.arm_quantities import link_table, planar_links, preset_arm
 
     assert preset.arm is not None
     arm = preset_arm(preset.arm)
@@ -449,7 +449,7 @@ def check_answer(instance: ExerciseInstance, answer: str | int) -> Feedback:
 
     Reading and bounding the answer and comparing it at test points happen here, in
     bounded time; the one step that needs sympy (confirming that a symbolic answer
-    equals its target) runs in a child process of ``app.lessons.sandbox`` with CPU
+    equals its target) runs in a child process of ``app.features.lessons.sandbox`` with CPU
     and memory limits, so this call only waits on a pipe meanwhile. It may be called
     from any thread; the GUI calls it off its own thread for symbolic answers.
     """
@@ -671,7 +671,7 @@ def _check_symbolic(ex: SymbolicExercise, answer: str, deadline: float) -> Feedb
             ratios.append(got / want)
     if not agree:
         return _symbolic_hint(ex, tree, read_as, target, points, ratios)
-    from app.lessons.sandbox import Verdict, get_pool
+    from app.features.lessons.sandbox import Verdict, get_pool
 
     expected_srepr = ex.expected_srepr or _srepr(ex.expected)
     verdict = get_pool().equivalent(

@@ -124,7 +124,7 @@ class Mistake:
     expr: str
     feedback_html: str
     tree: Any = field(compare=False, repr=False)
-    """``expr`` read by ``app.lessons.expr.parse_expression``."""
+    """``expr`` read by ``app.features.lessons.expr.parse_expression``."""
 
 
 @dataclass(frozen=True)

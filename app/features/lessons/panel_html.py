@@ -1,5 +1,5 @@
 """The lesson panel's HTML: pure functions shared by the 2-link house's lessons tab
-(app.lessons.tab) and the robot room's lesson panel (app.lessons.room_panel).
+(app.features.lessons.tab) and the robot room's lesson panel (app.features.lessons.room_panel).
 
 Nothing here imports viser or touches a store: each function takes what it shows.
 Test hooks (``data-testid``): lesson-panel, lesson-title, lesson-step, lesson-progress,
@@ -13,9 +13,15 @@ import html
 from collections.abc import Mapping
 from typing import Any
 
-from app.lessons.exercises import ExerciseInstance, solution_html
-from app.lessons.expr import FUNCTIONS
-from app.lessons.model import ChoiceExercise, Lesson, NumericExercise, Step, SymbolicExercise
+from app.features.lessons.exercises import ExerciseInstance, solution_html
+from app.features.lessons.expr import FUNCTIONS
+from app.features.lessons.model import (
+    ChoiceExercise,
+    Lesson,
+    NumericExercise,
+    Step,
+    SymbolicExercise,
+)
 
 __all__ = [
     "CSS",

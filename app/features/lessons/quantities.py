@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from app.lessons.model import BoxSpec, Preset
+from app.features.lessons.model import BoxSpec, Preset
 from app.physics import LinkWrench, TorqueTerms, link_wrenches, torque_terms
 from app.physics.chain import ChainCoefficients, chain_coefficients
 from app.physics.inertia import box_inertia, box_inertia_about_corner, principal_axes

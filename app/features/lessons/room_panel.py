@@ -17,7 +17,7 @@ solution), Previous/Next, "Next lesson" on the last step, "Leave the lesson".
   house's, so the lesson list counts them. Numeric and choice answers only: nothing
   here runs sympy.
 
-The test hooks are the lessons tab's (app.lessons.panel_html): lesson-panel,
+The test hooks are the lessons tab's (app.features.lessons.panel_html): lesson-panel,
 lesson-step, lesson-text, exercise, exercise-givens, exercise-feedback ...
 """
 
@@ -28,10 +28,10 @@ import logging
 from collections.abc import Callable
 from typing import Any
 
-from app.lessons.arm_quantities import describe_quantity
-from app.lessons.exercises import ExerciseInstance, check_answer, instantiate
-from app.lessons.model import ChoiceExercise, Lesson, LessonPlace, NumericExercise, Step
-from app.lessons.panel_html import (
+from app.features.lessons.arm_quantities import describe_quantity
+from app.features.lessons.exercises import ExerciseInstance, check_answer, instantiate
+from app.features.lessons.model import ChoiceExercise, Lesson, LessonPlace, NumericExercise, Step
+from app.features.lessons.panel_html import (
     CSS,
     LETTERS,
     NAV,
@@ -42,7 +42,7 @@ from app.lessons.panel_html import (
     hints_html,
     solution_block,
 )
-from app.lessons.render import MATRIX_CSS
+from app.features.lessons.render import MATRIX_CSS
 
 __all__ = ["LEAVE_LABEL", "RoomLesson", "attach_room", "hide_mode"]
 

@@ -1,6 +1,6 @@
 """Symbolic answer checks in child processes, each with a CPU-time and a memory limit.
 
-A student's formula is read and bounded in the server (``app.lessons.expr``) and
+A student's formula is read and bounded in the server (``app.features.lessons.expr``) and
 compared with the target at test points using plain floats. Only an answer that
 agrees there is sent here, so that sympy can confirm that the two are equal as
 functions. Sympy never runs in the server process: it runs in a pool of child
@@ -450,7 +450,7 @@ def _is_zero(difference: Any) -> bool:
 def _decide(task: dict[str, Any]) -> str:
     import sympy
 
-    from app.lessons.expr import parse_expression
+    from app.features.lessons.expr import parse_expression
 
     names = tuple(str(n) for n in task["symbols"])
     # The arm's parameters are positive and its angles and rates real, as on screen.
@@ -486,7 +486,7 @@ def _child_main() -> int:  # pragma: no cover - runs in the child; tested throug
 
     import sympy
 
-    from app.lessons import expr as _expr
+    from app.features.lessons import expr as _expr
 
     _is_zero(sympy.sin(sympy.Symbol("x")) ** 2 + sympy.cos(sympy.Symbol("x")) ** 2 - 1)
     del _expr

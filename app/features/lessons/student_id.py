@@ -16,7 +16,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
-from app.lessons.progress import is_valid_student_id, new_student_id
+from app.features.lessons.progress import is_valid_student_id, new_student_id
 from app.protocols import SessionAPI
 
 __all__ = ["LOCAL_STORAGE_TIMEOUTS_S", "STORAGE_KEY", "BrowserId", "browser_id", "known_id"]

@@ -1,7 +1,7 @@
 """The lessons in the browser: a lesson panel beside the torques and a Lessons tab.
 
-Feature entry point ``app.lessons.tab:install`` (see app/features/__init__.py). It loads every
-lesson once when the server starts (broken files are reported and skipped), opens
+Feature entry point ``app.features.lessons.tab:install`` (app/features/__init__.py). It
+loads every lesson once when the server starts (broken files are reported and skipped), opens
 the progress store, and gives each browser:
 
 - a **Lessons** tab in the controls (right): the lesson list, one button per lesson
@@ -14,7 +14,7 @@ the progress store, and gives each browser:
   option stays marked), Previous/Next, on the last step once it is done "Lesson N
   complete" with a "Next lesson" button, and "Leave the lesson" (explore freely).
 
-In a lecture (``app.lesson_arm``, app/lecture/lecture.py) a presenter and every
+In a lecture (``app.lesson_arm``, app/features/lecture/lecture.py) a presenter and every
 following student are asked about the class's arm: a randomised step draws one arm
 for the class, and while following, a numeric exercise is re-posed on the arm that
 is drawn (the presenter's), so the card, the screen and the check agree.
@@ -40,36 +40,30 @@ the ``exercise-options`` item with ``data-chosen="1"``.
 
 from __future__ import annotations
 
-import dataclasses
-import functools
 import html
 import logging
-import os
 import sys
 import threading
 from collections.abc import Callable
-from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
-from pathlib import Path
+from concurrent.futures import Future
 from typing import Any
 
-from app.lessons.exercises import (
+from app.features.lessons.catalogue import Catalogue, _shared, build_catalogue
+from app.features.lessons.exercises import (
     ExerciseInstance,
     Feedback,
     check_answer,
     instantiate,
 )
-from app.lessons.loader import LessonError, find_lesson, load_all
-from app.lessons.model import (
+from app.features.lessons.model import (
     ChoiceExercise,
     Lesson,
     LessonPlace,
     NumericExercise,
-    Preset,
     Step,
     SymbolicExercise,
 )
-from app.lessons.panel_html import (
+from app.features.lessons.panel_html import (
     CSS,
     LETTERS,
     NAV,
@@ -80,17 +74,21 @@ from app.lessons.panel_html import (
     hints_html,
     solution_block,
 )
-from app.lessons.panel_html import attr as _attr
-from app.lessons.progress import (
-    ProgressStore,
-    default_store_path,
+from app.features.lessons.panel_html import attr as _attr
+from app.features.lessons.quantities import QUANTITIES
+from app.features.lessons.render import MATRIX_CSS
+from app.features.lessons.step_state import (
+    _choice_index,
+    _hides_answer,
+    _progress_text,
+    _same_arm,
+    _ScreenPose,
+    apply_preset_to_state,
+    posed_on,
 )
-from app.lessons.quantities import QUANTITIES
-from app.lessons.render import MATRIX_CSS
-from app.lessons.sandbox import check_executor
-from app.lessons.student_id import LOCAL_STORAGE_TIMEOUTS_S, STORAGE_KEY, browser_id
+from app.features.lessons.student_id import LOCAL_STORAGE_TIMEOUTS_S, STORAGE_KEY, browser_id
 from app.protocols import LabAPI, SessionAPI
-from app.views.inertia import BOX_OPTION, InertiaBoxView
+from app.views.inertia import InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
 from app.viser_compat import handle_uuid
 
@@ -99,94 +97,13 @@ __all__ = ["LEAVE_LABEL", "STORAGE_KEY", "Catalogue", "LessonTab", "attach", "in
 log = logging.getLogger(__name__)
 
 _LOCAL_STORAGE_TIMEOUTS_S = LOCAL_STORAGE_TIMEOUTS_S
-"""How long the tab waits for the browser's stored student id (``app.lessons.student_id``)."""
+"""How long the tab waits for the browser's stored student id
+(``app.features.lessons.student_id``)."""
 _LETTERS = LETTERS
 _NAV = NAV
 _CSS = CSS
 LEAVE_LABEL = "Leave the lesson"
 """The lesson panel's button that closes the panel (the lesson can be resumed)."""
-
-
-# --------------------------------------------------------------------------- catalogue
-
-
-@dataclass
-class Catalogue:
-    """What every browser shares: the lessons, their load errors, the store, the options."""
-
-    lessons: tuple[Lesson, ...]
-    errors: tuple[LessonError, ...]
-    store: ProgressStore
-    start_lesson: Lesson | None = None
-    notices: list[str] = field(default_factory=list)
-    executor: ThreadPoolExecutor = field(default_factory=check_executor)
-
-
-def _lessons_dir() -> Path:
-    explicit = os.environ.get("RDL_LESSONS_DIR")
-    if explicit:
-        return Path(explicit).expanduser()
-    from app.resources import data_dir
-
-    return data_dir("lessons")
-
-
-def build_catalogue(
-    directory: Path | None = None,
-    store_path: Path | str | None = None,
-    lesson: str | None = None,
-    *,
-    store: Any = None,
-) -> Catalogue:
-    """Load the lessons and open the store (``store``: one made already, such as the
-    Redis store of a cluster). Problems are reported, never fatal."""
-    lessons, errors = load_all(directory if directory is not None else _lessons_dir())
-    notices: list[str] = []
-    path = Path(store_path) if store_path is not None else default_store_path()
-    if store is None:
-        try:
-            store = ProgressStore(path)
-        except Exception as exc:  # an unwritable data directory must not stop the class
-            notices.append(
-                f"Progress cannot be saved ({path}: {exc}); answers are kept only until the "
-                "server stops."
-            )
-            store = ProgressStore(":memory:")
-    start = None
-    if lesson is not None:
-        start = find_lesson(lessons, lesson)
-        if start is None:
-            known = ", ".join(x.lesson_id for x in lessons)
-            notices.append(f"There is no lesson called “{lesson}” (lessons: {known}).")
-    return Catalogue(lessons, errors, store, start, notices)
-
-
-def _shared(app: LabAPI) -> Any:
-    """The shared progress store: PostgreSQL with ``--db``, else Redis with ``--redis``
-    (progress then follows a student to any worker, on any machine), else None (the
-    SQLite file)."""
-    db_url = getattr(app.config, "db_url", None)
-    if db_url:
-        from app.cluster.pgstore import PostgresProgressStore
-
-        try:
-            return PostgresProgressStore(str(db_url))
-        except Exception as exc:  # PostgreSQL away at start: this machine's file instead
-            log.warning("lesson progress stays on this machine (%s)", exc)
-            return None
-    url = getattr(app.config, "redis_url", None)
-    if not url:
-        return None
-    from app.cluster.bus import Bus
-    from app.cluster.progress import RedisProgressStore
-
-    try:
-        if getattr(app, "bus", None) is None:
-            app.bus = Bus(url)
-        return RedisProgressStore(app.bus.client)
-    except Exception as exc:  # Redis away at start: this machine's file instead
-        log.warning("lesson progress stays on this machine (Redis: %s)", exc)
-        return None
 
 
 def install(app: LabAPI) -> None:
@@ -207,7 +124,7 @@ def install(app: LabAPI) -> None:
         app.on_session(lambda session: attach(session, catalogue))
         on_room = getattr(app, "on_room", None)
         if callable(on_room):  # a step on another arm opens in the robot room
-            from app.lessons.room_panel import attach_room
+            from app.features.lessons.room_panel import attach_room
 
             on_room(lambda room, place: attach_room(room, place, catalogue, app))
 
@@ -216,132 +133,21 @@ def install(app: LabAPI) -> None:
     loader.start()
 
 
-_TABS: dict[int, LessonTab] = {}
-_TABS_LOCK = threading.Lock()
+FEATURE_KEY = "lessons"
+"""Where a session keeps its lesson tab (``session.features``)."""
 
 
 def attach(session: SessionAPI, catalogue: Catalogue) -> LessonTab:
     """Add the lessons to one browser's session."""
     tab = LessonTab(session, catalogue)
-    with _TABS_LOCK:
-        _TABS[id(session)] = tab
-    session.on_close(lambda: _forget(session))
+    session.features[FEATURE_KEY] = tab
     return tab
 
 
-def _forget(session: SessionAPI) -> None:
-    with _TABS_LOCK:
-        _TABS.pop(id(session), None)
-
-
-def tab_of(session: SessionAPI) -> LessonTab | None:
+def tab_of(session: Any) -> LessonTab | None:
     """The lesson tab of a session, if the feature is installed."""
-    with _TABS_LOCK:
-        return _TABS.get(id(session))
-
-
-# --------------------------------------------------------------------------- helpers
-
-
-def _progress_text(n_steps: int, n_exercises: int, saved: Any, solved: int) -> str:
-    """One lesson's progress, e.g. ``step 3 of 8 · 5/8 steps, 2/3 exercises``."""
-    if saved is None:
-        text = f"not started · 0/{n_steps} steps"
-    else:
-        text = f"step {saved.step + 1} of {n_steps} · {saved.furthest + 1}/{n_steps} steps"
-    if n_exercises:
-        text += f", {solved}/{n_exercises} exercises"
-    return text
-
-
-def _choice_index(step: Step, answer: str) -> int | None:
-    """The option index a stored choice answer names, or None."""
-    ex = step.exercise
-    if not isinstance(ex, ChoiceExercise) or not answer.isdigit():
-        return None
-    index = int(answer)
-    return index if index < len(ex.options) else None
-
-
-def _hides_answer(step: Step) -> bool:
-    """True when the torque or matrix panel would show the exercise's answer.
-
-    (The free-body numbers appear only in the free-body view, which numeric exercises
-    do not use: the loader refuses it.)"""
-    ex = step.exercise
-    if step.preset.arm is not None:  # the robot room hides its own numbers
-        return False
-    if isinstance(ex, NumericExercise):
-        return QUANTITIES[ex.quantity].source == "terms"
-    if isinstance(ex, ChoiceExercise):
-        return any(QUANTITIES[o.quantity].source == "terms" for o in ex.options)
-    return False
-
-
-@functools.lru_cache(maxsize=256)
-def posed_on(
-    exercise: NumericExercise, preset: Preset, lesson_id: str, step_index: int
-) -> ExerciseInstance:
-    """A numeric exercise posed on exactly ``preset`` (no randomisation).
-
-    Cached: every follower of a lecture is shown the same arm, so the expected value
-    and the givens (MathML) are worked out once per arm, not once per student.
-    """
-    fixed = dataclasses.replace(exercise, randomize=None)
-    return dataclasses.replace(
-        instantiate(fixed, preset, lesson_id, step_index, ""), exercise=exercise
-    )
-
-
-def _same_arm(preset: Preset, state: Any) -> bool:
-    return (preset.q, preset.qd, preset.qdd, preset.params) == (
-        tuple(state.q),
-        tuple(state.qd),
-        tuple(state.qdd),
-        state.params,
-    )
-
-
-class _ScreenPose:
-    """A session view: while the arm on screen is the class's (a lecture's presenter
-    and followers), the open numeric exercise is posed on the arm that is drawn."""
-
-    def __init__(self, tab: LessonTab) -> None:
-        self._tab = tab
-
-    def update(self, state: Any, derived: Any, previous: Any) -> None:
-        if previous is not None and _same_arm_states(previous, state):
-            return
-        self._tab.pose_on_screen(state)
-
-
-def _same_arm_states(a: Any, b: Any) -> bool:
-    return (a.q, a.qd, a.qdd, a.params) == (b.q, b.qd, b.qdd, b.params)
-
-
-def apply_preset_to_state(state: Any, preset: Preset, *, hide_values: bool = False) -> Any:
-    """``state`` with the preset's q, q̇, q̈, arm, view mode, terms and box (pure).
-
-    ``hide_values`` asks the torque and matrix panels to hide their numbers
-    (``VALUES_HIDDEN_OPTION``) while an exercise about them is unanswered.
-    """
-    from app.state import ViewOptions
-
-    view = state.view
-    extra = {k: v for k, v in view.extra if k not in (BOX_OPTION, VALUES_HIDDEN_OPTION)}
-    if preset.box is not None:
-        b = preset.box
-        extra[BOX_OPTION] = (b.m, b.w, b.l, b.h)
-    if hide_values:
-        extra[VALUES_HIDDEN_OPTION] = True
-    new_view = ViewOptions(
-        visible_terms=frozenset(preset.terms),
-        mode=preset.view,
-        extra=tuple(sorted(extra.items())),
-    )
-    return state.replace(
-        q=preset.q, qd=preset.qd, qdd=preset.qdd, params=preset.params, view=new_view
-    )
+    found = getattr(session, "features", {}).get(FEATURE_KEY)
+    return found if isinstance(found, LessonTab) else None
 
 
 # --------------------------------------------------------------------------- the tab
