@@ -23,6 +23,7 @@ from collections.abc import Hashable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from app.inputs import NumberInput, finite_number
 from app.physics import (
     TERM_NAMES,
     ArmParams,
@@ -74,11 +75,12 @@ TERM_TITLES: dict[str, str] = {
 
 
 @dataclass(frozen=True)
-class JointInput:
+class JointInput(NumberInput):
     """One joint-state slider: which entry of q, qd or qdd it sets, and its GUI range.
 
     ``minimum``/``maximum``/``step`` are in display units (degrees for q); ``to_si``
-    multiplies a display value into SI.
+    multiplies a display value into SI. The label, the conversion and the check of a
+    sent value are ``app.inputs.NumberInput``'s.
     """
 
     key: str  # "q1", "qd2", ...
@@ -92,13 +94,8 @@ class JointInput:
     to_si: float
 
     @property
-    def label(self) -> str:
-        """The slider's label: symbol first, then the unit, e.g. ``θ1 (deg)``."""
-        return f"{self.symbol} ({self.unit})"
-
-    def display(self, value_si: float) -> float:
-        """An SI value in display units."""
-        return value_si / self.to_si
+    def field_name(self) -> str:
+        return self.symbol
 
 
 _DEG = math.pi / 180.0
@@ -114,7 +111,7 @@ JOINT_INPUTS: tuple[JointInput, ...] = (
 
 
 @dataclass(frozen=True)
-class ParamInput:
+class ParamInput(NumberInput):
     """One arm-parameter number box. The range is the GUI's; ArmParams checks the physics."""
 
     name: str  # an ArmParams field
@@ -124,11 +121,11 @@ class ParamInput:
     maximum: float
     step: float
     strictly_positive: bool
+    to_si: float = 1.0
 
     @property
-    def label(self) -> str:
-        """The box's label, e.g. ``m1 (kg)``."""
-        return f"{self.name} ({self.unit})"
+    def field_name(self) -> str:
+        return self.name
 
 
 PARAM_INPUTS: tuple[ParamInput, ...] = (
@@ -158,36 +155,13 @@ def param_input(name: str) -> ParamInput:
     return _PARAMS_BY_NAME[name]
 
 
-def _show(value: Any) -> str:
-    try:
-        return repr(float(value))
-    except (TypeError, ValueError, OverflowError):
-        return repr(value)
-
-
-def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{name} must be a number (got {value!r})")
-    out = float(value)
-    if not math.isfinite(out):
-        raise ValueError(f"{name} must be a finite number (got {_show(value)})")
-    return out
-
-
 def validate_joint(key: str, value: Any) -> float:
     """Check a slider value in display units; return it in SI.
 
     Raises ValueError whose message begins with the symbol (θ1, θ̇2, ...) for a
     non-number, NaN, inf, or a value outside the slider's range.
     """
-    spec = _JOINTS_BY_KEY[key]
-    x = _finite(spec.symbol, value)
-    if not spec.minimum <= x <= spec.maximum:
-        raise ValueError(
-            f"{spec.symbol} must be between {spec.minimum:g} and {spec.maximum:g} {spec.unit} "
-            f"(got {_show(value)})"
-        )
-    return x * spec.to_si
+    return _JOINTS_BY_KEY[key].check(value)
 
 
 def validate_param(params: ArmParams, name: str, value: Any) -> ArmParams:
@@ -196,15 +170,7 @@ def validate_param(params: ArmParams, name: str, value: Any) -> ArmParams:
     The GUI's range is checked first (finite, within [minimum, maximum]); the physics
     (m > 0, l > 0, 0 ≤ lc ≤ l, I ≥ 0, g ≥ 0) is checked by ArmParams itself.
     """
-    spec = _PARAMS_BY_NAME[name]
-    x = _finite(name, value)
-    if spec.strictly_positive and not x > 0.0:
-        raise ValueError(f"{name} must be > 0 {spec.unit} (got {_show(value)})")
-    if not spec.minimum <= x <= spec.maximum:
-        raise ValueError(
-            f"{name} must be between {spec.minimum:g} and {spec.maximum:g} {spec.unit} "
-            f"(got {_show(value)})"
-        )
+    x = _PARAMS_BY_NAME[name].check(value)
     return params.replace(**{name: x})
 
 
@@ -316,7 +282,7 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
         a, b = value
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a pair of numbers (got {value!r})") from None
-    return (_finite(f"{name}[0]", a), _finite(f"{name}[1]", b))
+    return (finite_number(f"{name}[0]", a), finite_number(f"{name}[1]", b))
 
 
 @dataclass(frozen=True)

@@ -100,7 +100,7 @@ def test_an_arm_step_loads_and_the_next_step_inherits_it(tmp_path: Path) -> None
         ),
         (
             ("q_deg = [30, 60, 40]", "q_deg = [30, 60, 400]"),
-            "step 1: preset.q_deg: joint 3: 400 is outside the slider's range -180 to 180 deg",
+            "step 1: preset.q_deg: joint 3: θ3 must be between -180 and 180 deg (got 400.0)",
         ),
         (
             ("qd_rad_s = [1.0, 0.5, 0.0]", "qd_rad_s = [1.0, 0.5, 0.0]\nm2 = 2.0"),

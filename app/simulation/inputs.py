@@ -2,21 +2,22 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
+from app.inputs import NumberInput
 from app.simulation.table import _DEG, DT_CHOICES_MS
 
 # --------------------------------------------------------------------------- inputs
 
 
 @dataclass(frozen=True)
-class SimInput:
+class SimInput(NumberInput):
     """One numeric input of the Simulate tab: its range in display units and the unit.
 
-    ``to_si`` multiplies a display value into SI (degrees to radians for angles).
+    ``to_si`` multiplies a display value into SI (degrees to radians for angles). The
+    label, the conversion and the check of a sent value are ``app.inputs.NumberInput``'s.
     """
 
     key: str
@@ -29,13 +30,8 @@ class SimInput:
     hint: str = ""
 
     @property
-    def label(self) -> str:
-        """The widget's label, name first and then the unit, e.g. ``τ1 (N·m)``."""
-        return f"{self.name} ({self.unit})"
-
-    def display(self, value_si: float) -> float:
-        """An SI value in display units."""
-        return value_si / self.to_si
+    def field_name(self) -> str:
+        return self.name
 
 
 SIM_INPUTS: tuple[SimInput, ...] = (
@@ -96,31 +92,13 @@ def sim_input(key: str) -> SimInput:
     return _INPUTS[key]
 
 
-def _show(value: Any) -> str:
-    try:
-        return repr(float(value))
-    except (TypeError, ValueError, OverflowError):
-        return repr(value)
-
-
 def validate_input(key: str, value: Any) -> float:
     """Check a display value from the browser; return it in SI.
 
     Raises ValueError whose message begins with the input's name (e.g. ``τ1``) for a
     non-number, NaN, inf or a value outside the input's range.
     """
-    spec = _INPUTS[key]
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ValueError(f"{spec.name} must be a number (got {value!r})")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ValueError(f"{spec.name} must be a finite number (got {_show(value)})")
-    if not spec.minimum <= x <= spec.maximum:
-        raise ValueError(
-            f"{spec.name} must be between {spec.minimum:g} and {spec.maximum:g} {spec.unit} "
-            f"(got {_show(value)})"
-        )
-    return x * spec.to_si
+    return _INPUTS[key].check(value)
 
 
 def validate_choice(name: str, value: Any, choices: Sequence[str]) -> str:

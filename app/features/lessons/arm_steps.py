@@ -102,13 +102,10 @@ def _within_sliders(r: Any, preset: Preset, prefix: str) -> bool:
     for group, field, to_file in _JOINTS:
         for index, value in enumerate(getattr(preset, group)):
             spec = specs[f"{group}{index + 1}"]
-            shown = value / to_file
-            if not spec.minimum - 1e-9 <= shown <= spec.maximum + 1e-9:
-                r.error(
-                    f"{prefix}.{field}",
-                    f"joint {index + 1}: {shown:g} is outside the slider's range "
-                    f"{spec.minimum:g} to {spec.maximum:g} {spec.unit}",
-                )
+            try:  # the room's own check of a slider value (app.inputs.NumberInput)
+                spec.check_display(round(value / to_file, 9))
+            except ValueError as exc:
+                r.error(f"{prefix}.{field}", f"joint {index + 1}: {exc}")
                 ok = False
     return ok
 

@@ -55,27 +55,11 @@ _DEFAULT_QDD = (0.5, 1.0, -0.5, 0.3, -0.4, 0.6, 0.2)
 
 @dataclass(frozen=True)
 class JointSpec(JointInput):
-    """One slider of a joint (the 2-link arm's ``JointInput``, for any joint), plus the
-    check of what a browser sends. ``index`` is the 0-based joint; degrees for a
-    revolute joint's angle, metres for a prismatic joint's travel."""
-
-    def check(self, value: Any) -> float:
-        """A display value from the browser, checked; returned in SI.
-
-        Raises ValueError whose message begins with the symbol for a non-number,
-        NaN, infinity or a value outside the slider's range.
-        """
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"{self.symbol} must be a number (got {value!r})")
-        x = float(value)
-        if not math.isfinite(x):
-            raise ValueError(f"{self.symbol} must be a finite number (got {x!r})")
-        if not self.minimum <= x <= self.maximum:
-            raise ValueError(
-                f"{self.symbol} must be between {self.minimum:g} and {self.maximum:g} "
-                f"{self.unit} (got {x:g})"
-            )
-        return x * self.to_si
+    """One slider of a joint (the 2-link arm's ``JointInput``, for any joint). ``index``
+    is the 0-based joint; degrees for a revolute joint's angle, metres for a prismatic
+    joint's travel. ``check(value)`` (``app.inputs.NumberInput``) reads what a browser
+    sent: ValueError beginning with the symbol for a non-number, NaN, infinity or a
+    value outside the slider's range; else the value in SI."""
 
 
 def _joint_symbol(joint_type: str, dots: int, i: int) -> str:
