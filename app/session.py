@@ -86,10 +86,18 @@ class Session:
         self._capture: list[Any] | None = None  # messages of a one_window() block
         self._sent: threading.Event | None = None  # the last one_window() send
         self._tab_groups: dict[str, Any] = {}
+        # The default page's parts, set by its build (app.views.house.build_house).
         self.controls: Any = None
+        self.readouts: Any = None
+        self.scene_view: Any = None
+        self.torque_panel: Any = None
+        self.matrix_panel: Any = None
+        self.state_view: Any = None
         self.features: dict[str, Any] = {}  # what features keep per browser, by name
         if build_ui:
-            self._build_ui()
+            from app.views.house import build_house  # trimesh: off the start-up path
+
+            build_house(self)
 
     # ------------------------------------------------------------------ reading
 
@@ -272,52 +280,12 @@ class Session:
 
     # ------------------------------------------------------------------ the default UI
 
-    def _check_alive(self) -> None:
+    def check_alive(self) -> None:
+        """Raise ``BuildCancelled`` once the browser being built for has left."""
         if self._alive is not None and not self._alive():
             self.closed = True
             raise BuildCancelled
 
-    def _build_ui(self) -> None:
-        # Imported here: the scene pulls in trimesh, which must stay off the start-up path.
-        from app.views.controls import ControlsView
-        from app.views.panels import PANEL_CSS, MatrixPanelView, StateView, TorquePanelView
-        from app.views.scene import ArmSceneView
-
-        gui = self.gui
-        state = self._state
-        self._check_alive()
-        gui.configure_theme(control_width="medium", show_share_button=False, show_logo=False)
-        gui.set_panel_label("Robot Dynamics Lab")
-        gui.main_panel.dock_right()
-        gui.add_html(PANEL_CSS)
-
-        controls = ControlsView(self)
-        self.controls = controls
-        with gui.add_folder("Joint state  q, q̇, q̈"):
-            controls.build_joint_controls(state)
-        tabs = gui.add_tab_group()
-        self._tab_groups["controls"] = tabs
-        with tabs.add_tab("Arm"):
-            controls.build_param_controls(state)
-        with tabs.add_tab("Show"):
-            controls.build_term_toggles(state)
-        state_view = StateView(gui)
-        self._check_alive()
-
-        readouts = gui.add_panel()
-        self._tab_groups["readouts"] = readouts
-        self.readouts = readouts
-        with readouts.add_tab("Torques"):
-            torques = TorquePanelView(gui)
-        with readouts.add_tab("Matrices"):
-            matrices = MatrixPanelView(gui)
-        readouts.dock_left()
-        readouts.set_width(READOUT_WIDTH)
-
-        self._check_alive()
-        self.scene_view = ArmSceneView(self.scene, state)
-        self._check_alive()
-        for view in (self.scene_view, controls, torques, matrices, state_view):
-            self._views.append(view)
-        self.torque_panel, self.matrix_panel, self.state_view = torques, matrices, state_view
-        self.redraw()
+    def set_tab_group(self, where: TabPlace, group: Any) -> None:
+        """Where ``add_tab(..., where=where)`` puts its tabs (set by the house's build)."""
+        self._tab_groups[where] = group

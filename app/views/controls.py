@@ -40,7 +40,7 @@ from app.units import on_screen
 from app.viser_compat.wire import set_value
 
 if TYPE_CHECKING:
-    from app.session import Session
+    from app.protocols import SessionAPI
 
 __all__ = ["ControlsView", "error_html", "readable_error"]
 
@@ -114,7 +114,7 @@ class SentValues:
 class ControlsView:
     """Builds the widgets into the current GUI container and keeps them in sync."""
 
-    def __init__(self, session: Session) -> None:
+    def __init__(self, session: SessionAPI) -> None:
         self._session = session
         self._gui = session.gui
         self.sliders: dict[str, Any] = {}
