@@ -18,6 +18,11 @@ and arm6 (n = 6), next to the 2-link house (n = 2), in one run: each room's upda
 is RobotRoom.set_state (term_split, forward kinematics, the free-body vectors,
 the meshes' poses, the ledger, matrices and balance panels) plus the encode.
 
+The client is a raw websocket in this process that reads every window and drops it
+undecoded (``RawViserClient(decode=False)``): a browser decodes on its own machine, and
+a client that decoded here would take the measured thread's GIL for that (with it the
+robot room's recompute read 0.9 ms where the same call alone takes 0.24 ms).
+
 Usage: python bench/app_update.py [--updates N] [--no-features] [--arms]
 Target: the app's update + encode median under 2 ms (at n = 6 too).
 """
@@ -76,13 +81,38 @@ def median_ms(samples: list[float]) -> float:
     return 1e3 * statistics.median(samples)
 
 
-def room_updates(name: str, updates: int) -> tuple[float, float, float, int]:
-    """(update, encode, CPU) medians in ms and the median bytes, for robot ``name``."""
+def _sent(room: Any, timeout_s: float = 1.0) -> None:
+    """Sleep (no CPU) until viser's event loop has sent what the room queued."""
+    from app.viser_compat.window import has_unsent
+
+    deadline = time.perf_counter() + timeout_s
+    while has_unsent(room.client) and time.perf_counter() < deadline:
+        time.sleep(0.0002)
+
+
+def process_cpu_per_update(room: Any, states: list[Any]) -> float:
+    """Median CPU time of the whole server process per update, in ms: the update on
+    this thread plus the event loop encoding and sending its window (every thread of
+    the process; the client only drops what it reads). Each update waits, asleep, for
+    the previous window to go out, as a slider's next message would."""
+    samples = []
+    for s in states:
+        _sent(room)
+        c0 = time.process_time()
+        room.set_state(s)
+        _sent(room)
+        samples.append(time.process_time() - c0)
+    return median_ms(samples)
+
+
+def room_updates(name: str, updates: int) -> tuple[float, float, float, int, float]:
+    """(update, encode, CPU) medians in ms, the median bytes and the process CPU per
+    update (all threads, ms), for robot ``name``."""
     from app.features.robot.model import joint_specs
 
     app = start(AppConfig(port=0, verbose=False, arm=name, features=()))
     app.wait_ready()
-    client = RawViserClient(app.url)
+    client = RawViserClient(app.url, decode=False)  # see the module's docstring
     try:
         deadline = time.monotonic() + 60
         while not app.rooms and time.monotonic() < deadline:
@@ -113,6 +143,8 @@ def room_updates(name: str, updates: int) -> tuple[float, float, float, int]:
                     update_s.append(t1 - t0)
                     encode_s.append(t2 - t1)
                     cpu_s.append(c2 - c0)
+        capture.conn.queue_message = capture.original  # type: ignore[method-assign]
+        server_cpu = process_cpu_per_update(room, list(reversed(states)))
     finally:
         client.close()
         app.stop()
@@ -121,23 +153,31 @@ def room_updates(name: str, updates: int) -> tuple[float, float, float, int]:
         median_ms(encode_s),
         median_ms(cpu_s),
         int(statistics.median(sizes)),
+        server_cpu,
     )
 
 
 def arms(updates: int) -> int:
     """The 2-link house next to the rooms of planar3 and arm6, in one run."""
-    rows = []
+    rows: list[tuple[str, float, float, float, int, float]] = []
     for name in ("planar3", "arm6"):
         rows.append((name, *room_updates(name, updates)))
     print(f"app_update --arms: {updates} updates each (robot room, no features)")
-    print("  arm      n  update ms  encode ms  CPU ms  bytes/update")
-    for name, up, enc, cpu, size in rows:
+    print("  update, encode: wall time of RobotRoom.set_state, and of encoding a copy of its")
+    print("  messages here; CPU: this thread's; server CPU: the whole process per update")
+    print("  (the update and the event loop's own encode and send of its window)")
+    print("  arm      n  update ms  encode ms  CPU ms  server CPU ms  bytes/update")
+    for name, up, enc, cpu, size, server in rows:
         from app.robots import load_robot
 
         n = load_robot(name).n
-        print(f"  {name:<8} {n}  {up:9.3f}  {enc:9.3f}  {cpu:6.3f}  {size:12d}")
+        print(f"  {name:<8} {n}  {up:9.3f}  {enc:9.3f}  {cpu:6.3f}  {server:13.3f}  {size:12d}")
         verdict = "PASS" if up + enc < TARGET_MS else "FAIL"
         print(f"  target: {name} update + encode < {TARGET_MS} ms -> {up + enc:.3f} ms {verdict}")
+        verdict = "PASS" if server < TARGET_MS else "FAIL"
+        print(
+            f"  target: {name} server CPU per update < {TARGET_MS} ms -> {server:.3f} ms {verdict}"
+        )
     return 0
 
 
@@ -160,7 +200,7 @@ def main_two_link(args: argparse.Namespace) -> int:
     config = AppConfig(port=0, verbose=False, features=() if args.no_features else None)
     app = start(config)
     app.wait_ready()
-    client = RawViserClient(app.url)
+    client = RawViserClient(app.url, decode=False)  # see the module's docstring
     try:
         deadline = time.monotonic() + 60
         while not app.sessions and time.monotonic() < deadline:

@@ -14,7 +14,10 @@ backlog of merged updates cannot hide: every sample is one press, one change.
   new θ1 (the torque panel, matrices and scene are updated in the same atomic
   message).
 
-Usage: python bench/browser_latency.py [--presses N] [--rounds R]
+With ``--arm NAME`` the app opens that arm (the robot room: ``--arm arm6`` for the
+6-DOF figure of docs; the θ1 slider and ``data-q`` as above).
+
+Usage: python bench/browser_latency.py [--presses N] [--rounds R] [--arm NAME]
 Targets: app / minimal <= 1.5 at 5% pixels and <= 1.75 at full size: the ratio of
 the pooled medians (every press of every round) decides. The median of the
 per-round ratios is printed beside it: on a busy machine one noisy round moves the
@@ -150,6 +153,7 @@ def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presses", type=int, default=20, help="per page and round")
     parser.add_argument("--rounds", type=int, default=6)
+    parser.add_argument("--arm", default="lecture2", help="the arm the app opens")
     args = parser.parse_args()
 
     from playwright.sync_api import sync_playwright
@@ -157,7 +161,7 @@ def main() -> int:
     results: dict[tuple[str, str], list[float]] = {}
     round_ratios: dict[str, list[float]] = {"full": [], "dpr0.05": []}
     with (
-        start_app() as app,
+        start_app(*(() if args.arm == "lecture2" else ("--arm", args.arm))) as app,
         minimal_server() as minimal_url,
         sync_playwright() as pw,
     ):
@@ -178,7 +182,10 @@ def main() -> int:
         finally:
             context.close()
 
-    print(f"browser_latency: key press -> updated DOM, {args.rounds} rounds x {args.presses}")
+    print(
+        f"browser_latency: key press -> updated DOM, {args.rounds} rounds x {args.presses}, "
+        f"arm {args.arm}"
+    )
     ok = True
     for size in ("full", "dpr0.05"):
         base = statistics.median(results[("minimal", size)])

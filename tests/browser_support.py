@@ -339,7 +339,12 @@ class RawViserClient:
     """
 
     def __init__(
-        self, url: str, *, timeout: float = 20.0, headers: dict[str, str] | None = None
+        self,
+        url: str,
+        *,
+        timeout: float = 20.0,
+        headers: dict[str, str] | None = None,
+        decode: bool = True,
     ) -> None:
         import viser
         from websockets.sync.client import connect
@@ -354,6 +359,9 @@ class RawViserClient:
         )
         self.messages: list[dict[str, Any]] = []
         self.gui: dict[str, dict[str, Any]] = {}
+        self.decode = decode
+        """False: read and drop every window without decoding it (a benchmark's client,
+        so that its own decoding does not share the server process's CPU)."""
         self._lock = threading.Lock()
         self._closed = False
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -374,7 +382,7 @@ class RawViserClient:
                 continue
             except Exception:
                 return
-            if not isinstance(raw, bytes):
+            if not isinstance(raw, bytes) or not self.decode:
                 continue
             size = int.from_bytes(raw[0:8], "little")
             compressed = int.from_bytes(raw[8:16], "little")
