@@ -128,6 +128,22 @@ def start_app(*args: str, timeout: float = 60.0, cwd: Path | None = None) -> Ite
         stop_process(proc)
 
 
+@contextlib.contextmanager
+def start_app_with_progress(db: Path, *args: str) -> Iterator[AppProcess]:
+    """``start_app(*args)`` with the lessons' progress kept in ``db`` (RDL_PROGRESS_DB),
+    not in the user's data directory; the variable is put back afterwards."""
+    old = os.environ.get("RDL_PROGRESS_DB")
+    os.environ["RDL_PROGRESS_DB"] = str(db)
+    try:
+        with start_app(*args) as app:
+            yield app
+    finally:
+        if old is None:
+            os.environ.pop("RDL_PROGRESS_DB", None)
+        else:
+            os.environ["RDL_PROGRESS_DB"] = old
+
+
 def stop_process(proc: subprocess.Popen[str], timeout: float = 15.0) -> int:
     """Ctrl-C the process (SIGINT) and wait; kill it if it does not stop."""
     if proc.poll() is None:

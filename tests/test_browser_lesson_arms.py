@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import json
 import math
-import os
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
 import pytest
-from browser_support import AppProcess, dismiss_notifications, start_app
+from browser_support import AppProcess, dismiss_notifications, start_app_with_progress
 
 # planar3 as specified (lessons/07_general_form.toml and app/robots/build.py say so)
 M3, LC3, L1, L2 = 1.0, 0.2, 0.8, 0.6
@@ -26,16 +25,8 @@ M3, LC3, L1, L2 = 1.0, 0.2, 0.8, 0.6
 @pytest.fixture(scope="module")
 def lesson_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[AppProcess]:
     db = tmp_path_factory.mktemp("progress") / "progress.sqlite3"
-    old = os.environ.get("RDL_PROGRESS_DB")
-    os.environ["RDL_PROGRESS_DB"] = str(db)
-    try:
-        with start_app("--lesson", "general_form") as app:
-            yield app
-    finally:
-        if old is None:
-            os.environ.pop("RDL_PROGRESS_DB", None)
-        else:
-            os.environ["RDL_PROGRESS_DB"] = old
+    with start_app_with_progress(db, "--lesson", "general_form") as app:
+        yield app
 
 
 def _state(page: Any) -> dict[str, Any]:

@@ -6,7 +6,6 @@ here from the arm the page shows (Newton's equation by hand), not taken from the
 from __future__ import annotations
 
 import json
-import os
 import time
 from collections.abc import Iterator
 from pathlib import Path
@@ -18,7 +17,7 @@ from browser_support import (
     dismiss_notifications,
     label_target_id,
     read_state,
-    start_app,
+    start_app_with_progress,
 )
 
 LESSON = "02_newton_euler"
@@ -28,16 +27,8 @@ N_STEPS = 6
 @pytest.fixture(scope="module")
 def lesson_server(tmp_path_factory: pytest.TempPathFactory) -> Iterator[AppProcess]:
     db = tmp_path_factory.mktemp("progress") / "progress.sqlite3"
-    old = os.environ.get("RDL_PROGRESS_DB")
-    os.environ["RDL_PROGRESS_DB"] = str(db)
-    try:
-        with start_app("--lesson", "newton_euler") as app:
-            yield app
-    finally:
-        if old is None:
-            os.environ.pop("RDL_PROGRESS_DB", None)
-        else:
-            os.environ["RDL_PROGRESS_DB"] = old
+    with start_app_with_progress(db, "--lesson", "newton_euler") as app:
+        yield app
 
 
 def _open(context: Any, url: str) -> Any:

@@ -6,15 +6,15 @@ from __future__ import annotations
 
 import math
 import random
-import textwrap
 from pathlib import Path
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from test_lessons_loader import errors_of, write
 
-from app.features.lessons import LessonLoadError, load_lesson
+from app.features.lessons import load_lesson
 from app.features.lessons.arm_quantities import (
     arm_quantity,
     arm_quantity_names,
@@ -57,19 +57,6 @@ text = "The lecture arm."
 [steps.preset]
 q_deg = [30, 45]
 """
-
-
-def write(tmp_path: Path, name: str, body: str) -> Path:
-    path = tmp_path / "lessons" / name
-    path.parent.mkdir(exist_ok=True)
-    path.write_text(textwrap.dedent(body), encoding="utf-8")
-    return path
-
-
-def errors_of(path: Path) -> list[str]:
-    with pytest.raises(LessonLoadError) as info:
-        load_lesson(path)
-    return [str(e) for e in info.value.errors]
 
 
 def test_an_arm_step_loads_and_the_next_step_inherits_it(tmp_path: Path) -> None:

@@ -12,11 +12,13 @@ their units in their names and have one entry per joint::
     terms = ["centripetal"]      # optional, as for the lecture arm
 
 Exercises are ``numeric`` (any quantity of the arm; ``randomize`` draws the joints, one
-range per joint) or ``choice``; a symbolic exercise needs the lecture arm's closed form
-and is refused here. Every value must be one the room's sliders can show.
+range per joint) or ``choice``, read by the same readers as on the lecture arm
+(``exercise_files``) with this arm's quantity names (``arm_quantity_reader``) and
+ranges (``read_arm_randomize``); a symbolic exercise needs the lecture arm's closed
+form and is refused. Every value must be one the room's sliders can show.
 
-The loader (app.features.lessons.loader) calls these readers with its own ``_Reader``, so each
-problem is reported as ``file: step N: field: message``.
+The loader calls these readers with its own ``_Reader``, so each problem is reported
+as ``file: step N: field: message``.
 """
 
 from __future__ import annotations
@@ -30,19 +32,15 @@ from app.features.lessons.arm_quantities import (
     arm_quantity,
     arm_quantity_names,
     preset_arm,
-    preset_quantities,
 )
 from app.features.lessons.model import (
     ALL_TERMS,
-    ChoiceExercise,
-    ChoiceOption,
-    NumericExercise,
     Preset,
     Randomize,
 )
 from app.physics import ArmParams
 
-__all__ = ["ARM_PRESET_KEYS", "read_arm_exercise", "read_arm_preset"]
+__all__ = ["ARM_PRESET_KEYS", "arm_quantity_reader", "read_arm_preset", "read_arm_randomize"]
 
 ARM_PRESET_KEYS = ("arm", "view", "q_deg", "qd_rad_s", "qdd_rad_s2", "terms")
 """The fields a preset that names an arm may have."""
@@ -153,7 +151,9 @@ def read_arm_preset(r: Any, raw: dict[str, Any]) -> Preset | None:
     return preset if _within_sliders(r, preset, "preset") else None
 
 
-def _arm_quantity_name(arm_name: str) -> Callable[[Any], str]:
+def arm_quantity_reader(arm_name: str) -> Callable[[Any], str]:
+    """The reader of a quantity name on arm ``arm_name`` (``app.features.lessons.
+    arm_quantities``), for the exercise readers of ``exercise_files``."""
     from app.features.lessons.reading import _Bad, _text
 
     arm = preset_arm(arm_name)
@@ -174,100 +174,8 @@ def _arm_quantity_name(arm_name: str) -> Callable[[Any], str]:
     return parse
 
 
-def read_arm_exercise(
-    r: Any,
-    raw: dict[str, Any],
-    preset: Preset,
-    kind: str,
-    prompt: str | None,
-    hints: tuple[str, ...],
-    solution: str | None,
-    n_errors: int,
-) -> NumericExercise | ChoiceExercise | None:
-    """The exercise of a step on another arm (numeric or choice)."""
-    assert preset.arm is not None
-    if kind == "symbolic":
-        r.error(
-            "exercise.kind",
-            "a symbolic exercise needs the lecture arm's closed form; on another arm use "
-            "numeric or choice",
-        )
-        return None
-    if kind == "numeric":
-        return _numeric(r, raw, preset, prompt, hints, solution, n_errors)
-    return _choice(r, raw, preset, prompt, hints, solution, n_errors)
-
-
-def _numeric(
-    r: Any,
-    raw: dict[str, Any],
-    preset: Preset,
-    prompt: str | None,
-    hints: tuple[str, ...],
-    solution: str | None,
-    n_errors: int,
-) -> NumericExercise | None:
-    from dataclasses import replace
-
-    from app.features.lessons.exercise_files import _read_mistakes, _tolerance
-    from app.features.lessons.reading import DEFAULT_TOLERANCE_ABS, DEFAULT_TOLERANCE_REL
-
-    assert preset.arm is not None
-    if "quantity" not in raw:
-        r.error("exercise.quantity", "missing; for example tau2, H11 or h211")
-        return None
-    quantity = r.attempt("exercise.quantity", _arm_quantity_name(preset.arm), raw["quantity"])
-    tol_rel: float | None = 0.0
-    tol_abs: float | None = 0.0
-    if "tolerance_rel" not in raw and "tolerance_abs" not in raw:
-        tol_rel, tol_abs = DEFAULT_TOLERANCE_REL, DEFAULT_TOLERANCE_ABS
-    if "tolerance_rel" in raw:
-        tol_rel = r.attempt("exercise.tolerance_rel", _tolerance, raw["tolerance_rel"], 0.5)
-    if "tolerance_abs" in raw:
-        tol_abs = r.attempt("exercise.tolerance_abs", _tolerance, raw["tolerance_abs"], 1e6)
-    randomize = None
-    if "randomize" in raw:
-        randomize = _read_randomize(r, raw["randomize"], preset)
-    if len(r.errors) > n_errors or quantity is None or prompt is None or solution is None:
-        return None
-    assert tol_rel is not None and tol_abs is not None
-    expected = preset_quantities(preset, (quantity,))[quantity]
-    exercise = NumericExercise(
-        kind="numeric",
-        prompt_html=prompt,
-        hints_html=hints,
-        solution_html=solution,
-        quantity=quantity,
-        tolerance_rel=tol_rel,
-        tolerance_abs=tol_abs,
-        randomize=randomize,
-        expected=expected,
-    )
-    if "mistakes" not in raw:
-        return exercise
-    from app.features.lessons.exercises import numeric_mistake_names, numeric_mistake_value
-
-    mistakes = _read_mistakes(r, raw["mistakes"], numeric_mistake_names(preset))
-    if mistakes is None:
-        return None
-    tolerance = exercise.tolerance(expected)
-    for index, mistake in enumerate(mistakes):
-        value = numeric_mistake_value(mistake, preset)
-        where = f"exercise.mistakes[{index + 1}].expr"
-        if value is None:
-            r.error(where, f"{mistake.expr!r} cannot be evaluated at the step's preset")
-            return None
-        if abs(value - expected) <= tolerance:
-            r.error(
-                where,
-                f"{mistake.expr!r} gives {value:.6g}, within the tolerance of the right "
-                f"answer {expected:.6g} at the step's preset",
-            )
-            return None
-    return replace(exercise, mistakes=mistakes)
-
-
-def _read_randomize(r: Any, raw: Any, preset: Preset) -> Randomize | None:
+def read_arm_randomize(r: Any, raw: Any, preset: Preset) -> Randomize | None:
+    """``[steps.exercise.randomize]`` on another arm: one range per joint, no parameters."""
     from app.features.lessons.exercises import randomized_preset
     from app.features.lessons.presets import _positive
     from app.features.lessons.reading import _Bad, _range
@@ -337,77 +245,3 @@ def _read_randomize(r: Any, raw: Any, preset: Preset) -> Randomize | None:
             return None
     randomized_preset(preset, spec, "probe")
     return spec
-
-
-def _choice(
-    r: Any,
-    raw: dict[str, Any],
-    preset: Preset,
-    prompt: str | None,
-    hints: tuple[str, ...],
-    solution: str | None,
-    n_errors: int,
-) -> ChoiceExercise | None:
-    from app.features.lessons.exercise_files import _ASKS
-    from app.features.lessons.exercises import decide_choice
-    from app.features.lessons.reading import _text
-    from app.features.lessons.render import render_inline
-
-    assert preset.arm is not None
-    ask: Any = raw.get("ask")
-    if ask not in _ASKS:
-        got = "missing" if ask is None else f"got {str(ask)[:40]!r}"
-        r.error("exercise.ask", f"{got}; use one of {', '.join(_ASKS)}")
-    options_raw = raw.get("options")
-    options: list[ChoiceOption] = []
-    if not isinstance(options_raw, list) or not 2 <= len(options_raw) <= 8:
-        r.error(
-            "exercise.options", "expected a list of 2 to 8 options ([[steps.exercise.options]])"
-        )
-    else:
-        parse_quantity = _arm_quantity_name(preset.arm)
-        for index, item in enumerate(options_raw):
-            where = f"exercise.options[{index + 1}]"
-            if not isinstance(item, dict):
-                r.error(
-                    where, f"expected a table with label and quantity, got {type(item).__name__}"
-                )
-                continue
-            r.unknown_keys(where + ".", item, ("label", "quantity"))
-            label = None
-            if item.get("label") is None:
-                r.error(where + ".label", "missing")
-            else:
-                text = r.attempt(where + ".label", _text, item["label"])
-                if text is not None:
-                    label = r.attempt(where + ".label", render_inline, text)
-            if "quantity" not in item:
-                r.error(where + ".quantity", "missing")
-                continue
-            quantity = r.attempt(where + ".quantity", parse_quantity, item["quantity"])
-            if label is not None and quantity is not None:
-                options.append(ChoiceOption(label, quantity))
-        names = [o.quantity for o in options]
-        if len(set(names)) != len(names):
-            r.error("exercise.options", "two options use the same quantity")
-    if len(r.errors) > n_errors or prompt is None or solution is None:
-        return None
-    names_t = tuple(o.quantity for o in options)
-    found = preset_quantities(preset, names_t)
-    values = tuple(found[n] for n in names_t)
-    try:
-        correct = decide_choice(ask, values)
-    except ValueError as exc:
-        shown = ", ".join(f"{n} = {v:.6g}" for n, v in zip(names_t, values, strict=True))
-        r.error("exercise.options", f"{exc} at the step's state ({shown})")
-        return None
-    return ChoiceExercise(
-        kind="choice",
-        prompt_html=prompt,
-        hints_html=hints,
-        solution_html=solution,
-        ask=ask,
-        options=tuple(options),
-        values=values,
-        correct_index=correct,
-    )

@@ -4,10 +4,12 @@ per-student ranges and expected mistakes, checked against the core."""
 from __future__ import annotations
 
 import difflib
+from collections.abc import Callable
 from dataclasses import replace
 from typing import Any
 
 from app.features.lessons import quantities as _q
+from app.features.lessons.arm_quantities import preset_quantities
 from app.features.lessons.directives import _closed_form, _resolver, arm_symbols, closed_form_latex
 from app.features.lessons.expr import ARM_SYMBOL_NAMES
 from app.features.lessons.model import (
@@ -82,10 +84,13 @@ def _read_exercise(r: _Reader, raw: Any, preset: Preset) -> Exercise | None:
                 _md(r, f"exercise.hints[{i + 1}]", text, preset) for i, text in enumerate(texts)
             ]
             hints = tuple(h for h in rendered if h is not None)
-    if preset.arm is not None:
-        from app.features.lessons.arm_steps import read_arm_exercise
-
-        return read_arm_exercise(r, raw, preset, kind, prompt, hints, solution, n_errors)
+    if preset.arm is not None and kind == "symbolic":
+        r.error(
+            "exercise.kind",
+            "a symbolic exercise needs the lecture arm's closed form; on another arm use "
+            "numeric or choice",
+        )
+        return None
     if kind == "numeric":
         return _numeric(r, raw, preset, prompt, hints, solution, n_errors)
     if kind == "symbolic":
@@ -111,10 +116,15 @@ def _numeric(
     solution: str | None,
     n_errors: int,
 ) -> NumericExercise | None:
+    """A numeric exercise on the lecture arm, or on the arm a step names (``arm``):
+    the quantity names, the drawn ranges and what the screen may show differ, the
+    tolerances, the expected value and the mistakes are read alike."""
+    on_arm = preset.arm is not None
     if "quantity" not in raw:
-        r.error("exercise.quantity", f"missing; one of {', '.join(_q.QUANTITIES)}")
+        known = "for example tau2, H11 or h211" if on_arm else ", ".join(_q.QUANTITIES)
+        r.error("exercise.quantity", f"missing; {'' if on_arm else 'one of '}{known}")
         return None
-    quantity = r.attempt("exercise.quantity", _quantity, raw["quantity"])
+    quantity = r.attempt("exercise.quantity", _quantity_reader(preset), raw["quantity"])
     # The tolerance that is written is the one used; the defaults apply only when
     # neither is written (lessons/README.md, "Tolerances").
     tol_rel: float | None = 0.0
@@ -127,30 +137,18 @@ def _numeric(
         tol_abs = r.attempt("exercise.tolerance_abs", _tolerance, raw["tolerance_abs"], 1e6)
     randomize = None
     if "randomize" in raw:
-        randomize = _read_randomize(r, raw["randomize"], preset)
+        if on_arm:
+            from app.features.lessons.arm_steps import read_arm_randomize
+
+            randomize = read_arm_randomize(r, raw["randomize"], preset)
+        else:
+            randomize = _read_randomize(r, raw["randomize"], preset)
     if len(r.errors) > n_errors or quantity is None or prompt is None or solution is None:
         return None
     assert tol_rel is not None and tol_abs is not None
-    source = _q.QUANTITIES[quantity].source
-    if source == "box" and preset.box is None:
-        r.error("exercise.quantity", f"{quantity} is about Example 1's box: the preset needs a box")
+    if not on_arm and not _screen_keeps_it(r, preset, quantity):
         return None
-    # Nothing on screen may give the answer away: no term panel for a torque-side
-    # quantity, and no free-body or interpretation view (they label their vectors).
-    if source == "terms" and preset.terms:
-        r.error(
-            "preset.terms",
-            f"the step asks for {quantity} but shows the terms {list(preset.terms)}: "
-            "set terms = [] so the panel does not give the answer away",
-        )
-        return None
-    if preset.view not in ("arm", "inertia_box"):
-        r.error(
-            "preset.view",
-            f"a numeric exercise needs the arm view (the {preset.view} view shows values)",
-        )
-        return None
-    expected = _q.evaluate_quantities(preset, (quantity,))[quantity]
+    expected = preset_quantities(preset, (quantity,))[quantity]
     exercise = NumericExercise(
         kind="numeric",
         prompt_html=prompt,
@@ -185,6 +183,40 @@ def _numeric(
             )
             return None
     return replace(exercise, mistakes=mistakes)
+
+
+def _quantity_reader(preset: Preset) -> Callable[[Any], str]:
+    """How a quantity name is read: the lecture arm's names, or those of the step's arm."""
+    if preset.arm is None:
+        return _quantity
+    from app.features.lessons.arm_steps import arm_quantity_reader
+
+    return arm_quantity_reader(preset.arm)
+
+
+def _screen_keeps_it(r: _Reader, preset: Preset, quantity: str) -> bool:
+    """On the lecture arm, nothing on screen may give the answer away: no term panel
+    for a torque-side quantity, and no free-body or interpretation view (they label
+    their vectors); a box quantity needs the step's box. (A robot room hides its own
+    numbers instead: ``RobotState.hidden``.)"""
+    source = _q.QUANTITIES[quantity].source
+    if source == "box" and preset.box is None:
+        r.error("exercise.quantity", f"{quantity} is about Example 1's box: the preset needs a box")
+        return False
+    if source == "terms" and preset.terms:
+        r.error(
+            "preset.terms",
+            f"the step asks for {quantity} but shows the terms {list(preset.terms)}: "
+            "set terms = [] so the panel does not give the answer away",
+        )
+        return False
+    if preset.view not in ("arm", "inertia_box"):
+        r.error(
+            "preset.view",
+            f"a numeric exercise needs the arm view (the {preset.view} view shows values)",
+        )
+        return False
+    return True
 
 
 def _read_mistakes(r: _Reader, raw: Any, allowed: tuple[str, ...]) -> tuple[Mistake, ...] | None:
@@ -473,7 +505,7 @@ def _choice(
             if "quantity" not in item:
                 r.error(where + ".quantity", "missing")
                 continue
-            quantity = r.attempt(where + ".quantity", _quantity, item["quantity"])
+            quantity = r.attempt(where + ".quantity", _quantity_reader(preset), item["quantity"])
             if label is not None and quantity is not None:
                 options.append(ChoiceOption(label, quantity))
         quantities = [o.quantity for o in options]
@@ -482,7 +514,7 @@ def _choice(
     if len(r.errors) > n_errors or prompt is None or solution is None:
         return None
     names = tuple(o.quantity for o in options)
-    found = _q.evaluate_quantities(preset, names)
+    found = preset_quantities(preset, names)
     values = tuple(found[n] for n in names)
     from app.features.lessons.exercises import decide_choice
 

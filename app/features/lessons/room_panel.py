@@ -32,7 +32,6 @@ from app.features.lessons.arm_quantities import describe_quantity
 from app.features.lessons.exercises import ExerciseInstance, check_answer, instantiate
 from app.features.lessons.model import ChoiceExercise, Lesson, LessonPlace, NumericExercise, Step
 from app.features.lessons.panel_html import (
-    CSS,
     LETTERS,
     NAV,
     complete_html,
@@ -42,14 +41,12 @@ from app.features.lessons.panel_html import (
     hints_html,
     solution_block,
 )
-from app.features.lessons.render import MATRIX_CSS
+from app.features.lessons.widgets import LEAVE_LABEL, LessonWidgets
 
 __all__ = ["LEAVE_LABEL", "RoomLesson", "attach_room", "hide_mode"]
 
 log = logging.getLogger(__name__)
 
-LEAVE_LABEL = "Leave the lesson"
-"""As in the 2-link house: close the panel and explore the arm."""
 MAX_ANSWER_CHARS = 1000
 
 
@@ -70,7 +67,7 @@ def hide_mode(step: Step, *, answered: bool) -> str:
     return "christoffel" if "christoffel" in sources else ""
 
 
-class RoomLesson:
+class RoomLesson(LessonWidgets):
     """The lesson panel of one robot room, and where its student is in the lesson."""
 
     def __init__(self, room: Any, catalogue: Any, place: LessonPlace, app: Any) -> None:
@@ -96,27 +93,9 @@ class RoomLesson:
     # ------------------------------------------------------------------ building
 
     def _build(self, gui: Any) -> None:
-        self.panel = gui.add_panel()
-        with self.panel.add_tab("Lesson"):
-            gui.add_html(CSS + MATRIX_CSS)
-            self.head_html = gui.add_html("")
-            self.nav_top = gui.add_button_group("Step", NAV)
-            self.text_html = gui.add_html("")
-            self.exercise_html = gui.add_html("")
-            self.answer_text = gui.add_text("Your answer", "", visible=False)
-            self.choice_buttons = gui.add_button_group("Pick one", ("A", "B"), visible=False)
-            self.check_button = gui.add_button("Check", visible=False)
-            self.feedback_html = gui.add_html("")
-            self.hint_button = gui.add_button("Hint", visible=False)
-            self.hints_html = gui.add_html("")
-            self.reveal_button = gui.add_button("Show solution", visible=False)
-            self.solution_html = gui.add_html("")
-            self.nav = gui.add_button_group("Step", NAV)
-            self.complete_html = gui.add_html("")
-            self.next_lesson_button = gui.add_button("Next lesson", visible=False)
-            self.leave_button = gui.add_button(
-                LEAVE_LABEL, hint="Close the lesson panel and explore this arm"
-            )
+        self.build_lesson_widgets(
+            gui, visible=True, leave_hint="Close the lesson panel and explore this arm"
+        )
         self.panel.dock_above(self.room.readouts)
         self.nav.on_click(self._on_nav)
         self.nav_top.on_click(self._on_nav)

@@ -76,7 +76,6 @@ from app.features.lessons.panel_html import (
 )
 from app.features.lessons.panel_html import attr as _attr
 from app.features.lessons.quantities import QUANTITIES
-from app.features.lessons.render import MATRIX_CSS
 from app.features.lessons.step_state import (
     _choice_index,
     _hides_answer,
@@ -87,6 +86,7 @@ from app.features.lessons.step_state import (
     posed_on,
 )
 from app.features.lessons.student_id import LOCAL_STORAGE_TIMEOUTS_S, STORAGE_KEY, browser_id
+from app.features.lessons.widgets import LEAVE_LABEL, LessonWidgets
 from app.protocols import LabAPI, SessionAPI
 from app.views.inertia import InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
@@ -102,8 +102,6 @@ _LOCAL_STORAGE_TIMEOUTS_S = LOCAL_STORAGE_TIMEOUTS_S
 _LETTERS = LETTERS
 _NAV = NAV
 _CSS = CSS
-LEAVE_LABEL = "Leave the lesson"
-"""The lesson panel's button that closes the panel (the lesson can be resumed)."""
 
 
 def install(app: LabAPI) -> None:
@@ -153,7 +151,7 @@ def tab_of(session: Any) -> LessonTab | None:
 # --------------------------------------------------------------------------- the tab
 
 
-class LessonTab:
+class LessonTab(LessonWidgets):
     """The lesson widgets of one browser and where that student is."""
 
     def __init__(self, session: SessionAPI, catalogue: Catalogue) -> None:
@@ -212,27 +210,11 @@ class LessonTab:
         self.back_button.on_click(self._on_back)
 
     def _build_panel(self, gui: Any) -> None:
-        self.panel = gui.add_panel(visible=False)
-        with self.panel.add_tab("Lesson"):
-            gui.add_html(_CSS + MATRIX_CSS)
-            self.head_html = gui.add_html("")
-            self.nav_top = gui.add_button_group("Step", _NAV)
-            self.text_html = gui.add_html("")
-            self.exercise_html = gui.add_html("")
-            self.answer_text = gui.add_text("Your answer", "", visible=False)
-            self.choice_buttons = gui.add_button_group("Pick one", ("A", "B"), visible=False)
-            self.check_button = gui.add_button("Check", visible=False)
-            self.feedback_html = gui.add_html("")
-            self.hint_button = gui.add_button("Hint", visible=False)
-            self.hints_html = gui.add_html("")
-            self.reveal_button = gui.add_button("Show solution", visible=False)
-            self.solution_html = gui.add_html("")
-            self.nav = gui.add_button_group("Step", _NAV)
-            self.complete_html = gui.add_html("")
-            self.next_lesson_button = gui.add_button("Next lesson", visible=False)
-            self.explore_button = gui.add_button(
-                LEAVE_LABEL, hint="Close the lesson panel and explore; the lesson can be resumed"
-            )
+        self.build_lesson_widgets(
+            gui,
+            visible=False,
+            leave_hint="Close the lesson panel and explore; the lesson can be resumed",
+        )
         readouts = getattr(self.session, "readouts", None)
         if readouts is not None:
             self.panel.dock_above(readouts)
@@ -244,7 +226,7 @@ class LessonTab:
         self.reveal_button.on_click(self._on_reveal)
         self.nav.on_click(self._on_nav)
         self.nav_top.on_click(self._on_nav)
-        self.explore_button.on_click(self._on_explore)
+        self.leave_button.on_click(self._on_explore)
         self.next_lesson_button.on_click(self._on_next_lesson)
 
     @staticmethod
