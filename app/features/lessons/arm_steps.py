@@ -176,9 +176,9 @@ def arm_quantity_reader(arm_name: str) -> Callable[[Any], str]:
 
 def read_arm_randomize(r: Any, raw: Any, preset: Preset) -> Randomize | None:
     """``[steps.exercise.randomize]`` on another arm: one range per joint, no parameters."""
+    from app.features.lessons.exercise_files import joint_ranges
     from app.features.lessons.exercises import randomized_preset
     from app.features.lessons.presets import _positive
-    from app.features.lessons.reading import _Bad, _range
 
     field = "exercise.randomize"
     assert preset.arm is not None
@@ -188,18 +188,7 @@ def read_arm_randomize(r: Any, raw: Any, preset: Preset) -> Randomize | None:
         return None
 
     def ranges(value: Any) -> tuple[tuple[float, float] | None, ...]:
-        if not isinstance(value, list) or len(value) != n:
-            raise _Bad(f"expected {n} ranges, one per joint ([low, high] or [] to keep)")
-        out: list[tuple[float, float] | None] = []
-        for index, item in enumerate(value):
-            if item == []:
-                out.append(None)
-                continue
-            try:
-                out.append(_range(item))
-            except _Bad as exc:
-                raise _Bad(f"joint {index + 1}: {exc}") from None
-        return tuple(out)
+        return joint_ranges(value, n)
 
     n_errors = len(r.errors)
     kwargs: dict[str, Any] = {}

@@ -270,10 +270,12 @@ def _tolerance(value: Any, upper: float) -> float:
 _RANDOMIZE_KEYS = ("q_deg", "qd_rad_s", "qdd_rad_s2", "angle_step", "rate_step")
 
 
-def _joint_ranges(value: Any) -> tuple[tuple[float, float] | None, tuple[float, float] | None]:
-    if not isinstance(value, list) or len(value) != 2:
+def joint_ranges(value: Any, n: int = 2) -> tuple[tuple[float, float] | None, ...]:
+    """``[[low, high], [], ...]``: one range per joint of an ``n``-joint arm, ``[]``
+    keeping the preset's value."""
+    if not isinstance(value, list) or len(value) != n:
         got = f"{len(value)} items" if isinstance(value, list) else _type_name(value)
-        raise _Bad(f"expected 2 ranges, one per joint ([low, high] or [] to keep), got {got}")
+        raise _Bad(f"expected {n} ranges, one per joint ([low, high] or [] to keep), got {got}")
     out: list[tuple[float, float] | None] = []
     for index, item in enumerate(value):
         if item == []:
@@ -283,7 +285,7 @@ def _joint_ranges(value: Any) -> tuple[tuple[float, float] | None, tuple[float, 
             out.append(_range(item))
         except _Bad as exc:
             raise _Bad(f"joint {index + 1}: {exc}") from None
-    return out[0], out[1]
+    return tuple(out)
 
 
 def _multiple(value: float, step: float) -> bool:
@@ -338,7 +340,7 @@ def _read_randomize(r: _Reader, raw: Any, preset: Preset) -> Randomize | None:
     for key, value in raw.items():
         where = f"{field}.{key}"
         if key in ("q_deg", "qd_rad_s", "qdd_rad_s2"):
-            kwargs[key] = r.attempt(where, _joint_ranges, value)
+            kwargs[key] = r.attempt(where, joint_ranges, value)
         elif key in ("angle_step", "rate_step"):
             kwargs[key] = r.attempt(where, _positive, value)
         elif key in ArmParams.FIELDS:

@@ -28,6 +28,7 @@ __all__ = [
     "LETTERS",
     "NAV",
     "attr",
+    "choice_index",
     "complete_html",
     "exercise_html",
     "feedback_html",
@@ -82,6 +83,16 @@ CSS = """
 .rdl-row{font-size:0.78rem;color:#555;padding:0 12px 4px 12px;margin-top:-4px}
 </style>
 """
+
+
+def choice_index(exercise: Any, letter: Any) -> int | None:
+    """The option a pressed letter names in a choice exercise, or None for anything else
+    (the browser can send anything)."""
+    if not isinstance(exercise, ChoiceExercise):
+        return None
+    letters = LETTERS[: len(exercise.options)]
+    value = str(letter)
+    return letters.index(value) if len(value) == 1 and value in letters else None
 
 
 def attr(value: object) -> str:

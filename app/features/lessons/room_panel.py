@@ -34,6 +34,7 @@ from app.features.lessons.model import ChoiceExercise, Lesson, LessonPlace, Nume
 from app.features.lessons.panel_html import (
     LETTERS,
     NAV,
+    choice_index,
     complete_html,
     exercise_html,
     feedback_html,
@@ -213,14 +214,10 @@ class RoomLesson(LessonWidgets):
         self._guarded(lambda: self.go_to(self.step_index + delta))
 
     def _on_choice(self, event: Any) -> None:
-        value = str(event.target.value)
         ex = self.instance.exercise if self.instance is not None else None
-        if not isinstance(ex, ChoiceExercise):
+        index = choice_index(ex, event.target.value)
+        if index is None:
             return
-        letters = LETTERS[: len(ex.options)]
-        if len(value) != 1 or value not in letters:
-            return
-        index = letters.index(value)
 
         def run() -> None:
             with self.lock:

@@ -67,6 +67,7 @@ from app.features.lessons.panel_html import (
     CSS,
     LETTERS,
     NAV,
+    choice_index,
     complete_html,
     exercise_html,
     feedback_html,
@@ -625,14 +626,10 @@ class LessonTab(LessonWidgets):
     def _on_choice(self, event: Any) -> None:
         if self._is_held():
             return  # a class poll asks this now
-        value = str(event.target.value)
         ex = self.instance.exercise if self.instance is not None else None
-        if not isinstance(ex, ChoiceExercise):
+        index = choice_index(ex, event.target.value)
+        if index is None:
             return
-        letters = _LETTERS[: len(ex.options)]
-        if len(value) != 1 or value not in letters:
-            return
-        index = letters.index(value)
 
         def run() -> None:
             with self.lock:
