@@ -27,6 +27,7 @@ from app.physics import (
     term_split,
     torque_terms,
 )
+from app.physics.split import split_with_wrenches
 
 TOL = 1e-9
 
@@ -58,9 +59,28 @@ def _close(actual, expected, scale=1.0):
 
 
 def _check_against_pinocchio(arm, model, data, q, qd, qdd):
+    """term_split and link_wrenches, and the room's one call that gives both
+    (split_with_wrenches), against Pinocchio."""
     ref = pinocchio_reference(model, data, q, qd, qdd)
-    t = term_split(arm, q, qd, qdd)
+    together, kin, together_wrenches = split_with_wrenches(arm, q, qd, qdd)
     scale = 1.0 + np.abs(ref["tau"]).max() + np.abs(ref["H"]).max()
+    _close(kin.p[:, :, 0].T, ref["origins"], scale)  # the joints' origins, world frame
+    for R_ours, R_pin in zip(kin.R[:, 0], ref["rotations"], strict=True):
+        _close(R_ours, R_pin)
+    t = term_split(arm, q, qd, qdd)
+    wrenches = link_wrenches(arm, q, qd, qdd)
+    for split, diagrams in ((t, wrenches), (together, together_wrenches)):
+        _check_split(arm, split, ref, qd, qdd, scale)
+        # link forces and moments: Pinocchio's data.f is f_{i-1,i}, N_{i-1,i} in joint
+        # i's frame
+        for w, (f_lin, f_ang), R in zip(diagrams, ref["forces"], ref["rotations"], strict=True):
+            _close(R.T @ w.f_in, f_lin, scale)
+            _close(R.T @ w.n_in, f_ang, scale)
+        _close([w.tau for w in diagrams], ref["tau"], scale)
+    return t
+
+
+def _check_split(arm, t, ref, qd, qdd, scale):
     _close(t.total, ref["tau"], scale)
     _close(t.H, ref["H"], scale)
     _close(t.G, ref["G"], scale)
@@ -80,13 +100,6 @@ def _check_against_pinocchio(arm, model, data, q, qd, qdd):
     _close(t.coriolis, cor, scale)
     _close(t.inertial, np.diag(ref["H"]) * qdd, scale)
     _close(t.coupling, ref["H"] @ qdd - np.diag(ref["H"]) * qdd, scale)
-    # link forces and moments: Pinocchio's data.f is f_{i-1,i}, N_{i-1,i} in joint i's frame
-    wrenches = link_wrenches(arm, q, qd, qdd)
-    for w, (f_lin, f_ang), R in zip(wrenches, ref["forces"], ref["rotations"], strict=True):
-        _close(R.T @ w.f_in, f_lin, scale)
-        _close(R.T @ w.n_in, f_ang, scale)
-    _close([w.tau for w in wrenches], ref["tau"], scale)
-    return t
 
 
 @pytest.mark.parametrize("n", [1, 2, 3, 4, 5, 6])
@@ -428,6 +441,10 @@ def test_links_and_states_are_validated() -> None:
         link_wrenches(arm, np.zeros((2, 3)), np.zeros(3), np.zeros(3))
     with pytest.raises(TypeError):
         term_split("arm", [0.0], [0.0], [0.0])  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="split_with_wrenches takes one state"):
+        split_with_wrenches(arm, np.zeros((2, 3)), np.zeros(3), np.zeros(3))
+    with pytest.raises(ValueError, match="^qdd contains a non-finite"):
+        split_with_wrenches(arm, np.zeros(3), np.zeros(3), [0.0, np.nan, 0.0])
 
 
 def test_loading_robots_and_splitting_never_imports_viser() -> None:

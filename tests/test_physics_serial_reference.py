@@ -76,6 +76,7 @@ def pinocchio_reference(model, data, q, qd, qdd) -> dict:
     forces = [(f.linear.copy(), f.angular.copy()) for f in data.f[1:]]
     pin.forwardKinematics(model, data, q)
     rotations = [data.oMi[i].rotation.copy() for i in range(1, n + 1)]
+    origins = np.array([data.oMi[i].translation.copy() for i in range(1, n + 1)])
     H = pin.crba(model, data, q).copy()
     H = np.triu(H) + np.triu(H, 1).T
     G = pin.computeGeneralizedGravity(model, data, q).copy()
@@ -93,6 +94,7 @@ def pinocchio_reference(model, data, q, qd, qdd) -> dict:
         "h": h,
         "forces": forces,
         "rotations": rotations,
+        "origins": origins,
     }
 
 

@@ -25,13 +25,19 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from app.physics.rnea import _cross, forward_kinematics, newton_euler, newton_euler_recursion
+from app.physics.rnea import (
+    Kinematics,
+    _cross,
+    forward_kinematics,
+    newton_euler,
+    newton_euler_recursion,
+)
 from app.physics.serial import SerialArm
 from app.physics.states import parse_state, parse_states
 from app.physics.terms import TERM_NAMES, torque_terms
 from app.physics.wrenches import LinkWrench
 
-__all__ = ["SplitTerms", "serial_link_wrenches", "term_split"]
+__all__ = ["SplitTerms", "serial_link_wrenches", "split_with_wrenches", "term_split"]
 
 
 class SplitTerms(NamedTuple):
@@ -379,6 +385,19 @@ def _split(
         for s in range(0, N, CHUNK):
             sl = slice(s, min(N, s + CHUNK))
             total[:, sl], H[:, :, sl], G[:, sl], h[..., sl] = block(sl)
+    return _assemble(total, H, G, h, qd, qdd, single)
+
+
+def _assemble(
+    total: np.ndarray,
+    H: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+    single: bool,
+) -> SplitTerms:
+    """The five groups of eq. (13) from tau (n, N), H, G, h_ijk (state axis last)."""
     Hd = np.einsum("iin->in", H)
     inertial = Hd * qdd
     coupling = np.einsum("ijn,jn->in", H, qdd) - inertial
@@ -845,7 +864,41 @@ def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[Lin
             )
         states.append(np.asarray(parsed, dtype=np.float64))
     Q, QD, QDD = states
+    return _wrenches(arm, forward_kinematics(arm, Q[None, :]), QD, QDD)[0]
+
+
+def split_with_wrenches(
+    arm: SerialArm, q: Any, qd: Any, qdd: Any
+) -> tuple[SplitTerms, Kinematics, tuple[LinkWrench, ...]]:
+    """``term_split``, the link poses and ``link_wrenches`` of one state, together.
+
+    One forward-kinematics pass serves all three; for a spatial arm the one Newton-Euler
+    recursion that draws the free-body diagrams (eqs. 1-10) also gives tau_i = b_i . N_i
+    (eq. 6), so the split's torque is not a second pass. The results equal the three
+    separate calls (tests/test_physics_serial.py).
+    """
+    if not isinstance(arm, SerialArm):
+        raise TypeError(f"arm must be a SerialArm (got {type(arm).__name__})")
+    n = arm.n
+    single, values, _lead = parse_states(n, q=q, qd=qd, qdd=qdd)
+    if not single:
+        raise ValueError(f"split_with_wrenches takes one state of shape ({n},)")
+    Q, QD, QDD = (np.asarray(v, dtype=np.float64) for v in values)
     kin = forward_kinematics(arm, Q[None, :])
+    links, taus = _wrenches(arm, kin, QD, QDD)
+    kind, _k = arm._cache.get("route") or _route(arm)  # type: ignore[attr-defined]
+    if kind == "general":
+        H, G, h = _coefficients(arm, kin)
+        split = _assemble(taus[:, None], H, G, h, QD[:, None], QDD[:, None], True)
+    else:
+        split = term_split(arm, Q, QD, QDD)
+    return split, kin, links
+
+
+def _wrenches(
+    arm: SerialArm, kin: Kinematics, QD: np.ndarray, QDD: np.ndarray
+) -> tuple[tuple[LinkWrench, ...], np.ndarray]:
+    """The free-body diagrams of one state from its poses ``kin``, and tau (n,)."""
     # the true accelerations (no base acceleration); gravity is added as the weight
     rec = newton_euler_recursion(arm, kin, QD[:, None], QDD[:, None], None)
     g = np.asarray(arm.gravity)
@@ -895,7 +948,7 @@ def serial_link_wrenches(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> tuple[Lin
                 tau=float(taus[i]), gyroscopic_torque=v[14],
             )
         )  # fmt: skip
-    return tuple(out)
+    return tuple(out), taus
 
 
 def _rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

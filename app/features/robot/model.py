@@ -7,8 +7,9 @@ the robot room (``app.features.robot.room``), whose data flow is the same:
     slider -> RobotState (immutable, SI) -> recompute_robot() -> RobotDerived -> views
 
 Nothing here imports viser. Degrees exist only at the GUI edge (``JointSpec.to_si``).
-The numbers are the five groups of lecture eq. 13 from ``app.physics.term_split`` and
-the free-body quantities of eqs. 1-10 from ``app.physics.link_wrenches``.
+The numbers are the five groups of lecture eq. 13 (``app.physics.term_split``) and
+the free-body quantities of eqs. 1-10 (``app.physics.link_wrenches``), both from one
+``app.physics.split.split_with_wrenches`` call per change.
 """
 
 from __future__ import annotations
@@ -22,8 +23,9 @@ from typing import Any
 
 import numpy as np
 
-from app.physics import LinkWrench, SerialArm, SplitTerms, link_wrenches, term_split
-from app.physics.rnea import Kinematics, forward_kinematics
+from app.physics import LinkWrench, SerialArm, SplitTerms
+from app.physics.rnea import Kinematics
+from app.physics.split import split_with_wrenches
 from app.state import JointInput
 
 __all__ = [
@@ -194,20 +196,12 @@ class RobotDerived:
     - ``split``: the five groups of eq. 13 per joint, H, C, G and h_ijk (``term_split``).
     - ``kin``: world poses of every link (rotation ``R``, joint origin ``p``,
       axis ``b``, centroid ``c``) and the tip.
-    - ``links``: the free-body diagrams of every link (eqs. 1-10), worked out on
-      first use (only the free-body view needs them).
+    - ``links``: the free-body diagrams of every link (eqs. 1-10), world frame.
     """
 
     split: SplitTerms
     kin: Kinematics
-    inputs: tuple[SerialArm, tuple[float, ...], tuple[float, ...], tuple[float, ...]] = field(
-        repr=False
-    )
-
-    @functools.cached_property
-    def links(self) -> tuple[LinkWrench, ...]:
-        """Free-body diagrams of links 1 ... n, world frame (lecture eqs. 1-10)."""
-        return tuple(link_wrenches(*self.inputs))
+    links: tuple[LinkWrench, ...] = field(repr=False)
 
     def term(self, joint: int, name: str) -> float:
         """Term ``name`` (a TERMS key or "total") at joint ``joint`` (1-based), N·m or N."""
@@ -228,9 +222,10 @@ def recompute_robot(state: RobotState) -> RobotDerived:
 def _recompute(
     arm: SerialArm, q: tuple[float, ...], qd: tuple[float, ...], qdd: tuple[float, ...]
 ) -> RobotDerived:
-    split = term_split(arm, np.array(q), np.array(qd), np.array(qdd))
-    kin = forward_kinematics(arm, np.array(q)[None, :])
-    return RobotDerived(split=split, kin=kin, inputs=(arm, q, qd, qdd))
+    # one forward-kinematics pass (and, for a spatial arm, one Newton-Euler recursion)
+    # for the split, the poses and the free-body diagrams
+    split, kin, links = split_with_wrenches(arm, q, qd, qdd)
+    return RobotDerived(split=split, kin=kin, links=links)
 
 
 def describe_arm(arm: SerialArm, key: str) -> dict[str, Any]:

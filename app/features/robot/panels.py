@@ -170,6 +170,17 @@ def _substitution(i: int, term: str, state: RobotState, derived: RobotDerived) -
     return " + ".join(products)
 
 
+@cache
+def _row_head(term: str, dim: bool) -> str:
+    """A ledger row's opening: its colour, its name and its swatch (static)."""
+    total = " rdl-total" if term == "total" else ""
+    return (
+        f'<div class="rdl-row{total}{" rdl-dim" if dim else ""}" '
+        f'style="--c:{TERM_COLOURS[term]}">'
+        f'<span class="rdl-name"><span class="rdl-sw"></span>{TITLES[term]}</span>'
+    )
+
+
 def _bar(value: float, scale: float) -> str:
     width = min(50.0, 50.0 * abs(value) / scale) if scale > 0 else 0.0
     left = 50.0 if value >= 0 else 50.0 - width
@@ -181,9 +192,8 @@ def _bar(value: float, scale: float) -> str:
 
 def torque_scale(derived: RobotDerived) -> float:
     """Half the bars' width, in N·m: a round number above the largest term shown."""
-    largest = max(
-        [abs(float(v)) for t in (*TERMS, "total") for v in getattr(derived.split, t)] + [1e-9]
-    )
+    split = derived.split
+    largest = max(1e-9, *(abs(v) for t in (*TERMS, "total") for v in getattr(split, t).tolist()))
     for step in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0):
         if largest <= step:
             return step
@@ -208,6 +218,8 @@ def render_ledger(state: RobotState, derived: RobotDerived) -> str:
     arm = state.arm
     hidden = frozenset(t for t in TERMS if not state.shows(t))
     scale = torque_scale(derived)
+    split = derived.split
+    columns = {term: getattr(split, term).tolist() for term in (*TERMS, "total")}
     blocks: list[str] = []
     for i in range(1, arm.n + 1):
         kind = arm.joint_types[i - 1]
@@ -215,30 +227,26 @@ def render_ledger(state: RobotState, derived: RobotDerived) -> str:
         letter = "d" if kind == "prismatic" else "θ"
         rows: list[str] = []
         for term in (*TERMS, "total"):
-            value = derived.term(i, term)
-            colour = TERM_COLOURS[term]
-            dim = " rdl-dim" if term in hidden else ""
-            total = " rdl-total" if term == "total" else ""
+            value = columns[term][i - 1]
+            dim = term in hidden
             if _hides(state, term):  # a lesson exercise asks for it: no number, no bar
                 rows.append(
-                    f'<div class="rdl-row{total}{dim}" style="--c:{colour}">'
-                    f'<span class="rdl-name"><span class="rdl-sw"></span>{TITLES[term]}</span>'
-                    f"{_bar(0.0, scale)}"
+                    f"{_row_head(term, dim)}{_bar(0.0, scale)}"
                     f'<span class="rdl-val" data-testid="tau{i}-{term}" data-hidden="1">'
                     "?</span></div>"
                 )
                 continue
             rows.append(
-                f'<div class="rdl-row{total}{dim}" style="--c:{colour}">'
-                f'<span class="rdl-name"><span class="rdl-sw"></span>{TITLES[term]}</span>'
-                f"{_bar(value, scale)}"
+                f"{_row_head(term, dim)}{_bar(value, scale)}"
                 f'<span class="rdl-val" data-testid="tau{i}-{term}" data-value="{value!r}">'
                 f"{fmt(value, 3, sign=True)}</span></div>"
             )
             if term != "total":
                 sub = _substitution(i, term, state, derived)
                 if sub:
-                    rows.append(f'<div class="rdl-sub rdl-wrap{dim}">{sub}</div>')
+                    rows.append(
+                        f'<div class="rdl-sub rdl-wrap{" rdl-dim" if dim else ""}">{sub}</div>'
+                    )
         name = html.escape(arm.joint_names[i - 1])
         blocks.append(
             f'<div class="rdl" data-testid="ledger-joint{i}">'
@@ -263,10 +271,12 @@ def _matrix(rows: list[list[str]]) -> str:
 
 
 def _num(value: float) -> str:
+    """A number as MathML (``app.views.mathml.num``, written out: fmt gives digits, a
+    point and a minus sign only, so there is nothing to escape)."""
     text = fmt(value, 3)
     if text.startswith(MINUS):
-        return row(mo(MINUS), mn(text[1:]))
-    return mn(text)
+        return f"<mrow><mo>{MINUS}</mo><mn>{text[1:]}</mn></mrow>"
+    return f"<mn>{text}</mn>"
 
 
 def render_matrices(state: RobotState, derived: RobotDerived) -> str:
@@ -279,11 +289,11 @@ def render_matrices(state: RobotState, derived: RobotDerived) -> str:
             '<div class="rdl-h3">τ = H q̈ + C(q, q̇) + G(q) (eq. 13), SI units</div>'
             f"{HIDDEN_NOTE}</div>"
         )
-    H = [[_num(float(split.H[r, c])) for c in range(n)] for r in range(n)]
+    H = [[_num(v) for v in values] for values in split.H.tolist()]
     veiled = state.hidden == "christoffel"
-    col = [[mi("?") if veiled else _num(float(v))] for v in split.C]
-    grav = [[_num(float(v))] for v in split.G]
-    tau = [[mi("?") if veiled else _num(float(v))] for v in split.total]
+    col = [[mi("?") if veiled else _num(v)] for v in split.C.tolist()]
+    grav = [[_num(v)] for v in split.G.tolist()]
+    tau = [[mi("?") if veiled else _num(v)] for v in split.total.tolist()]
     qdd = [[_num(float(v))] for v in state.qdd]
     eq = math_block(
         _matrix(tau),

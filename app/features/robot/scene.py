@@ -203,20 +203,37 @@ def arrows(starts: np.ndarray, vectors: np.ndarray, head: float) -> np.ndarray:
     """Shaft and two head strokes of every arrow, (3K, 2, 3): all shafts, then the
     left strokes, then the right ones. A zero vector gives three zero-length segments
     (so the count, and the colours, never change)."""
-    length = np.sqrt((vectors**2).sum(axis=1))
-    u = vectors / np.where(length > 1e-12, length, 1.0)[:, None]
-    side = _cross(u, np.tile((0.0, 0.0, 1.0), (len(u), 1)))
-    flat = np.sqrt((side**2).sum(axis=1)) < 1e-6  # along z (or zero): a side along y
-    side[flat] = _cross(u[flat], np.tile((1.0, 0.0, 0.0), (int(flat.sum()), 1)))
-    norm = np.sqrt((side**2).sum(axis=1))
-    side /= np.where(norm > 1e-12, norm, 1.0)[:, None]
-    h = np.minimum(head, 0.35 * length)[:, None]
+    return _arrow_segments(starts, vectors, head).reshape(-1, 2, 3)
+
+
+def _arrow_segments(starts: np.ndarray, vectors: np.ndarray, head: float) -> np.ndarray:
+    """(3, K, 2, 3) float32: the shafts, the left and the right strokes of ``arrows``.
+
+    The strokes lie in the plane of the shaft and the side u x z (for an arrow along
+    z, u x x); written per component, because numpy's general calls cost more than the
+    arithmetic on a few dozen rows."""
+    x, y, z = vectors[:, 0], vectors[:, 1], vectors[:, 2]
+    length = np.sqrt(x * x + y * y + z * z)
+    inv = 1.0 / np.where(length > 1e-12, length, 1.0)
+    ux, uy, uz = x * inv, y * inv, z * inv
+    across = np.sqrt(ux * ux + uy * uy)  # |u x z|
+    flat = across < 1e-6  # along z (or zero): the side is u x x = (0, uz, -uy)
+    safe = np.where(flat, 1.0, across)
+    side = np.empty_like(vectors)
+    side[:, 0] = np.where(flat, 0.0, uy / safe)
+    side[:, 1] = np.where(flat, uz, -ux / safe)
+    side[:, 2] = np.where(flat, -uy, 0.0)
+    h = np.minimum(head, 0.35 * length)
     ends = starts + vectors
-    back = ends - h * u
-    shaft = np.stack((starts, ends), axis=1)
-    left = np.stack((ends, back + 0.5 * h * side), axis=1)
-    right = np.stack((ends, back - 0.5 * h * side), axis=1)
-    return np.concatenate((shaft, left, right)).astype(np.float32)
+    back = ends - (h * inv)[:, None] * vectors
+    wing = (0.5 * h)[:, None] * side
+    out = np.empty((3, len(vectors), 2, 3), dtype=np.float32)
+    out[0, :, 0] = starts
+    out[1:, :, 0] = ends  # both strokes start at the tip
+    out[0, :, 1] = ends
+    out[1, :, 1] = back + wing
+    out[2, :, 1] = back - wing
+    return out
 
 
 def _add_visuals(scene: Any, node: str, meshes: list[Any]) -> None:
@@ -399,15 +416,9 @@ class RobotScene:
                 for kind, (_, value) in drawn.items()
             ]
         )
-        # one call for every arrow; the rows come back kind after kind as the colours
-        shafts, lefts, rights = np.split(arrows(starts, values, head), 3)
-        k = len(self._arm.links)
-        set_points(
-            self.arrows,
-            np.concatenate(
-                [
-                    np.concatenate((shafts[i : i + k], lefts[i : i + k], rights[i : i + k]))
-                    for i in range(0, len(starts), k)
-                ]
-            ),
-        )
+        # one call for every arrow; the node holds, kind after kind (as the colours),
+        # that kind's shafts, then its left strokes, then its right strokes
+        segments = _arrow_segments(starts, values, head)  # (3, kinds * n, 2, 3)
+        n = len(self._arm.links)
+        by_kind = segments.reshape(3, -1, n, 2, 3).transpose(1, 0, 2, 3, 4).reshape(-1, 2, 3)
+        set_points(self.arrows, by_kind)
