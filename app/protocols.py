@@ -102,7 +102,6 @@ class LabAPI(Protocol):
     exercise_hold: Any  # hooks the lecture gives the lessons tab (see LabApp)
     lesson_arm: Any
     lesson_tab_ready: Any
-    lesson_moved: Any
 
     @property
     def port(self) -> int: ...

@@ -111,7 +111,6 @@ class LabApp:
         self.lecture_prepared: Any = None
         self.lesson_arm: Any = None  # the lecture's hooks for the lessons tab
         self.lesson_tab_ready: Any = None
-        self.lesson_moved: Any = None  # called by a lesson tab whose lesson or step changed
         self.exercise_hold: Callable[[Session], tuple[str, int, str] | None] | None = None
         """Set by a feature that asks a lesson exercise itself (the lecture's polls):
         for a session, the (lesson id, 0-based step, note HTML) whose exercise its

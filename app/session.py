@@ -152,7 +152,8 @@ class Session:
                 hook = getattr(view, "reset", None)
                 if callable(hook):
                     self._guard(view, hook)
-            self.set_state(ArmState.default(), full=True)
+            # Reset sets the arm back, not the lesson step the page shows
+            self.set_state(ArmState.default().replace(lesson=self._state.lesson), full=True)
 
     def redraw(self) -> None:
         """Draw every view from scratch with the current state."""

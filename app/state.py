@@ -46,6 +46,7 @@ __all__ = [
     "ArmState",
     "Derived",
     "JointInput",
+    "LessonPosition",
     "ParamInput",
     "ViewOptions",
     "format_param",
@@ -285,13 +286,33 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
     return (finite_number(f"{name}[0]", a), finite_number(f"{name}[1]", b))
 
 
+MAX_LESSON_ID = 120
+"""Longest lesson id a position may name (the ids are file stems, e.g. ``03_inertia_tensor``)."""
+
+
+@dataclass(frozen=True)
+class LessonPosition:
+    """Where a browser is in the lessons: the lesson id (file stem) and the 0-based step."""
+
+    lesson_id: str
+    step: int
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.lesson_id, str) or not 0 < len(self.lesson_id) <= MAX_LESSON_ID:
+            raise ValueError(f"lesson_id must be a lesson's id, 1 to {MAX_LESSON_ID} characters")
+        if isinstance(self.step, bool) or not isinstance(self.step, int) or self.step < 0:
+            raise ValueError(f"step must be a step index >= 0 (got {self.step!r})")
+
+
 @dataclass(frozen=True)
 class ArmState:
     """The inputs of one browser, immutable. Change it with ``replace``/``with_joint``.
 
     ``q`` (rad), ``qd`` (rad/s) and ``qdd`` (rad/s²) are pairs of finite floats;
-    ``params`` a validated ArmParams; ``view`` the ViewOptions. The default state
-    moves both joints so that all five terms are visible from the first frame.
+    ``params`` a validated ArmParams; ``view`` the ViewOptions; ``lesson`` the lesson
+    step the browser shows (None: it explores), which a lecture mirrors with the arm.
+    The default state moves both joints so that all five terms are visible from the
+    first frame.
     """
 
     q: tuple[float, float] = (DEFAULT_Q_DEG[0] * _DEG, DEFAULT_Q_DEG[1] * _DEG)
@@ -299,6 +320,7 @@ class ArmState:
     qdd: tuple[float, float] = DEFAULT_QDD
     params: ArmParams = field(default_factory=ArmParams.default)
     view: ViewOptions = field(default_factory=ViewOptions)
+    lesson: LessonPosition | None = None
 
     def __post_init__(self) -> None:
         for name in ("q", "qd", "qdd"):
@@ -307,6 +329,10 @@ class ArmState:
             raise TypeError(f"params must be an ArmParams (got {type(self.params).__name__})")
         if not isinstance(self.view, ViewOptions):
             raise TypeError(f"view must be a ViewOptions (got {type(self.view).__name__})")
+        if self.lesson is not None and not isinstance(self.lesson, LessonPosition):
+            raise TypeError(
+                f"lesson must be a LessonPosition or None (got {type(self.lesson).__name__})"
+            )
 
     @classmethod
     def default(cls) -> ArmState:

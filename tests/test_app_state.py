@@ -251,3 +251,23 @@ def test_a_box_shows_text_that_reads_back_as_the_same_number(value: float) -> No
     from app.state import format_param, parse_param_text
 
     assert parse_param_text("g", format_param(value)) == value
+
+
+def test_the_lesson_position_in_the_state_is_checked() -> None:
+    from app.state import LessonPosition
+
+    here = LessonPosition("03_inertia_tensor", 2)
+    state = ArmState.default().replace(lesson=here)
+    assert state.lesson == here and state != ArmState.default()
+    assert state.replace(lesson=None) == ArmState.default()
+    for lesson_id, step, field in [
+        ("", 0, "lesson_id"),
+        ("x" * 121, 0, "lesson_id"),
+        ("a", -1, "step"),
+        ("a", True, "step"),
+        ("a", 1.5, "step"),
+    ]:
+        with pytest.raises(ValueError, match=field):
+            LessonPosition(lesson_id, step)  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="lesson must be a LessonPosition"):
+        ArmState.default().replace(lesson=("03_inertia_tensor", 2))

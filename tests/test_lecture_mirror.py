@@ -132,12 +132,17 @@ def test_lesson_positions_are_applied_only_when_they_change(mirror: Mirror) -> N
     step = LessonPosition("02_newton_euler", 3)
     mirror.publish(state_at(0.1), step)
     mirror.publish(state_at(0.2), step)
-    wait_until(lambda: session.state == state_at(0.2))
+    # the 2-link state carries the step (ArmState.lesson): the snapshot's one value
+    assert mirror.snapshot.state == state_at(0.2).replace(lesson=step)
+    wait_until(lambda: session.state == state_at(0.2).replace(lesson=step))
     assert calls == [None, step]
     follower.forget_lesson()
-    mirror.publish(state_at(0.3))
-    wait_until(lambda: session.state == state_at(0.3))
+    mirror.publish(state_at(0.3))  # the step is kept
+    wait_until(lambda: session.state == state_at(0.3).replace(lesson=step))
     assert calls == [None, step, step]
+    mirror.publish(state_at(0.3), None)  # the presenter left the lesson
+    wait_until(lambda: session.state == state_at(0.3))
+    assert calls == [None, step, step, None]
 
 
 def test_publishing_the_same_thing_twice_is_one_version(mirror: Mirror) -> None:

@@ -324,6 +324,33 @@ def test_torque_numbers_hide_while_a_torque_exercise_is_open(lab: Any) -> None:
         client.close()
 
 
+def test_the_lesson_step_is_part_of_the_state(lab: Any) -> None:
+    """ArmState.lesson says which step the page shows: opening, moving, Reset, leaving."""
+    from app.state import LessonPosition
+
+    client, session, tab = _connect(lab, new_student_id())
+    try:
+        _eventually(lambda: tab.student_id is not None and tab.active)
+        lesson = lab.lessons.lessons[1]
+        recomputes: list[Any] = []
+        session.add_view(
+            type("Spy", (), {"update": lambda self, s, d, p: recomputes.append(s)})(), draw=False
+        )
+        tab.open_lesson(lesson, 2)
+        assert session.state.lesson == LessonPosition(lesson.lesson_id, 2)
+        assert len(recomputes) == 1  # the preset and the step: one change, one redraw
+        tab.go_to(1)
+        assert session.state.lesson == LessonPosition(lesson.lesson_id, 1)
+        session.reset()  # the arm goes back, the page stays on its step
+        assert session.state.lesson == LessonPosition(lesson.lesson_id, 1)
+        assert session.state.q == type(session.state)().q
+        tab.explore()
+        assert session.state.lesson is None
+        assert not tab.active
+    finally:
+        client.close()
+
+
 def test_a_step_on_another_arm_opens_the_room_and_refuses_junk(lab: Any) -> None:
     """Lesson 7's three-link steps, over the wire: the page becomes the planar3 room with
     the lesson panel; junk answers and step values change nothing; a wrong then a right

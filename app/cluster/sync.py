@@ -72,8 +72,12 @@ class StateSync:
             if saved is not None:
                 with session.lock:
                     # Only a page the student has not touched yet takes the saved state.
-                    if session.state == ArmState.default() and not session.closed:
-                        session.set_state(saved)
+                    # (a lesson step it opened by itself is kept)
+                    here = session.state.lesson
+                    if session.state.replace(lesson=None) == ArmState.default() and (
+                        not session.closed
+                    ):
+                        session.set_state(saved.replace(lesson=here))
                         self.restored += 1
         session.add_view(_Saver(self, sid), draw=False)
         self.save(sid, session.state)

@@ -146,7 +146,6 @@ class Lecture:
         self.app.exercise_hold = self.exercise_hold
         self.app.lesson_arm = self.lesson_arm
         self.app.lesson_tab_ready = self.lesson_tab_ready
-        self.app.lesson_moved = self.lesson_moved
         self.mirror.start()
         self.app.on_session(self.join)
         on_room = getattr(self.app, "on_room", None)
@@ -298,30 +297,17 @@ class Lecture:
     # ------------------------------------------------------------------ publishing
 
     def publish(self, session: SessionAPI, state: ArmState) -> None:
-        """A presenter's session drew ``state``: it becomes the lecture's state."""
+        """A presenter's session drew ``state``: it becomes the lecture's state, with
+        the lesson step the state carries (``ArmState.lesson``; a robot room's page
+        carries none). A presenter window that has not yet been given the lecture's
+        state (it is still loading its own saved step) does not move the class's step."""
         follower = self._followers.get(session.client.client_id)
         if follower is not None and follower.mirroring:
             return  # a second presenter window being brought in step
-        position = lessons_link.position_of(session)
+        position: LessonPosition | bool | None = lessons_link.position_in(state)
+        if follower is None or follower.applied_version < 0:
+            position = False  # keep the class's step
         self.mirror.publish(state, position, source=session.client.client_id)
-
-    def lesson_moved(self, session: SessionAPI) -> None:
-        """``app.lesson_moved``: a lesson tab changed its lesson or step.
-
-        A presenter's own move is published at once, even when the arm stays as it
-        was (two steps may share a preset); a move the mirror made (bringing a second
-        presenter window in step) or one the lecture already has is not. Runs in the
-        tab's call, under the session's lock, so ``mirroring`` is read reliably.
-        """
-        client_id = session.client.client_id
-        if client_id not in self.presenters:
-            return
-        follower = self._followers.get(client_id)
-        if follower is None or follower.mirroring or follower.applied_version < 0:
-            return  # the mirror's own change, or not yet given the lecture's state
-        position = lessons_link.position_of(session)
-        if position != self.mirror.snapshot.lesson:
-            self.mirror.publish(session.state, position, source=client_id)
 
     def apply_lesson(self, session: SessionAPI, position: LessonPosition | None) -> None:
         """Mirror hook: open the presenter's lesson step in a follower's lesson tab."""

@@ -27,6 +27,7 @@ __all__ = [
     "catalogue_lessons",
     "personal_state",
     "pose_own_arm",
+    "position_in",
     "position_of",
     "refresh_hold",
     "tab_for",
@@ -47,15 +48,15 @@ def tab_for(session: SessionAPI) -> Any:
         return None
 
 
+def position_in(state: Any) -> LessonPosition | None:
+    """The lesson step a state carries (``ArmState.lesson``); None for a robot room's
+    state, whose page a lecture does not move through the lessons."""
+    return state.lesson if isinstance(state, ArmState) else None
+
+
 def position_of(session: SessionAPI) -> LessonPosition | None:
-    """Where the session is in the lessons: None when no lesson is open."""
-    tab = tab_for(session)
-    if tab is None or not getattr(tab, "active", False):
-        return None
-    lesson = getattr(tab, "lesson", None)
-    if lesson is None:
-        return None
-    return LessonPosition(str(lesson.lesson_id), int(getattr(tab, "step_index", 0)))
+    """Where the session is in the lessons (its state says): None when no lesson is open."""
+    return position_in(session.state)
 
 
 def apply_position(session: SessionAPI, position: LessonPosition | None) -> None:
@@ -114,10 +115,13 @@ def after_poll(session: SessionAPI, poll: Any, answer_of: Callable[[int, str], i
 
 
 def personal_state(session: SessionAPI, state: ArmState) -> ArmState:
-    """The presenter's ``state`` as this student draws it (their own lesson view options)."""
+    """The presenter's ``state`` as this student draws it (their own lesson view options).
+    Without a lesson tab the page shows no lesson step, and its state says so."""
     tab = tab_for(session)
     own = getattr(tab, "personal_state", None)
-    return own(state) if callable(own) else state
+    if callable(own):
+        return own(state)
+    return state.replace(lesson=None) if isinstance(state, ArmState) else state
 
 
 def answer_uuids(session: SessionAPI) -> frozenset[str]:

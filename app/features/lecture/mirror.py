@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from typing import Any, Protocol
 
 from app.features.robot.model import RobotState
-from app.state import ArmState
+from app.state import ArmState, LessonPosition
 
 __all__ = ["Follower", "LectureSnapshot", "LessonPosition", "Mirror", "MirroredState"]
 
@@ -42,14 +42,6 @@ log = logging.getLogger(__name__)
 SEND_WAIT_S = 0.05
 """The longest the mirror waits for one follower's window to go out (a slow socket)."""
 SEND_POLL_S = 0.0002
-
-
-@dataclass(frozen=True)
-class LessonPosition:
-    """Where a lesson is: the lesson id (file stem, e.g. ``03_inertia_tensor``) and step."""
-
-    lesson_id: str
-    step: int  # 0-based
 
 
 @dataclass(frozen=True)
@@ -236,6 +228,9 @@ class Mirror:
             old = self._snapshot
             new_state = old.state if state is None else state
             new_lesson = old.lesson if lesson is False else lesson
+            if isinstance(new_state, ArmState) and new_state.lesson != new_lesson:
+                # the 2-link house's state carries its lesson step: one value, not two
+                new_state = new_state.replace(lesson=new_lesson)
             if new_state == old.state and new_lesson == old.lesson:
                 return old
             assert new_lesson is None or isinstance(new_lesson, LessonPosition)

@@ -89,6 +89,7 @@ from app.features.lessons.step_state import (
 from app.features.lessons.student_id import LOCAL_STORAGE_TIMEOUTS_S, STORAGE_KEY, browser_id
 from app.features.lessons.widgets import LEAVE_LABEL, LessonWidgets
 from app.protocols import LabAPI, SessionAPI
+from app.state import LessonPosition
 from app.views.inertia import InertiaBoxView
 from app.views.panels import VALUES_HIDDEN_OPTION
 from app.viser_compat import handle_uuid
@@ -339,9 +340,17 @@ class LessonTab(LessonWidgets):
                 self._save(lambda: self.store.set_position(sid, lesson.lesson_id, index))
             preset = self.instance.preset if self.instance is not None else step.preset
             hide = self._must_hide(step)
+            here = LessonPosition(lesson.lesson_id, index)
             with self.session.batch():
-                if not elsewhere:
-                    self.session.apply(lambda s: apply_preset_to_state(s, preset, hide_values=hide))
+                # the step goes into the state with its preset: one change, one redraw
+                if elsewhere:
+                    self.session.apply(lambda s: s.replace(lesson=here))
+                else:
+                    self.session.apply(
+                        lambda s: apply_preset_to_state(s, preset, hide_values=hide).replace(
+                            lesson=here
+                        )
+                    )
                 self._render_step(step, record.last_answer if record else "")
                 self._refresh_list()
             if (
@@ -351,7 +360,6 @@ class LessonTab(LessonWidgets):
                 and not self._is_held()
             ):
                 self._check_async(record.last_answer, self._token, save=False)
-            self._moved()
 
     def _in_lecture(self) -> bool:
         config = getattr(self.session, "config", None)
@@ -527,14 +535,15 @@ class LessonTab(LessonWidgets):
                 self._save(lambda: self.store.set_lesson_active(sid, False))
             with self.session.batch():
                 self.panel.visible = False
-                self._show_values()
                 self.back_button.visible = self.lesson is not None
-            self._moved()
-
-    def _moved(self) -> None:
-        """Tell a lecture (``app.lesson_moved``) that the lesson or step shown changed:
-        a presenter's move is published at once, no one polls the tab."""
-        self._tell_app("lesson_moved")
+                # the numbers back and the state out of the lesson: one change
+                self.session.apply(
+                    lambda s: (
+                        s.replace(view=s.view.with_option(VALUES_HIDDEN_OPTION, False), lesson=None)
+                        if s.view.option(VALUES_HIDDEN_OPTION, False)
+                        else s.replace(lesson=None)
+                    )
+                )
 
     def _tell_app(self, hook: str) -> None:
         """Call the app's hook ``hook(session)`` if a feature (the lecture) set one."""
