@@ -30,7 +30,6 @@ from app.physics.rnea import (
     _cross,
     forward_kinematics,
     newton_euler,
-    newton_euler_recursion,
 )
 from app.physics.serial import SerialArm
 from app.physics.states import parse_state, parse_states
@@ -898,57 +897,131 @@ def split_with_wrenches(
 def _wrenches(
     arm: SerialArm, kin: Kinematics, QD: np.ndarray, QDD: np.ndarray
 ) -> tuple[tuple[LinkWrench, ...], np.ndarray]:
-    """The free-body diagrams of one state from its poses ``kin``, and tau (n,)."""
-    # the true accelerations (no base acceleration); gravity is added as the weight
-    rec = newton_euler_recursion(arm, kin, QD[:, None], QDD[:, None], None)
-    g = np.asarray(arm.gravity)
-    p = kin.p[:, :, 0].T  # (n, 3)
-    c = kin.c[:, :, 0].T
-    b = kin.b[:, :, 0].T
-    omega = rec.omega[:, :, 0].T
-    omega_dot = rec.omega_dot[:, :, 0].T
-    a_c = rec.v_dot_com[:, :, 0].T
-    inertia = kin.inertia[:, :, :, 0].transpose(2, 0, 1)  # (n, 3, 3)
-    # inward again with the weights: f_{i-1,i} = sum_{k>=i} m_k (vdot_ck - g), and the
-    # moments about joint i
-    masses = np.array([link.mass for link in arm.links])
-    F = masses[:, None] * (a_c - g)
-    gyro = -_rows_cross(omega, np.einsum("iab,ib->ia", inertia, omega))
-    alpha = -np.einsum("iab,ib->ia", inertia, omega_dot)
-    p_end = np.vstack([p[1:], kin.p_tip[:, 0][None, :]])
-    f_in = np.cumsum(F[::-1], axis=0)[::-1]
-    # eq. (3) about joint i, unrolled: N_{i-1,i} = sum_{k>=i} [(c_k - p_i) x m_k (vdot_ck - g)
-    #   - inertial torque_k]; summed about the origin, then moved to p_i
-    n_origin = np.cumsum((_rows_cross(c, F) - alpha - gyro)[::-1], axis=0)[::-1]
-    n_in = n_origin - _rows_cross(p, f_in)
-    zero = np.zeros((1, 3))
-    # every field of every link in one read-only block: link i's vectors are views
-    # into it (no copy per vector), and nobody can change a diagram once drawn
-    block = np.stack(
-        [
-            p, p_end, c, omega, omega_dot, a_c, f_in, n_in,
-            np.vstack([-f_in[1:], zero]), np.vstack([-n_in[1:], zero]),
-            masses[:, None] * g, -masses[:, None] * a_c, alpha + gyro, b, gyro,
-        ]
-    )  # fmt: skip
+    """The free-body diagrams of one state from its poses ``kin``, and tau (n,).
+
+    The lecture's recursion (eqs. 1-10) for one state, on plain floats: numpy's fixed
+    cost per call is larger than the arithmetic on n 3-vectors, and the batched
+    recursion of ``app.physics.rnea`` would spend it some forty times. Outward:
+    omega_i, omega_dot_i, the joint's and the centroid's accelerations (no base
+    acceleration: gravity enters as the weight). Inward: f_{i-1,i} = sum_{k>=i}
+    m_k (vdot_ck - g), and N_{i-1,i} about joint i, from the moments about the
+    origin (eq. 3 unrolled). The tests hold every field against Pinocchio.
+    """
+    P = kin.p[:, :, 0].T.tolist()  # joint origins p_i, world frame
+    C = kin.c[:, :, 0].T.tolist()  # centroids c_i
+    B = kin.b[:, :, 0].T.tolist()  # joint axes b_i
+    inertia = kin.inertia[:, :, :, 0].transpose(2, 0, 1).tolist()  # I_i about c_i, world
+    tip = kin.p_tip[:, 0].tolist()
+    gx, gy, gz = (float(v) for v in arm.gravity)
+    links = arm.links
+    n = len(links)
+    qd, qdd = QD.tolist(), QDD.tolist()
+    omegas, omega_dots, accels = [], [], []
+    wx = wy = wz = 0.0  # omega_{i-1}
+    ax_ = ay = az = 0.0  # omega_dot_{i-1}
+    jx = jy = jz = 0.0  # acceleration of joint i-1's origin
+    px = py = pz = 0.0  # p_{i-1}
+    for i, link in enumerate(links):
+        bx, by, bz = B[i]
+        x, y, z = P[i]
+        rx, ry, rz = x - px, y - py, z - pz  # r_i = p_i - p_{i-1}
+        # joint i's origin moves with link i-1: a_i = a_{i-1} + wd x r + w x (w x r)
+        cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # w x r
+        jx += ay * rz - az * ry + wy * cz - wz * cy
+        jy += az * rx - ax_ * rz + wz * cx - wx * cz
+        jz += ax_ * ry - ay * rx + wx * cy - wy * cx
+        if link.revolute:
+            s1, s2 = qd[i], qdd[i]
+            # omega_dot_i = omega_dot_{i-1} + b qdd + omega_{i-1} x b qd
+            ax_ += bx * s2 + (wy * bz - wz * by) * s1
+            ay += by * s2 + (wz * bx - wx * bz) * s1
+            az += bz * s2 + (wx * by - wy * bx) * s1
+            wx, wy, wz = wx + bx * s1, wy + by * s1, wz + bz * s1
+        else:
+            # sliding along b: + b dd + 2 omega_{i-1} x b d
+            s1, s2 = 2.0 * qd[i], qdd[i]
+            jx += bx * s2 + (wy * bz - wz * by) * s1
+            jy += by * s2 + (wz * bx - wx * bz) * s1
+            jz += bz * s2 + (wx * by - wy * bx) * s1
+        dx, dy, dz = C[i][0] - x, C[i][1] - y, C[i][2] - z  # c_i - p_i
+        cx, cy, cz = wy * dz - wz * dy, wz * dx - wx * dz, wx * dy - wy * dx  # w x d
+        accels.append(
+            (
+                jx + ay * dz - az * dy + wy * cz - wz * cy,
+                jy + az * dx - ax_ * dz + wz * cx - wx * cz,
+                jz + ax_ * dy - ay * dx + wx * cy - wy * cx,
+            )
+        )
+        omegas.append((wx, wy, wz))
+        omega_dots.append((ax_, ay, az))
+        px, py, pz = x, y, z
+    fields: list[tuple[Any, ...]] = []  # per link, from the tip inward
+    taus = [0.0] * n
+    fx = fy = fz = 0.0  # f_{i,i+1}, summed inward
+    mx = my = mz = 0.0  # the moments about the origin, summed inward
+    for i in range(n - 1, -1, -1):
+        link = links[i]
+        m = link.mass
+        vx, vy, vz = accels[i]
+        Fx, Fy, Fz = m * (vx - gx), m * (vy - gy), m * (vz - gz)
+        (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = inertia[i]
+        wx, wy, wz = omegas[i]
+        ax_, ay, az = omega_dots[i]
+        lx, ly, lz = (  # I omega
+            i00 * wx + i01 * wy + i02 * wz,
+            i10 * wx + i11 * wy + i12 * wz,
+            i20 * wx + i21 * wy + i22 * wz,
+        )
+        gyro = (-(wy * lz - wz * ly), -(wz * lx - wx * lz), -(wx * ly - wy * lx))
+        alpha = (  # -I omega_dot
+            -(i00 * ax_ + i01 * ay + i02 * az),
+            -(i10 * ax_ + i11 * ay + i12 * az),
+            -(i20 * ax_ + i21 * ay + i22 * az),
+        )
+        x, y, z = P[i]
+        cx, cy, cz = C[i]
+        if i + 1 < n:  # what link i+1 exerts: -f_{i,i+1}, and -N_{i,i+1} about p_{i+1}
+            qx, qy, qz = P[i + 1]
+            out_f = (-fx, -fy, -fz)
+            out_n = (
+                -(mx - (qy * fz - qz * fy)),
+                -(my - (qz * fx - qx * fz)),
+                -(mz - (qx * fy - qy * fx)),
+            )
+        else:
+            out_f = out_n = (0.0, 0.0, 0.0)
+        fx, fy, fz = fx + Fx, fy + Fy, fz + Fz
+        mx += cy * Fz - cz * Fy - alpha[0] - gyro[0]
+        my += cz * Fx - cx * Fz - alpha[1] - gyro[1]
+        mz += cx * Fy - cy * Fx - alpha[2] - gyro[2]
+        nx, ny, nz = mx - (y * fz - z * fy), my - (z * fx - x * fz), mz - (x * fy - y * fx)
+        bx, by, bz = B[i]
+        taus[i] = bx * nx + by * ny + bz * nz if link.revolute else bx * fx + by * fy + bz * fz
+        end = P[i + 1] if i + 1 < n else tip
+        fields.append(
+            (
+                P[i], end, C[i], omegas[i], omega_dots[i], accels[i], (fx, fy, fz),
+                (nx, ny, nz), out_f, out_n, (m * gx, m * gy, m * gz),
+                (-m * vx, -m * vy, -m * vz),
+                (alpha[0] + gyro[0], alpha[1] + gyro[1], alpha[2] + gyro[2]), B[i], gyro,
+            )
+        )  # fmt: skip
+    # every field of every link in one read-only block (15, n, 3): link i's vectors are
+    # views into it, and nobody can change a diagram once drawn
+    block = np.array(fields[::-1]).transpose(1, 0, 2)
     block.flags.writeable = False
-    taus = np.where(
-        np.array([link.revolute for link in arm.links]),
-        (b * n_in).sum(axis=1),
-        (b * f_in).sum(axis=1),
-    )
     out = []
-    for i, link in enumerate(arm.links):
+    for i, link in enumerate(links):
         v = block[:, i]
         out.append(
             LinkWrench(
                 i + 1, v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10],
                 v[11], v[12], axis=v[13],
                 joint_type="revolute" if link.revolute else "prismatic",
-                tau=float(taus[i]), gyroscopic_torque=v[14],
+                tau=taus[i], gyroscopic_torque=v[14],
             )
         )  # fmt: skip
-    return tuple(out), taus
+    return tuple(out), np.array(taus)
 
 
 def _rows_cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -213,6 +213,20 @@ HIDDEN_NOTE = (
 )
 
 
+@lru_cache(maxsize=256)
+def _joint_head(arm: SerialArm, i: int, hidden: frozenset[str]) -> str:
+    """Joint i's block up to its rows: the heading and eq. 13's formula (static)."""
+    kind = arm.joint_types[i - 1]
+    letter = "d" if kind == "prismatic" else "θ"
+    name = html.escape(arm.joint_names[i - 1])
+    return (
+        f'<div class="rdl" data-testid="ledger-joint{i}">'
+        f'<div class="rdl-head"><b>τ<sub>{i}</sub> at joint {i}</b>'
+        f"<span>{name}, {html.escape(kind)}, {torque_unit(kind)}</span></div>"
+        f'<div class="rdl-formula rdl-eq13">{_formula(i, letter, hidden)}</div>'
+    )
+
+
 def render_ledger(state: RobotState, derived: RobotDerived) -> str:
     """One block per joint: eq. 13's formula, the five groups with bars, and the total."""
     arm = state.arm
@@ -222,9 +236,6 @@ def render_ledger(state: RobotState, derived: RobotDerived) -> str:
     columns = {term: getattr(split, term).tolist() for term in (*TERMS, "total")}
     blocks: list[str] = []
     for i in range(1, arm.n + 1):
-        kind = arm.joint_types[i - 1]
-        unit = torque_unit(kind)
-        letter = "d" if kind == "prismatic" else "θ"
         rows: list[str] = []
         for term in (*TERMS, "total"):
             value = columns[term][i - 1]
@@ -247,15 +258,7 @@ def render_ledger(state: RobotState, derived: RobotDerived) -> str:
                     rows.append(
                         f'<div class="rdl-sub rdl-wrap{" rdl-dim" if dim else ""}">{sub}</div>'
                     )
-        name = html.escape(arm.joint_names[i - 1])
-        blocks.append(
-            f'<div class="rdl" data-testid="ledger-joint{i}">'
-            f'<div class="rdl-head"><b>τ<sub>{i}</sub> at joint {i}</b>'
-            f"<span>{name}, {html.escape(kind)}, {unit}</span></div>"
-            f'<div class="rdl-formula rdl-eq13">{_formula(i, letter, hidden)}</div>'
-            + "".join(rows)
-            + "</div>"
-        )
+        blocks.append(_joint_head(arm, i, hidden) + "".join(rows) + "</div>")
     note = (
         '<div class="rdl rdl-note">h<sub>ijk</sub> are the symmetric coefficients '
         "½(∂H<sub>ij</sub>/∂q<sub>k</sub> + ∂H<sub>ik</sub>/∂q<sub>j</sub> − "
