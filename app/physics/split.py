@@ -9,7 +9,10 @@ with h_ijk the Christoffel symbols of the first kind, symmetric in j and k. The 
 itself is one Newton-Euler pass at the given state; H, G and h_ijk come from passes
 with unit accelerations and rates (see ``app.physics.rnea``; ``_split_by_passes`` runs
 them literally). ``term_split`` evaluates those passes for every unit vector at once in
-their Jacobian form (``_coefficients``), which the tests hold equal to the passes. The
+their Jacobian form (``_coefficients``), which the tests hold equal to the passes; one
+state of a spatial arm takes ``_split_one``: the recursion of eqs. 1-10 on plain floats
+(which also gives the free-body diagrams, ``split_with_wrenches``) and the same Jacobian
+form as n x n matrix products (``_coefficients_one``). The
 lecture's 2-link arm (``SerialArm.planar`` with n = 2) takes the generated closed form,
 ``torque_terms``. Arms whose joints all turn about world z (every ``SerialArm.planar``,
 and planar URDFs) take the same Jacobian form written out in two dimensions
@@ -26,6 +29,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from app.physics.rnea import (
+    _LEVI_CIVITA,
     Kinematics,
     _cross,
     forward_kinematics,
@@ -180,6 +184,8 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
         h = _christoffel_2link(arm, Q[0] if single else Q)
         _readonly(h)
         return SplitTerms(*t, christoffel=h)
+    if single:
+        return _split_one(arm, Q[0], QD[0], QDD[0])[0]
     return _split(arm, Q, QD, QDD, single)
 
 
@@ -344,12 +350,15 @@ def _coefficients(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.
     H += np.einsum("ain,aijn->ijn", w, Icw)
     # translational part of dH_ij/dq_k: A_kij + A_kji, with A_kij = w_lo . X_hi,j
     # (lo, hi = min, max of k, i) and X_aj = sum_l m_l Jv_la x Jv_lj, antisymmetric
-    X = np.zeros((3, n, n, N))
-    if n > 1:
-        ra, rj = c["pair_a"], c["pair_j"]  # the pairs a < j
-        Xu = _cross(mJv[:, :, ra], Jv[:, :, rj]).sum(axis=1)  # (3, pairs, N)
-        X[:, ra, rj] = Xu
-        X[:, rj, ra] = -Xu
+    if N == 1:  # one state: one contraction with the Levi-Civita symbol is cheapest
+        X = np.einsum("xyz,ylan,zlbn->xabn", _LEVI_CIVITA, mJv, Jv)
+    else:  # a batch: the pairs a < j only, then the antisymmetric copy
+        X = np.zeros((3, n, n, N))
+        if n > 1:
+            ra, rj = c["pair_a"], c["pair_j"]
+            Xu = _cross(mJv[:, :, ra], Jv[:, :, rj]).sum(axis=1)  # (3, pairs, N)
+            X[:, ra, rj] = Xu
+            X[:, rj, ra] = -Xu
     E = np.einsum("akn,aijn->kijn", w, X)  # w_k . X_ij; A_kij = E_lo,hi,j
     D = E * c["le"] + (E * c["lt"]).transpose(1, 0, 2, 3)
     # rotational part: -(B_kij + B_kji)
@@ -360,6 +369,100 @@ def _coefficients(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.
     h -= dH
     h *= 0.5
     return H, G, h
+
+
+def _coefficients_one(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``_coefficients`` for one state, with the state axis dropped: H (n, n), G (n,)
+    and h_ijk (n, n, n). The same formulas, written as products of n x n matrices
+    (numpy's fixed cost per call outweighs the arithmetic at this size)."""
+    c = _jacobian_constants(arm)
+    n = arm.n
+    b = kin.b[:, :, 0].T  # (n, 3)
+    p = kin.p[:, :, 0].T
+    com = kin.c[:, :, 0].T
+    rev = c["rev"][:, 0]
+    below = c["below"][:, :, 0]  # [j <= l]
+    w = b * rev[:, None]  # the rotational Jacobian columns w_j
+    d = com[:, None, :] - p[None, :, :]  # d[l, j] = c_l - p_j
+    w0, w1, w2 = w[None, :, 0], w[None, :, 1], w[None, :, 2]
+    d0, d1, d2 = d[..., 0], d[..., 1], d[..., 2]
+    # Jv[l, j] = w_j x (c_l - p_j) + (1 - sigma_j) b_j, zero for j > l: per component
+    J = np.stack((w1 * d2 - w2 * d1, w2 * d0 - w0 * d2, w0 * d1 - w1 * d0))  # (3, l, j)
+    if c["has_prismatic"]:
+        J += (b * c["pri"]).T[:, None, :]
+    J *= below
+    mJ = J * c["mass"][:, 0, 0][None, :, None]
+    # H_ij = sum_l m_l Jv_li . Jv_lj, G_j = -g . sum_l m_l Jv_lj
+    H = mJ[0].T @ J[0] + mJ[1].T @ J[1] + mJ[2].T @ J[2]
+    G = -(c["g"] @ mJ.sum(axis=1))
+    # + w_i . Ic_max(i,j) w_j, Ic_k = sum_{l >= k} I_l
+    inertia = kin.inertia[:, :, :, 0].transpose(2, 0, 1)  # (n, 3, 3)
+    Ic = np.cumsum(inertia[::-1], axis=0)[::-1]
+    Icw = (Ic[c["hi"]] @ w[None, :, :, None])[..., 0]  # (i, j, 3): Ic_max(i,j) w_j
+    H += (Icw * w[:, None, :]).sum(axis=2)
+    # X_aj = sum_l m_l Jv_la x Jv_lj (antisymmetric), E_kij = w_k . X_ij
+    X = np.stack(
+        (
+            mJ[1].T @ J[2] - mJ[2].T @ J[1],
+            mJ[2].T @ J[0] - mJ[0].T @ J[2],
+            mJ[0].T @ J[1] - mJ[1].T @ J[0],
+        ),
+        axis=2,
+    )  # (a, j, 3)
+    E = (X.reshape(n * n, 3) @ w.T).T.reshape(n, n, n)  # E[k, i, j]
+    le, lt = c["le"][:, :, 0, 0], c["lt"][:, :, 0, 0]
+    D = E * le[:, :, None] + (E * lt[:, :, None]).transpose(1, 0, 2)
+    # rotational part: -(B_kij + B_kji), B_kij = [i <= k] (w_k x w_i) . Ic_max(k,j) w_j
+    wk, wi = w[:, None, :], w[None, :, :]
+    ww = (
+        np.stack(
+            (
+                wk[..., 1] * wi[..., 2] - wk[..., 2] * wi[..., 1],
+                wk[..., 2] * wi[..., 0] - wk[..., 0] * wi[..., 2],
+                wk[..., 0] * wi[..., 1] - wk[..., 1] * wi[..., 0],
+            ),
+            axis=2,
+        )
+        * below[:, :, None]
+    )  # (k, i, 3)
+    D -= ww @ Icw.transpose(0, 2, 1)  # [k, i, j] = (w_k x w_i) . Icw[k, j]
+    dH = D + D.transpose(0, 2, 1)  # dH[k, i, j] = dH_ij / dq_k
+    h = dH.transpose(1, 2, 0) + dH.transpose(1, 0, 2)
+    h -= dH
+    h *= 0.5
+    return H, G, h
+
+
+def _assemble_one(
+    total: np.ndarray,
+    H: np.ndarray,
+    G: np.ndarray,
+    h: np.ndarray,
+    qd: np.ndarray,
+    qdd: np.ndarray,
+) -> SplitTerms:
+    """``_assemble`` for one state (no state axis)."""
+    n = len(qd)
+    inertial = np.diagonal(H) * qdd
+    coupling = H @ qdd - inertial
+    centripetal = h.reshape(n, n * n)[:, :: n + 1] @ (qd * qd)  # h_ijj
+    C = (h.reshape(n * n, n) @ qd).reshape(n, n) @ qd
+    coriolis = C - centripetal
+    G = np.array(G)
+    out = [inertial, coupling, centripetal, coriolis, G, np.array(total), H, C, G, h]
+    _readonly(*out)
+    return SplitTerms(*out)
+
+
+def _split_one(
+    arm: SerialArm, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> tuple[SplitTerms, Kinematics, tuple[LinkWrench, ...]]:
+    """One state of a spatial arm: the poses, the recursion of eqs. 1-10 (the
+    diagrams, and tau_i = b_i . N_i of eq. 6) and H, G, h_ijk in their Jacobian form."""
+    kin = forward_kinematics(arm, q[None, :])
+    links, taus = _wrenches(arm, kin, qd, qdd)
+    H, G, h = _coefficients_one(arm, kin)
+    return _assemble_one(taus, H, G, h, qd, qdd), kin, links
 
 
 def _split(
@@ -883,15 +986,12 @@ def split_with_wrenches(
     if not single:
         raise ValueError(f"split_with_wrenches takes one state of shape ({n},)")
     Q, QD, QDD = (np.asarray(v, dtype=np.float64) for v in values)
-    kin = forward_kinematics(arm, Q[None, :])
-    links, taus = _wrenches(arm, kin, QD, QDD)
     kind, _k = arm._cache.get("route") or _route(arm)  # type: ignore[attr-defined]
     if kind == "general":
-        H, G, h = _coefficients(arm, kin)
-        split = _assemble(taus[:, None], H, G, h, QD[:, None], QDD[:, None], True)
-    else:
-        split = term_split(arm, Q, QD, QDD)
-    return split, kin, links
+        return _split_one(arm, Q, QD, QDD)
+    kin = forward_kinematics(arm, Q[None, :])
+    links, _taus = _wrenches(arm, kin, QD, QDD)
+    return term_split(arm, Q, QD, QDD), kin, links
 
 
 def _wrenches(

@@ -139,12 +139,11 @@ def _rate(value: float, power: int = 1) -> str:
 def _substitution(i: int, term: str, state: RobotState, derived: RobotDerived) -> str:
     """The group with today's numbers (HTML), e.g. H12 q̈2 + H13 q̈3 = 0.41 × 1 + ..."""
     n = state.arm.n
-    H = derived.split.H
-    h = derived.split.christoffel
     a = i - 1
     x = " × "
     if term == "gravity":
         return f"<i>G</i><sub>{i}</sub> = {fmt(float(derived.split.G[a]))}"
+    H = derived.split.H
     if term == "inertial":
         return (
             f"<i>H</i><sub>{i}{i}</sub> q̈<sub>{i}</sub> = "
@@ -152,6 +151,7 @@ def _substitution(i: int, term: str, state: RobotState, derived: RobotDerived) -
         )
     if n > EXPANDED_UP_TO:
         return ""
+    h = derived.split.christoffel
     products: list[str] = []
     if term == "coupling":
         products = [

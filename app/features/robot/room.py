@@ -110,22 +110,19 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
     from app.views.mathml import fmt
 
     links = derived.links
-
-    def stack(name: str) -> np.ndarray:
-        return np.array([getattr(w, name) for w in links])
-
+    # one array of the vectors the check needs, (10, n, 3)
+    (f_in, f_out, c, weight, inertial_force, n_in, n_out, p_joint, p_end, torque) = np.array(
+        [
+            (w.f_in, w.f_out, w.p_com, w.weight, w.inertial_force, w.n_in, w.n_out, w.p_joint,
+             w.p_end, w.inertial_torque)
+            for w in links
+        ]
+    ).transpose(1, 0, 2)  # fmt: skip
     # eq. 1: f_in + f_out + m g − m v̇_c = 0; eq. 3: the moments about C_i add up to 0
-    f_in, f_out, c = stack("f_in"), stack("f_out"), stack("p_com")
-    forces = f_in + f_out + stack("weight") + stack("inertial_force")
-    moments = (
-        stack("n_in")
-        + stack("n_out")
-        + _cross(stack("p_joint") - c, f_in)
-        + _cross(stack("p_end") - c, f_out)
-        + stack("inertial_torque")
-    )
-    force_error = np.sqrt((forces**2).sum(axis=1))
-    moment_error = np.sqrt((moments**2).sum(axis=1))
+    forces = f_in + f_out + weight + inertial_force
+    moments = n_in + n_out + _cross(p_joint - c, f_in) + _cross(p_end - c, f_out) + torque
+    force_error = np.sqrt((forces**2).sum(axis=1)).tolist()
+    moment_error = np.sqrt((moments**2).sum(axis=1)).tolist()
     rows = []
     for k, w in enumerate(links):
         i = w.index
