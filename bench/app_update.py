@@ -18,10 +18,13 @@ and arm6 (n = 6), next to the 2-link house (n = 2), in one run: each room's upda
 is RobotRoom.set_state (term_split, forward kinematics, the free-body vectors,
 the meshes' poses, the ledger, matrices and balance panels) plus the encode.
 
-The client is a raw websocket in this process that reads every window and drops it
-undecoded (``RawViserClient(decode=False)``): a browser decodes on its own machine, and
-a client that decoded here would take the measured thread's GIL for that (with it the
-robot room's recompute read 0.9 ms where the same call alone takes 0.24 ms).
+The client is a raw websocket in a process of its own (``ExternalClient``) that reads
+every window and drops it undecoded (``RawViserClient(decode=False)``): a browser reads
+and decodes on its own machine, and a client in this process would add its reading to
+the process's CPU and take the measured thread's GIL for it (a decoding client here
+made the robot room's recompute read 0.9 ms where the same call alone took 0.24 ms).
+The lessons load (sympy, seconds of CPU) on a thread of their own; the 2-link part
+waits for them, so that neither part measures a server that is still starting.
 
 Usage: python bench/app_update.py [--updates N] [--no-features] [--arms]
 Target: the app's update + encode median under 2 ms (at n = 6 too).
@@ -43,7 +46,6 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 import msgspec  # noqa: E402
 import zstandard  # noqa: E402
-from browser_support import RawViserClient  # noqa: E402
 
 from app.config import AppConfig  # noqa: E402
 from app.physics import torque_terms  # noqa: E402
@@ -75,6 +77,35 @@ class Capture:
         inner = msgspec.msgpack.encode({"messages": dicts, "binaryBufferLengths": ()})
         self.messages.clear()
         return len(self.zstd.compress(inner)) + sum(b.nbytes for b in buffers)
+
+
+class ExternalClient:
+    """A raw websocket client in a process of its own that reads every window and
+    drops it (``RawViserClient(decode=False)``), so that the CPU this process spends
+    is the server's alone: a browser reads on its own machine."""
+
+    def __init__(self, url: str) -> None:
+        import subprocess
+
+        code = (
+            "import sys; sys.path.insert(0, sys.argv[1]); "
+            "from browser_support import RawViserClient; "
+            "c = RawViserClient(sys.argv[2], decode=False); sys.stdin.read(); c.close()"
+        )
+        self.proc = subprocess.Popen(
+            [sys.executable, "-c", code, str(ROOT / "tests"), url],
+            stdin=subprocess.PIPE,
+            text=True,
+        )
+
+    def close(self) -> None:
+        """Let the client close its socket and exit."""
+        assert self.proc.stdin is not None
+        self.proc.stdin.close()
+        try:
+            self.proc.wait(timeout=10)
+        except Exception:
+            self.proc.kill()
 
 
 def median_ms(samples: list[float]) -> float:
@@ -112,7 +143,7 @@ def room_updates(name: str, updates: int) -> tuple[float, float, float, int, flo
 
     app = start(AppConfig(port=0, verbose=False, arm=name, features=()))
     app.wait_ready()
-    client = RawViserClient(app.url, decode=False)  # see the module's docstring
+    client = ExternalClient(app.url)  # see the module's docstring
     try:
         deadline = time.monotonic() + 60
         while not app.rooms and time.monotonic() < deadline:
@@ -200,7 +231,12 @@ def main_two_link(args: argparse.Namespace) -> int:
     config = AppConfig(port=0, verbose=False, features=() if args.no_features else None)
     app = start(config)
     app.wait_ready()
-    client = RawViserClient(app.url, decode=False)  # see the module's docstring
+    # the lessons load (sympy, seconds of CPU) on a thread of their own: measure the
+    # steady state of a server whose lessons are there, not the minutes after start
+    loader = getattr(app, "lessons_loader", None)
+    if loader is not None:
+        loader.join(timeout=120)
+    client = ExternalClient(app.url)  # see the module's docstring
     try:
         deadline = time.monotonic() + 60
         while not app.sessions and time.monotonic() < deadline:
