@@ -489,3 +489,26 @@ def test_a_bad_torque_law_is_refused_by_name(lab: LabApp) -> None:
         assert room._plot_joint == 1
     finally:
         client.close()
+
+
+def test_a_slider_move_rewrites_the_ledger_rows_and_not_the_formulas() -> None:
+    from app.features.robot.panels import ledger_parts
+
+    arm = load_robot("arm6")
+    state = RobotState.default(arm)
+    parts = ledger_parts(state, recompute_robot(state))
+    assert len(parts) == 1 + 2 * arm.n
+    assert render_ledger(state, recompute_robot(state)) == "".join(parts)
+    moved = state.replace(q=(state.q[0], state.q[1] + 0.3, *state.q[2:]))  # the shoulder
+    after = ledger_parts(moved, recompute_robot(moved))
+    heads = [0, *range(1, 2 * arm.n, 2)]  # the style and each joint's heading and formula
+    rows = list(range(2, 2 * arm.n + 1, 2))
+    assert all(parts[k] == after[k] for k in heads)
+    assert all("<math" in parts[k] for k in heads[1:]) and not any(
+        "<math" in p for p in after[2::2]
+    )
+    assert all(parts[k] != after[k] for k in rows)  # every torque depends on q2
+    # hiding a term dims it in the formula: the heads change then
+    hidden = moved.replace(visible_terms=moved.visible_terms - {"coriolis"})
+    again = ledger_parts(hidden, recompute_robot(hidden))
+    assert all(again[k] != after[k] for k in heads[1:])

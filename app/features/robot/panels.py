@@ -46,6 +46,7 @@ from app.views.mathml import (
 from app.views.palette import TERM_COLOURS
 
 __all__ = [
+    "ledger_parts",
     "render_ledger",
     "render_matrices",
     "render_state",
@@ -215,28 +216,32 @@ HIDDEN_NOTE = (
 
 @lru_cache(maxsize=256)
 def _joint_head(arm: SerialArm, i: int, hidden: frozenset[str]) -> str:
-    """Joint i's block up to its rows: the heading and eq. 13's formula (static)."""
+    """Joint i's heading and eq. 13's formula: static MathML, drawn in an element of
+    its own so that a change of state does not lay the formula out again."""
     kind = arm.joint_types[i - 1]
     letter = "d" if kind == "prismatic" else "θ"
     name = html.escape(arm.joint_names[i - 1])
     return (
-        f'<div class="rdl" data-testid="ledger-joint{i}">'
+        f'<div class="rdl rdl-top" data-testid="ledger-joint{i}">'
         f'<div class="rdl-head"><b>τ<sub>{i}</sub> at joint {i}</b>'
         f"<span>{name}, {html.escape(kind)}, {torque_unit(kind)}</span></div>"
-        f'<div class="rdl-formula rdl-eq13">{_formula(i, letter, hidden)}</div>'
+        f'<div class="rdl-formula rdl-eq13">{_formula(i, letter, hidden)}</div></div>'
     )
 
 
-def render_ledger(state: RobotState, derived: RobotDerived) -> str:
-    """One block per joint: eq. 13's formula, the five groups with bars, and the total."""
+def ledger_parts(state: RobotState, derived: RobotDerived) -> tuple[str, ...]:
+    """The ledger as the room draws it, one HTML element each: a head (its style, and
+    the note while a lesson exercise hides numbers), then per joint the heading with
+    eq. 13's formula (static) and the five groups with bars and the total; the last
+    joint's rows end with the note on h_ijk and the bars' scale. 1 + 2n strings."""
     arm = state.arm
     hidden = frozenset(t for t in TERMS if not state.shows(t))
     scale = torque_scale(derived)
     split = derived.split
     columns = {term: getattr(split, term).tolist() for term in (*TERMS, "total")}
-    blocks: list[str] = []
+    parts = [_STYLE + (HIDDEN_NOTE if state.hidden else "")]
     for i in range(1, arm.n + 1):
-        rows: list[str] = []
+        rows: list[str] = [f'<div class="rdl rdl-bottom" data-testid="ledger-rows{i}">']
         for term in (*TERMS, "total"):
             value = columns[term][i - 1]
             dim = term in hidden
@@ -258,14 +263,21 @@ def render_ledger(state: RobotState, derived: RobotDerived) -> str:
                     rows.append(
                         f'<div class="rdl-sub rdl-wrap{" rdl-dim" if dim else ""}">{sub}</div>'
                     )
-        blocks.append(_joint_head(arm, i, hidden) + "".join(rows) + "</div>")
-    note = (
+        rows.append("</div>")
+        parts += (_joint_head(arm, i, hidden), "".join(rows))
+    parts[-1] += (
         '<div class="rdl rdl-note">h<sub>ijk</sub> are the symmetric coefficients '
         "½(∂H<sub>ij</sub>/∂q<sub>k</sub> + ∂H<sub>ik</sub>/∂q<sub>j</sub> − "
         "∂H<sub>jk</sub>/∂q<sub>i</sub>) (Christoffel symbols of the first kind), so "
         f"Coriolis sums j &lt; k with a factor 2. Bars: half width = {scale:g} N·m.</div>"
     )
-    return _STYLE + (HIDDEN_NOTE if state.hidden else "") + "".join(blocks) + note
+    return tuple(parts)
+
+
+def render_ledger(state: RobotState, derived: RobotDerived) -> str:
+    """One block per joint: eq. 13's formula, the five groups with bars, and the total
+    (``ledger_parts`` as one string)."""
+    return "".join(ledger_parts(state, derived))
 
 
 def _matrix(rows: list[list[str]]) -> str:

@@ -43,7 +43,7 @@ from app.features.robot.motion import (
     plot_series,
     render_motion,
 )
-from app.features.robot.panels import render_ledger, render_matrices, render_state, torque_unit
+from app.features.robot.panels import ledger_parts, render_matrices, render_state, torque_unit
 from app.features.robot.scene import ARROW_KINDS, RobotScene, _cross
 from app.physics import SerialArm
 from app.physics.serial_control import SerialControl
@@ -550,7 +550,11 @@ class RobotRoom:
         readouts = gui.add_panel()
         self.readouts = readouts
         with readouts.add_tab("Torques"):
-            self.ledger = gui.add_html(render_ledger(state, self._derived))
+            # one element per part (ledger_parts): a change rewrites the rows, and the
+            # formulas (MathML) only when the terms shown change
+            parts = ledger_parts(state, self._derived)
+            self.ledger = [gui.add_html(part) for part in parts]
+            self._ledger_drawn = list(parts)
         with readouts.add_tab("Matrices"):
             self.matrices = gui.add_html(render_matrices(state, self._derived))
         with readouts.add_tab("Free body"):
@@ -649,7 +653,10 @@ class RobotRoom:
         with client.atomic():
             self.scene_view.update(state, derived)
             # quick writes (app.viser_compat.wire): the same messages as the setters
-            set_content(self.ledger, render_ledger(state, derived))
+            for k, part in enumerate(ledger_parts(state, derived)):
+                if part != self._ledger_drawn[k]:
+                    set_content(self.ledger[k], part)
+                    self._ledger_drawn[k] = part
             set_content(self.matrices, render_matrices(state, derived))
             set_content(self.balance, render_balance(state, derived, self.scene_view))
             set_content(self.state_html, render_state(state, self.key))
