@@ -163,7 +163,7 @@ def test_batches_equal_single_states() -> None:
 @pytest.mark.parametrize("n", [1, 2, 3, 5, 6])
 def test_the_jacobian_form_equals_the_newton_euler_passes(n: int) -> None:
     """term_split's H, G, h_ijk (Jacobian form) equal the unit-rate and -acceleration passes."""
-    from app.physics.split import CHUNK, _split, _split_by_passes
+    from app.physics.split import CHUNK, _split, _split_by_passes, _split_one
 
     rng = np.random.default_rng(300 + n)
     for kind in ("spatial", "all prismatic", "planar"):
@@ -181,10 +181,14 @@ def test_the_jacobian_form_equals_the_newton_euler_passes(n: int) -> None:
             fast = _split(arm, Q, QD, QDD, N == 1)
             ref = _split_by_passes(arm, Q, QD, QDD, N == 1)
             scale = 1.0 + np.abs(ref.total).max() + np.abs(ref.H).max()
-            for name in fast._fields:
-                got, want = getattr(fast, name), getattr(ref, name)
-                assert got.shape == want.shape, name
-                _close(got, want, scale)
+            candidates = [fast]
+            if N == 1:  # and the one-state code that term_split takes for one state
+                candidates.append(_split_one(arm, Q[0], QD[0], QDD[0])[0])
+            for candidate in candidates:
+                for name in candidate._fields:
+                    got, want = getattr(candidate, name), getattr(ref, name)
+                    assert got.shape == want.shape, name
+                    _close(got, want, scale)
 
 
 @pytest.mark.parametrize("n", [1, 3, 4, 6])
@@ -443,7 +447,7 @@ def test_links_and_states_are_validated() -> None:
         term_split("arm", [0.0], [0.0], [0.0])  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="split_with_wrenches takes one state"):
         split_with_wrenches(arm, np.zeros((2, 3)), np.zeros(3), np.zeros(3))
-    with pytest.raises(ValueError, match="^qdd contains a non-finite"):
+    with pytest.raises(ValueError, match=r"^qdd contains a non-finite"):
         split_with_wrenches(arm, np.zeros(3), np.zeros(3), [0.0, np.nan, 0.0])
 
 
