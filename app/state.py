@@ -286,8 +286,9 @@ def _pair(name: str, value: Any) -> tuple[float, float]:
     return (finite_number(f"{name}[0]", a), finite_number(f"{name}[1]", b))
 
 
-MAX_LESSON_ID = 120
-"""Longest lesson id a position may name (the ids are file stems, e.g. ``03_inertia_tensor``)."""
+MAX_LESSON_ID = 255
+"""Longest lesson id a position may name: the ids are file stems (``03_inertia_tensor``),
+and no file system holds a longer file name."""
 
 
 @dataclass(frozen=True)

@@ -260,9 +260,10 @@ def test_the_lesson_position_in_the_state_is_checked() -> None:
     state = ArmState.default().replace(lesson=here)
     assert state.lesson == here and state != ArmState.default()
     assert state.replace(lesson=None) == ArmState.default()
+    assert LessonPosition("01_" + "a" * 252, 0).lesson_id  # the longest file stem
     for lesson_id, step, field in [
         ("", 0, "lesson_id"),
-        ("x" * 121, 0, "lesson_id"),
+        ("x" * 256, 0, "lesson_id"),
         ("a", -1, "step"),
         ("a", True, "step"),
         ("a", 1.5, "step"),
