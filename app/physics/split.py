@@ -1018,7 +1018,7 @@ def _wrenches(
     qd, qdd = QD.tolist(), QDD.tolist()
     omegas, omega_dots, accels = [], [], []
     wx = wy = wz = 0.0  # omega_{i-1}
-    ax_ = ay = az = 0.0  # omega_dot_{i-1}
+    dwx = dwy = dwz = 0.0  # omega_dot_{i-1}
     jx = jy = jz = 0.0  # acceleration of joint i-1's origin
     px = py = pz = 0.0  # p_{i-1}
     for i, link in enumerate(links):
@@ -1027,15 +1027,15 @@ def _wrenches(
         rx, ry, rz = x - px, y - py, z - pz  # r_i = p_i - p_{i-1}
         # joint i's origin moves with link i-1: a_i = a_{i-1} + wd x r + w x (w x r)
         cx, cy, cz = wy * rz - wz * ry, wz * rx - wx * rz, wx * ry - wy * rx  # w x r
-        jx += ay * rz - az * ry + wy * cz - wz * cy
-        jy += az * rx - ax_ * rz + wz * cx - wx * cz
-        jz += ax_ * ry - ay * rx + wx * cy - wy * cx
+        jx += dwy * rz - dwz * ry + wy * cz - wz * cy
+        jy += dwz * rx - dwx * rz + wz * cx - wx * cz
+        jz += dwx * ry - dwy * rx + wx * cy - wy * cx
         if link.revolute:
             s1, s2 = qd[i], qdd[i]
             # omega_dot_i = omega_dot_{i-1} + b qdd + omega_{i-1} x b qd
-            ax_ += bx * s2 + (wy * bz - wz * by) * s1
-            ay += by * s2 + (wz * bx - wx * bz) * s1
-            az += bz * s2 + (wx * by - wy * bx) * s1
+            dwx += bx * s2 + (wy * bz - wz * by) * s1
+            dwy += by * s2 + (wz * bx - wx * bz) * s1
+            dwz += bz * s2 + (wx * by - wy * bx) * s1
             wx, wy, wz = wx + bx * s1, wy + by * s1, wz + bz * s1
         else:
             # sliding along b: + b dd + 2 omega_{i-1} x b d
@@ -1047,13 +1047,13 @@ def _wrenches(
         cx, cy, cz = wy * dz - wz * dy, wz * dx - wx * dz, wx * dy - wy * dx  # w x d
         accels.append(
             (
-                jx + ay * dz - az * dy + wy * cz - wz * cy,
-                jy + az * dx - ax_ * dz + wz * cx - wx * cz,
-                jz + ax_ * dy - ay * dx + wx * cy - wy * cx,
+                jx + dwy * dz - dwz * dy + wy * cz - wz * cy,
+                jy + dwz * dx - dwx * dz + wz * cx - wx * cz,
+                jz + dwx * dy - dwy * dx + wx * cy - wy * cx,
             )
         )
         omegas.append((wx, wy, wz))
-        omega_dots.append((ax_, ay, az))
+        omega_dots.append((dwx, dwy, dwz))
         px, py, pz = x, y, z
     fields: list[tuple[Any, ...]] = []  # per link, from the tip inward
     taus = [0.0] * n
@@ -1066,7 +1066,7 @@ def _wrenches(
         Fx, Fy, Fz = m * (vx - gx), m * (vy - gy), m * (vz - gz)
         (i00, i01, i02), (i10, i11, i12), (i20, i21, i22) = inertia[i]
         wx, wy, wz = omegas[i]
-        ax_, ay, az = omega_dots[i]
+        dwx, dwy, dwz = omega_dots[i]
         lx, ly, lz = (  # I omega
             i00 * wx + i01 * wy + i02 * wz,
             i10 * wx + i11 * wy + i12 * wz,
@@ -1074,9 +1074,9 @@ def _wrenches(
         )
         gyro = (-(wy * lz - wz * ly), -(wz * lx - wx * lz), -(wx * ly - wy * lx))
         alpha = (  # -I omega_dot
-            -(i00 * ax_ + i01 * ay + i02 * az),
-            -(i10 * ax_ + i11 * ay + i12 * az),
-            -(i20 * ax_ + i21 * ay + i22 * az),
+            -(i00 * dwx + i01 * dwy + i02 * dwz),
+            -(i10 * dwx + i11 * dwy + i12 * dwz),
+            -(i20 * dwx + i21 * dwy + i22 * dwz),
         )
         x, y, z = P[i]
         cx, cy, cz = C[i]
