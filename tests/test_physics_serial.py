@@ -178,15 +178,18 @@ def test_the_jacobian_form_equals_the_newton_euler_passes(n: int) -> None:
             arm = _arm_from_spec(spec, rng.normal(size=3) * 5.0)
         for N in (1, 7, CHUNK + 9):  # one state, a block, and more than one block
             Q, QD, QDD = rng.normal(size=(3, N, n)) * np.array([[[1.5]], [[2.0]], [[4.0]]])
-            fast = _split(arm, Q, QD, QDD, N == 1)
-            ref = _split_by_passes(arm, Q, QD, QDD, N == 1)
-            scale = 1.0 + np.abs(ref.total).max() + np.abs(ref.H).max()
-            candidates = [fast]
+            pairs = [(_split(arm, Q, QD, QDD), _split_by_passes(arm, Q, QD, QDD, False))]
             if N == 1:  # and the one-state code that term_split takes for one state
-                candidates.append(_split_one(arm, Q[0], QD[0], QDD[0])[0])
-            for candidate in candidates:
-                for name in candidate._fields:
-                    got, want = getattr(candidate, name), getattr(ref, name)
+                pairs.append(
+                    (
+                        _split_one(arm, Q[0], QD[0], QDD[0])[0],
+                        _split_by_passes(arm, Q, QD, QDD, True),
+                    )
+                )
+            for fast, ref in pairs:
+                scale = 1.0 + np.abs(ref.total).max() + np.abs(ref.H).max()
+                for name in fast._fields:
+                    got, want = getattr(fast, name), getattr(ref, name)
                     assert got.shape == want.shape, name
                     _close(got, want, scale)
 

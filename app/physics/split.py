@@ -186,7 +186,7 @@ def term_split(arm: SerialArm, q: Any, qd: Any, qdd: Any) -> SplitTerms:
         return SplitTerms(*t, christoffel=h)
     if single:
         return _split_one(arm, Q[0], QD[0], QDD[0])[0]
-    return _split(arm, Q, QD, QDD, single)
+    return _split(arm, Q, QD, QDD)
 
 
 _F64 = np.dtype(np.float64)
@@ -465,10 +465,9 @@ def _split_one(
     return _assemble_one(taus, H, G, h, qd, qdd), kin, links
 
 
-def _split(
-    arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray, single: bool
-) -> SplitTerms:
-    """tau by one Newton-Euler pass at the state; H, G, h_ijk by ``_coefficients``."""
+def _split(arm: SerialArm, Q: np.ndarray, QD: np.ndarray, QDD: np.ndarray) -> SplitTerms:
+    """A batch (N, n): tau by one Newton-Euler pass per state; H, G, h_ijk by
+    ``_coefficients`` (one state takes ``_split_one``)."""
     n = arm.n
     N = Q.shape[0]
     pat = _patterns(arm)
@@ -487,7 +486,7 @@ def _split(
         for s in range(0, N, CHUNK):
             sl = slice(s, min(N, s + CHUNK))
             total[:, sl], H[:, :, sl], G[:, sl], h[..., sl] = block(sl)
-    return _assemble(total, H, G, h, qd, qdd, single)
+    return _assemble(total, H, G, h, qd, qdd)
 
 
 def _assemble(
@@ -497,9 +496,9 @@ def _assemble(
     h: np.ndarray,
     qd: np.ndarray,
     qdd: np.ndarray,
-    single: bool,
 ) -> SplitTerms:
-    """The five groups of eq. (13) from tau (n, N), H, G, h_ijk (state axis last)."""
+    """The five groups of eq. (13) for a batch from tau (n, N), H, G, h_ijk (state axis
+    last), as (N, ...) arrays."""
     Hd = np.einsum("iin->in", H)
     inertial = Hd * qdd
     coupling = np.einsum("ijn,jn->in", H, qdd) - inertial
@@ -507,16 +506,13 @@ def _assemble(
     C = np.einsum("ijkn,jn,kn->in", h, qd, qd)
     coriolis = C - centripetal
     vectors = [inertial, coupling, centripetal, coriolis, G, total]
-    if single:
-        out = [v[:, 0] for v in vectors] + [H[:, :, 0], C[:, 0], G[:, 0], h[..., 0]]
-    else:
-        out = [np.ascontiguousarray(v.T) for v in vectors]
-        out += [
-            np.ascontiguousarray(H.transpose(2, 0, 1)),
-            np.ascontiguousarray(C.T),
-            out[4],
-            np.ascontiguousarray(h.transpose(3, 0, 1, 2)),
-        ]
+    out = [np.ascontiguousarray(v.T) for v in vectors]
+    out += [
+        np.ascontiguousarray(H.transpose(2, 0, 1)),
+        np.ascontiguousarray(C.T),
+        out[4],
+        np.ascontiguousarray(h.transpose(3, 0, 1, 2)),
+    ]
     out[8] = out[4]
     _readonly(*out)
     return SplitTerms(*out)

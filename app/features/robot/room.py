@@ -552,9 +552,7 @@ class RobotRoom:
         with readouts.add_tab("Torques"):
             # one element per part (ledger_parts): a change rewrites the rows, and the
             # formulas (MathML) only when the terms shown change
-            parts = ledger_parts(state, self._derived)
-            self.ledger = [gui.add_html(part) for part in parts]
-            self._ledger_drawn = list(parts)
+            self.ledger = [gui.add_html(part) for part in ledger_parts(state, self._derived)]
         with readouts.add_tab("Matrices"):
             self.matrices = gui.add_html(render_matrices(state, self._derived))
         with readouts.add_tab("Free body"):
@@ -653,10 +651,8 @@ class RobotRoom:
         with client.atomic():
             self.scene_view.update(state, derived)
             # quick writes (app.viser_compat.wire): the same messages as the setters
-            for k, part in enumerate(ledger_parts(state, derived)):
-                if part != self._ledger_drawn[k]:
-                    set_content(self.ledger[k], part)
-                    self._ledger_drawn[k] = part
+            for handle, part in zip(self.ledger, ledger_parts(state, derived), strict=True):
+                set_content(handle, part)  # writes only a part that changed
             set_content(self.matrices, render_matrices(state, derived))
             set_content(self.balance, render_balance(state, derived, self.scene_view))
             set_content(self.state_html, render_state(state, self.key))
