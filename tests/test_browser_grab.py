@@ -42,13 +42,28 @@ class Camera:
         if isinstance(message, dict) and message.get("type") == "ViewerCameraMessage":
             self.message = message
 
+    def straight(self) -> bool:
+        """Whether the last camera the page reported looks straight down -z."""
+        if self.message is None:
+            return False
+        w, a, b, c = self.message["wxyz"]
+        return abs(abs(a) - 1.0) < 1e-6 and abs(w) < 1e-6 and abs(b) < 1e-6 and abs(c) < 1e-6
+
+    def wait_straight(self, page: Any, timeout_s: float = 30.0) -> None:
+        """Wait until the page reports the app's framed view: on a loaded machine the
+        camera may still be moving there when the page first shows."""
+        for _ in range(int(timeout_s / 0.1)):
+            if self.straight():
+                return
+            page.wait_for_timeout(100)
+        raise AssertionError(f"the camera never settled on the framed view: {self.message}")
+
     def project(self, box: dict[str, float], x: float, y: float, z: float) -> tuple[float, float]:
         """Page pixel of the world point (x, y, z); the view looks straight down -z."""
         m = self.message
         assert m is not None
-        w, a, b, c = m["wxyz"]
         # the camera looks along -z with x right and y up in the world (the app's view)
-        assert abs(abs(a) - 1.0) < 1e-6 and abs(w) < 1e-6 and abs(b) < 1e-6 and abs(c) < 1e-6
+        assert self.straight(), m["wxyz"]
         cx, cy, cz = m["position"]
         focal = 0.5 * box["height"] / math.tan(m["fov"] / 2.0)
         depth = cz - z
@@ -65,6 +80,7 @@ class Camera:
 
 def drag_tip(page: Any, camera: Camera, x0: float, y0: float, move: tuple[float, float]) -> None:
     """Press on the tip handle's x-y square at (x0, y0) and drag it by ``move`` (m)."""
+    camera.wait_straight(page)
     box = page.evaluate(
         "() => { const r = document.querySelector('canvas').getBoundingClientRect();"
         " return {x: r.x, y: r.y, width: r.width, height: r.height}; }"
