@@ -10,7 +10,6 @@ every update would cost milliseconds).
 from __future__ import annotations
 
 import html
-import math
 import re
 from functools import cache
 
@@ -115,7 +114,8 @@ def math_block(*parts: str) -> str:
 
 
 _SPECS = {d: f".{d}f" for d in range(10)}
-_HALF_ULP = {d: 0.5 * 10.0**-d for d in range(10)}
+_ZEROS = {format(0.0, spec): d for d, spec in _SPECS.items()}  # "0.000" -> 3
+_NOT_FINITE = frozenset(("nan", "inf", "-inf"))
 
 
 def fmt(value: float, digits: int = 3, *, sign: bool = False) -> str:
@@ -123,15 +123,16 @@ def fmt(value: float, digits: int = 3, *, sign: bool = False) -> str:
 
     ``sign`` adds "+" to positive values (for ledgers that line up).
     """
-    value = float(value)
-    if not math.isfinite(value):
-        return "—"
-    text = format(value, _SPECS[digits])
-    if abs(value) <= 2.0 * _HALF_ULP[digits] and float(text) == 0.0:
-        text = format(0.0, _SPECS[digits])
-        return ("\u2007" if sign else "") + text  # figure space keeps columns aligned
+    text = format(float(value), _SPECS[digits])
     if text[0] == "-":
-        return MINUS + text[1:]
+        body = text[1:]
+        if body not in _ZEROS:  # a value that rounds to zero shows without its sign
+            return "—" if text in _NOT_FINITE else MINUS + body
+        text = body
+    elif text in _NOT_FINITE:
+        return "—"
+    if text in _ZEROS:
+        return ("\u2007" if sign else "") + text  # figure space keeps columns aligned
     return ("+" + text) if sign else text
 
 
