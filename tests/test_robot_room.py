@@ -29,6 +29,7 @@ from app.features.robot.panels import render_ledger, render_matrices, render_sta
 from app.physics import SerialArm
 from app.robots import load_robot
 from app.server import SWITCH_INTERVAL_S, LabApp, start
+from app.viser_compat.colour import line_rgb
 
 # ------------------------------------------------------------------ state and specs
 
@@ -373,7 +374,8 @@ def test_each_kind_of_free_body_arrow_has_its_colour(lab: LabApp) -> None:
         links = room.derived.links
         for j, (kind, (colour, _)) in enumerate(ARROW_KINDS.items()):
             block = slice(3 * n * j, 3 * n * (j + 1))
-            assert (colours[block] == np.array(hex_rgb(colour))).all()
+            # each kind's colour, as a line node must be sent it to show it
+            assert (colours[block] == np.array(line_rgb(hex_rgb(colour)))).all()
             # the shafts of this kind start where its vectors act
             at = [w.p_joint if kind in ("f_in", "n_in") else w.p_com for w in links]
             np.testing.assert_allclose(points[block][:n, 0], np.array(at), atol=1e-6)

@@ -19,6 +19,7 @@ from app.physics.interpretation import PRESETS
 from app.state import ArmState, recompute
 from app.views import palette
 from app.views.panels import render_formula, render_torques
+from app.viser_compat.colour import shown_by_line
 
 CONVENTIONS = {
     "inertial": "#0072B2",
@@ -96,10 +97,26 @@ def drawing(server: viser.ViserServer) -> FbdView:
 
 
 def _colour_of(node: object) -> tuple[int, int, int]:
+    """The one colour the canvas shows for ``node`` (before an arrow's lighting).
+
+    Line and arrow nodes' colours are sent compensated for the canvas's tone mapping
+    (app.viser_compat.colour, held to the rendered pixels by
+    tests/test_browser_colours.py); for those this is what that mapping makes of
+    them, snapped to the palette colour it lies within 10 of (34 for amber, whose
+    zero blue the canvas cannot show next to its red)."""
     colours = np.asarray(node.colors).reshape(-1, 3)  # type: ignore[attr-defined]
     unique = {tuple(int(c) for c in row) for row in colours}
     assert len(unique) == 1, unique
-    return next(iter(unique))  # type: ignore[return-value]
+    sent: tuple[int, int, int] = next(iter(unique))  # type: ignore[assignment]
+    if not isinstance(node, viser.LineSegmentsHandle | viser.ArrowsHandle):
+        return sent
+    shown = shown_by_line(np.array(sent)).astype(int)
+    for hex_colour in CONVENTIONS.values():
+        if np.abs(shown - np.array(_rgb(hex_colour))).max() <= (
+            34 if hex_colour == "#E69F00" else 10
+        ):
+            return _rgb(hex_colour)
+    return (int(shown[0]), int(shown[1]), int(shown[2]))
 
 
 @pytest.mark.parametrize("preset", PRESETS)

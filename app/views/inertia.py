@@ -26,6 +26,7 @@ import numpy as np
 
 from app.physics.inertia import box_inertia_from_mesh, principal_axes
 from app.state import ArmState, Derived
+from app.viser_compat.colour import line_rgbs
 
 if TYPE_CHECKING:
     import viser
@@ -87,7 +88,7 @@ class InertiaBoxView:
         self.axes = scene.add_arrows(
             "/inertia/axes",
             points=zero,
-            colors=np.array([_AXIS_COLOUR] * 3, dtype=np.uint8),
+            colors=line_rgbs(np.array([_AXIS_COLOUR] * 3)),  # app.viser_compat.colour
             shaft_radius=0.006,
             head_radius=0.018,
             head_length=0.05,
@@ -99,7 +100,7 @@ class InertiaBoxView:
         self.principal = scene.add_arrows(
             "/inertia/principal",
             points=zero,
-            colors=np.array(PRINCIPAL_COLOURS, dtype=np.uint8),
+            colors=line_rgbs(np.array(PRINCIPAL_COLOURS)),
             shaft_radius=0.012,
             head_radius=0.032,
             head_length=0.08,

@@ -56,6 +56,7 @@ import numpy as np
 from app.state import ArmState, Derived
 from app.views import meshes
 from app.viser_compat import wire
+from app.viser_compat.colour import line_rgb
 
 if TYPE_CHECKING:
     import viser
@@ -177,8 +178,9 @@ _GRAVITY_ARROW = _frozen(
 
 @cache
 def _colours(runs: tuple[tuple[tuple[int, int, int], int], ...]) -> np.ndarray:
-    """Colours (N, 2, 3) uint8 for runs of (colour, number of segments)."""
-    rgb = [colour for colour, count in runs for _ in range(count)]
+    """Colours (N, 2, 3) uint8 for runs of (colour, number of segments), as a line
+    node must be given them to show them (app.viser_compat.colour)."""
+    rgb = [line_rgb(colour) for colour, count in runs for _ in range(count)]
     flat = np.asarray(rgb, dtype=np.uint8).reshape(-1, 3)
     return _frozen(np.repeat(flat[:, None, :], 2, axis=1))
 

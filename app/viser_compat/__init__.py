@@ -12,8 +12,9 @@ name (``scene_handles``) and a tab group's panel order (``tab_group_order``); ea
 of those falls back to "unknown" rather than fail. This package reaches those
 internals, and nothing else in the app does (tests/test_viser_compat_boundary.py
 reads every other module): ``wire`` (quick writes) and ``window`` (pre-encoded
-windows) hold the outgoing-message internals, and ``keys`` keeps the camera's
-arrow keys away from focused controls in the page.
+windows) hold the outgoing-message internals, ``keys`` keeps the camera's
+arrow keys away from focused controls in the page, and ``colour`` gives line nodes
+the colours that the pinned client shows as the palette's (it tone-maps them).
 
 Version policy: the code was written and tested against viser ``VISER_VERSION``
 (pyproject.toml pins it). With another version, ``missing()`` lists the internals

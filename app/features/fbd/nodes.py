@@ -20,6 +20,7 @@ from app.views.palette import (
 )
 from app.views.scene import C_LABEL_SIDE_M
 from app.viser_compat import node_props
+from app.viser_compat.colour import line_rgb
 
 # ------------------------------------------------------------------------ 3D nodes
 
@@ -102,7 +103,7 @@ class _Arrow(_Labelled):
         self.node = scene.add_arrows(
             path,
             points=np.array([[[0.0, 0.0, 0.0], [1e-3, 0.0, 0.0]]], dtype=np.float32),
-            colors=hex_rgb(colour),
+            colors=line_rgb(hex_rgb(colour)),  # app.viser_compat.colour (arrows too)
             shaft_radius=(0.0035 if thin else 0.0075) * size,
             head_radius=(0.01 if thin else 0.02) * size,
             head_length=(0.028 if thin else 0.05) * size,
@@ -162,7 +163,7 @@ class _Arc(_Labelled):
         self.node = scene.add_line_segments(
             path,
             points=arc_segments(self.center, radius, 0.0, 1.0, self.head).astype(np.float32),
-            colors=hex_rgb(colour),
+            colors=line_rgb(hex_rgb(colour)),  # app.viser_compat.colour
             thickness=0.0075 * size,
             visible=False,
         )

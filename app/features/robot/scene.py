@@ -32,6 +32,7 @@ import numpy as np
 
 from app.features.robot.model import RobotDerived, RobotState
 from app.views.palette import FBD_COLOURS, GHOST_COLOUR, TERM_COLOURS, hex_rgb
+from app.viser_compat.colour import line_rgb
 from app.viser_compat.wire import set_points, set_pose, set_visible
 
 if TYPE_CHECKING:
@@ -44,7 +45,8 @@ log = logging.getLogger(__name__)
 AXIS_COLOUR = "#222222"
 GYRO_COLOUR = "#8C510A"  # brown: no term and no other arrow uses it
 SKELETON_COLOUR = "#4D4D4D"
-MESH_RGBA = (0.72, 0.75, 0.82, 0.4)
+# faint, so that the free-body arrows inside a link keep their colours through it
+MESH_RGBA = (0.72, 0.75, 0.82, 0.22)
 
 ARROW_KINDS: dict[str, tuple[str, str]] = {
     # kind: (colour, caption)
@@ -249,9 +251,10 @@ def _safe(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]", "_", name) or "link"
 
 
-def _rgb(colour: str) -> tuple[float, float, float]:
-    r, g, b = hex_rgb(colour)
-    return (r / 255.0, g / 255.0, b / 255.0)
+def _rgb(colour: str) -> tuple[int, int, int]:
+    """A line's colour: what to send so that the canvas shows ``colour``
+    (app.viser_compat.colour)."""
+    return line_rgb(hex_rgb(colour))
 
 
 class RobotScene:
@@ -288,7 +291,7 @@ class RobotScene:
         # every free-body arrow in one node: n arrows of each kind, 3 segments each,
         # kind after kind; the colours are set once
         colours = np.concatenate(
-            [np.tile(hex_rgb(colour), (3 * n, 2, 1)) for colour, _ in ARROW_KINDS.values()]
+            [np.tile(_rgb(colour), (3 * n, 2, 1)) for colour, _ in ARROW_KINDS.values()]
         ).astype(np.uint8)
         self.arrows = scene.add_line_segments(
             "/robot_lines/fbd",

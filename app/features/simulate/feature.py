@@ -79,6 +79,7 @@ from app.simulation import (
 from app.state import TERM_TITLES, TERMS, ArmState, Derived
 from app.views.panels import PLAYING_OPTION
 from app.viser_compat import wire
+from app.viser_compat.colour import line_rgb
 
 # --------------------------------------------------------------------------- feature
 
@@ -125,7 +126,7 @@ class SimulateFeature:
         self.trail = session.scene.add_line_segments(
             TRAIL_PATH,
             np.zeros((TRAIL_SEGMENTS, 2, 3), dtype=np.float32),
-            _TRAIL_COLOUR,
+            line_rgb(_TRAIL_COLOUR),  # app.viser_compat.colour
             thickness=2.0,
             thickness_units="screen",
             visible=False,
