@@ -52,6 +52,11 @@ MAX_BUILDS_IN_FLIGHT = 2
 TRIM_DELAY_S = 3.0
 SWITCH_INTERVAL_S = 1.0
 """Least time between two arm switches of one browser (the "Arm" chooser)."""
+GIL_SWITCH_S = 0.0005
+"""CPython's GIL switch interval in the server (its default is 5 ms). A slider move
+passes the GIL between viser's event loop and a callback thread several times; while
+another thread computes (a session build, another student's recompute) each pass could
+wait the full interval. The server's work is short callbacks, so little is lost."""
 
 # Initial camera, world frame (x right, y up, z out of the screen): in front of the arm.
 CAMERA_POSITION = (0.25, 0.3, 5.2)
@@ -490,6 +495,7 @@ def start(config: AppConfig) -> LabApp:
     """
     from app.features.lecture.guard import MessageGuard, check_frame
 
+    sys.setswitchinterval(GIL_SWITCH_S)
     bound: list[viser.ViserServer] = []
     access = Access(
         config.host,

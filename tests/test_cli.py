@@ -190,3 +190,17 @@ def test_host_problem_binds_locally_and_explains() -> None:
     assert host_problem("127.0.0.1") is None
     problem = host_problem("192.0.2.1")  # TEST-NET-1: only bound, never sent to
     assert problem is not None and "this computer has no such address" in problem
+
+
+def test_the_server_hands_the_gil_over_at_half_a_millisecond() -> None:
+    """Plain mode too (not only a lecture): see GIL_SWITCH_S and docs/lecture.md."""
+    import sys
+
+    before = sys.getswitchinterval()
+    sys.setswitchinterval(0.005)  # CPython's default
+    local = start(AppConfig(port=0, verbose=False, features=()))
+    try:
+        assert abs(sys.getswitchinterval() - 0.0005) < 1e-9
+    finally:
+        local.stop()
+        sys.setswitchinterval(before)
