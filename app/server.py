@@ -24,6 +24,7 @@ import contextlib
 import io
 import logging
 import math
+import queue
 import signal
 import socket
 import sys
@@ -49,6 +50,11 @@ log = logging.getLogger(__name__)
 _WARM_UP_TIMEOUT_S = 120.0
 MAX_BUILDS_IN_FLIGHT = 2
 """Sessions built at once (the machine has few cores; a build is CPU work)."""
+BUILD_SETTLE_S = 0.1
+"""How long a new connection must stay before its page is built. A loop of connects
+that close at once (issue 12's churn) then costs handshakes only: measured, 55 of
+500 such connects started a build (some 46 ms of CPU each, 2.5 s in all) before
+their socket was seen to close. A browser opening the page waits 0.1 s more."""
 TRIM_DELAY_S = 3.0
 SWITCH_INTERVAL_S = 1.0
 """Least time between two arm switches of one browser (the "Arm" chooser)."""
@@ -84,6 +90,10 @@ class LabApp:
         self.builds_dropped = 0
         """Session builds skipped because the browser had left (for tests and benches)."""
         self._builder = ThreadPoolExecutor(MAX_BUILDS_IN_FLIGHT, thread_name_prefix="rdl-build")
+        self._settling: queue.SimpleQueue[tuple[float, viser.ClientHandle] | None] = (
+            queue.SimpleQueue()
+        )  # new connections, oldest first, until BUILD_SETTLE_S has passed
+        threading.Thread(target=self._settle, name="rdl-build-settle", daemon=True).start()
         self._trim_timer: threading.Timer | None = None
         self.sessions: dict[int, Session] = {}
         self.rooms: dict[int, Any] = {}
@@ -174,6 +184,7 @@ class LabApp:
             self.sessions.clear()
         for session in sessions:
             session.close()
+        self._settling.put(None)
         self._builder.shutdown(wait=False, cancel_futures=True)
         with self._lock:
             if self._trim_timer is not None:
@@ -229,14 +240,36 @@ class LabApp:
             log.exception("session hook %r failed", hook)
 
     def _connect(self, client: viser.ClientHandle) -> None:
-        """viser's connect callback (on its shared threads): queue the build and return."""
+        """viser's connect callback (on its shared threads): queue the build and return
+        (it starts once the connection has stayed ``BUILD_SETTLE_S``)."""
         with self._lock:
             self._building.add(client.client_id)
-        try:
-            self._builder.submit(self._build, client)
-        except RuntimeError:  # stopping
-            with self._lock:
-                self._building.discard(client.client_id)
+        self._settling.put((time.monotonic() + BUILD_SETTLE_S, client))
+
+    def _settle(self) -> None:
+        """One thread: hand each new connection to the build pool once it has stayed
+        ``BUILD_SETTLE_S`` (the queue is in order of arrival, so in order of due time);
+        a connection that has gone by then is dropped without a build."""
+        while True:
+            item = self._settling.get()
+            if item is None:  # stopping
+                return
+            due, client = item
+            wait = due - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+            if not self.connected(client.client_id):
+                with self._lock:
+                    self._building.discard(client.client_id)
+                    self._gone.discard(client.client_id)
+                self._drop_build()
+                continue
+            try:
+                self._builder.submit(self._build, client)
+            except RuntimeError:  # stopping
+                with self._lock:
+                    self._building.discard(client.client_id)
+                return
 
     def _build(self, client: viser.ClientHandle) -> None:
         try:

@@ -276,6 +276,43 @@ def test_builds_of_browsers_that_left_are_dropped_and_nothing_is_kept(lab: LabAp
     wait_until(lambda: lab.guard.known_clients() == len(lab.server.get_clients()), 20, "freed")
 
 
+def test_a_connection_that_closes_at_once_never_reaches_the_build_pool(
+    lab: LabApp, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """BUILD_SETTLE_S: the churn loop of issue 12 costs handshakes, not session builds."""
+    started: list[int] = []
+    original = lab._build
+
+    def counted(client: Any) -> None:
+        started.append(client.client_id)
+        original(client)
+
+    monkeypatch.setattr(lab, "_build", counted)
+    assert lab.access is not None
+    monkeypatch.setattr(lab.access, "session_rate", Rate(per_second=100.0, burst=100.0))
+    # fresh buckets (the earlier tests' connects used this address's tokens)
+    monkeypatch.setattr(lab.access, "_buckets", {})
+    wait_until(lambda: not lab._building, 60, "earlier builds done")
+    dropped = lab.builds_dropped
+    hello = msgspec.msgpack.encode(camera_message())
+    for _ in range(20):
+        ws = raw_ws(lab.port)
+        ws.send(hello)
+        ws.close()
+    wait_until(lambda: not lab._building, 60, "builds done")
+    assert lab.builds_dropped - dropped >= 15
+    # on a loaded machine a close may be seen only after the settle time: then the
+    # build starts and stops at its first check, as before
+    assert len(started) <= 3, started
+    # a connection that stays is built
+    ws = raw_ws(lab.port)
+    try:
+        ws.send(hello)
+        wait_until(lambda: len(started) > 0 and started[-1] in lab.sessions, 60, "a build")
+    finally:
+        ws.close()
+
+
 # ----------------------------------------------------------------------------- fail closed
 
 
