@@ -258,18 +258,28 @@ class LabApp:
             wait = due - time.monotonic()
             if wait > 0:
                 time.sleep(wait)
-            if not self.connected(client.client_id):
-                with self._lock:
-                    self._building.discard(client.client_id)
-                    self._gone.discard(client.client_id)
-                self._drop_build()
-                continue
             try:
-                self._builder.submit(self._build, client)
-            except RuntimeError:  # stopping
-                with self._lock:
-                    self._building.discard(client.client_id)
-                return
+                if not self._hand_over(client):
+                    return  # stopping
+            except Exception:  # this thread must live on, or no page is ever built again
+                log.exception("starting the build of client %s failed", client.client_id)
+
+    def _hand_over(self, client: viser.ClientHandle) -> bool:
+        """Submit ``client``'s build, or drop it if the browser has left; False once the
+        pool has shut down."""
+        if not self.connected(client.client_id):
+            with self._lock:
+                self._building.discard(client.client_id)
+                self._gone.discard(client.client_id)
+            self._drop_build()
+            return True
+        try:
+            self._builder.submit(self._build, client)
+        except RuntimeError:  # stopping
+            with self._lock:
+                self._building.discard(client.client_id)
+            return False
+        return True
 
     def _build(self, client: viser.ClientHandle) -> None:
         try:
