@@ -258,15 +258,20 @@ def test_strings_and_garbage_never_reach_viser_and_are_logged_with_a_count(
 # ----------------------------------------------------------------------------- churn
 
 
+def _connect_and_close(port: int, count: int) -> None:
+    """Issue 12's churn loop: connects that each send a camera message and close."""
+    hello = msgspec.msgpack.encode(camera_message())
+    for _ in range(count):
+        ws = raw_ws(port)
+        ws.send(hello)
+        ws.close()
+
+
 def test_builds_of_browsers_that_left_are_dropped_and_nothing_is_kept(lab: LabApp) -> None:
     assert lab.guard is not None
     dropped = lab.builds_dropped
     wait_until(lambda: not lab._building, 60, "earlier builds done")
-    hello = msgspec.msgpack.encode(camera_message())
-    for _ in range(30):
-        ws = raw_ws(lab.port)
-        ws.send(hello)
-        ws.close()
+    _connect_and_close(lab.port, 30)
     wait_until(lambda: not lab._building, 60, "builds done")
     wait_until(lambda: len(lab.server.get_clients()) == len(lab.sessions), 30, "all gone")
     assert lab.builds_dropped - dropped >= 20  # most never started a session
@@ -294,11 +299,7 @@ def test_a_connection_that_closes_at_once_never_reaches_the_build_pool(
     monkeypatch.setattr(lab.access, "_buckets", {})
     wait_until(lambda: not lab._building, 60, "earlier builds done")
     dropped = lab.builds_dropped
-    hello = msgspec.msgpack.encode(camera_message())
-    for _ in range(20):
-        ws = raw_ws(lab.port)
-        ws.send(hello)
-        ws.close()
+    _connect_and_close(lab.port, 20)
     wait_until(lambda: not lab._building, 60, "builds done")
     assert lab.builds_dropped - dropped >= 15
     # on a loaded machine a close may be seen only after the settle time: then the
@@ -307,7 +308,7 @@ def test_a_connection_that_closes_at_once_never_reaches_the_build_pool(
     # a connection that stays is built
     ws = raw_ws(lab.port)
     try:
-        ws.send(hello)
+        ws.send(msgspec.msgpack.encode(camera_message()))
         wait_until(lambda: len(started) > 0 and started[-1] in lab.sessions, 60, "a build")
     finally:
         ws.close()

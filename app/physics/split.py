@@ -29,7 +29,6 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from app.physics.rnea import (
-    _LEVI_CIVITA,
     Kinematics,
     _cross,
     forward_kinematics,
@@ -350,15 +349,13 @@ def _coefficients(arm: SerialArm, kin: Any) -> tuple[np.ndarray, np.ndarray, np.
     H += np.einsum("ain,aijn->ijn", w, Icw)
     # translational part of dH_ij/dq_k: A_kij + A_kji, with A_kij = w_lo . X_hi,j
     # (lo, hi = min, max of k, i) and X_aj = sum_l m_l Jv_la x Jv_lj, antisymmetric
-    if N == 1:  # one state: one contraction with the Levi-Civita symbol is cheapest
-        X = np.einsum("xyz,ylan,zlbn->xabn", _LEVI_CIVITA, mJv, Jv)
-    else:  # a batch: the pairs a < j only, then the antisymmetric copy
-        X = np.zeros((3, n, n, N))
-        if n > 1:
-            ra, rj = c["pair_a"], c["pair_j"]
-            Xu = _cross(mJv[:, :, ra], Jv[:, :, rj]).sum(axis=1)  # (3, pairs, N)
-            X[:, ra, rj] = Xu
-            X[:, rj, ra] = -Xu
+    # (one state takes _coefficients_one): the pairs a < j, then the antisymmetric copy
+    X = np.zeros((3, n, n, N))
+    if n > 1:
+        ra, rj = c["pair_a"], c["pair_j"]
+        Xu = _cross(mJv[:, :, ra], Jv[:, :, rj]).sum(axis=1)  # (3, pairs, N)
+        X[:, ra, rj] = Xu
+        X[:, rj, ra] = -Xu
     E = np.einsum("akn,aijn->kijn", w, X)  # w_k . X_ij; A_kij = E_lo,hi,j
     D = E * c["le"] + (E * c["lt"]).transpose(1, 0, 2, 3)
     # rotational part: -(B_kij + B_kji)
