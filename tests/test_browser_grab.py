@@ -111,31 +111,34 @@ def test_dragging_the_tip_moves_the_arm_by_inverse_kinematics(
         start = read_state(page)
         p = start["params"]
         move = (-0.35, -0.2)  # m, toward joint 1 and down: still within reach
-        # On a loaded machine the handle may not be drawn yet, or the view may still be
-        # settling, when the first drag lands: a drag that moved nothing is tried again
-        # from the camera the page reports then (at most three times).
-        for attempt in range(3):
-            before = read_state(page)
-            q1, q2 = before["q"]
-            x0, y0 = tip(p["l1"], p["l2"], q1, q2)
-            target = (x0 + move[0], y0 + move[1])
-            drag_tip(page, camera, x0, y0, move)
-            try:
-                wait_for_state(page, lambda s, b=before: s["q"] != b["q"], timeout=6.0)
-                break
-            except TimeoutError:
-                assert attempt < 2, "three drags of the tip's handle moved nothing"
-                page.wait_for_timeout(2000)
+        x0, y0 = tip(p["l1"], p["l2"], *start["q"])
+        target = (x0 + move[0], y0 + move[1])
 
         def reached(s: dict[str, Any]) -> bool:
             x, y = tip(p["l1"], p["l2"], *s["q"])
             return math.hypot(x - target[0], y - target[1]) < 0.01
 
-        state = wait_for_state(page, reached, timeout=20.0)
+        # On a loaded machine the handle may not be drawn yet, or the view may still be
+        # settling, when a drag lands, and the first mouse moves of a drag can go by
+        # before the handle takes hold: a drag that moved nothing, or that left the tip
+        # short of the target, is tried again from where the tip is then, toward the
+        # same target, with the camera the page reports (at most three drags).
+        for attempt in range(3):
+            before = read_state(page)
+            x0, y0 = tip(p["l1"], p["l2"], *before["q"])
+            drag_tip(page, camera, x0, y0, (target[0] - x0, target[1] - y0))
+            try:
+                wait_for_state(page, lambda s, b=before: s["q"] != b["q"], timeout=6.0)
+                wait_for_state(page, reached, timeout=10.0)
+                break
+            except TimeoutError:
+                assert attempt < 2, ("three drags of the tip's handle missed", read_state(page))
+                page.wait_for_timeout(2000)
+
         page.wait_for_timeout(500)
         state = read_state(page)
         assert reached(state), (state["q"], target)
-        assert math.sin(state["q"][1]) * math.sin(q2) > 0  # the elbow stayed on its side
+        assert math.sin(state["q"][1]) * math.sin(start["q"][1]) > 0  # the elbow stayed on its side
         assert state["qd"] == start["qd"] and state["params"] == p
         shown = float(slider_thumb(page, "θ1 (").get_attribute("aria-valuenow"))
         assert abs(shown - math.degrees(state["q"][0])) <= 0.5 + 1e-9  # the slider followed
