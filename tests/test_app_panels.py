@@ -7,11 +7,13 @@ import math
 from html.parser import HTMLParser
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from app.physics import ArmParams, torque_terms
 from app.state import TERMS, ArmState, ViewOptions, recompute
 from app.views.controls import error_html
-from app.views.mathml import fmt
+from app.views.mathml import fmt, fmt_many
 from app.views.panels import (
     MATRIX_DEFINITIONS,
     bar_scale,
@@ -143,6 +145,22 @@ def test_matrix_panel_shows_h_c_g_and_tau_as_numbers() -> None:
 )
 def test_number_format(value: float, digits: int, sign: bool, text: str) -> None:
     assert fmt(value, digits, sign=sign) == text
+
+
+@settings(max_examples=300, deadline=None)
+@given(
+    values=st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=40),
+    digits=st.integers(0, 9),
+    sign=st.booleans(),
+)
+def test_many_numbers_format_as_each_one_alone(
+    values: list[float], digits: int, sign: bool
+) -> None:
+    # the ledger and the matrices format their numbers in one call: the same text
+    assert fmt_many(values, digits, sign=sign) == [fmt(v, digits, sign=sign) for v in values]
+    assert fmt_many([-0.0, -1e-9, 5e-4, -5e-4, 7], 3, sign=True) == [
+        "\u20070.000", "\u20070.000", "+0.001", "−0.001", "+7.000"
+    ]  # fmt: skip
 
 
 def test_bar_scale_is_a_round_number_covering_every_value() -> None:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import html
 import re
+from collections.abc import Sequence
 from functools import cache
 
 __all__ = [
@@ -19,6 +20,7 @@ __all__ = [
     "MINUS",
     "coeff",
     "fmt",
+    "fmt_many",
     "math_block",
     "math_inline",
     "mi",
@@ -114,6 +116,7 @@ def math_block(*parts: str) -> str:
 
 
 _SPECS = {d: f".{d}f" for d in range(10)}
+_PERCENT = {d: f"%.{d}f\x1f" for d in range(10)}  # fmt_many
 _ZEROS = {format(0.0, spec): d for d, spec in _SPECS.items()}  # "0.000" -> 3
 _NOT_FINITE = frozenset(("nan", "inf", "-inf"))
 
@@ -123,7 +126,21 @@ def fmt(value: float, digits: int = 3, *, sign: bool = False) -> str:
 
     ``sign`` adds "+" to positive values (for ledgers that line up).
     """
-    text = format(float(value), _SPECS[digits])
+    return _finish(format(float(value), _SPECS[digits]), sign)
+
+
+def fmt_many(values: Sequence[float], digits: int = 3, *, sign: bool = False) -> list[str]:
+    """``fmt`` of every value, the digits of all of them written by one call (a panel
+    of dozens of numbers per update spends less on the calls)."""
+    if not values:
+        return []
+    texts = (_PERCENT[digits] * len(values) % tuple(values)).split("\x1f")
+    texts.pop()
+    return [_finish(text, sign) for text in texts]
+
+
+def _finish(text: str, sign: bool) -> str:
+    """``fmt`` from the fixed-point text: the minus sign, zeros and non-finite values."""
     if text[0] == "-":
         body = text[1:]
         if body not in _ZEROS:  # a value that rounds to zero shows without its sign

@@ -18,6 +18,7 @@ from __future__ import annotations
 import html
 import json
 import math
+from collections.abc import Iterable
 from functools import cache, lru_cache
 
 from app.features.robot.model import (
@@ -32,6 +33,7 @@ from app.state import TERM_TITLES
 from app.views.mathml import (
     MINUS,
     fmt,
+    fmt_many,
     math_block,
     math_inline,
     mi,
@@ -194,18 +196,24 @@ def _bar(value: float, scale: float) -> str:
 def torque_scale(derived: RobotDerived) -> float:
     """Half the bars' width, in N·m: a round number above the largest term shown."""
     split = derived.split
-    largest = max(1e-9, *(abs(v) for t in (*TERMS, "total") for v in getattr(split, t).tolist()))
+    return _scale_of(abs(v) for t in (*TERMS, "total") for v in getattr(split, t).tolist())
+
+
+def _scale_of(magnitudes: Iterable[float]) -> float:
+    """``torque_scale`` from the magnitudes of the terms."""
+    largest = max(1e-9, *magnitudes)
     for step in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0):
         if largest <= step:
             return step
     return 10.0 ** math.ceil(math.log10(largest))
 
 
-def _hides(state: RobotState, term: str) -> bool:
-    """Whether a lesson exercise keeps this ledger row's number off the screen."""
-    if state.hidden == "all":
+def _hides(mode: str, term: str) -> bool:
+    """Whether a lesson exercise (``RobotState.hidden``, ``mode``) keeps this ledger
+    row's number off the screen."""
+    if mode == "all":
         return True
-    return state.hidden == "christoffel" and term in HIDDEN_BY_CHRISTOFFEL
+    return mode == "christoffel" and term in HIDDEN_BY_CHRISTOFFEL
 
 
 HIDDEN_NOTE = (
@@ -229,42 +237,68 @@ def _joint_head(arm: SerialArm, i: int, hidden: frozenset[str]) -> str:
     )
 
 
+@lru_cache(maxsize=256)
+def _rows_template(n: int, i: int, hidden: frozenset[str], mode: str) -> tuple[str, str]:
+    """Joint i's ledger rows as one %-template, and per row what fills it.
+
+    The markup is static for an arm size, the terms dimmed and the lesson's hiding
+    ``mode``; an update only formats its numbers into it. The second string has one
+    letter per row: "v" a value row (bar left, width, data-value, the shown number),
+    "s" a value row with a substitution line after it, "m" a row a lesson masks."""
+    out = [f'<div class="rdl rdl-bottom" data-testid="ledger-rows{i}">']
+    kinds = []
+    for term in (*TERMS, "total"):
+        dim = term in hidden
+        head = _row_head(term, dim).replace("%", "%%")
+        if _hides(mode, term):
+            out.append(
+                f"{head}{_bar(0.0, 1.0)}".replace("%", "%%")
+                + f'<span class="rdl-val" data-testid="tau{i}-{term}" data-hidden="1">'
+                "?</span></div>"
+            )
+            kinds.append("m")
+            continue
+        out.append(
+            f'{head}<div class="rdl-track"><div class="rdl-zero"></div>'
+            '<div class="rdl-fill" style="left:%.2f%%;width:%.2f%%"></div></div>'
+            f'<span class="rdl-val" data-testid="tau{i}-{term}" data-value="%r">%s</span></div>'
+        )
+        # every group has a substitution line but, past EXPANDED_UP_TO joints, the sums
+        if term != "total" and (n <= EXPANDED_UP_TO or term in ("inertial", "gravity")):
+            out.append(f'<div class="rdl-sub rdl-wrap{" rdl-dim" if dim else ""}">%s</div>')
+            kinds.append("s")
+        else:
+            kinds.append("v")
+    out.append("</div>")
+    return "".join(out), "".join(kinds)
+
+
 def ledger_parts(state: RobotState, derived: RobotDerived) -> tuple[str, ...]:
     """The ledger as the room draws it, one HTML element each: a head (its style, and
     the note while a lesson exercise hides numbers), then per joint the heading with
     eq. 13's formula (static) and the five groups with bars and the total; the last
     joint's rows end with the note on h_ijk and the bars' scale. 1 + 2n strings."""
     arm = state.arm
+    n = arm.n
     hidden = frozenset(t for t in TERMS if not state.shows(t))
-    scale = torque_scale(derived)
     split = derived.split
-    columns = {term: getattr(split, term).tolist() for term in (*TERMS, "total")}
+    terms = (*TERMS, "total")
+    columns = [getattr(split, term).tolist() for term in terms]
+    scale = _scale_of(abs(v) for column in columns for v in column)
+    shown = fmt_many([v for column in columns for v in column], 3, sign=True)
     parts = [_STYLE + (HIDDEN_NOTE if state.hidden else "")]
-    for i in range(1, arm.n + 1):
-        rows: list[str] = [f'<div class="rdl rdl-bottom" data-testid="ledger-rows{i}">']
-        for term in (*TERMS, "total"):
-            value = columns[term][i - 1]
-            dim = term in hidden
-            if _hides(state, term):  # a lesson exercise asks for it: no number, no bar
-                rows.append(
-                    f"{_row_head(term, dim)}{_bar(0.0, scale)}"
-                    f'<span class="rdl-val" data-testid="tau{i}-{term}" data-hidden="1">'
-                    "?</span></div>"
-                )
+    for i in range(1, n + 1):
+        template, kinds = _rows_template(n, i, hidden, state.hidden)
+        fill: list[object] = []
+        for k, (term, kind) in enumerate(zip(terms, kinds, strict=True)):
+            if kind == "m":  # a lesson exercise asks for it: no number, no bar
                 continue
-            rows.append(
-                f"{_row_head(term, dim)}{_bar(value, scale)}"
-                f'<span class="rdl-val" data-testid="tau{i}-{term}" data-value="{value!r}">'
-                f"{fmt(value, 3, sign=True)}</span></div>"
-            )
-            if term != "total":
-                sub = _substitution(i, term, state, derived)
-                if sub:
-                    rows.append(
-                        f'<div class="rdl-sub rdl-wrap{" rdl-dim" if dim else ""}">{sub}</div>'
-                    )
-        rows.append("</div>")
-        parts += (_joint_head(arm, i, hidden), "".join(rows))
+            value = columns[k][i - 1]
+            width = min(50.0, 50.0 * abs(value) / scale)
+            fill += (50.0 if value >= 0 else 50.0 - width, width, value, shown[k * n + i - 1])
+            if kind == "s":
+                fill.append(_substitution(i, term, state, derived))
+        parts += (_joint_head(arm, i, hidden), template % tuple(fill))
     parts[-1] += (
         '<div class="rdl rdl-note">h<sub>ijk</sub> are the symmetric coefficients '
         "½(∂H<sub>ij</sub>/∂q<sub>k</sub> + ∂H<sub>ik</sub>/∂q<sub>j</sub> − "
@@ -285,10 +319,9 @@ def _matrix(rows: list[list[str]]) -> str:
     return f"<mrow>{mo('[')}<mtable>{body}</mtable>{mo(']')}</mrow>"
 
 
-def _num(value: float) -> str:
-    """A number as MathML (``app.views.mathml.num``, written out: fmt gives digits, a
-    point and a minus sign only, so there is nothing to escape)."""
-    text = fmt(value, 3)
+def _mn(text: str) -> str:
+    """A number ``fmt`` wrote, as MathML (``app.views.mathml.num``, written out: fmt
+    gives digits, a point and a minus sign only, so there is nothing to escape)."""
     if text.startswith(MINUS):
         return f"<mrow><mo>{MINUS}</mo><mn>{text[1:]}</mn></mrow>"
     return f"<mn>{text}</mn>"
@@ -304,12 +337,18 @@ def render_matrices(state: RobotState, derived: RobotDerived) -> str:
             '<div class="rdl-h3">τ = H q̈ + C(q, q̇) + G(q) (eq. 13), SI units</div>'
             f"{HIDDEN_NOTE}</div>"
         )
-    H = [[_num(v) for v in values] for values in split.H.tolist()]
     veiled = state.hidden == "christoffel"
-    col = [[mi("?") if veiled else _num(v)] for v in split.C.tolist()]
-    grav = [[_num(v)] for v in split.G.tolist()]
-    tau = [[mi("?") if veiled else _num(v)] for v in split.total.tolist()]
-    qdd = [[_num(float(v))] for v in state.qdd]
+    # every number of the equation formatted in one call: H row by row, C, G, tau, qdd
+    numbers = [_mn(text) for text in fmt_many(
+        [*split.H.ravel().tolist(), *split.C.tolist(), *split.G.tolist(),
+         *split.total.tolist(), *state.qdd]
+    )]  # fmt: skip
+    H = [numbers[r * n : (r + 1) * n] for r in range(n)]
+    nn = n * n
+    col = [[mi("?") if veiled else v] for v in numbers[nn : nn + n]]
+    grav = [[v] for v in numbers[nn + n : nn + 2 * n]]
+    tau = [[mi("?") if veiled else v] for v in numbers[nn + 2 * n : nn + 3 * n]]
+    qdd = [[v] for v in numbers[nn + 3 * n :]]
     eq = math_block(
         _matrix(tau),
         mo("="),

@@ -15,6 +15,7 @@ matrix form with the coefficients h_ijk, the free-body balance of every link
 from __future__ import annotations
 
 import contextlib
+import functools
 import html
 import logging
 import math
@@ -105,6 +106,15 @@ def uncovered_view(
     )
 
 
+@functools.cache
+def _legend() -> str:
+    """The balance tab's key to the arrows' colours (static)."""
+    return "".join(
+        f'<div><span class="rdl-sw" style="--c:{colour}"></span>{html.escape(caption)}</div>'
+        for colour, caption in ARROW_KINDS.values()
+    )
+
+
 def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene | None) -> str:
     """Each link's free-body diagram checked (eqs. 1 and 3) and τ_i read off it (eq. 6)."""
     from app.views.mathml import fmt
@@ -124,9 +134,10 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
     force_error = np.sqrt((forces**2).sum(axis=1)).tolist()
     moment_error = np.sqrt((moments**2).sum(axis=1)).tolist()
     rows = []
+    kinds = state.arm.joint_types
     for k, w in enumerate(links):
         i = w.index
-        kind = state.arm.joint_types[i - 1]
+        kind = kinds[i - 1]
         along = "f" if kind == "prismatic" else "N"
         shown = (
             f'<span data-testid="fbd-tau{i}" data-hidden="1">?</span> '
@@ -140,10 +151,6 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
             f"<td>b<sub>{i}</sub>ᵀ{along}<sub>{i - 1},{i}</sub> = "
             f"{shown}{torque_unit(kind)}</td></tr>"
         )
-    legend = "".join(
-        f'<div><span class="rdl-sw" style="--c:{colour}"></span>{html.escape(caption)}</div>'
-        for colour, caption in ARROW_KINDS.values()
-    )
     scales = ""
     if scene is not None and scene.force_scale > 0:
         scales = (
@@ -155,7 +162,7 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
         '<div class="rdl-h3">Every link balances (eqs. 1 and 3)</div>'
         "<table class='rdl-entries'><tr><td></td><td>|Σ f|</td><td>|Σ M about C<sub>i</sub>|</td>"
         "<td>joint torque (eq. 6)</td></tr>" + "".join(rows) + "</table>"
-        f'<div class="rdl-h3">The vectors drawn</div><div class="rdl-defs">{legend}</div>'
+        f'<div class="rdl-h3">The vectors drawn</div><div class="rdl-defs">{_legend()}</div>'
         f"{scales}</div>"
     )
 
