@@ -40,6 +40,7 @@ import threading
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from functools import lru_cache
 from typing import Any
 from urllib.parse import urlsplit
 
@@ -114,10 +115,13 @@ def session_rate_from_env(default: Rate = SESSION_RATE) -> Rate:
     return Rate(per_second, burst)
 
 
+@lru_cache(maxsize=256)
 def host_name(value: str | None) -> tuple[str, int | None] | None:
     """``"[::1]:8080"`` -> ("::1", 8080); ``"Example.org"`` -> ("example.org", None).
 
-    None for a value that is not a host[:port]."""
+    None for a value that is not a host[:port]. Remembered for the last few values:
+    every handshake of a class names the same few hosts (the cache is bounded, so
+    headers that vary only cost the parse)."""
     if not value or len(value) > 300:
         return None
     try:
@@ -138,6 +142,7 @@ def _lan_addresses() -> list[str]:
     return sorted({a for a in addresses if not a.startswith("127.")})
 
 
+@lru_cache(maxsize=256)
 def _normal(name: str) -> str:
     name = name.strip().lower().strip("[]").rstrip(".")
     try:

@@ -1,13 +1,17 @@
 """An honest student's latency while others churn connections or flood messages.
 
-    python bench/churn_flood.py [--rounds 3] [--moves 40] [--churn 500]
+    python bench/churn_flood.py [--rounds 3] [--moves 100] [--churn 500]
                                 [--flood-rate 10000] [--flood-seconds 10]
                                 [--class-clients 60] [--class-seconds 25]
+                                [--interval 0.05]
 
 A fresh plain-mode server (``python -m app --host 127.0.0.1 --port 0``, default
-limits). One honest raw websocket client moves its θ1 slider every 0.25 s and
-times each move: from sending the value to receiving the redrawn state element
-(``data-testid="state"``) that holds it. Per round:
+limits). One honest raw websocket client moves its θ1 slider, waiting
+``--interval`` seconds after each answer (20 moves a second at most, as a hand
+dragging a slider; under the per-client limit of 25), and times each move: from
+sending the value to receiving the redrawn state element (``data-testid="state"``)
+that holds it. The churn loop lasts about 2 s, so at the old 0.25 s only five moves
+fell in it and its "p95" was the worst of five. Per round:
 
 1. quiet: the honest client alone (the baseline, measured in the same run);
 2. churn: tests/hostile_clients.py --mode churn, ``--churn`` connects that each
@@ -21,8 +25,9 @@ times each move: from sending the value to receiving the redrawn state element
    honest client's moves from queueing behind theirs);
 
 and the server's RSS after each round (after a few seconds' rest). It prints
-p50/p95 per phase and p95 as a multiple of the quiet p95. Target (issue 12):
-p95 during churn under 2x quiet; RSS flat over the rounds. 127.0.0.1 only.
+p50/p95 per phase and p95 as a multiple of the quiet p95, then the churn moves of
+every round pooled against the quiet moves of every round. Target (issue 12): p95
+during churn under 2x quiet; RSS flat over the rounds. 127.0.0.1 only.
 """
 
 from __future__ import annotations
@@ -121,6 +126,10 @@ class Honest:
         return time.perf_counter() - start
 
 
+INTERVAL_S = 0.05
+"""Seconds between one move's answer and the next move (``--interval``)."""
+
+
 async def drive(honest: Honest, moves: int, stop: asyncio.Event | None = None) -> list[float]:
     times: list[float] = []
     k = 0
@@ -128,7 +137,7 @@ async def drive(honest: Honest, moves: int, stop: asyncio.Event | None = None) -
         degrees = 10.0 + (k % 50) * 1.5 + (0.25 if k % 2 else 0.0)
         times.append(await honest.move(degrees))
         k += 1
-        await asyncio.sleep(0.25)
+        await asyncio.sleep(INTERVAL_S)
         if stop is not None and stop.is_set() and k >= 5:
             break
     return times
@@ -194,14 +203,18 @@ async def main_async(ns: argparse.Namespace) -> int:
         print(f"server pid {server.pid}, RSS {rss_mib(server.pid):.1f} MiB after warm-up")
         print(f"machine load average: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
         rss: list[float] = []
+        all_quiet: list[float] = []
+        all_churn: list[float] = []
         for rnd in range(ns.rounds):
             quiet = await drive(honest, ns.moves)
+            all_quiet += quiet
             q95 = p95_ms(quiet)
             print(f"round {rnd + 1}")
             print(summary("quiet", quiet, None))
             churn, out = await with_attack(
                 honest, port, ["--mode", "churn", "--churn", str(ns.churn)]
             )
+            all_churn += churn
             print(summary("churn", churn, q95), f"[{out}]")
             flood, out = await with_attack(honest, port, [
                 "--mode", "flood", "--clients", "1", "--rate", str(ns.flood_rate),
@@ -216,6 +229,11 @@ async def main_async(ns: argparse.Namespace) -> int:
             await asyncio.sleep(6.0)  # the server trims its heap 3 s after the last leave
             rss.append(rss_mib(server.pid))
             print(f"  RSS after the round: {rss[-1]:.1f} MiB")
+        pooled = p95_ms(all_quiet)
+        verdict = "PASS" if p95_ms(all_churn) < 2.0 * pooled else "FAIL"
+        print(f"all rounds: quiet n={len(all_quiet)} p95 {pooled:.1f} ms; "
+              + summary("churn", all_churn, pooled).strip()
+              + f"  (target < 2x) {verdict}")  # fmt: skip
         growth = rss[-1] - rss[0]
         print(f"RSS over the rounds: {', '.join(f'{r:.1f}' for r in rss)} MiB "
               f"(last - first: {growth:+.1f} MiB)")  # fmt: skip
@@ -236,15 +254,19 @@ async def main_async(ns: argparse.Namespace) -> int:
 
 
 def main() -> int:
+    global INTERVAL_S
     parser = argparse.ArgumentParser(description=__doc__.split("\n", 1)[0])
     parser.add_argument("--rounds", type=int, default=3)
-    parser.add_argument("--moves", type=int, default=40)
+    parser.add_argument("--moves", type=int, default=100)
     parser.add_argument("--churn", type=int, default=500)
     parser.add_argument("--flood-rate", type=float, default=10_000.0)
     parser.add_argument("--flood-seconds", type=float, default=10.0)
     parser.add_argument("--class-clients", type=int, default=60)
     parser.add_argument("--class-seconds", type=float, default=25.0)
-    return asyncio.run(main_async(parser.parse_args()))
+    parser.add_argument("--interval", type=float, default=INTERVAL_S)
+    ns = parser.parse_args()
+    INTERVAL_S = max(0.0, ns.interval)
+    return asyncio.run(main_async(ns))
 
 
 if __name__ == "__main__":
