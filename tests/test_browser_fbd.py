@@ -33,12 +33,12 @@ def _mode(page: Any) -> str:
     return json.loads(page.get_by_test_id("state").get_attribute("data-mode"))
 
 
-def _wait(condition: Any, timeout: float = 10.0) -> None:
+def _wait(page: Any, condition: Any, timeout: float = 10.0) -> None:
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
             raise TimeoutError("condition not met in time")
-        time.sleep(0.05)
+        page.wait_for_timeout(50)  # Playwright delivers page events only inside its calls
 
 
 def _panel_matches_physics(page: Any) -> bool:
@@ -71,8 +71,8 @@ def test_free_body_tab_lists_link_wrenches_and_presets_match_terms(
     page.get_by_role("tab", name="Free body").click()
     page.get_by_label("3D view").click()
     page.get_by_role("option", name="Free-body diagrams").click()
-    _wait(lambda: _mode(page) == "fbd")
-    _wait(lambda: _panel_matches_physics(page))
+    _wait(page, lambda: _mode(page) == "fbd")
+    _wait(page, lambda: _panel_matches_physics(page))
     balance = page.get_by_test_id("fbd1-balance")
     assert balance.get_attribute("data-ok") == "true"
     assert page.get_by_test_id("fbd2-balance").get_attribute("data-ok") == "true"
@@ -86,10 +86,11 @@ def test_free_body_tab_lists_link_wrenches_and_presets_match_terms(
 
     page.get_by_label("Exploded (links apart)").check()
     _wait(
+        page,
         lambda: (
             page.get_by_label("Exploded (links apart)").is_checked()
             and _panel_matches_physics(page)
-        )
+        ),
     )
     page.wait_for_timeout(500)
     page.screenshot(path=str(artifacts_dir / "fbd_exploded.png"))
@@ -97,7 +98,7 @@ def test_free_body_tab_lists_link_wrenches_and_presets_match_terms(
     for preset in PRESETS:
         text, _colour = PRESET_BUTTONS[preset]
         page.get_by_role("button", name=text).click()
-        _wait(lambda p=preset: _mode(page) == f"interpretation:{p}")
+        _wait(page, lambda p=preset: _mode(page) == f"interpretation:{p}")
         state = read_state(page)
         assert is_special_case(preset, state["qd"], state["qdd"])
         assert state["q"] == start["q"]  # a preset keeps the arm where it is
@@ -116,7 +117,7 @@ def test_free_body_tab_lists_link_wrenches_and_presets_match_terms(
                     return False
             return True
 
-        _wait(agrees)
+        _wait(page, agrees)
         page.wait_for_timeout(500)
         page.screenshot(path=str(artifacts_dir / f"interpretation_{preset}.png"))
 
@@ -124,8 +125,8 @@ def test_free_body_tab_lists_link_wrenches_and_presets_match_terms(
     # (Last, because the arrow keys that move the slider also turn viser's camera.)
     page.get_by_label("3D view").click()
     page.get_by_role("option", name="Free-body diagrams").click()
-    _wait(lambda: _mode(page) == "fbd" and _panel_matches_physics(page))
+    _wait(page, lambda: _mode(page) == "fbd" and _panel_matches_physics(page))
     before = read_state(page)
     after = press_slider(page, "θ2", "ArrowRight", 3)
     assert math.isclose(after["q"][1], before["q"][1] + math.radians(3), rel_tol=1e-12)
-    _wait(lambda: _panel_matches_physics(page))
+    _wait(page, lambda: _panel_matches_physics(page))

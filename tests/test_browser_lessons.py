@@ -84,7 +84,7 @@ def _wait_state(page: Any, predicate: Any, timeout: float = 15.0) -> dict[str, A
             return state
         if time.monotonic() > deadline:
             raise AssertionError(f"state never matched: {state}")
-        time.sleep(0.05)
+        page.wait_for_timeout(50)  # Playwright delivers page events only inside its calls
 
 
 def _givens(page: Any) -> str:
@@ -143,7 +143,13 @@ def test_walk_a_lesson_answer_right_and_wrong_and_reload(
     wrong = p["m2"] * p["g"]
     status, text = _submit(page, f"{wrong:.4f}")
     assert status == "wrong", text
-    assert "too small" in text
+    slip = p["m1"] * p["g"]  # the step's listed slip: the weight of link 1 alone
+    if abs(wrong - slip) <= 0.02 * slip:
+        # this student's random arm has m2 within the 2% tolerance of m1, so the
+        # answer is also that slip, and its own feedback is what the student reads
+        assert "both weights count" in text, text
+    else:
+        assert "too small" in text, text
     # Garbage is refused in plain words and does not count as an attempt.
     status, text = _submit(page, "<b>lots</b>")
     assert status == "invalid" and "is not a number" in text
@@ -155,7 +161,7 @@ def test_walk_a_lesson_answer_right_and_wrong_and_reload(
     page.screenshot(path=str(shots / "step6_wrong.png"))
     # Next on the last step stays there.
     page.get_by_role("button", name="Next ▶").first.click()
-    time.sleep(0.5)
+    page.wait_for_timeout(500)
     assert _step(page) == N_STEPS
     givens_before = _givens(page)
 
