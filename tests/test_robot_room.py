@@ -514,3 +514,32 @@ def test_a_slider_move_rewrites_the_ledger_rows_and_not_the_formulas() -> None:
     hidden = moved.replace(visible_terms=moved.visible_terms - {"coriolis"})
     again = ledger_parts(hidden, recompute_robot(hidden))
     assert all(again[k] != after[k] for k in heads[1:])
+
+
+def test_the_balance_table_checks_every_link_and_reads_tau_off_it() -> None:
+    import re
+
+    import pinocchio as pin
+    from pin_support import pin_config, pin_model
+
+    from app.features.robot.room import render_balance
+
+    arm = load_robot("arm6")
+    specs = {s.key: s for s in joint_specs(arm)}
+    state = RobotState.default(arm).with_joint(specs["q3"], 0.7).with_joint(specs["qd5"], -1.2)
+    page = render_balance(state, recompute_robot(state), None)
+    # tau_i = b_i . N_{i-1,i} on screen equals Pinocchio's inverse dynamics of the URDF
+    model, data = pin_model("arm6")
+    q = pin_config(model, np.array(state.q))
+    tau = pin.rnea(model, data, q, np.array(state.qd), np.array(state.qdd))
+    shown = [float(v) for v in re.findall(r'data-testid="fbd-tau\d" data-value="([^"]+)"', page)]
+    assert shown == pytest.approx(tau.tolist(), abs=1e-9)
+    for i in range(1, arm.n + 1):
+        row = re.search(rf'data-testid="balance-link{i}">(.*?)</tr>', page)
+        assert row is not None
+        force, moment = (float(x) for x in re.findall(r">([0-9.]+e[-+][0-9]+)\u00a0N", row[1]))
+        assert force < 1e-9 and moment < 1e-9  # eqs. 1 and 3 hold to round-off
+    # every number keeps its unit on its line; the key writes subscripts, not TeX
+    assert "f<sub>i−1,i</sub>" in page and "C<sub>i</sub>" in page and "_{" not in page
+    hidden = render_balance(state.replace(hidden="all"), recompute_robot(state), None)
+    assert 'data-hidden="1">?</span>' in hidden and 'fbd-tau1" data-value' not in hidden

@@ -19,6 +19,7 @@ import functools
 import html
 import logging
 import math
+import re
 import threading
 from collections.abc import Callable, Iterator
 from dataclasses import replace
@@ -106,11 +107,19 @@ def uncovered_view(
     )
 
 
+_SUBSCRIPT = re.compile(r"_(?:\{([^{}]*)\}|([A-Za-z0-9]+))")
+
+
+def _subscripts(text: str) -> str:
+    """Plain text with ``x_i`` and ``x_{i-1,i}`` subscripts as HTML (escaped)."""
+    return _SUBSCRIPT.sub(lambda m: f"<sub>{m.group(1) or m.group(2)}</sub>", html.escape(text))
+
+
 @functools.cache
 def _legend() -> str:
     """The balance tab's key to the arrows' colours (static)."""
     return "".join(
-        f'<div><span class="rdl-sw" style="--c:{colour}"></span>{html.escape(caption)}</div>'
+        f'<div><span class="rdl-sw" style="--c:{colour}"></span>{_subscripts(caption)}</div>'
         for colour, caption in ARROW_KINDS.values()
     )
 
@@ -140,14 +149,14 @@ def render_balance(state: RobotState, derived: RobotDerived, scene: RobotScene |
         kind = kinds[i - 1]
         along = "f" if kind == "prismatic" else "N"
         shown = (
-            f'<span data-testid="fbd-tau{i}" data-hidden="1">?</span> '
+            f'<span data-testid="fbd-tau{i}" data-hidden="1">?</span>'
             if state.hidden  # a lesson exercise asks for a torque-side number
-            else f'<span data-testid="fbd-tau{i}" data-value="{w.tau!r}">{fmt(w.tau, 3)}</span> '
-        )
+            else f'<span data-testid="fbd-tau{i}" data-value="{w.tau!r}">{fmt(w.tau, 3)}</span>'
+        ) + "\u00a0"  # the number keeps its unit on its line
         rows.append(
-            f'<tr data-testid="balance-link{i}"><td>link {i}</td>'
-            f"<td>{force_error[k]:.1e} N</td>"
-            f"<td>{moment_error[k]:.1e} N·m</td>"
+            f'<tr data-testid="balance-link{i}"><td class="rdl-nt">link {i}</td>'
+            f'<td class="rdl-nt">{force_error[k]:.1e}\u00a0N</td>'
+            f'<td class="rdl-nt">{moment_error[k]:.1e}\u00a0N·m</td>'
             f"<td>b<sub>{i}</sub>ᵀ{along}<sub>{i - 1},{i}</sub> = "
             f"{shown}{torque_unit(kind)}</td></tr>"
         )
