@@ -306,7 +306,13 @@ def test_the_exercise_is_posed_on_the_arm_each_student_sees(
     )
     class_arm = wait_for_state(student, same_arm(read_state(presenter)), timeout=30)
     student.get_by_test_id("exercise-givens").wait_for()
-    assert _givens(student) == _givens(presenter)
+    deadline = student.evaluate("() => Date.now()") + 30_000
+    while _givens(student) != _givens(presenter):  # the card may come a window later
+        assert student.evaluate("() => Date.now()") < deadline, (
+            _givens(student),
+            _givens(presenter),
+        )
+        student.wait_for_timeout(200)
     _arm_in_givens(student, class_arm)
 
     # Judged against the numbers on screen, and answering does not detach.
