@@ -268,16 +268,13 @@ class LabApp:
         """Submit ``client``'s build, or drop it if the browser has left; False once the
         pool has shut down."""
         if not self.connected(client.client_id):
-            with self._lock:
-                self._building.discard(client.client_id)
-                self._gone.discard(client.client_id)
+            self._forget_build(client.client_id)
             self._drop_build()
             return True
         try:
             self._builder.submit(self._build, client)
         except RuntimeError:  # stopping
-            with self._lock:
-                self._building.discard(client.client_id)
+            self._forget_build(client.client_id)
             return False
         return True
 
@@ -287,9 +284,13 @@ class LabApp:
         except Exception:  # the pool would keep it quiet
             log.exception("building the page of client %s failed", client.client_id)
         finally:
-            with self._lock:
-                self._building.discard(client.client_id)
-                self._gone.discard(client.client_id)
+            self._forget_build(client.client_id)
+
+    def _forget_build(self, client_id: int) -> None:
+        """The build of ``client_id`` is over (done, dropped or never started)."""
+        with self._lock:
+            self._building.discard(client_id)
+            self._gone.discard(client_id)
 
     def _drop_build(self) -> None:
         with self._lock:
@@ -374,9 +375,7 @@ class LabApp:
                     self._lesson_places.pop(client_id, None)
             self._build_session(client, arm=key, lesson=lesson)
         finally:
-            with self._lock:
-                self._building.discard(client_id)
-                self._gone.discard(client_id)
+            self._forget_build(client_id)
 
     @staticmethod
     def _show_current_arm(page: Any) -> None:

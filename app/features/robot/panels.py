@@ -193,14 +193,9 @@ def _bar(value: float, scale: float) -> str:
     )
 
 
-def torque_scale(derived: RobotDerived) -> float:
-    """Half the bars' width, in N·m: a round number above the largest term shown."""
-    split = derived.split
-    return _scale_of(abs(v) for t in (*TERMS, "total") for v in getattr(split, t).tolist())
-
-
 def _scale_of(magnitudes: Iterable[float]) -> float:
-    """``torque_scale`` from the magnitudes of the terms."""
+    """Half the bars' width, in N·m: a round number above the largest of the terms'
+    ``magnitudes`` (1 at least)."""
     largest = max(1e-9, *magnitudes)
     for step in (1.0, 2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0, 500.0, 1000.0):
         if largest <= step:
